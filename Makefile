@@ -1,0 +1,51 @@
+# uwml — the two commands: `make demo` (the main job) and `make test`. Both set up everything on a
+# fresh machine: the Rust build and a .venv at the repo root with uwml installed by maturin.
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+VENV := .venv
+PY := $(VENV)/bin/python
+export VIRTUAL_ENV := $(abspath $(VENV))
+export PATH := $(abspath $(VENV))/bin:$(PATH)
+CARGO ?= cargo
+PYTEST_ARGS ?=
+
+.PHONY: all venv dev test rust-test py-test stubtest nostd demo bench fmt clean
+
+all: test
+
+# The Python environment: created once, refreshed when the requirements change.
+$(VENV)/.deps: requirements-dev.txt
+	@test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements-dev.txt
+	@touch $@
+
+venv: $(VENV)/.deps
+
+# Build the extension (release) into the venv, and the Rust programs. flock serialises parallel builds.
+dev: venv
+	flock $(VENV)/.build.lock maturin develop --release --quiet
+
+rust-test:
+	$(CARGO) test --workspace --quiet
+
+nostd:
+	./scripts/check_nostd.sh
+
+stubtest: dev
+	$(PY) -m mypy.stubtest uwml._uwml --allowlist tests/stubtest-allowlist.txt
+
+py-test: dev
+	$(PY) -m pytest -q $(PYTEST_ARGS) tests
+
+test: venv rust-test nostd dev stubtest py-test
+	@echo "make test: all green"
+
+demo: dev
+	uwml info
+
+fmt:
+	$(CARGO) fmt --all
+
+clean:
+	$(CARGO) clean
+	rm -rf $(VENV) out

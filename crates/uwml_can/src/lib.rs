@@ -1,0 +1,1 @@
+//! CAN frames, the `CanBus` trait and its backends (`socketcan://`, `socketcand://`, `mem://`).

@@ -1,0 +1,1 @@
+//! Sans-I/O CANopen master (CiA 301 and CiA 402).

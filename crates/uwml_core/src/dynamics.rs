@@ -1,0 +1,28 @@
+//! The two dynamics interfaces shared by controllers, plants and disturbance models.
+//!
+//! Every model of the leg — rigid body only, with underwater terms, nominal or true — is seen
+//! through these traits, so a controller or a plant is written once and composed with any model.
+//! The joint-space equation of motion is eq. (3) of the paper:
+//! `τ = M(q) q̈ + C(q, q̇) q̇ + G(q) + τf + τs − τw + d`.
+
+use crate::math::{Mat3, Vec3};
+
+/// The nominal model a controller compensates (eqs. 7, 18): `Mn(q)` and the bias
+/// `Fn(q, q̇) = Cn q̇ + Gn + τfn + τsn − τwn`.
+pub trait NominalDynamics {
+    /// Nominal joint-space inertia `Mn(q)` [kg·m²], symmetric positive definite.
+    fn mass_matrix(&self, q: &Vec3) -> Mat3;
+    /// Nominal bias torque `Cn(q, q̇) q̇ + Gn(q) + τfn + τsn − τwn` [N·m].
+    fn bias(&self, q: &Vec3, dq: &Vec3) -> Vec3;
+}
+
+/// The true dynamics a simulated plant integrates (eq. 3), possibly time-varying
+/// (the paper's conditions (38) and (39)).
+pub trait PlantDynamics {
+    /// True joint-space inertia at time `t` [s], including added mass and reflected rotor
+    /// inertia where the model has them [kg·m²].
+    fn mass_matrix(&self, t: f64, q: &Vec3) -> Mat3;
+    /// True bias torque `C q̇ + G + τf + τs − τw + d(t)` at time `t` [s] [N·m], such that
+    /// `M q̈ = τ − bias`.
+    fn bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> Vec3;
+}

@@ -1,0 +1,301 @@
+//! Small fixed-size linear algebra on plain arrays, and the `no_std` math path.
+//!
+//! The leg has three joints, so `[f64; 3]` vectors and row-major `[[f64; 3]; 3]` matrices are
+//! clearer and faster than a general matrix library here. Transcendental functions come from
+//! `libm`, so the core builds without `std`.
+
+/// A 3-vector (joint-space or Cartesian; the unit is the caller's).
+pub type Vec3 = [f64; 3];
+/// A row-major 3×3 matrix: `m[row][col]`.
+pub type Mat3 = [[f64; 3]; 3];
+
+/// The zero 3-vector.
+pub const ZERO3: Vec3 = [0.0; 3];
+/// The 3×3 identity.
+pub const IDENTITY3: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+/// `sin x` (radians), via `libm`.
+#[inline]
+pub fn sin(x: f64) -> f64 {
+    libm::sin(x)
+}
+/// `cos x` (radians), via `libm`.
+#[inline]
+pub fn cos(x: f64) -> f64 {
+    libm::cos(x)
+}
+/// `(sin x, cos x)` (radians), via `libm`.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    libm::sincos(x)
+}
+/// `√x`, via `libm`.
+#[inline]
+pub fn sqrt(x: f64) -> f64 {
+    libm::sqrt(x)
+}
+/// `atan2(y, x)` in radians, via `libm`.
+#[inline]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    libm::atan2(y, x)
+}
+/// `asin x` in radians, via `libm`.
+#[inline]
+pub fn asin(x: f64) -> f64 {
+    libm::asin(x)
+}
+/// `acos x` in radians, via `libm`.
+#[inline]
+pub fn acos(x: f64) -> f64 {
+    libm::acos(x)
+}
+/// `eˣ`, via `libm`.
+#[inline]
+pub fn exp(x: f64) -> f64 {
+    libm::exp(x)
+}
+/// `tanh x`, via `libm`.
+#[inline]
+pub fn tanh(x: f64) -> f64 {
+    libm::tanh(x)
+}
+/// `|x|`.
+#[inline]
+pub fn abs(x: f64) -> f64 {
+    libm::fabs(x)
+}
+/// `xʸ`, via `libm`.
+#[inline]
+pub fn powf(x: f64, y: f64) -> f64 {
+    libm::pow(x, y)
+}
+/// `sign(x)` with `sign(0) = 0` (SPEC §4), and `sign(NaN) = 0`.
+#[inline]
+pub fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// `a + b`.
+#[inline]
+pub fn add(a: &Vec3, b: &Vec3) -> Vec3 {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+/// `a − b`.
+#[inline]
+pub fn sub(a: &Vec3, b: &Vec3) -> Vec3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+/// `k a`.
+#[inline]
+pub fn scale(k: f64, a: &Vec3) -> Vec3 {
+    [k * a[0], k * a[1], k * a[2]]
+}
+/// `a + k b` (axpy).
+#[inline]
+pub fn axpy(a: &Vec3, k: f64, b: &Vec3) -> Vec3 {
+    [a[0] + k * b[0], a[1] + k * b[1], a[2] + k * b[2]]
+}
+/// Dot product `a · b`.
+#[inline]
+pub fn dot(a: &Vec3, b: &Vec3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+/// Cross product `a × b`.
+#[inline]
+pub fn cross(a: &Vec3, b: &Vec3) -> Vec3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+/// Element-wise product `a ∘ b`.
+#[inline]
+pub fn hadamard(a: &Vec3, b: &Vec3) -> Vec3 {
+    [a[0] * b[0], a[1] * b[1], a[2] * b[2]]
+}
+/// ∞-norm `max |aᵢ|`.
+#[inline]
+pub fn norm_inf(a: &Vec3) -> f64 {
+    abs(a[0]).max(abs(a[1])).max(abs(a[2]))
+}
+/// Euclidean norm `‖a‖₂`.
+#[inline]
+pub fn norm2(a: &Vec3) -> f64 {
+    sqrt(dot(a, a))
+}
+/// True when every element is finite.
+#[inline]
+pub fn is_finite3(a: &Vec3) -> bool {
+    a[0].is_finite() && a[1].is_finite() && a[2].is_finite()
+}
+
+/// `m v`.
+#[inline]
+pub fn mat_vec(m: &Mat3, v: &Vec3) -> Vec3 {
+    [dot(&m[0], v), dot(&m[1], v), dot(&m[2], v)]
+}
+/// `mᵀ v`.
+#[inline]
+pub fn mat_t_vec(m: &Mat3, v: &Vec3) -> Vec3 {
+    [
+        m[0][0] * v[0] + m[1][0] * v[1] + m[2][0] * v[2],
+        m[0][1] * v[0] + m[1][1] * v[1] + m[2][1] * v[2],
+        m[0][2] * v[0] + m[1][2] * v[1] + m[2][2] * v[2],
+    ]
+}
+/// `a b`.
+#[inline]
+pub fn mat_mul(a: &Mat3, b: &Mat3) -> Mat3 {
+    let mut c = [[0.0; 3]; 3];
+    for (i, row) in c.iter_mut().enumerate() {
+        for (j, cij) in row.iter_mut().enumerate() {
+            *cij = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
+        }
+    }
+    c
+}
+/// `mᵀ`.
+#[inline]
+pub fn transpose(m: &Mat3) -> Mat3 {
+    [
+        [m[0][0], m[1][0], m[2][0]],
+        [m[0][1], m[1][1], m[2][1]],
+        [m[0][2], m[1][2], m[2][2]],
+    ]
+}
+/// `a + b`.
+#[inline]
+pub fn mat_add(a: &Mat3, b: &Mat3) -> Mat3 {
+    [add(&a[0], &b[0]), add(&a[1], &b[1]), add(&a[2], &b[2])]
+}
+/// `k m`.
+#[inline]
+pub fn mat_scale(k: f64, m: &Mat3) -> Mat3 {
+    [scale(k, &m[0]), scale(k, &m[1]), scale(k, &m[2])]
+}
+/// ∞-norm of a matrix as used for comparisons (largest absolute element, SPEC §1).
+#[inline]
+pub fn mat_norm_inf(m: &Mat3) -> f64 {
+    norm_inf(&m[0]).max(norm_inf(&m[1])).max(norm_inf(&m[2]))
+}
+/// Determinant.
+#[inline]
+pub fn det(m: &Mat3) -> f64 {
+    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+}
+/// Inverse by the adjugate; `None` when `|det| ≤ 1e-300` or the result is not finite.
+#[inline]
+pub fn inverse(m: &Mat3) -> Option<Mat3> {
+    let d = det(m);
+    if !(abs(d) > 1e-300) {
+        return None;
+    }
+    let k = 1.0 / d;
+    let inv = [
+        [
+            k * (m[1][1] * m[2][2] - m[1][2] * m[2][1]),
+            k * (m[0][2] * m[2][1] - m[0][1] * m[2][2]),
+            k * (m[0][1] * m[1][2] - m[0][2] * m[1][1]),
+        ],
+        [
+            k * (m[1][2] * m[2][0] - m[1][0] * m[2][2]),
+            k * (m[0][0] * m[2][2] - m[0][2] * m[2][0]),
+            k * (m[0][2] * m[1][0] - m[0][0] * m[1][2]),
+        ],
+        [
+            k * (m[1][0] * m[2][1] - m[1][1] * m[2][0]),
+            k * (m[0][1] * m[2][0] - m[0][0] * m[2][1]),
+            k * (m[0][0] * m[1][1] - m[0][1] * m[1][0]),
+        ],
+    ];
+    if inv.iter().all(is_finite3) {
+        Some(inv)
+    } else {
+        None
+    }
+}
+/// Solve `m x = b` for a symmetric positive definite `m` by Cholesky (`m = R Rᵀ`).
+/// `None` when `m` is not positive definite (a pivot ≤ 0 or not finite).
+#[inline]
+pub fn solve_spd(m: &Mat3, b: &Vec3) -> Option<Vec3> {
+    let l00 = m[0][0];
+    if !(l00 > 0.0) {
+        return None;
+    }
+    let l00 = sqrt(l00);
+    let l10 = m[1][0] / l00;
+    let l20 = m[2][0] / l00;
+    let d1 = m[1][1] - l10 * l10;
+    if !(d1 > 0.0) {
+        return None;
+    }
+    let l11 = sqrt(d1);
+    let l21 = (m[2][1] - l20 * l10) / l11;
+    let d2 = m[2][2] - l20 * l20 - l21 * l21;
+    if !(d2 > 0.0) {
+        return None;
+    }
+    let l22 = sqrt(d2);
+    // forward: L y = b
+    let y0 = b[0] / l00;
+    let y1 = (b[1] - l10 * y0) / l11;
+    let y2 = (b[2] - l20 * y0 - l21 * y1) / l22;
+    // backward: Lᵀ x = y
+    let x2 = y2 / l22;
+    let x1 = (y1 - l21 * x2) / l11;
+    let x0 = (y0 - l10 * x1 - l20 * x2) / l00;
+    let x = [x0, x1, x2];
+    if is_finite3(&x) {
+        Some(x)
+    } else {
+        None
+    }
+}
+
+/// `R` for a rotation of angle `theta` [rad] about z.
+#[inline]
+pub fn rot_z(theta: f64) -> Mat3 {
+    let (s, c) = sin_cos(theta);
+    [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inverse_and_cholesky_agree() {
+        let m = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]];
+        let b = [1.0, -2.0, 0.5];
+        let x1 = mat_vec(&inverse(&m).unwrap(), &b);
+        let x2 = solve_spd(&m, &b).unwrap();
+        for i in 0..3 {
+            assert!((x1[i] - x2[i]).abs() < 1e-14);
+        }
+        let r = mat_vec(&m, &x2);
+        assert!(norm_inf(&sub(&r, &b)) < 1e-14);
+    }
+
+    #[test]
+    fn cholesky_rejects_indefinite() {
+        let m = [[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        assert!(solve_spd(&m, &[1.0, 1.0, 1.0]).is_none());
+        assert!(solve_spd(&[[f64::NAN; 3]; 3], &[1.0; 3]).is_none());
+    }
+
+    #[test]
+    fn sign_of_zero_is_zero() {
+        assert_eq!(sign(0.0), 0.0);
+        assert_eq!(sign(-0.0), 0.0);
+        assert_eq!(sign(f64::NAN), 0.0);
+        assert_eq!(sign(-2.0), -1.0);
+    }
+}

@@ -1,0 +1,1 @@
+//! Simulated Elmo CiA 402 drives with leg physics (`uwml plant`).

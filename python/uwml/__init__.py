@@ -1,0 +1,13 @@
+"""uwml — high-accuracy joint control for underwater legged robots.
+
+The numerical work runs in Rust (the private extension module ``uwml._uwml``); this package
+re-exports it with a Python-friendly surface. See ``uwml --help`` for the command line.
+"""
+from __future__ import annotations
+
+from . import _uwml
+from ._uwml import __version__
+
+__all__ = [
+    "__version__",
+]

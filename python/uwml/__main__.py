@@ -1,0 +1,3 @@
+from uwml.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,61 @@
+"""The ``uwml`` command line.
+
+Subcommands implemented in Python (analysis, plots) live in this package; the Rust programs
+(``vcan``, ``plant``, ``rt``) are linked into the extension module and run through
+``uwml._uwml.run_program`` with the GIL released (see docs/architecture.md).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Callable, Dict, List, Optional
+
+# Each subcommand registers (help, configure(parser), run(args) -> int).
+Command = Callable[[argparse.Namespace], int]
+_COMMANDS: Dict[str, tuple] = {}
+
+
+def command(name: str, help: str) -> Callable:
+    """Register a subcommand: decorate a function ``configure(parser) -> run``."""
+
+    def deco(configure: Callable[[argparse.ArgumentParser], Command]) -> Callable:
+        _COMMANDS[name] = (help, configure)
+        return configure
+
+    return deco
+
+
+def _load_commands() -> None:
+    # Importing the modules registers their subcommands.
+    from . import commands  # noqa: F401
+
+
+def build_parser() -> argparse.ArgumentParser:
+    _load_commands()
+    parser = argparse.ArgumentParser(
+        prog="uwml",
+        description="uwml: ASTSMC-ESO joint control of the underwater mechanical leg — "
+        "simulation, comparison, and CANopen deployment.",
+    )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"uwml {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (help_text, configure) in sorted(_COMMANDS.items()):
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_run=configure(p))
+    return parser
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    run = getattr(args, "_run", None)
+    if run is None:
+        parser.print_help()
+        return 0
+    return int(run(args) or 0)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,2 @@
+"""Subcommands of ``uwml``; each module registers itself with :func:`uwml.cli.command`."""
+from . import info  # noqa: F401
