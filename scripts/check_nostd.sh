@@ -14,7 +14,7 @@ if grep -Eq 'feature "(std|alloc)"' <<<"$tree"; then
   grep -E 'feature "(std|alloc)"' <<<"$tree" >&2
   exit 1
 fi
-if grep -rnE 'extern crate (alloc|std)|alloc::' crates/uwml_core/src | grep -v 'cfg(feature = "std")' | grep -v '^.*//' ; then
+if grep -rnE 'extern crate (alloc|std)|alloc::' crates/uwml_core/src | grep -vE '^[^:]+:[0-9]+:\s*//' ; then
   echo "uwml_core source mentions alloc/std outside the std feature" >&2
   exit 1
 fi

@@ -12,8 +12,5 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
-#[cfg(feature = "std")]
-extern crate std;
-
 pub mod dynamics;
 pub mod math;
