@@ -41,15 +41,36 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"uwml {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in _rust_programs():
+        sub.add_parser(name, help=RUST_HELP.get(name, "Rust program") + " (see uwml %s --help)" % name, add_help=False)
     for name, (help_text, configure) in sorted(_COMMANDS.items()):
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_run=configure(p))
     return parser
 
 
+def _rust_programs() -> List[str]:
+    from . import _uwml
+
+    return list(_uwml.programs())
+
+
+RUST_HELP = {
+    "vcan": "run the socketcand-protocol virtual CAN hub on loopback",
+    "plant": "run the simulated Elmo drives with leg physics on a bus",
+    "rt": "run the 1 kHz deployment runtime against the drives on a bus",
+}
+
+
 def main(argv: Optional[List[str]] = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in _rust_programs():
+        # Rust programs parse their own arguments (and print their own --help).
+        from . import _uwml
+
+        return int(_uwml.run_program(argv[0], argv[1:]))
     parser = build_parser()
-    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(argv)
     run = getattr(args, "_run", None)
     if run is None:
         parser.print_help()

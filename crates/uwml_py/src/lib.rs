@@ -4,10 +4,12 @@
 use pyo3::prelude::*;
 
 mod errors;
+mod programs;
 
 /// The private extension module `uwml._uwml`.
 #[pymodule]
 fn _uwml(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    programs::register(m)?;
     Ok(())
 }

@@ -1,0 +1,44 @@
+//! The Rust programs of uwml (`vcan`, `plant`, `rt`), linked into the extension module so the
+//! `uwml` command reaches them without locating binaries (maturin cannot ship a binary and a
+//! PyO3 module in one wheel). Each program is a library function
+//! `cli_main(args: &[String]) -> i32` of its crate, also built as a standalone binary
+//! (`uwml-vcan`, `uwml-plant`, `uwml-rt`) for deployment. See docs/architecture.md.
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+/// Names of the programs `run_program` knows, in the order `uwml --help` lists them.
+const PROGRAMS: &[&str] = &[];
+
+fn dispatch(name: &str, args: &[String]) -> Option<i32> {
+    // Each program crate adds its arm here: `"vcan" => Some(uwml_can::hub::cli_main(args)),`
+    let _ = args;
+    match name {
+        _ => None,
+    }
+}
+
+/// Run the Rust program `name` with `args` (without the program name); returns its exit code.
+/// The GIL is released while it runs; SIGINT/SIGTERM are handled by the program itself.
+#[pyfunction]
+fn run_program(py: Python<'_>, name: &str, args: Vec<String>) -> PyResult<i32> {
+    let name_owned = name.to_string();
+    let code = py.detach(move || dispatch(&name_owned, &args));
+    code.ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "program: unknown program {name:?}; known: {}",
+            PROGRAMS.join(", ")
+        ))
+    })
+}
+
+/// The names of the linked programs.
+#[pyfunction]
+fn programs() -> Vec<&'static str> {
+    PROGRAMS.to_vec()
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(run_program, m)?)?;
+    m.add_function(wrap_pyfunction!(programs, m)?)?;
+    Ok(())
+}
