@@ -70,7 +70,29 @@ impl Frame {
         }
         let mut d = [0u8; 8];
         d[..data.len()].copy_from_slice(data);
-        Ok(Frame { id, extended, rtr: false, len: data.len() as u8, data: d, timestamp_us: 0 })
+        Ok(Frame {
+            id,
+            extended,
+            rtr: false,
+            len: data.len() as u8,
+            data: d,
+            timestamp_us: 0,
+        })
+    }
+
+    /// Check the fields of a frame built by hand: id in range for its format, `len` ≤ 8.
+    pub fn validate(&self) -> Result<(), FrameError> {
+        if self.extended {
+            if self.id > 0x1FFF_FFFF {
+                return Err(FrameError::ExtendedIdTooLarge(self.id));
+            }
+        } else if self.id > 0x7FF {
+            return Err(FrameError::StandardIdTooLarge(self.id));
+        }
+        if self.len > 8 {
+            return Err(FrameError::TooLong(usize::from(self.len)));
+        }
+        Ok(())
     }
 
     /// The payload, `len` bytes.
