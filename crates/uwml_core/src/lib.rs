@@ -14,3 +14,5 @@
 
 pub mod dynamics;
 pub mod math;
+pub mod prng;
+pub mod underwater;
