@@ -13,6 +13,8 @@
 #![deny(missing_docs)]
 
 pub mod dynamics;
+pub mod leg;
 pub mod math;
 pub mod prng;
+pub mod traj;
 pub mod underwater;
