@@ -1,1 +1,20 @@
-//! The 1 kHz deployment runtime (`uwml rt`).
+//! The 1 kHz deployment runtime (`uwml rt`): the core's controller closed over CANopen.
+//!
+//! - [`config`]: the TOML configuration, validated with errors naming file, key, unit and range.
+//! - [`supervisor`]: the safety supervisor, a pure state machine stepped once per cycle.
+//! - [`stats`]: timing percentiles and bus-load accounting, allocation-free per cycle.
+//! - [`telemetry`]: telemetry CSV and candump-format bus log, written off the cycle.
+//! - [`rtos`]: absolute-deadline sleep, SCHED_FIFO, mlockall, SIGINT/SIGTERM.
+
+pub mod config;
+pub mod rtos;
+pub mod stats;
+pub mod supervisor;
+pub mod telemetry;
+
+/// `uwml rt` entry point: returns the process exit code.
+pub fn cli_main(args: &[String]) -> i32 {
+    let _ = args;
+    eprintln!("uwml rt: not yet wired");
+    2
+}

@@ -1,0 +1,166 @@
+//! The host side of real time: absolute-deadline sleeping, SCHED_FIFO, mlockall, and signals.
+//!
+//! Each call reports what it achieved instead of failing, because an unprivileged run (CI, a
+//! laptop) must still work and say plainly that it is not real-time.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// A point on CLOCK_MONOTONIC [ns].
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    (ts.tv_sec as u64) * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Wall-clock time [µs since the Unix epoch], for log time stamps.
+pub fn realtime_us() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: as above, CLOCK_REALTIME.
+    unsafe { libc::clock_gettime(libc::CLOCK_REALTIME, &mut ts) };
+    (ts.tv_sec as u64) * 1_000_000 + (ts.tv_nsec as u64) / 1000
+}
+
+/// Sleep until the absolute CLOCK_MONOTONIC time `t_ns` (clock_nanosleep, TIMER_ABSTIME), so
+/// errors do not accumulate from cycle to cycle. Returns at once if `t_ns` has passed.
+pub fn sleep_until_ns(t_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (t_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (t_ns % 1_000_000_000) as libc::c_long,
+    };
+    loop {
+        // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
+        let r = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                std::ptr::null_mut(),
+            )
+        };
+        // EINTR (a signal): sleep again towards the same absolute time.
+        if r != libc::EINTR {
+            break;
+        }
+    }
+}
+
+/// What [`enter_realtime`] achieved.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RealtimeStatus {
+    /// SCHED_FIFO granted at this priority.
+    pub fifo_priority: Option<i32>,
+    /// mlockall(MCL_CURRENT | MCL_FUTURE) succeeded.
+    pub memory_locked: bool,
+    /// Why each part failed, for the operator.
+    pub notes: Vec<String>,
+}
+
+impl RealtimeStatus {
+    /// One line for the operator.
+    pub fn describe(&self) -> String {
+        let mut s = match self.fifo_priority {
+            Some(p) => format!("SCHED_FIFO priority {p}"),
+            None => "normal scheduling (SCHED_OTHER)".to_string(),
+        };
+        s.push_str(if self.memory_locked {
+            ", memory locked"
+        } else {
+            ", memory not locked"
+        });
+        if !self.notes.is_empty() {
+            s.push_str(" — ");
+            s.push_str(&self.notes.join("; "));
+        }
+        s
+    }
+}
+
+/// Ask for SCHED_FIFO at `priority` (1–99) for the calling thread and lock all memory.
+/// Either may be refused (no CAP_SYS_NICE / RLIMIT_RTPRIO / RLIMIT_MEMLOCK): reported, not fatal.
+pub fn enter_realtime(priority: i32) -> RealtimeStatus {
+    let mut notes = Vec::new();
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
+    // SAFETY: valid pointer to a sched_param; 0 = the calling thread.
+    let fifo = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0;
+    if !fifo {
+        notes.push(format!(
+            "SCHED_FIFO refused ({}): run as root or grant CAP_SYS_NICE / rtprio in limits.conf",
+            std::io::Error::last_os_error()
+        ));
+    }
+    // SAFETY: plain system call without pointers.
+    let locked = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0;
+    if !locked {
+        notes.push(format!(
+            "mlockall refused ({}): raise RLIMIT_MEMLOCK (ulimit -l) for page-fault-free cycles",
+            std::io::Error::last_os_error()
+        ));
+    }
+    RealtimeStatus {
+        fifo_priority: fifo.then_some(priority),
+        memory_locked: locked,
+        notes,
+    }
+}
+
+/// Undo [`enter_realtime`]'s scheduling for the calling thread (after the cyclic phase), so
+/// report writing does not run at real-time priority.
+pub fn leave_realtime() {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: valid pointer to a sched_param; 0 = the calling thread.
+    unsafe { libc::sched_setscheduler(0, libc::SCHED_OTHER, &param) };
+    // SAFETY: plain system call.
+    unsafe { libc::munlockall() };
+}
+
+/// A flag raised by SIGINT or SIGTERM. The loop polls it once per cycle and then stops the leg
+/// cleanly (quick stop with brake) instead of dying with the drives enabled.
+pub fn stop_flag() -> Result<Arc<AtomicBool>, String> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&flag))
+            .map_err(|e| format!("cannot install a handler for signal {sig}: {e}"))?;
+    }
+    Ok(flag)
+}
+
+/// Whether the stop flag is raised.
+pub fn stop_requested(flag: &AtomicBool) -> bool {
+    flag.load(Ordering::Relaxed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn absolute_sleep_does_not_return_early() {
+        let t0 = monotonic_ns();
+        let target = t0 + 2_000_000;
+        sleep_until_ns(target);
+        assert!(monotonic_ns() >= target);
+        // A past deadline returns at once (no timing assert beyond "it returns").
+        sleep_until_ns(t0);
+    }
+
+    #[test]
+    fn realtime_status_is_described() {
+        let s = RealtimeStatus {
+            fifo_priority: None,
+            memory_locked: false,
+            notes: vec!["x".into()],
+        };
+        assert!(s.describe().contains("SCHED_OTHER"));
+        assert!(s.describe().contains("not locked"));
+    }
+}
