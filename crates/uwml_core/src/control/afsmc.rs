@@ -1,0 +1,233 @@
+//! The AFSMC baseline, eqs. (41)–(44) with SPEC §5's resolutions:
+//!
+//! ```text
+//! τ    = Mn (q̈_ref + λ1 e2) + Fn(q, q̇) + λ2 s + λr                          (41)
+//! λr,i = θ̂iᵀ ψ̄(si)                                                          (42)
+//! θ̂̇i  = +Γi si ψ̄(si), θ̂(0) = 0, |θ̂ij| ≤ θmax (projection)                  (43), sign per SPEC §5
+//! ψj(si) = exp(−((si − cj)/wi)²), cj = −π/12 + (j−1) π/24, j = 1…5             (44)
+//! ```
+//!
+//! ψ̄ are the memberships normalised to sum 1 (the centre-of-gravity defuzzifier of Table 5's
+//! singleton rules). With `e = x_ref − x` and `+λr` in τ, `V = ½ sᵀMn s + Σ θ̃ᵀθ̃/(2Γ)` decreases
+//! under `θ̂̇ = +Γ s ψ̄`; the printed minus sign would make the fuzzy term push `s` away from 0.
+
+use super::{
+    check, inputs_finite, limit_torque, ControlOutput, Controller, ParamError, Reference,
+    RunOptions,
+};
+use crate::dynamics::NominalDynamics;
+use crate::math::{add, exp, mat_vec, sub, Vec3};
+use core::f64::consts::PI;
+
+/// Number of fuzzy sets per joint (NB, NS, ZE, PS, PB; Table 5).
+pub const N_RULES: usize = 5;
+
+/// AFSMC parameters (`Copy`). Table 6 names: λ → `lambda1`, k1 → `lambda2`, Γ → `gamma`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AfsmcParams {
+    /// Control period `h` [s].
+    pub h: f64,
+    /// Sliding-surface slope `λ1` [1/s].
+    pub lambda1: Vec3,
+    /// Linear gain `λ2` [N·m·s/rad].
+    pub lambda2: Vec3,
+    /// Adaptation gain `Γ` (43) [N·m·s/rad · 1/s].
+    pub gamma: Vec3,
+    /// Gaussian widths `wi` of (44) [rad/s]: (3π/48, 20π/48, 3π/48) as printed (joint 2's may be
+    /// an extraction error of the paper's text; kept as printed, SPEC §5).
+    pub widths: Vec3,
+    /// Projection bound on every weight, `|θ̂ij| ≤ θmax` [N·m].
+    pub theta_max: Vec3,
+    /// Actuation delay in periods, 0 or 1 (used by the runner's actuator).
+    pub delay_periods: u8,
+    /// Symmetric torque limit per joint [N·m]; `None` = unlimited.
+    pub tau_max: Option<Vec3>,
+}
+
+impl AfsmcParams {
+    /// Table 6: λ = (400, 600, 600), k1 = (10, 20, 8), Γ = 1500; widths of (44); the paper
+    /// gives no projection bound: θmax = 500 N·m, about three times SMC's λr (the fixed
+    /// switching gain AFSMC replaces), so the projection only catches runaway.
+    pub const fn table6() -> Self {
+        AfsmcParams {
+            h: 1e-3,
+            lambda1: [400.0, 600.0, 600.0],
+            lambda2: [10.0, 20.0, 8.0],
+            gamma: [1500.0, 1500.0, 1500.0],
+            widths: [3.0 * PI / 48.0, 20.0 * PI / 48.0, 3.0 * PI / 48.0],
+            theta_max: [500.0, 500.0, 500.0],
+            delay_periods: 0,
+            tau_max: None,
+        }
+    }
+    /// Check every field (finite; gains, widths, θmax > 0; `h > 0`; delay 0/1).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check::common(self.h, self.delay_periods, &self.tau_max)?;
+        check::positive3("lambda1", "1/s", &self.lambda1)?;
+        check::positive3("lambda2", "N·m·s/rad", &self.lambda2)?;
+        check::positive3("gamma", "N·m/rad", &self.gamma)?;
+        check::positive3("widths", "rad/s", &self.widths)?;
+        check::positive3("theta_max", "N·m", &self.theta_max)?;
+        Ok(())
+    }
+}
+
+impl Default for AfsmcParams {
+    fn default() -> Self {
+        Self::table6()
+    }
+}
+
+/// AFSMC state: the fuzzy weights `θ̂i` (one row of five per joint) [N·m].
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct AfsmcState {
+    /// `θ̂[i][j]`: joint i, rule j.
+    pub theta: [[f64; N_RULES]; 3],
+}
+
+/// Normalised memberships `ψ̄(s)` of (44) for width `w`: the Gaussians divided by their sum.
+/// Computed relative to the nearest centre, so the result is finite and sums to 1 for any
+/// finite `s` (the raw Gaussians all underflow for `|s| ≳ 30 w`).
+#[inline]
+pub fn memberships(s: f64, w: f64) -> [f64; N_RULES] {
+    let mut u2 = [0.0; N_RULES];
+    let mut min = f64::INFINITY;
+    for (j, u) in u2.iter_mut().enumerate() {
+        let c = -PI / 12.0 + (j as f64) * PI / 24.0;
+        let x = (s - c) / w;
+        *u = x * x;
+        if *u < min {
+            min = *u;
+        }
+    }
+    let mut psi = [0.0; N_RULES];
+    let mut sum = 0.0;
+    for j in 0..N_RULES {
+        psi[j] = exp(-(u2[j] - min));
+        sum += psi[j];
+    }
+    // sum ≥ 1 (the nearest centre contributes exp(0))
+    for p in psi.iter_mut() {
+        *p /= sum;
+    }
+    psi
+}
+
+/// AFSMC with nominal model `N`.
+#[derive(Clone, Debug)]
+pub struct Afsmc<N: NominalDynamics> {
+    params: AfsmcParams,
+    /// Controller state.
+    pub state: AfsmcState,
+    model: N,
+}
+
+impl<N: NominalDynamics> Afsmc<N> {
+    /// Validate `params` and build the controller.
+    pub fn new(params: AfsmcParams, model: N) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Afsmc {
+            params,
+            state: AfsmcState::default(),
+            model,
+        })
+    }
+    /// The parameters.
+    pub fn params(&self) -> &AfsmcParams {
+        &self.params
+    }
+}
+
+impl<N: NominalDynamics> Controller for Afsmc<N> {
+    fn step(&mut self, q: &Vec3, dq: &Vec3, r: &Reference) -> ControlOutput {
+        if !inputs_finite(q, dq, r) {
+            return ControlOutput::fault();
+        }
+        let p = self.params;
+        let mn = self.model.mass_matrix(q);
+        let f = self.model.bias(q, dq);
+        let e1 = sub(&r.q, q);
+        let e2 = sub(&r.dq, dq);
+        let mut s = [0.0; 3];
+        let mut acc = [0.0; 3];
+        let mut sw = [0.0; 3];
+        let mut psi = [[0.0; N_RULES]; 3];
+        for i in 0..3 {
+            s[i] = e2[i] + p.lambda1[i] * e1[i];
+            acc[i] = r.ddq[i] + p.lambda1[i] * e2[i];
+            psi[i] = memberships(s[i], p.widths[i]);
+            let lambda_r: f64 = (0..N_RULES)
+                .map(|j| self.state.theta[i][j] * psi[i][j])
+                .sum();
+            sw[i] = p.lambda2[i] * s[i] + lambda_r;
+        }
+        let tau_unlimited = add(&add(&mat_vec(&mn, &acc), &f), &sw);
+        let (tau, sat) = limit_torque(&tau_unlimited, &p.tau_max);
+
+        // Advance θ̂ (43) with the projection; anti-windup: λr,i moves by h Γ s |ψ̄|² (sign of
+        // s), so a joint saturated in the direction of sign(s) does not adapt.
+        for i in 0..3 {
+            let dir = if s[i] > 0.0 {
+                1
+            } else if s[i] < 0.0 {
+                -1
+            } else {
+                0
+            };
+            if sat[i] != 0 && sat[i] == dir {
+                continue;
+            }
+            for j in 0..N_RULES {
+                let th = self.state.theta[i][j] + p.h * p.gamma[i] * s[i] * psi[i][j];
+                self.state.theta[i][j] = th.clamp(-p.theta_max[i], p.theta_max[i]);
+            }
+        }
+        ControlOutput {
+            tau,
+            tau_unlimited,
+            s,
+            x_hat: [[f64::NAN; 3]; 3],
+            l_gain: [f64::NAN; 3],
+            saturated: [sat[0] != 0, sat[1] != 0, sat[2] != 0],
+            input_fault: false,
+        }
+    }
+    fn reset(&mut self) {
+        self.state = AfsmcState::default();
+    }
+    fn period(&self) -> f64 {
+        self.params.h
+    }
+    fn delay_periods(&self) -> u8 {
+        self.params.delay_periods
+    }
+    fn set_run_options(&mut self, o: &RunOptions) -> Result<(), ParamError> {
+        let mut p = self.params;
+        p.delay_periods = o.delay_periods;
+        p.tau_max = o.tau_max;
+        p.validate()?;
+        self.params = p;
+        self.reset();
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn memberships_sum_to_one_and_stay_finite() {
+        for &s in &[-1e6, -3.0, -0.2, 0.0, 0.01, 0.3, 50.0, 1e9] {
+            let m = memberships(s, 3.0 * PI / 48.0);
+            let sum: f64 = m.iter().sum();
+            assert!((sum - 1.0).abs() < 1e-12, "s={s}");
+            assert!(m.iter().all(|x| x.is_finite() && *x >= 0.0));
+        }
+        // far out on the positive side only PB fires
+        assert!((memberships(10.0, 0.2)[4] - 1.0).abs() < 1e-12);
+        // at the centre of ZE, symmetric
+        let m = memberships(0.0, 0.3);
+        assert!((m[0] - m[4]).abs() < 1e-15 && (m[1] - m[3]).abs() < 1e-15);
+    }
+}

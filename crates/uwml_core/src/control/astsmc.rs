@@ -1,0 +1,346 @@
+//! ASTSMC-ESO: adaptive super-twisting sliding-mode control with the ESO, eqs. (13)–(36), with
+//! the typo resolutions of SPEC §4 and the discretisation of SPEC §6.
+//!
+//! ```text
+//! e1 = q_ref − q,  e2 = q̇_ref − q̇,  s = e2 + λ1 e1                       (13)–(15)
+//! τ   = τeq + τsw                                                          (17)
+//! τeq = Mn (q̈_ref + λ1 e2 − x̂3) + Fn(q, q̇)                                (18)
+//! τsw = Mn [α |s|^½ sign(s) + k1 s − ξ − φ],   ξ̇ = −β sign(s) − k2 s        (20), −φ per (A4)
+//! α = √L α0,  β = L β0,  k1 = L k10,  k2 = L² k20                          (21)
+//! φ = −L̇ s / L, L̇ from (33) (never a numerical derivative)
+//! u̇eq = (β sign(s) − ueq) / Tlp                                            (31)
+//! L = max(l0 + l, ε),  l̇ = −(ρ0 + ρ) sign(δ),  δ = L − |ueq|/(a β0) − ε      (32), (33), (35)
+//! ρ̇ = γ |δ| if |δ| > δ0 else 0                                             (34), (36)
+//! ```
+//!
+//! All element-wise per joint; `sign(0) = 0`; initial `ξ = ueq = l = ρ = 0`, so `L(0) = l0`.
+
+use super::eso::{Eso, EsoState};
+use super::{
+    check, inputs_finite, limit_torque, AppliedTorque, ControlOutput, Controller, ObserverInit,
+    ParamError, Reference, RunOptions,
+};
+use crate::dynamics::NominalDynamics;
+use crate::math::{abs, add, mat_vec, sign, solve_spd, sqrt, sub, Vec3};
+
+/// ASTSMC-ESO parameters (`Copy`). Build a controller with [`AstSmcEso::new`], which validates.
+/// Units: `L` and everything multiplying it are treated as dimensionless scalings of the
+/// super-twisting gains, whose units are those of `s` [rad/s] and of the bracket of (20) [rad/s²].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AstSmcEsoParams {
+    /// Control period `h` [s] (default 1 ms).
+    pub h: f64,
+    /// ESO bandwidth `ω0` [rad/s] (paper: 60).
+    pub omega0: f64,
+    /// Sliding-surface slope `λ1` (15) [1/s].
+    pub lambda1: Vec3,
+    /// Linear gain `k10` (21) [1/s].
+    pub k10: Vec3,
+    /// Integral linear gain `k20` (21) [1/s²].
+    pub k20: Vec3,
+    /// Super-twisting gain `α0` (21) [rad^½/s^3/2].
+    pub alpha0: Vec3,
+    /// Integral switching gain `β0` (21) [rad/s³].
+    pub beta0: Vec3,
+    /// Low-pass time constant `Tlp` of (31) (the paper's `τ`) [s].
+    pub t_lp: Vec3,
+    /// `a` of (35), `0 < a < 1/β0` for the certificate [1].
+    pub a: Vec3,
+    /// Initial adaptive value `l0` (32) [1].
+    pub l0: Vec3,
+    /// First-layer adaptation rate `ρ0` (33) [1/s].
+    pub rho0: Vec3,
+    /// Second-layer adaptation gain `γ` (34) [1/s²].
+    pub gamma: Vec3,
+    /// Dead zone `δ0` of (36) [1].
+    pub delta0: Vec3,
+    /// `ε` of (35), also the floor of `L` [1].
+    pub epsilon: Vec3,
+    /// Observer initialisation (SPEC §6).
+    pub observer_init: ObserverInit,
+    /// Actuation delay in periods, 0 or 1 (SPEC §6).
+    pub delay_periods: u8,
+    /// Symmetric torque limit per joint [N·m]; `None` = unlimited.
+    pub tau_max: Option<Vec3>,
+}
+
+impl AstSmcEsoParams {
+    /// Table 3 (the paper's simulation, Section 5) with `ω0 = 60`, `h = 1 ms`, measured observer
+    /// initialisation (the `paper-sim` scenario switches to `zero`), no delay, no torque limit.
+    pub const fn table3() -> Self {
+        AstSmcEsoParams {
+            h: 1e-3,
+            omega0: 60.0,
+            lambda1: [400.0, 800.0, 800.0],
+            k10: [12.0, 20.0, 4.0],
+            k20: [200.0, 200.0, 200.0],
+            alpha0: [6.32, 6.32, 8.94],
+            beta0: [5.0, 5.0, 10.0],
+            t_lp: [0.01, 0.01, 0.01],
+            a: [0.86, 0.86, 0.86],
+            l0: [0.5, 0.5, 0.5],
+            rho0: [0.5, 0.5, 0.5],
+            gamma: [0.002, 0.002, 0.002],
+            delta0: [50.0, 50.0, 50.0],
+            epsilon: [0.1, 0.1, 0.1],
+            observer_init: ObserverInit::Measured,
+            delay_periods: 0,
+            tau_max: None,
+        }
+    }
+
+    /// Table 6 (the paper's experiment, Section 6) with `ω0 = 60` (Table 6 gives none, SPEC §3).
+    pub const fn table6() -> Self {
+        AstSmcEsoParams {
+            h: 1e-3,
+            omega0: 60.0,
+            lambda1: [400.0, 600.0, 600.0],
+            k10: [10.0, 20.0, 8.0],
+            k20: [100.0, 100.0, 100.0],
+            alpha0: [6.32, 6.32, 8.94],
+            beta0: [5.0, 5.0, 10.0],
+            t_lp: [0.01, 0.01, 0.01],
+            a: [0.19, 0.19, 0.38],
+            l0: [0.5, 0.5, 0.5],
+            rho0: [0.5, 0.5, 0.5],
+            gamma: [0.005, 0.005, 0.005],
+            delta0: [80.0, 80.0, 80.0],
+            epsilon: [0.1, 0.1, 0.1],
+            observer_init: ObserverInit::Measured,
+            delay_periods: 0,
+            tau_max: None,
+        }
+    }
+
+    /// Check every field: finite, positive where (21)–(36) need it, `h > 0`, delay 0/1.
+    /// The certificate conditions of Theorem 2 are not checked here — see
+    /// [`validate_gains`](super::validate_gains), which reports and never refuses.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check::common(self.h, self.delay_periods, &self.tau_max)?;
+        check::positive("omega0", "rad/s", self.omega0)?;
+        check::positive3("lambda1", "1/s", &self.lambda1)?;
+        check::positive3("k10", "1/s", &self.k10)?;
+        check::positive3("k20", "1/s²", &self.k20)?;
+        check::positive3("alpha0", "rad^½/s^3/2", &self.alpha0)?;
+        check::positive3("beta0", "rad/s³", &self.beta0)?;
+        check::positive3("t_lp", "s", &self.t_lp)?;
+        check::positive3("a", "1", &self.a)?;
+        check::positive3("l0", "1", &self.l0)?;
+        check::positive3("rho0", "1/s", &self.rho0)?;
+        check::positive3("gamma", "1/s²", &self.gamma)?;
+        check::nonneg3("delta0", "1", &self.delta0)?;
+        check::positive3("epsilon", "1", &self.epsilon)?;
+        Ok(())
+    }
+}
+
+impl Default for AstSmcEsoParams {
+    fn default() -> Self {
+        Self::table3()
+    }
+}
+
+/// ASTSMC-ESO state: the observer and the super-twisting / adaptive integrators.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct AstSmcEsoState {
+    /// Observer.
+    pub eso: EsoState,
+    /// Super-twisting integral `ξ` (20) [rad/s²].
+    pub xi: Vec3,
+    /// Filtered equivalent control `ueq` (31) [rad/s³].
+    pub ueq: Vec3,
+    /// First-layer adaptive state `l` (32), `L = max(l0 + l, ε)` [1].
+    pub l: Vec3,
+    /// Second-layer adaptive state `ρ` (34) [1/s].
+    pub rho: Vec3,
+    /// Torque applied over the last periods, for the observer.
+    pub applied: AppliedTorque,
+}
+
+/// The per-joint adaptive quantities at one step, from the states at k (eqs. 21, 32–36).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Adaptation {
+    /// `L = max(l0 + l, ε)` [1].
+    pub l_gain: f64,
+    /// `δ = L − |ueq|/(a β0) − ε` (35) [1].
+    pub delta: f64,
+    /// `l̇ = −(ρ0 + ρ) sign(δ)` (33) [1/s].
+    pub l_dot: f64,
+    /// `L̇`: `l̇`, or 0 while the floor `ε` holds `L` (l0 + l below ε, or at it and falling) [1/s].
+    pub big_l_dot: f64,
+    /// `ρ̇` (34)/(36) [1/s²].
+    pub rho_dot: f64,
+}
+
+/// ASTSMC-ESO with nominal model `N`.
+#[derive(Clone, Debug)]
+pub struct AstSmcEso<N: NominalDynamics> {
+    params: AstSmcEsoParams,
+    /// Controller state (public for snapshots and tests; `reset()` restores the initial one).
+    pub state: AstSmcEsoState,
+    model: N,
+}
+
+impl<N: NominalDynamics> AstSmcEso<N> {
+    /// Validate `params` and build the controller in its initial state.
+    pub fn new(params: AstSmcEsoParams, model: N) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(AstSmcEso {
+            params,
+            state: AstSmcEsoState::default(),
+            model,
+        })
+    }
+    /// The parameters.
+    pub fn params(&self) -> &AstSmcEsoParams {
+        &self.params
+    }
+    /// The nominal model.
+    pub fn model(&self) -> &N {
+        &self.model
+    }
+    /// Swap gains bumplessly (the state is kept); the new parameters are validated first.
+    pub fn set_params(&mut self, params: AstSmcEsoParams) -> Result<(), ParamError> {
+        params.validate()?;
+        self.params = params;
+        Ok(())
+    }
+
+    /// The adaptive quantities of joint `i` from the current state (eqs. 32–36).
+    #[inline]
+    pub fn adaptation(&self, i: usize) -> Adaptation {
+        let p = &self.params;
+        let st = &self.state;
+        let raw = p.l0[i] + st.l[i];
+        let l_gain = raw.max(p.epsilon[i]);
+        let delta = l_gain - abs(st.ueq[i]) / (p.a[i] * p.beta0[i]) - p.epsilon[i];
+        let l_dot = -(p.rho0[i] + st.rho[i]) * sign(delta);
+        // L̇ is the rate of L itself: zero while the floor ε holds (l0 + l < ε, or = ε and l
+        // falling), otherwise l̇ of (33).
+        let big_l_dot = if raw > p.epsilon[i] || (raw == p.epsilon[i] && l_dot > 0.0) {
+            l_dot
+        } else {
+            0.0
+        };
+        let rho_dot = if abs(delta) > p.delta0[i] {
+            p.gamma[i] * abs(delta)
+        } else {
+            0.0
+        };
+        Adaptation {
+            l_gain,
+            delta,
+            l_dot,
+            big_l_dot,
+            rho_dot,
+        }
+    }
+}
+
+impl<N: NominalDynamics> Controller for AstSmcEso<N> {
+    fn step(&mut self, q: &Vec3, dq: &Vec3, r: &Reference) -> ControlOutput {
+        if !inputs_finite(q, dq, r) {
+            return ControlOutput::fault();
+        }
+        let p = self.params;
+        let mn = self.model.mass_matrix(q);
+        let f = self.model.bias(q, dq);
+
+        // 1. Observer (SPEC §6): τa is the limited output applied over [k−1, k].
+        let tau_a = self.state.applied.applied(p.delay_periods);
+        let eso = Eso {
+            omega0: p.omega0,
+            h: p.h,
+        };
+        // A nominal inertia that is not positive definite cannot come from a rigid body; if a
+        // model ever returns one, the observer runs without its model term rather than fail.
+        eso.update(&mut self.state.eso, p.observer_init, q, dq, || {
+            solve_spd(&mn, &sub(&tau_a, &f)).unwrap_or([0.0; 3])
+        });
+        let x3 = self.state.eso.x[2];
+
+        // 2. Control law at k.
+        let e1 = sub(&r.q, q);
+        let e2 = sub(&r.dq, dq);
+        let mut s = [0.0; 3];
+        let mut v = [0.0; 3]; // the bracket of (20) [rad/s²]
+        let mut acc = [0.0; 3]; // q̈_ref + λ1 e2 − x̂3 of (18)
+        let mut ad = [Adaptation {
+            l_gain: 0.0,
+            delta: 0.0,
+            l_dot: 0.0,
+            big_l_dot: 0.0,
+            rho_dot: 0.0,
+        }; 3];
+        for i in 0..3 {
+            s[i] = e2[i] + p.lambda1[i] * e1[i];
+            ad[i] = self.adaptation(i);
+            let big_l = ad[i].l_gain;
+            let alpha = sqrt(big_l) * p.alpha0[i];
+            let k1 = big_l * p.k10[i];
+            // −φ = +(L̇/L) s: the sign fixed by (A4), which makes ∂V/∂L·L̇ + ∂V/∂s·φ vanish.
+            let minus_phi = ad[i].big_l_dot / big_l * s[i];
+            v[i] = alpha * sqrt(abs(s[i])) * sign(s[i]) + k1 * s[i] - self.state.xi[i] + minus_phi;
+            acc[i] = r.ddq[i] + p.lambda1[i] * e2[i] - x3[i];
+        }
+        let tau_eq = add(&mat_vec(&mn, &acc), &f);
+        let tau_sw = mat_vec(&mn, &v);
+        let tau_unlimited = add(&tau_eq, &tau_sw);
+        let (tau, sat) = limit_torque(&tau_unlimited, &p.tau_max);
+
+        // 3. Advance ueq, ρ, l, ξ to k+1 by forward Euler, all from the values at k. Anti-windup:
+        // on a saturated joint an integrator is not moved in the direction that deepens the
+        // saturation (τ_i falls with ξ_i through the positive diagonal of Mn; larger L and ρ
+        // enlarge every switching gain, so they are not raised while saturated).
+        let st = &mut self.state;
+        for i in 0..3 {
+            let big_l = ad[i].l_gain;
+            let beta = big_l * p.beta0[i];
+            let k2 = big_l * big_l * p.k20[i];
+            let ueq_dot = (beta * sign(s[i]) - st.ueq[i]) / p.t_lp[i];
+            let xi_dot = -beta * sign(s[i]) - k2 * s[i];
+            st.ueq[i] += p.h * ueq_dot;
+            if sat[i] == 0 {
+                st.rho[i] += p.h * ad[i].rho_dot;
+            }
+            if sat[i] == 0 || ad[i].l_dot < 0.0 {
+                st.l[i] += p.h * ad[i].l_dot;
+            }
+            let deepens = (sat[i] > 0 && xi_dot < 0.0) || (sat[i] < 0 && xi_dot > 0.0);
+            if !deepens {
+                st.xi[i] += p.h * xi_dot;
+            }
+        }
+        st.applied.push(&tau);
+
+        ControlOutput {
+            tau,
+            tau_unlimited,
+            s,
+            x_hat: st.eso.x,
+            l_gain: [ad[0].l_gain, ad[1].l_gain, ad[2].l_gain],
+            saturated: [sat[0] != 0, sat[1] != 0, sat[2] != 0],
+            input_fault: false,
+        }
+    }
+
+    fn reset(&mut self) {
+        self.state = AstSmcEsoState::default();
+    }
+    fn period(&self) -> f64 {
+        self.params.h
+    }
+    fn delay_periods(&self) -> u8 {
+        self.params.delay_periods
+    }
+    fn set_run_options(&mut self, o: &RunOptions) -> Result<(), ParamError> {
+        let mut p = self.params;
+        p.observer_init = o.observer_init;
+        p.delay_periods = o.delay_periods;
+        p.tau_max = o.tau_max;
+        p.validate()?;
+        self.params = p;
+        self.reset();
+        Ok(())
+    }
+}
