@@ -393,28 +393,29 @@ impl RtConfig {
 
         let t = c.table(&root, "controller", true)?.unwrap_or(&empty);
         c.unknown_keys("controller", t, CONTROLLER_KEYS)?;
-        let kind =
-            match t.get("kind") {
-                Some(Value::String(s)) => match s.as_str() {
-                    "astsmc-eso" => ControllerKind::AstSmcEso,
-                    "smc-eso" => ControllerKind::SmcEso,
-                    "smc" => ControllerKind::Smc,
-                    "afsmc" => ControllerKind::Afsmc,
-                    other => return Err(c.err(
+        let kind = match t.get("kind") {
+            Some(Value::String(s)) => match s.as_str() {
+                "astsmc-eso" => ControllerKind::AstSmcEso,
+                "smc-eso" => ControllerKind::SmcEso,
+                "smc" => ControllerKind::Smc,
+                "afsmc" => ControllerKind::Afsmc,
+                other => {
+                    return Err(c.err(
                         "controller.kind",
                         format!(
                             "{other:?}: allowed \"astsmc-eso\", \"smc-eso\", \"smc\", \"afsmc\""
                         ),
-                    )),
-                },
-                None => {
-                    return Err(c.err(
-                        "controller.kind",
-                        "missing; allowed \"astsmc-eso\", \"smc-eso\", \"smc\", \"afsmc\"",
                     ))
                 }
-                Some(_) => return Err(c.err("controller.kind", "must be a string")),
-            };
+            },
+            None => {
+                return Err(c.err(
+                    "controller.kind",
+                    "missing; allowed \"astsmc-eso\", \"smc-eso\", \"smc\", \"afsmc\"",
+                ))
+            }
+            Some(_) => return Err(c.err("controller.kind", "must be a string")),
+        };
         match t.get("gains") {
             None => {}
             Some(Value::String(s)) if s == "table6" => {}

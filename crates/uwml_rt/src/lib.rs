@@ -1,13 +1,17 @@
 //! The 1 kHz deployment runtime (`uwml rt`): the core's controller closed over CANopen.
 //!
 //! - [`config`]: the TOML configuration, validated with errors naming file, key, unit and range.
+//! - [`schedule`]: approach, settle, gait: the reference at cycle k.
+//! - [`cycle`]: one control cycle without I/O (hook, supervisor, controller, limits, metrics).
 //! - [`supervisor`]: the safety supervisor, a pure state machine stepped once per cycle.
 //! - [`stats`]: timing percentiles and bus-load accounting, allocation-free per cycle.
 //! - [`telemetry`]: telemetry CSV and candump-format bus log, written off the cycle.
 //! - [`rtos`]: absolute-deadline sleep, SCHED_FIFO, mlockall, SIGINT/SIGTERM.
 
 pub mod config;
+pub mod cycle;
 pub mod rtos;
+pub mod schedule;
 pub mod stats;
 pub mod supervisor;
 pub mod telemetry;
