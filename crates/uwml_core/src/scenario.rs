@@ -1,0 +1,102 @@
+//! Named simulation scenarios as data (SPEC §8; the names are API).
+//!
+//! A scenario fixes the plant, the initial state, the duration, the metrics window and the
+//! controller's run options (`observer_init`, `delay_periods`, `tau_max`, applied to a copy of
+//! the caller's parameters); the gains stay the caller's. [`crate::sim::run_scenario`] turns a
+//! scenario into a closed-loop run.
+//!
+//! Extension (H3): further scenarios (`paper-sim-uw`, `paper-experiment`) are added as new
+//! constants in [`SCENARIOS`] with a new [`PlantModel`] / [`BenchModel`] variant each, and an
+//! arm in `sim::run_scenario`.
+
+use crate::control::{ObserverInit, RunOptions};
+use crate::math::Vec3;
+use crate::plant::{Interval, PaperConditions};
+
+/// Which true plant a scenario simulates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PlantModel {
+    /// Rigid leg of Table 2 with the paper's schedule of disturbances (38)/(39).
+    Rigid(PaperConditions),
+}
+
+/// Which sensor/actuator stages a scenario uses between plant and controller.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BenchModel {
+    /// Exact measurement, torque applied as commanded (after the controller's delay).
+    Ideal,
+}
+
+/// Where the run starts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InitialState {
+    /// Given joint positions [rad] at rest.
+    At(Vec3),
+    /// On the path: `q(0) = q_ref(0)`, `q̇(0) = q̇_ref(0)`.
+    OnPath,
+}
+
+/// A named scenario.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Scenario {
+    /// API name.
+    pub name: &'static str,
+    /// One-line description.
+    pub description: &'static str,
+    /// Duration [s].
+    pub duration: f64,
+    /// Initial state of the plant.
+    pub initial: InitialState,
+    /// Run options imposed on the controller.
+    pub run_options: RunOptions,
+    /// The metrics window [s].
+    pub metrics_window: Interval,
+    /// Per-condition report windows [s].
+    pub report_windows: &'static [Interval],
+    /// True plant.
+    pub plant: PlantModel,
+    /// Sensor/actuator stages.
+    pub bench: BenchModel,
+    /// RK4 sub-steps per control period (SPEC §6: 10).
+    pub substeps: usize,
+}
+
+/// `paper-sim`'s report windows: condition 1, 2, 1, 3, 1 (Section 5.2) within 2–100 s.
+pub const PAPER_SIM_WINDOWS: [Interval; 5] = [
+    Interval { t0: 2.0, t1: 20.0 },
+    Interval { t0: 20.0, t1: 40.0 },
+    Interval { t0: 40.0, t1: 60.0 },
+    Interval { t0: 60.0, t1: 80.0 },
+    Interval {
+        t0: 80.0,
+        t1: 100.0,
+    },
+];
+
+/// `paper-sim` (Section 5, SPEC §8): 100 s from q(0) = (0.294, 0.158, −0.105) at rest (135 mm
+/// below the path start), zero observer initialisation, no delay, no torque limit, rigid plant
+/// with (38) on [20, 40] and (39) on [60, 80], metrics over 2–100 s.
+pub const PAPER_SIM: Scenario = Scenario {
+    name: "paper-sim",
+    description: "the paper's simulation (Section 5): rigid leg, conditions (38) on [20,40] s and (39) on [60,80] s",
+    duration: 100.0,
+    initial: InitialState::At([0.294, 0.158, -0.105]),
+    run_options: RunOptions {
+        observer_init: ObserverInit::Zero,
+        delay_periods: 0,
+        tau_max: None,
+    },
+    metrics_window: Interval { t0: 2.0, t1: 100.0 },
+    report_windows: &PAPER_SIM_WINDOWS,
+    plant: PlantModel::Rigid(PaperConditions::paper()),
+    bench: BenchModel::Ideal,
+    substeps: 10,
+};
+
+/// Every named scenario.
+pub const SCENARIOS: &[&Scenario] = &[&PAPER_SIM];
+
+/// Look a scenario up by its API name.
+pub fn by_name(name: &str) -> Option<&'static Scenario> {
+    SCENARIOS.iter().copied().find(|s| s.name == name)
+}

@@ -1,0 +1,391 @@
+//! The closed-loop runner: plant, sensor, controller, actuator, stepped at a fixed period without
+//! allocation (SPEC §6, §8).
+//!
+//! # One step k (t_k = k h)
+//!
+//! 1. the reference at `t_k` ([`ReferenceSource`]);
+//! 2. the [`Sensor`] turns the true `q(k), q̇(k)` into the measurement;
+//! 3. the [`Controller`] computes the torque command from the measurement and the reference;
+//! 4. the [`Actuator`] turns the command into the torque the plant sees over `[t_k, t_k+1]`;
+//! 5. the caller's callback receives a [`StepRecord`] (true state, reference, foot positions,
+//!    controller output, applied torque) — the runner stores nothing itself;
+//! 6. the plant is integrated over the period with the applied torque held ([`integrate`]).
+//!
+//! # Extension points (for the underwater and bench scenarios)
+//!
+//! - **Plant**: any [`PlantDynamics`] (e.g. an underwater plant with added mass and the true
+//!   τf, τs, τw) is integrated by the same RK4 ([`crate::plant::integrate`]).
+//! - **Nominal model of the controller**: controllers are generic over
+//!   [`NominalDynamics`](crate::dynamics::NominalDynamics); build the controller from
+//!   [`AnyParams::build`] with the scenario's nominal model.
+//! - **Sensor**: implement [`Sensor::measure`] (quantisation, noise from a seeded PRNG, …);
+//!   [`IdealSensor`] passes the truth through.
+//! - **Actuator**: implement [`Actuator::apply`] (torque limits and resolution of the drives,
+//!   one period of bus delay, …); [`IdealActuator`] applies the command, optionally one period
+//!   late (`delay_periods = 1`, matching the controller's observer bookkeeping of SPEC §6).
+//! - **Scenario**: add a [`Scenario`] constant in [`crate::scenario`] with new
+//!   `PlantModel` / `BenchModel` variants and an arm in [`run_scenario`] that builds the plant,
+//!   the nominal model and the stages and calls [`run_closed_loop`]. The `seed` argument of
+//!   [`run_scenario`] is for those stages' PRNGs.
+
+use crate::control::{AnyParams, ControlOutput, Controller, ParamError, Reference};
+use crate::dynamics::PlantDynamics;
+use crate::leg::{IkError, LegParams};
+use crate::math::{is_finite3, sub, Vec3};
+use crate::metrics::ScenarioMetrics;
+use crate::plant::{integrate, PlantState, RigidPlant};
+use crate::scenario::{BenchModel, InitialState, PlantModel, Scenario};
+use crate::traj::Gait;
+use core::fmt;
+
+/// Turns the true joint state into what the controller measures.
+pub trait Sensor {
+    /// Measurement at step `k`, time `t` [s], from the true `q` [rad], `q̇` [rad/s].
+    fn measure(&mut self, k: u64, t: f64, q: &Vec3, dq: &Vec3) -> (Vec3, Vec3);
+}
+
+/// Turns the controller's command into the torque applied to the plant over the next period.
+pub trait Actuator {
+    /// Torque [N·m] held over `[t_k, t_k+1]` given the command `tau_cmd` [N·m] of step `k`.
+    fn apply(&mut self, k: u64, tau_cmd: &Vec3) -> Vec3;
+}
+
+/// Exact measurement.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct IdealSensor;
+
+impl Sensor for IdealSensor {
+    #[inline]
+    fn measure(&mut self, _k: u64, _t: f64, q: &Vec3, dq: &Vec3) -> (Vec3, Vec3) {
+        (*q, *dq)
+    }
+}
+
+/// The command applied exactly, now (`delay_periods = 0`) or one period late (`1`; the first
+/// period then applies zero torque).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct IdealActuator {
+    /// 0 or 1.
+    pub delay_periods: u8,
+    held: Vec3,
+}
+
+impl IdealActuator {
+    /// An actuator with the given delay (0 or 1 periods; larger values act as 1).
+    pub fn new(delay_periods: u8) -> Self {
+        IdealActuator {
+            delay_periods,
+            held: [0.0; 3],
+        }
+    }
+}
+
+impl Actuator for IdealActuator {
+    #[inline]
+    fn apply(&mut self, _k: u64, tau_cmd: &Vec3) -> Vec3 {
+        if self.delay_periods == 0 {
+            *tau_cmd
+        } else {
+            let out = self.held;
+            self.held = *tau_cmd;
+            out
+        }
+    }
+}
+
+/// The reference the loop tracks.
+pub trait ReferenceSource {
+    /// Joint reference and foot reference position [m] at `t` [s].
+    fn sample(&self, t: f64) -> Result<(Reference, Vec3), IkError>;
+}
+
+impl ReferenceSource for Gait {
+    fn sample(&self, t: f64) -> Result<(Reference, Vec3), IkError> {
+        let j = self.joint_ref(t)?;
+        Ok((
+            Reference {
+                q: j.q,
+                dq: j.dq,
+                ddq: j.ddq,
+            },
+            self.foot(t).p,
+        ))
+    }
+}
+
+/// Foot position of the true plant, for the Cartesian metrics.
+pub trait FootKinematics {
+    /// Foot position [m] at joint positions `q` [rad].
+    fn foot(&self, q: &Vec3) -> Vec3;
+}
+
+impl FootKinematics for LegParams {
+    #[inline]
+    fn foot(&self, q: &Vec3) -> Vec3 {
+        self.fk(q)
+    }
+}
+
+/// Everything about one step, handed to the caller's callback.
+#[derive(Clone, Copy, Debug)]
+pub struct StepRecord {
+    /// Step index.
+    pub k: u64,
+    /// `t_k = k h` [s].
+    pub t: f64,
+    /// True joint positions at `t_k` [rad].
+    pub q: Vec3,
+    /// True joint velocities at `t_k` [rad/s].
+    pub dq: Vec3,
+    /// Reference at `t_k`.
+    pub reference: Reference,
+    /// True foot position at `t_k` [m].
+    pub foot: Vec3,
+    /// Reference foot position at `t_k` [m].
+    pub foot_ref: Vec3,
+    /// The controller's output (command and diagnostics).
+    pub out: ControlOutput,
+    /// Torque applied to the plant over `[t_k, t_k+1]` [N·m].
+    pub tau_applied: Vec3,
+}
+
+/// Why a run stopped early.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SimError {
+    /// The reference left the inverse kinematics' branch at `t` [s].
+    Reference {
+        /// Time [s].
+        t: f64,
+        /// The IK failure.
+        err: IkError,
+    },
+    /// The plant state became non-finite at `t` [s] (the closed loop diverged).
+    Diverged {
+        /// Time [s].
+        t: f64,
+    },
+    /// The controller's parameters (after the scenario's run options) are invalid.
+    Params(ParamError),
+    /// A run setting is out of range.
+    Config {
+        /// Field name.
+        field: &'static str,
+        /// Allowed range.
+        allowed: &'static str,
+        /// The value.
+        value: f64,
+    },
+}
+
+impl fmt::Display for SimError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SimError::Reference { t, err } => write!(f, "reference at t = {t} s: {err}"),
+            SimError::Diverged { t } => write!(
+                f,
+                "the closed loop diverged at t = {t} s (plant state not finite)"
+            ),
+            SimError::Params(e) => write!(f, "controller parameters: {e}"),
+            SimError::Config {
+                field,
+                allowed,
+                value,
+            } => write!(f, "{field} = {value}: must be {allowed}"),
+        }
+    }
+}
+
+impl core::error::Error for SimError {}
+
+/// Settings of one closed-loop run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoopConfig {
+    /// Initial plant state.
+    pub x0: PlantState,
+    /// Number of control steps (records k = 0 … n−1).
+    pub n_steps: u64,
+    /// Control period `h` [s] (the controller's).
+    pub h: f64,
+    /// RK4 sub-steps per period.
+    pub substeps: usize,
+}
+
+/// Run the loop of the module doc for `cfg.n_steps` steps, calling `on_step` once per step.
+/// Allocation-free; stops with an error if the reference fails or the plant diverges.
+#[allow(clippy::too_many_arguments)]
+pub fn run_closed_loop<C, P, S, A, R, K, F>(
+    ctrl: &mut C,
+    plant: &P,
+    sensor: &mut S,
+    actuator: &mut A,
+    reference: &R,
+    kinematics: &K,
+    cfg: &LoopConfig,
+    mut on_step: F,
+) -> Result<PlantState, SimError>
+where
+    C: Controller,
+    P: PlantDynamics,
+    S: Sensor,
+    A: Actuator,
+    R: ReferenceSource,
+    K: FootKinematics,
+    F: FnMut(&StepRecord),
+{
+    let mut x = cfg.x0;
+    for k in 0..cfg.n_steps {
+        let t = k as f64 * cfg.h;
+        if !(is_finite3(&x.q) && is_finite3(&x.dq)) {
+            return Err(SimError::Diverged { t });
+        }
+        let (r, foot_ref) = reference
+            .sample(t)
+            .map_err(|err| SimError::Reference { t, err })?;
+        let (qm, dqm) = sensor.measure(k, t, &x.q, &x.dq);
+        let out = ctrl.step(&qm, &dqm, &r);
+        let tau_applied = actuator.apply(k, &out.tau);
+        on_step(&StepRecord {
+            k,
+            t,
+            q: x.q,
+            dq: x.dq,
+            reference: r,
+            foot: kinematics.foot(&x.q),
+            foot_ref,
+            out,
+            tau_applied,
+        });
+        x = integrate(plant, t, &x, &tau_applied, cfg.h, cfg.substeps);
+    }
+    Ok(x)
+}
+
+/// The result of [`run_scenario`] besides what the callback saw.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScenarioSummary {
+    /// Steps run.
+    pub n_steps: u64,
+    /// Control period [s].
+    pub h: f64,
+    /// Metrics over the scenario's window and its report windows.
+    pub metrics: ScenarioMetrics,
+    /// The run options the scenario imposed.
+    pub params: AnyParams,
+}
+
+/// Run `scenario` with a copy of `params` whose run options the scenario replaces (SPEC §10);
+/// `duration` [s] overrides the scenario's; `seed` feeds the scenario's random stages (the
+/// ideal stages of `paper-sim` have none). Calls `on_step` for every step; allocation-free.
+pub fn run_scenario<F: FnMut(&StepRecord)>(
+    scenario: &Scenario,
+    params: &AnyParams,
+    duration: Option<f64>,
+    seed: u64,
+    mut on_step: F,
+) -> Result<ScenarioSummary, SimError> {
+    let _ = seed; // no random stage in the ideal bench
+    let duration = duration.unwrap_or(scenario.duration);
+    if !(duration.is_finite() && duration > 0.0 && duration <= 1e6) {
+        return Err(SimError::Config {
+            field: "duration",
+            allowed: "finite, > 0 and <= 1e6 s",
+            value: duration,
+        });
+    }
+    let p = with_run_options(params, scenario)?;
+    let h = p.h();
+    let n_steps = steps_for(duration, h);
+    let gait = Gait::paper();
+    let x0 = match scenario.initial {
+        InitialState::At(q) => PlantState { q, dq: [0.0; 3] },
+        InitialState::OnPath => {
+            let (r, _) = gait
+                .sample(0.0)
+                .map_err(|err| SimError::Reference { t: 0.0, err })?;
+            PlantState { q: r.q, dq: r.dq }
+        }
+    };
+    let cfg = LoopConfig {
+        x0,
+        n_steps,
+        h,
+        substeps: scenario.substeps,
+    };
+    let mut metrics = ScenarioMetrics::new(scenario.metrics_window, scenario.report_windows);
+    let mut record = |rec: &StepRecord| {
+        let foot_err = sub(&rec.foot_ref, &rec.foot);
+        let joint_err = sub(&rec.reference.q, &rec.q);
+        metrics.push(rec.t, &foot_err, &joint_err, &rec.out.tau);
+        on_step(rec);
+    };
+    match (scenario.plant, scenario.bench) {
+        (PlantModel::Rigid(conditions), BenchModel::Ideal) => {
+            let leg = LegParams::paper();
+            let plant = RigidPlant { leg, conditions };
+            let mut ctrl = p.build(leg).map_err(SimError::Params)?;
+            let mut actuator = IdealActuator::new(scenario.run_options.delay_periods);
+            run_closed_loop(
+                &mut ctrl,
+                &plant,
+                &mut IdealSensor,
+                &mut actuator,
+                &gait,
+                &leg,
+                &cfg,
+                &mut record,
+            )?;
+        }
+    }
+    Ok(ScenarioSummary {
+        n_steps,
+        h,
+        metrics,
+        params: p,
+    })
+}
+
+/// Number of control steps in `duration` [s] at period `h` [s] (rounded, so 100 s at 1 ms is
+/// exactly 100 000 steps despite binary rounding of h).
+pub fn steps_for(duration: f64, h: f64) -> u64 {
+    let n = duration / h;
+    let r = libm::round(n);
+    if (n - r).abs() < 1e-6 {
+        r as u64
+    } else {
+        libm::ceil(n) as u64
+    }
+}
+
+/// `params` with the scenario's run options (validated).
+pub fn with_run_options(params: &AnyParams, scenario: &Scenario) -> Result<AnyParams, SimError> {
+    let o = scenario.run_options;
+    let p = match *params {
+        AnyParams::AstSmcEso(mut p) => {
+            p.observer_init = o.observer_init;
+            p.delay_periods = o.delay_periods;
+            p.tau_max = o.tau_max;
+            p.validate().map_err(SimError::Params)?;
+            AnyParams::AstSmcEso(p)
+        }
+        AnyParams::SmcEso(mut p) => {
+            p.observer_init = o.observer_init;
+            p.delay_periods = o.delay_periods;
+            p.tau_max = o.tau_max;
+            p.validate().map_err(SimError::Params)?;
+            AnyParams::SmcEso(p)
+        }
+        AnyParams::Smc(mut p) => {
+            p.delay_periods = o.delay_periods;
+            p.tau_max = o.tau_max;
+            p.validate().map_err(SimError::Params)?;
+            AnyParams::Smc(p)
+        }
+        AnyParams::Afsmc(mut p) => {
+            p.delay_periods = o.delay_periods;
+            p.tau_max = o.tau_max;
+            p.validate().map_err(SimError::Params)?;
+            AnyParams::Afsmc(p)
+        }
+    };
+    Ok(p)
+}
