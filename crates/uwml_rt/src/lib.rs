@@ -3,6 +3,9 @@
 //! - [`config`]: the TOML configuration, validated with errors naming file, key, unit and range.
 //! - [`schedule`]: approach, settle, gait: the reference at cycle k.
 //! - [`cycle`]: one control cycle without I/O (hook, supervisor, controller, limits, metrics).
+//! - [`link`]: what a cycle needs from the CANopen master (the `DriveLink` trait).
+//! - [`runtime`]: the cyclic loop on absolute deadlines or in lock-step.
+//! - [`report`]: the exit summary and the JSON report of SPEC §10.
 //! - [`supervisor`]: the safety supervisor, a pure state machine stepped once per cycle.
 //! - [`stats`]: timing percentiles and bus-load accounting, allocation-free per cycle.
 //! - [`telemetry`]: telemetry CSV and candump-format bus log, written off the cycle.
@@ -10,7 +13,10 @@
 
 pub mod config;
 pub mod cycle;
+pub mod link;
+pub mod report;
 pub mod rtos;
+pub mod runtime;
 pub mod schedule;
 pub mod stats;
 pub mod supervisor;

@@ -1,0 +1,293 @@
+//! The run report: printed at exit and written to `--report` as the JSON of SPEC §10.
+
+use std::fmt::Write as _;
+
+use crate::stats::{BusLoadReport, Percentiles};
+use crate::supervisor::FaultRecord;
+
+/// One fault as reported.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FaultEntry {
+    /// The record of the supervisor.
+    pub record: FaultRecord,
+    /// Injection cycle, when the runtime knows it (its own hooks, or `--expect-fault`).
+    pub injected_cycle: Option<u64>,
+    /// What was done: `"quick_stop"` or `"none_reachable"` (disconnect).
+    pub reaction: &'static str,
+    /// The CANOPEN.md bound for this kind [cycles].
+    pub bound_cycles: u32,
+}
+
+impl FaultEntry {
+    /// Cycles from injection to the safe state (or to the reaction where the drives cannot be
+    /// observed any more), when the injection cycle is known.
+    pub fn latency_cycles(&self) -> Option<u64> {
+        let end = self.record.safe_cycle.unwrap_or(self.record.detected_cycle);
+        self.injected_cycle.map(|i| end.saturating_sub(i))
+    }
+}
+
+/// Everything the report holds.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Report {
+    /// Gait cycles run under control (the tracking window).
+    pub cycles: u64,
+    /// All cycles of the cyclic phase (approach, settle, gait, stop).
+    pub total_cycles: u64,
+    /// Missed cycles (whole run).
+    pub missed_cycles: u64,
+    /// Longest run of consecutive missed cycles.
+    pub max_consecutive_missed: u32,
+    /// N.
+    pub missed_cycle_tolerance: u32,
+    /// Foot error from the measured joint positions [mm]: max, mean, std per axis.
+    pub foot_error_mm: [[f64; 3]; 3],
+    /// Whether the foot error is from the true plant state (`--truth` merged) or measured.
+    pub foot_error_source: &'static str,
+    /// Max joint error over the gait [rad].
+    pub joint_error_rad_max: [f64; 3],
+    /// SYNC → last TPDO1 [µs].
+    pub sync_to_tpdo_us: Percentiles,
+    /// |SYNC interval − period| [µs].
+    pub period_error_us: Percentiles,
+    /// Compute time TPDO → RPDO written [µs].
+    pub compute_us: Percentiles,
+    /// Bus load [%].
+    pub bus_load_pct: BusLoadReport,
+    /// Faults.
+    pub faults: Vec<FaultEntry>,
+    /// Lock-step or real time.
+    pub lockstep: bool,
+    /// Host conditions: scheduling, memory lock, kernel.
+    pub host: String,
+    /// Controller name.
+    pub controller: String,
+    /// Bus URI.
+    pub bus: String,
+    /// Telemetry records that could not be written (0 in a healthy run).
+    pub telemetry_dropped: u64,
+    /// How the run ended: "completed", "stopped" (signal), "fault".
+    pub outcome: &'static str,
+}
+
+fn esc(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '"' => o.push_str("\\\""),
+            '\\' => o.push_str("\\\\"),
+            '\n' => o.push_str("\\n"),
+            c if (c as u32) < 0x20 => {
+                let _ = write!(o, "\\u{:04x}", c as u32);
+            }
+            c => o.push(c),
+        }
+    }
+    o
+}
+
+fn num(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        "null".into()
+    }
+}
+
+fn v3(v: &[f64; 3]) -> String {
+    format!("[{}, {}, {}]", num(v[0]), num(v[1]), num(v[2]))
+}
+
+fn pct(p: &Percentiles) -> String {
+    format!(
+        "{{\"p50\": {}, \"p99\": {}, \"p999\": {}, \"max\": {}, \"mean\": {}, \"count\": {}}}",
+        num(p.p50),
+        num(p.p99),
+        num(p.p999),
+        num(p.max),
+        num(p.mean),
+        p.count
+    )
+}
+
+impl Report {
+    /// The JSON of SPEC §10 (plus the fields that make it self-explaining).
+    pub fn to_json(&self) -> String {
+        let mut s = String::new();
+        s.push_str("{\n");
+        let _ = writeln!(s, "  \"cycles\": {},", self.cycles);
+        let _ = writeln!(s, "  \"total_cycles\": {},", self.total_cycles);
+        let _ = writeln!(s, "  \"missed_cycles\": {},", self.missed_cycles);
+        let _ = writeln!(
+            s,
+            "  \"max_consecutive_missed\": {},",
+            self.max_consecutive_missed
+        );
+        let _ = writeln!(
+            s,
+            "  \"missed_cycle_tolerance\": {},",
+            self.missed_cycle_tolerance
+        );
+        let _ = writeln!(
+            s,
+            "  \"foot_error_mm\": {{\"max\": {}, \"mean\": {}, \"std\": {}, \"source\": \"{}\"}},",
+            v3(&self.foot_error_mm[0]),
+            v3(&self.foot_error_mm[1]),
+            v3(&self.foot_error_mm[2]),
+            self.foot_error_source
+        );
+        let _ = writeln!(
+            s,
+            "  \"joint_error_rad_max\": {},",
+            v3(&self.joint_error_rad_max)
+        );
+        let _ = writeln!(s, "  \"sync_to_tpdo_us\": {},", pct(&self.sync_to_tpdo_us));
+        let _ = writeln!(s, "  \"period_error_us\": {},", pct(&self.period_error_us));
+        let _ = writeln!(s, "  \"compute_us\": {},", pct(&self.compute_us));
+        let _ = writeln!(
+            s,
+            "  \"bus_load_pct\": {{\"cyclic_worst\": {}, \"window_worst\": {}, \"mean\": {}}},",
+            num(self.bus_load_pct.cyclic_worst),
+            num(self.bus_load_pct.window_worst),
+            num(self.bus_load_pct.mean)
+        );
+        s.push_str("  \"faults\": [");
+        for (i, f) in self.faults.iter().enumerate() {
+            let opt = |v: Option<u64>| v.map_or("null".to_string(), |x| x.to_string());
+            let _ = write!(
+                s,
+                "{}\n    {{\"kind\": \"{}\", \"node\": {}, \"injected_cycle\": {}, \"detected_cycle\": {}, \"safe_cycle\": {}, \"reaction\": \"{}\", \"latency_cycles\": {}, \"bound_cycles\": {}, \"detail\": {}}}",
+                if i > 0 { "," } else { "" },
+                f.record.kind.as_str(),
+                f.record.node.map_or("null".to_string(), |n| n.to_string()),
+                opt(f.injected_cycle),
+                f.record.detected_cycle,
+                opt(f.record.safe_cycle),
+                f.reaction,
+                opt(f.latency_cycles()),
+                f.bound_cycles,
+                f.record.detail
+            );
+        }
+        s.push_str(if self.faults.is_empty() {
+            "],\n"
+        } else {
+            "\n  ],\n"
+        });
+        let _ = writeln!(s, "  \"lockstep\": {},", self.lockstep);
+        let _ = writeln!(s, "  \"controller\": \"{}\",", esc(&self.controller));
+        let _ = writeln!(s, "  \"bus\": \"{}\",", esc(&self.bus));
+        let _ = writeln!(s, "  \"host\": \"{}\",", esc(&self.host));
+        let _ = writeln!(s, "  \"telemetry_dropped\": {},", self.telemetry_dropped);
+        let _ = writeln!(s, "  \"outcome\": \"{}\"", self.outcome);
+        s.push_str("}\n");
+        s
+    }
+
+    /// The exit summary for the operator.
+    pub fn summary(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "uwml rt: {} ({}), {} cycles ({} gait), missed {} (max {} consecutive, N = {})",
+            self.outcome,
+            if self.lockstep {
+                "lock-step"
+            } else {
+                "real time"
+            },
+            self.total_cycles,
+            self.cycles,
+            self.missed_cycles,
+            self.max_consecutive_missed,
+            self.missed_cycle_tolerance
+        );
+        let p = |name: &str, x: &Percentiles| {
+            format!(
+                "  {name:<16} p50 {:>7.1}  p99 {:>7.1}  p99.9 {:>7.1}  max {:>8.1} µs\n",
+                x.p50, x.p99, x.p999, x.max
+            )
+        };
+        s.push_str(&p("SYNC→TPDO", &self.sync_to_tpdo_us));
+        s.push_str(&p("period error", &self.period_error_us));
+        s.push_str(&p("compute", &self.compute_us));
+        let _ = writeln!(
+            s,
+            "  bus load         cyclic_worst {:.1} %  window_worst {:.1} %  mean {:.1} %",
+            self.bus_load_pct.cyclic_worst, self.bus_load_pct.window_worst, self.bus_load_pct.mean
+        );
+        let _ = writeln!(
+            s,
+            "  foot error ({})  max {:.4} {:.4} {:.4} mm  mean {:.4} {:.4} {:.4} mm",
+            self.foot_error_source,
+            self.foot_error_mm[0][0],
+            self.foot_error_mm[0][1],
+            self.foot_error_mm[0][2],
+            self.foot_error_mm[1][0],
+            self.foot_error_mm[1][1],
+            self.foot_error_mm[1][2]
+        );
+        for f in &self.faults {
+            let _ = writeln!(
+                s,
+                "  fault {} node {:?}: detected at cycle {}, safe at {:?}, latency {:?} cycles (bound {})",
+                f.record.kind.as_str(),
+                f.record.node,
+                f.record.detected_cycle,
+                f.record.safe_cycle,
+                f.latency_cycles(),
+                f.bound_cycles
+            );
+        }
+        let _ = writeln!(s, "  host: {}", self.host);
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::supervisor::FaultKind;
+
+    #[test]
+    fn json_has_the_spec_fields() {
+        let mut r = Report {
+            cycles: 8000,
+            outcome: "completed",
+            foot_error_source: "measured",
+            ..Report::default()
+        };
+        r.faults.push(FaultEntry {
+            record: FaultRecord {
+                kind: FaultKind::NonFinite,
+                node: None,
+                detected_cycle: 10,
+                safe_cycle: Some(11),
+                detail: 2,
+            },
+            injected_cycle: Some(10),
+            reaction: "quick_stop",
+            bound_cycles: 1,
+        });
+        r.foot_error_mm[0] = [f64::NAN, 1.0, 2.0];
+        let j = r.to_json();
+        for key in [
+            "\"cycles\": 8000",
+            "\"missed_cycles\"",
+            "\"foot_error_mm\": {\"max\": [null, 1, 2]",
+            "\"joint_error_rad_max\"",
+            "\"sync_to_tpdo_us\": {\"p50\"",
+            "\"p999\"",
+            "\"period_error_us\"",
+            "\"bus_load_pct\": {\"cyclic_worst\"",
+            "\"window_worst\"",
+            "\"kind\": \"non_finite\"",
+            "\"injected_cycle\": 10",
+            "\"latency_cycles\": 1",
+            "\"reaction\": \"quick_stop\"",
+        ] {
+            assert!(j.contains(key), "{key} missing in {j}");
+        }
+        assert!(r.summary().contains("non_finite"));
+    }
+}

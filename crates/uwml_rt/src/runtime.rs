@@ -1,0 +1,288 @@
+//! The cyclic loop: absolute deadlines (or lock-step), SYNC, feedback, supervisor + controller,
+//! RPDOs, telemetry — allocation-free per cycle after boot.
+
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use uwml_can::Frame;
+use uwml_core::math::Vec3;
+
+use crate::cycle::{apply_nan_hook, CycleCore};
+use crate::link::{DriveLink, LinkError};
+use crate::report::{FaultEntry, Report};
+use crate::rtos::{monotonic_ns, realtime_us, sleep_until_ns, stop_requested};
+use crate::stats::{BusLoad, Histogram};
+use crate::supervisor::{latency_bound_cycles, Command, FaultKind, Observation, SupervisorState};
+use crate::telemetry::{Recorder, Row};
+
+/// How to run the loop.
+#[derive(Clone, Debug)]
+pub struct LoopOptions {
+    /// Lock-step: no wall-clock pacing; each cycle waits for its TPDOs (up to `lockstep_wait`).
+    pub lockstep: bool,
+    /// Period [µs].
+    pub period_us: u32,
+    /// TPDO deadline after SYNC in real time [µs].
+    pub deadline_us: u32,
+    /// In lock-step, how long (wall clock) a cycle waits for missing TPDOs before it counts as
+    /// missed. Only matters when frames are really missing (fault tests).
+    pub lockstep_wait: Duration,
+    /// Cycles of the cyclic phase before the end-of-run stop (approach + settle + gait + rest).
+    pub run_cycles: u64,
+    /// Cycles kept after the safe state (SYNC continues; the held leg stays observed).
+    pub post_stop_cycles: u64,
+    /// NaN injection in the conversion path.
+    pub nan_hook: Option<crate::cycle::NanHook>,
+    /// Stop producing the master heartbeat from this cycle on (test of the drives' 0x6007).
+    pub stop_master_heartbeat_at: Option<u64>,
+    /// Injection cycles of faults made outside the runtime (plant-side), per kind, for the
+    /// report's latency.
+    pub expected_faults: Vec<(FaultKind, u64)>,
+    /// N (for the report and the bounds).
+    pub missed_tolerance: u32,
+    /// Bus URI (report).
+    pub bus: String,
+    /// Controller name (report).
+    pub controller: String,
+    /// Host conditions (report).
+    pub host: String,
+}
+
+/// What the loop produced.
+pub struct LoopResult {
+    /// The report.
+    pub report: Report,
+}
+
+fn is_cyclic(f: &Frame) -> bool {
+    // CANOPEN.md's cyclic frames: SYNC, RPDO1 (type 1) and TPDO1 (type 1).
+    !f.extended
+        && (f.id == 0x080 || (0x181..=0x1FF).contains(&f.id) || (0x201..=0x27F).contains(&f.id))
+}
+
+/// Run the cyclic phase. The link must be booted. Returns the report; link errors other than a
+/// disconnect end the loop early with what was gathered.
+pub fn run_loop(
+    link: &mut dyn DriveLink,
+    core: &mut CycleCore,
+    opts: &LoopOptions,
+    recorder: &Recorder,
+    stop: &AtomicBool,
+) -> LoopResult {
+    let period_ns = u64::from(opts.period_us) * 1000;
+    let mut sync_hist = Histogram::new();
+    let mut period_hist = Histogram::new();
+    let mut compute_hist = Histogram::new();
+    let mut bus = BusLoad::new(opts.period_us);
+    let t0 = monotonic_ns() + 2 * period_ns;
+    let mut last_sync_ns: Option<u64> = None;
+    let mut late_send = false;
+    let mut disconnected = false;
+    let mut end_cycle: Option<u64> = None;
+    let mut k: u64 = 0;
+    let log_frames = recorder.logs_frames();
+    let wall0_us = realtime_us();
+
+    loop {
+        let target_ns = t0 + k * period_ns;
+        if !opts.lockstep {
+            sleep_until_ns(target_ns);
+        }
+        let now_us = if opts.lockstep {
+            k * u64::from(opts.period_us)
+        } else {
+            monotonic_ns() / 1000
+        };
+        let hb = opts.stop_master_heartbeat_at.map_or(true, |c| k < c);
+        let sync_ns = monotonic_ns();
+        let period_err = match last_sync_ns {
+            Some(p) if !opts.lockstep => {
+                (sync_ns as f64 - p as f64 - period_ns as f64).abs() / 1000.0
+            }
+            _ => f64::NAN,
+        };
+        last_sync_ns = Some(sync_ns);
+        if period_err.is_finite() {
+            period_hist.add(period_err);
+        }
+
+        let mut complete = false;
+        if !disconnected {
+            match link.start_cycle(k, now_us, hb) {
+                Ok(()) => {}
+                Err(LinkError::Disconnected(_)) => disconnected = true,
+                Err(LinkError::Other(_)) => {}
+            }
+        }
+        if !disconnected {
+            let deadline = if opts.lockstep {
+                Instant::now() + opts.lockstep_wait
+            } else {
+                // The deadline is on CLOCK_MONOTONIC; Instant is the same clock on Linux.
+                let now_ns = monotonic_ns();
+                let dl_ns = target_ns + u64::from(opts.deadline_us) * 1000;
+                Instant::now() + Duration::from_nanos(dl_ns.saturating_sub(now_ns))
+            };
+            match link.collect(deadline) {
+                Ok(c) => complete = c,
+                Err(LinkError::Disconnected(_)) => disconnected = true,
+                Err(LinkError::Other(_)) => {}
+            }
+        }
+        let fb = link.feedback();
+        let tpdo_ns = fb.last_tpdo_ns.unwrap_or_else(monotonic_ns);
+        let sync_to_tpdo = if complete {
+            (tpdo_ns.saturating_sub(sync_ns)) as f64 / 1000.0
+        } else {
+            f64::NAN
+        };
+        if complete {
+            sync_hist.add(sync_to_tpdo);
+        }
+        let mut q = fb.q;
+        apply_nan_hook(opts.nan_hook, k, &mut q);
+        let finite = q.iter().chain(fb.dq.iter()).all(|x| x.is_finite());
+        let obs = Observation {
+            cycle: k,
+            feedback_complete: complete,
+            late_send,
+            finite,
+            q,
+            dq: fb.dq,
+            drives: fb.drives,
+            emcy: fb.emcy,
+            heartbeat_lost: fb.heartbeat_lost,
+            disconnected,
+            stop_requested: stop_requested(stop) || k >= opts.run_cycles,
+        };
+        let res = core.step(&obs);
+        if !disconnected && res.command != Command::None {
+            if let Err(LinkError::Disconnected(_)) = link.send(res.command, &res.tau) {
+                disconnected = true;
+            }
+        }
+        let sent_ns = monotonic_ns();
+        compute_hist.add(sent_ns.saturating_sub(tpdo_ns) as f64 / 1000.0);
+        // The RPDOs must be on the wire before the next SYNC (CANOPEN.md).
+        late_send = !opts.lockstep
+            && sent_ns + u64::from(link.rpdo_wire_us()) * 1000 > target_ns + period_ns;
+
+        link.drain_frames(&mut |t_us, f, _sent| {
+            bus.frame(f.len, f.extended, is_cyclic(f));
+            if log_frames {
+                let t = if opts.lockstep {
+                    wall0_us + t_us
+                } else {
+                    wall0_us + t_us.saturating_sub(t0 / 1000)
+                };
+                recorder.frame(t, f);
+            }
+        });
+        bus.end_cycle();
+
+        let out = res.output;
+        recorder.row(&Row {
+            cycle: k,
+            t: k as f64 * f64::from(opts.period_us) * 1e-6,
+            phase: res.phase.code(),
+            state: core.supervisor().state().code(),
+            q,
+            dq: fb.dq,
+            q_ref: res.reference.q,
+            tau: res.tau,
+            x3_hat: out.map_or([f64::NAN; 3], |o| o.x_hat[2]),
+            l: out.map_or([f64::NAN; 3], |o| o.l_gain),
+            sync_to_tpdo_us: sync_to_tpdo,
+            period_error_us: period_err,
+            compute_us: sent_ns.saturating_sub(tpdo_ns) as f64 / 1000.0,
+            missed: !complete,
+        });
+
+        let st = core.supervisor().state();
+        if end_cycle.is_none() && (matches!(st, SupervisorState::Safe { .. }) || disconnected) {
+            end_cycle = Some(
+                k + if disconnected {
+                    0
+                } else {
+                    opts.post_stop_cycles
+                },
+            );
+        }
+        // A stop that never reaches safe (a drive that does not answer) ends after a bound too.
+        if end_cycle.is_none() && matches!(st, SupervisorState::Stopping { .. }) {
+            let since = core
+                .supervisor()
+                .fault()
+                .map(|f| f.detected_cycle)
+                .or(core.supervisor().stop_cycle())
+                .unwrap_or(k);
+            if k >= since + 2 * opts.post_stop_cycles.max(1000) {
+                end_cycle = Some(k);
+            }
+        }
+        if end_cycle.is_some_and(|e| k >= e) {
+            break;
+        }
+        k += 1;
+    }
+
+    let sup = core.supervisor();
+    let mut faults = Vec::new();
+    if let Some(rec) = sup.fault() {
+        let consumer_cycles =
+            (link.drive_heartbeat_timeout_ms() * 1000).div_ceil(opts.period_us.max(1));
+        let injected = match rec.kind {
+            FaultKind::NonFinite => opts.nan_hook.map(|h| h.cycle),
+            FaultKind::LostMasterHeartbeat if opts.stop_master_heartbeat_at.is_some() => {
+                opts.stop_master_heartbeat_at
+            }
+            _ => None,
+        }
+        .or_else(|| {
+            opts.expected_faults
+                .iter()
+                .find(|(kind, _)| *kind == rec.kind)
+                .map(|(_, c)| *c)
+        });
+        faults.push(FaultEntry {
+            record: rec,
+            injected_cycle: injected,
+            reaction: if rec.kind == FaultKind::Disconnect {
+                "none_reachable"
+            } else {
+                "quick_stop"
+            },
+            bound_cycles: latency_bound_cycles(rec.kind, opts.missed_tolerance, consumer_cycles),
+        });
+    }
+    let je = core.joint_error().max();
+    let fe = core.foot_error();
+    let mm = |v: Vec3| [v[0] * 1e3, v[1] * 1e3, v[2] * 1e3];
+    let report = Report {
+        cycles: core.joint_error().count(),
+        total_cycles: k + 1,
+        missed_cycles: sup.missed_total(),
+        max_consecutive_missed: sup.max_missed_run(),
+        missed_cycle_tolerance: opts.missed_tolerance,
+        foot_error_mm: [mm(fe.max()), mm(fe.mean()), mm(fe.std())],
+        foot_error_source: "measured",
+        joint_error_rad_max: je,
+        sync_to_tpdo_us: sync_hist.percentiles(),
+        period_error_us: period_hist.percentiles(),
+        compute_us: compute_hist.percentiles(),
+        bus_load_pct: bus.report(),
+        faults,
+        lockstep: opts.lockstep,
+        host: opts.host.clone(),
+        controller: opts.controller.clone(),
+        bus: opts.bus.clone(),
+        telemetry_dropped: 0,
+        outcome: match sup.state() {
+            SupervisorState::Safe { fault: Some(_) }
+            | SupervisorState::Stopping { fault: Some(_) } => "fault",
+            _ if sup.stop_cycle().is_some_and(|c| c < opts.run_cycles) => "stopped",
+            _ => "completed",
+        },
+    };
+    LoopResult { report }
+}
