@@ -13,6 +13,7 @@
 #![deny(missing_docs)]
 
 pub mod control;
+pub mod bench;
 pub mod dynamics;
 pub mod leg;
 pub mod math;
