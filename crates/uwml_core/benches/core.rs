@@ -1,0 +1,68 @@
+//! Criterion benches of the 1 kHz hot paths (issue 9): one step of each controller with and
+//! without underwater compensation, the rigid-body terms compared with Pinocchio, and (once the
+//! plant and runner exist) one plant period and `paper-sim`.
+//!
+//! `cargo bench -p uwml_core --bench core` — medians land in target/criterion/*/new/estimates.json,
+//! which `bench/run_all.py` reads. Timing is noisy on a shared machine: BENCHMARKS.md quotes the
+//! median and, for stable comparisons, the instruction counts of `benches/icount.rs`.
+
+mod common;
+
+use common::{
+    controller, dynamics, inputs, uw_nominal, uw_nominal_terms, CONTROLLERS, DYNAMICS, N_INPUTS,
+};
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+use std::time::Duration;
+use uwml_core::leg::LegParams;
+
+fn controllers(c: &mut Criterion) {
+    let xs = inputs();
+    let mut g = c.benchmark_group("controller_step");
+    for name in CONTROLLERS {
+        let mut ctrl = controller(name).expect("known controller");
+        let mut k = 0usize;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) & (N_INPUTS - 1);
+                black_box(ctrl.step(black_box(&xs[k])))
+            })
+        });
+    }
+    g.finish();
+}
+
+fn rigid_body(c: &mut Criterion) {
+    let xs = inputs();
+    let leg = LegParams::paper();
+    let mut g = c.benchmark_group("dynamics");
+    for name in DYNAMICS {
+        let mut k = 0usize;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) & (N_INPUTS - 1);
+                black_box(dynamics(name, black_box(&leg), black_box(&xs[k])))
+            })
+        });
+    }
+    let uw = uw_nominal();
+    let mut k = 0usize;
+    g.bench_function("uw_nominal_m_bias", |b| {
+        b.iter(|| {
+            k = (k + 1) & (N_INPUTS - 1);
+            black_box(uw_nominal_terms(black_box(&uw), black_box(&xs[k])))
+        })
+    });
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    // Short windows: the figures are tens to hundreds of ns, and 8 engineers share 2 cores.
+    config = Criterion::default()
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+        .sample_size(50);
+    targets = controllers, rigid_body
+}
+criterion_main!(benches);

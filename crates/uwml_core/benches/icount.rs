@@ -1,0 +1,60 @@
+//! Instruction-count driver for callgrind (issue 9): `icount FIGURE N` runs N iterations of one
+//! figure of `common` and prints a checksum. `bench/run_all.py` runs it under
+//! `valgrind --tool=callgrind` at two N and takes (Ir(N2) − Ir(N1)) / (N2 − N1): instructions per
+//! call, free of start-up cost and of the machine's load (unlike wall time).
+//!
+//! Also `icount --list` prints the figure names.
+
+mod common;
+
+use common::{
+    controller, dynamics, inputs, uw_nominal, uw_nominal_terms, CONTROLLERS, DYNAMICS, N_INPUTS,
+};
+use std::hint::black_box;
+use std::process::ExitCode;
+use uwml_core::leg::LegParams;
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    // `cargo bench` passes `--bench`; this binary is not a criterion harness, so do nothing then.
+    if args.is_empty() || args.iter().any(|a| a == "--bench") {
+        return ExitCode::SUCCESS;
+    }
+    if args[0] == "--list" {
+        for n in CONTROLLERS.iter().chain(DYNAMICS.iter()) {
+            println!("{n}");
+        }
+        println!("uw_nominal_m_bias");
+        return ExitCode::SUCCESS;
+    }
+    let name = args[0].as_str();
+    let n: usize = match args.get(1).map(|s| s.parse()) {
+        Some(Ok(n)) => n,
+        _ => {
+            eprintln!("usage: icount FIGURE N   (N = iterations, a non-negative integer)");
+            return ExitCode::from(2);
+        }
+    };
+    let xs = inputs();
+    let mut sum = 0.0;
+    if let Some(mut c) = controller(name) {
+        for k in 0..n {
+            sum += black_box(c.step(black_box(&xs[k & (N_INPUTS - 1)]))).tau[1];
+        }
+    } else if DYNAMICS.contains(&name) {
+        let leg = LegParams::paper();
+        for k in 0..n {
+            sum += dynamics(name, black_box(&leg), black_box(&xs[k & (N_INPUTS - 1)]));
+        }
+    } else if name == "uw_nominal_m_bias" {
+        let uw = uw_nominal();
+        for k in 0..n {
+            sum += uw_nominal_terms(black_box(&uw), black_box(&xs[k & (N_INPUTS - 1)]));
+        }
+    } else {
+        eprintln!("icount: unknown figure {name:?}; `icount --list` prints the names");
+        return ExitCode::from(2);
+    }
+    println!("{name} {n} checksum {sum:e}");
+    ExitCode::SUCCESS
+}
