@@ -6,6 +6,7 @@
 
 pub mod bus;
 pub mod frame;
+pub mod hub;
 pub mod mem;
 pub mod socketcan_bus;
 pub mod socketcand;
