@@ -7,7 +7,11 @@ from __future__ import annotations
 
 from . import _uwml
 from ._uwml import __version__
+from ._uwml import Gait, LegModel, QuinticMove
 
 __all__ = [
     "__version__",
+    "Gait",
+    "LegModel",
+    "QuinticMove",
 ]

@@ -130,7 +130,7 @@ impl fmt::Display for IkError {
             IkError::OutOfReach { distance, min, max } => write!(
                 f,
                 "foot target is out of reach: distance from the hip-pitch axis √(A²+z²) = \
-                 {distance} m, reachable [{min}, {max}] m (|q3| ≤ π/2)"
+                 {distance:.6} m, reachable [{min:.6}, {max:.6}] m (|q3| ≤ π/2)"
             ),
             IkError::Singular { det } => write!(
                 f,

@@ -4,6 +4,7 @@
 use pyo3::prelude::*;
 
 mod errors;
+mod model;
 mod programs;
 
 /// The private extension module `uwml._uwml`.
@@ -11,5 +12,6 @@ mod programs;
 fn _uwml(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     programs::register(m)?;
+    model::register(m)?;
     Ok(())
 }
