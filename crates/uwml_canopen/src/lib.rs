@@ -8,11 +8,16 @@
 #![deny(missing_docs)]
 
 pub mod cob;
+pub mod drive;
+pub mod drive402;
 pub mod ds402;
 pub mod emcy;
+pub mod fixed;
+pub mod master;
 pub mod nmt;
 pub mod pdo;
 pub mod sdo;
+pub mod sdo_client;
 
 pub use uwml_can::Frame;
 
