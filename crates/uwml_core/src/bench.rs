@@ -12,16 +12,24 @@
 //! - [`Drive`]: what an Elmo drive in CST mode does to a torque command: the command travels as an
 //!   INT16 in per mille of rated torque (CiA 402 0x6071), so it is rounded to 1 ‰ and clipped to
 //!   the joint torque limit.
-//! - [`Sensor`]: the joint position is a count of the joint-side resolver; the joint velocity is
+//! - [`JointSensors`]: the joint position is a count of the joint-side resolver; the joint velocity is
 //!   the motor-side count rate through the gear, with Gaussian noise of the differencing error.
 //! - [`scaled_leg`]: the true leg with masses and inertias scaled (mass mismatch).
 
 use core::fmt;
 
+use crate::control::{AnyParams, ObserverInit, RunOptions};
 use crate::leg::LegParams;
 use crate::math::{self, Vec3};
+use crate::plant::{PaperConditions, RigidPlant};
 use crate::prng::Xoshiro256StarStar;
-use crate::underwater::{check_pos, check_range, Environment, NominalSplit, ParamError};
+use crate::scenario::{BenchModel, Scenario};
+use crate::sim::{self, run_closed_loop, LoopConfig, SimError, StepRecord};
+use crate::traj::Gait;
+use crate::underwater::{
+    check_pos, check_range, Environment, NominalSplit, ParamError, Terms, UnderwaterNominal,
+    UnderwaterParams, UnderwaterPlant,
+};
 
 /// The committed bench file of `paper-experiment`, compiled in.
 pub const PAPER_EXPERIMENT_TOML: &str =
@@ -555,14 +563,14 @@ impl Drive {
 ///
 /// `Copy`; the PRNG state is part of it, so a copy replays the same noise.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sensor {
+pub struct JointSensors {
     q_quantum: f64,
     v_quantum: f64,
     noise_std: f64,
     rng: Xoshiro256StarStar,
 }
 
-impl Sensor {
+impl JointSensors {
     /// Sensors from validated parameters. `quantise` selects the count quantisation, `noise` the
     /// velocity noise; `gear_ratio` maps motor counts to the joint; `seed` the PRNG.
     pub fn new(
@@ -571,9 +579,9 @@ impl Sensor {
         quantise: bool,
         noise: bool,
         seed: u64,
-    ) -> Sensor {
+    ) -> JointSensors {
         let tau = 2.0 * core::f64::consts::PI;
-        Sensor {
+        JointSensors {
             q_quantum: if quantise { p.position_quantum() } else { 0.0 },
             // 0x606C is counts/s of the motor sensor: one count/s at the joint.
             v_quantum: if quantise {
@@ -618,4 +626,220 @@ pub fn scaled_leg(leg: &LegParams, factor: f64) -> LegParams {
         link.inertia = math::mat_scale(factor, &link.inertia);
     }
     out
+}
+
+impl sim::Sensor for JointSensors {
+    fn measure(&mut self, _k: u64, _t: f64, q: &Vec3, dq: &Vec3) -> (Vec3, Vec3) {
+        JointSensors::measure(self, q, dq)
+    }
+}
+
+/// The drives as a closed-loop actuator stage: per-mille resolution and torque limit
+/// ([`Drive`]), applied `delay_periods` (0 or 1) late — a type-1 RPDO acts at the next SYNC.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BenchActuator {
+    drive: Drive,
+    delay_periods: u8,
+    held: Vec3,
+}
+
+impl BenchActuator {
+    /// An actuator stage; the first delayed period applies zero torque.
+    pub fn new(drive: Drive, delay_periods: u8) -> Self {
+        BenchActuator {
+            drive,
+            delay_periods,
+            held: [0.0; 3],
+        }
+    }
+}
+
+impl sim::Actuator for BenchActuator {
+    fn apply(&mut self, _k: u64, tau_cmd: &Vec3) -> Vec3 {
+        let now = self.drive.apply(tau_cmd);
+        if self.delay_periods == 0 {
+            now
+        } else {
+            core::mem::replace(&mut self.held, now)
+        }
+    }
+}
+
+/// A bench: its parameters and which of its effects are active.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BenchSetup {
+    /// The bench parameters (e.g. from the committed file).
+    pub params: BenchParams,
+    /// The active effects.
+    pub effects: Effects,
+}
+
+impl BenchSetup {
+    /// The run options the bench imposes on the controller: the observer starts from the
+    /// measurement; the delay and the torque limit are known to the controller when active
+    /// (so its observer uses the right τa and its anti-windup acts).
+    pub fn run_options(&self) -> RunOptions {
+        RunOptions {
+            observer_init: ObserverInit::Measured,
+            delay_periods: if self.effects.delay {
+                self.params.delay_periods
+            } else {
+                0
+            },
+            tau_max: if self.effects.torque {
+                Some([self.params.drive.joint_torque_limit(); 3])
+            } else {
+                None
+            },
+        }
+    }
+}
+
+/// Replace a scenario that names the committed bench ([`BenchModel::PaperExperiment`]) by one
+/// carrying the parsed parameters, and impose a bench's run options; other scenarios are
+/// returned unchanged.
+pub fn resolve_scenario(scenario: &Scenario) -> Result<Scenario, SimError> {
+    let mut s = *scenario;
+    if let BenchModel::PaperExperiment(effects) = s.bench {
+        let params = BenchParams::paper_experiment().map_err(|_| SimError::Config {
+            field: "scenarios/paper-experiment.bench.toml",
+            allowed: "a valid bench file (checked by the bench tests)",
+            value: f64::NAN,
+        })?;
+        s.bench = BenchModel::Bench(BenchSetup { params, effects });
+    }
+    if let BenchModel::Bench(setup) = s.bench {
+        s.run_options = setup.run_options();
+    }
+    Ok(s)
+}
+
+/// The `paper-sim-uw` arm of [`sim::run_scenario`]: the rigid plant with the paper's conditions
+/// plus the true underwater terms (added mass in the plant and in Mn, no rotor inertia, the
+/// default nominal split, 1000 m and 2 °C); the controller compensates the nominal terms.
+pub fn run_underwater<F: FnMut(&StepRecord)>(
+    conditions: PaperConditions,
+    params: &AnyParams,
+    cfg: &LoopConfig,
+    delay_periods: u8,
+    record: &mut F,
+) -> Result<(), SimError> {
+    let leg = LegParams::paper();
+    let uw = UnderwaterParams::DEFAULT;
+    let env = Environment::DEPTH_1000M;
+    let bad = |e: ParamError| SimError::Config {
+        field: e.field,
+        allowed: e.range,
+        value: e.value,
+    };
+    let plant = UnderwaterPlant::new(
+        RigidPlant { leg, conditions },
+        uw,
+        Terms::ALL,
+        [0.0; 3],
+        env,
+    )
+    .map_err(bad)?;
+    let nominal =
+        UnderwaterNominal::new(leg, uw, NominalSplit::DEFAULT, Terms::ALL, env).map_err(bad)?;
+    let mut ctrl = params.build(nominal).map_err(SimError::Params)?;
+    let mut actuator = sim::IdealActuator::new(delay_periods);
+    run_closed_loop(
+        &mut ctrl,
+        &plant,
+        &mut sim::IdealSensor,
+        &mut actuator,
+        &Gait::paper(),
+        &leg,
+        cfg,
+        record,
+    )?;
+    Ok(())
+}
+
+/// The bench arm of [`sim::run_scenario`] (`paper-experiment` and custom benches): builds the true
+/// plant, the controller's nominal model, the sensors (seeded by `seed`) and the drives from
+/// `setup`, then runs the loop.
+pub fn run_bench<F: FnMut(&StepRecord)>(
+    setup: &BenchSetup,
+    params: &AnyParams,
+    cfg: &LoopConfig,
+    seed: u64,
+    record: &mut F,
+) -> Result<(), SimError> {
+    let b = &setup.params;
+    let e = setup.effects;
+    let bad = |e: ParamError| SimError::Config {
+        field: e.field,
+        allowed: e.range,
+        value: e.value,
+    };
+    b.validate().map_err(bad)?;
+    let leg = LegParams::paper();
+    let true_leg = if e.mass_mismatch {
+        scaled_leg(&leg, b.link_mass_factor)
+    } else {
+        leg
+    };
+    let uw = UnderwaterParams::DEFAULT;
+    let env = b.underwater.env;
+    let (plant_terms, nominal_terms) = if e.underwater {
+        (
+            Terms::ALL,
+            Terms {
+                added_mass: b.underwater.added_mass_in_mn,
+                ..Terms::ALL
+            },
+        )
+    } else {
+        (Terms::NONE, Terms::NONE)
+    };
+    let rotor = if e.rotor_inertia {
+        [b.reflected_rotor_inertia(); 3]
+    } else {
+        [0.0; 3]
+    };
+    let plant = UnderwaterPlant::new(
+        RigidPlant {
+            leg: true_leg,
+            conditions: PaperConditions::none(),
+        },
+        uw,
+        plant_terms,
+        rotor,
+        env,
+    )
+    .map_err(bad)?;
+    let nominal =
+        UnderwaterNominal::new(leg, uw, b.underwater.split, nominal_terms, env).map_err(bad)?;
+    let mut ctrl = params.build(nominal).map_err(SimError::Params)?;
+    let mut sensor = JointSensors::new(
+        &b.sensor,
+        b.drive.gear_ratio,
+        e.quantisation,
+        e.velocity_noise,
+        seed,
+    );
+    let drive = Drive::new(&b.drive, e.torque, e.torque);
+    let mut actuator = BenchActuator::new(drive, if e.delay { b.delay_periods } else { 0 });
+    run_closed_loop(
+        &mut ctrl,
+        &plant,
+        &mut sensor,
+        &mut actuator,
+        &Gait::paper(),
+        &leg,
+        cfg,
+        record,
+    )?;
+    Ok(())
+}
+
+/// A bench scenario from the `paper-experiment` template with the given setup (used for the
+/// ablation and for custom bench files): start on the path, 40 s, metrics over 8–40 s.
+pub fn bench_scenario(setup: BenchSetup) -> Scenario {
+    let mut s = crate::scenario::PAPER_EXPERIMENT;
+    s.bench = BenchModel::Bench(setup);
+    s.run_options = setup.run_options();
+    s
 }

@@ -18,13 +18,24 @@ use crate::plant::{Interval, PaperConditions};
 pub enum PlantModel {
     /// Rigid leg of Table 2 with the paper's schedule of disturbances (38)/(39).
     Rigid(PaperConditions),
+    /// (H3) The rigid leg with the schedule plus the true underwater terms of DISTURBANCES.md
+    /// (added mass in the plant and in Mn, no rotor inertia): `paper-sim-uw`.
+    Underwater(PaperConditions),
+    /// (H3) The plant of a bench ([`BenchModel::Bench`] / [`BenchModel::PaperExperiment`]):
+    /// mass mismatch, underwater terms and rotor inertia as the bench's effects say.
+    Bench,
 }
 
 /// Which sensor/actuator stages a scenario uses between plant and controller.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BenchModel {
     /// Exact measurement, torque applied as commanded (after the controller's delay).
     Ideal,
+    /// (H3) The committed bench file `scenarios/paper-experiment.bench.toml` with these effects
+    /// (resolved into [`BenchModel::Bench`] by [`crate::bench::resolve_scenario`]).
+    PaperExperiment(crate::bench::Effects),
+    /// (H3) A bench with explicit parameters (custom bench files, ablations).
+    Bench(crate::bench::BenchSetup),
 }
 
 /// Where the run starts.
@@ -93,8 +104,40 @@ pub const PAPER_SIM: Scenario = Scenario {
     substeps: 10,
 };
 
+/// `paper-sim-uw` (SPEC §8): `paper-sim` plus the underwater terms of DISTURBANCES.md with the
+/// default nominal/true split, added mass in the plant and in Mn, rotor inertia off.
+pub const PAPER_SIM_UW: Scenario = Scenario {
+    name: "paper-sim-uw",
+    description: "paper-sim plus the underwater terms (1000 m, 2 °C; added mass in plant and Mn)",
+    plant: PlantModel::Underwater(PaperConditions::paper()),
+    ..PAPER_SIM
+};
+
+/// `paper-experiment`'s metrics window.
+pub const PAPER_EXPERIMENT_WINDOWS: [Interval; 1] = [Interval { t0: 8.0, t1: 40.0 }];
+
+/// `paper-experiment` (Section 6 emulated, SPEC §8): start on the path, measured observer
+/// initialisation, 40 s, metrics over 8–40 s, all effects of the committed bench file. The
+/// delay and torque limit of `run_options` are replaced from the bench file when run.
+pub const PAPER_EXPERIMENT: Scenario = Scenario {
+    name: "paper-experiment",
+    description: "the paper's experiment (Section 6), emulated: the committed bench file, all effects",
+    duration: 40.0,
+    initial: InitialState::OnPath,
+    run_options: RunOptions {
+        observer_init: ObserverInit::Measured,
+        delay_periods: 1,
+        tau_max: None,
+    },
+    metrics_window: Interval { t0: 8.0, t1: 40.0 },
+    report_windows: &PAPER_EXPERIMENT_WINDOWS,
+    plant: PlantModel::Bench,
+    bench: BenchModel::PaperExperiment(crate::bench::Effects::ALL),
+    substeps: 10,
+};
+
 /// Every named scenario.
-pub const SCENARIOS: &[&Scenario] = &[&PAPER_SIM];
+pub const SCENARIOS: &[&Scenario] = &[&PAPER_SIM, &PAPER_SIM_UW, &PAPER_EXPERIMENT];
 
 /// Look a scenario up by its API name.
 pub fn by_name(name: &str) -> Option<&'static Scenario> {

@@ -283,7 +283,6 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
     seed: u64,
     mut on_step: F,
 ) -> Result<ScenarioSummary, SimError> {
-    let _ = seed; // no random stage in the ideal bench
     let duration = duration.unwrap_or(scenario.duration);
     if !(duration.is_finite() && duration > 0.0 && duration <= 1e6) {
         return Err(SimError::Config {
@@ -292,6 +291,9 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
             value: duration,
         });
     }
+    // (H3) Benches impose their run options and carry their parsed parameters.
+    let resolved = crate::bench::resolve_scenario(scenario)?;
+    let scenario = &resolved;
     let p = with_run_options(params, scenario)?;
     let h = p.h();
     let n_steps = steps_for(duration, h);
@@ -334,6 +336,26 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
                 &cfg,
                 &mut record,
             )?;
+        }
+        // (H3) paper-sim-uw and the benches (crate::bench).
+        (PlantModel::Underwater(conditions), BenchModel::Ideal) => {
+            crate::bench::run_underwater(
+                conditions,
+                &p,
+                &cfg,
+                scenario.run_options.delay_periods,
+                &mut record,
+            )?;
+        }
+        (PlantModel::Bench, BenchModel::Bench(setup)) => {
+            crate::bench::run_bench(&setup, &p, &cfg, seed, &mut record)?;
+        }
+        _ => {
+            return Err(SimError::Config {
+                field: "scenario",
+                allowed: "a plant/bench pair that run_scenario knows",
+                value: f64::NAN,
+            })
         }
     }
     Ok(ScenarioSummary {
