@@ -23,7 +23,8 @@ use crate::sdo::{abort, OdAccess, SdoServer};
 ///
 /// Joint torque = `gear_ratio × efficiency × kt_nm_per_a × I`, with the motor current
 /// `I = 0x6071 / 1000 × 0x6075 / 1000` [A]: on the Gold line the torque per mille is relative to
-/// the rated current (CANOPEN.md, "Elmo particulars").
+/// the rated current (CANOPEN.md, "Elmo particulars"). The defaults are the committed bench file
+/// `scenarios/paper-experiment.bench.toml` ([`DriveParams::from_bench`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DriveParams {
     /// Reducer ratio (Benrun BHS32-160: 160) [-], > 0.
@@ -32,27 +33,49 @@ pub struct DriveParams {
     pub efficiency: f64,
     /// Motor torque constant [N·m/A], > 0.
     pub kt_nm_per_a: f64,
-    /// Encoder counts per joint revolution [counts/rev], > 0.
-    pub counts_per_joint_rev: f64,
+    /// Rated current, the per-mille basis of 0x6071 (commissioned into 0x6075) [mA], 1–10^6.
+    pub rated_current_ma: u32,
     /// Peak current of the power stage [A], > 0: a hard limit below 0x6072/0x6073.
     pub peak_current_a: f64,
+    /// Counts of 0x6064 per joint revolution (the joint position sensor) [counts/rev], > 0.
+    pub position_counts_per_joint_rev: f64,
+    /// Counts of 0x606C (counts/s) per joint revolution (motor sensor × gear) [counts/rev], > 0.
+    pub velocity_counts_per_joint_rev: f64,
 }
 
 impl Default for DriveParams {
     fn default() -> Self {
-        // Kt and peak current: see docs/firmware_sim.md (Kollmorgen TBMS-7646-A class motor,
-        // Gold Twitter 20 A continuous class); counts: 2^17 counts per motor revolution × 160.
-        DriveParams {
-            gear_ratio: 160.0,
-            efficiency: 0.8,
-            kt_nm_per_a: 0.3,
-            counts_per_joint_rev: 131_072.0 * 160.0,
-            peak_current_a: 20.0,
+        match uwml_core::bench::BenchParams::paper_experiment() {
+            Ok(b) => DriveParams::from_bench(&b),
+            // The committed bench file is checked by the core's tests; keep a usable fallback.
+            Err(_) => DriveParams {
+                gear_ratio: 160.0,
+                efficiency: 0.8,
+                kt_nm_per_a: 0.1,
+                rated_current_ma: 15_000,
+                peak_current_a: 30.0,
+                position_counts_per_joint_rev: 65_536.0,
+                velocity_counts_per_joint_rev: 16_384.0 * 160.0,
+            },
         }
     }
 }
 
 impl DriveParams {
+    /// The drive train of a bench file (the same numbers the pure simulation uses).
+    pub fn from_bench(b: &uwml_core::bench::BenchParams) -> DriveParams {
+        DriveParams {
+            gear_ratio: b.drive.gear_ratio,
+            efficiency: b.drive.efficiency,
+            kt_nm_per_a: b.drive.motor_kt_nm_per_a,
+            rated_current_ma: (b.drive.rated_current_a * 1000.0).round() as u32,
+            peak_current_a: b.drive.peak_current_a,
+            position_counts_per_joint_rev: b.sensor.position_counts_per_joint_rev,
+            velocity_counts_per_joint_rev: b.sensor.velocity_counts_per_motor_rev
+                * b.drive.gear_ratio,
+        }
+    }
+
     /// Check every field; the error names the field, its unit and the allowed range.
     pub fn validate(&self) -> Result<(), String> {
         let check = |name: &str, v: f64, unit: &str, ok: bool, range: &str| {
@@ -85,12 +108,13 @@ impl DriveParams {
             self.kt_nm_per_a > 0.0,
             "> 0",
         )?;
+        let r = f64::from(self.rated_current_ma);
         check(
-            "counts_per_joint_rev",
-            self.counts_per_joint_rev,
-            "counts/rev",
-            self.counts_per_joint_rev > 0.0,
-            "> 0",
+            "rated_current_ma",
+            r,
+            "mA",
+            (1.0..=1e6).contains(&r),
+            "1–1000000",
         )?;
         check(
             "peak_current_a",
@@ -99,6 +123,18 @@ impl DriveParams {
             self.peak_current_a > 0.0,
             "> 0",
         )?;
+        for (n, v) in [
+            (
+                "position_counts_per_joint_rev",
+                self.position_counts_per_joint_rev,
+            ),
+            (
+                "velocity_counts_per_joint_rev",
+                self.velocity_counts_per_joint_rev,
+            ),
+        ] {
+            check(n, v, "counts/rev", v > 0.0, "> 0")?;
+        }
         Ok(())
     }
 }
@@ -256,6 +292,15 @@ pub struct Drive {
     events: Vec<DriveEvent>,
 }
 
+fn to_counts(x: f64, counts_per_rev: f64) -> i32 {
+    let c = (x * counts_per_rev / core::f64::consts::TAU).round();
+    if c.is_finite() {
+        c.clamp(i32::MIN as f64, i32::MAX as f64) as i32
+    } else {
+        0
+    }
+}
+
 fn frame(id: u32, data: &[u8]) -> Frame {
     // Ids come from 11-bit COB-ID fields masked with 0x7FF and payloads ≤ 8 bytes.
     Frame::new(id & 0x7FF, &data[..data.len().min(8)]).unwrap_or_default()
@@ -269,10 +314,13 @@ impl Drive {
             return Err(format!("node id {node_id}: allowed 1–127"));
         }
         params.validate()?;
+        let mut od = ObjectDictionary::elmo(node_id);
+        // The commissioned rated current survives NMT resets, like a stored parameter.
+        od.set_default_int(0x6075, 0, i64::from(params.rated_current_ma));
         Ok(Drive {
             node: node_id,
             params,
-            od: ObjectDictionary::elmo(node_id),
+            od,
             sdo: SdoServer::default(),
             nmt: NmtState::Initialising,
             now_us: 0,
@@ -302,6 +350,12 @@ impl Drive {
             out: Vec::new(),
             events: Vec::new(),
         })
+    }
+
+    /// Commission a numeric object: set its value and the default NMT resets restore (as a
+    /// stored parameter would be), without SDO checks.
+    pub fn commission(&mut self, index: u16, sub: u8, v: i64) {
+        self.od.set_default_int(index, sub, v);
     }
 
     /// Node id.
@@ -374,10 +428,14 @@ impl Drive {
         self.dq_rad_s = dq_rad_s;
     }
 
-    /// Position in counts for a joint angle [rad] (the encoder's quantisation).
-    pub fn counts_of(&self, q_rad: f64) -> i32 {
-        let c = (q_rad * self.params.counts_per_joint_rev / core::f64::consts::TAU).round();
-        c.clamp(i32::MIN as f64, i32::MAX as f64) as i32
+    /// 0x6064 counts for a joint angle [rad] (the position sensor's quantisation).
+    pub fn position_counts(&self, q_rad: f64) -> i32 {
+        to_counts(q_rad, self.params.position_counts_per_joint_rev)
+    }
+
+    /// 0x606C counts/s for a joint velocity [rad/s] (the motor sensor through the gear).
+    pub fn velocity_counts(&self, dq_rad_s: f64) -> i32 {
+        to_counts(dq_rad_s, self.params.velocity_counts_per_joint_rev)
     }
 
     /// Append the frames to send to `buf`.
@@ -802,8 +860,8 @@ impl Drive {
     }
 
     fn refresh_live(&mut self) {
-        let pos = self.counts_of(self.q_rad);
-        let vel = self.counts_of(self.dq_rad_s);
+        let pos = self.position_counts(self.q_rad);
+        let vel = self.velocity_counts(self.dq_rad_s);
         self.od.set_int(0x6064, 0, i64::from(pos));
         self.od.set_int(0x606C, 0, i64::from(vel));
         let t = self.torque_permille.round() as i64;

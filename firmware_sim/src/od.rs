@@ -341,6 +341,14 @@ impl ObjectDictionary {
         }
     }
 
+    /// Replace the default (and current value) of a numeric entry: commissioning.
+    pub fn set_default_int(&mut self, index: u16, sub: u8, v: i64) {
+        if let Some(e) = self.entries.get_mut(&(index, sub)) {
+            e.default = encode_int(e.data_type, v);
+            e.value = e.default.clone();
+        }
+    }
+
     /// Set raw bytes without access checks.
     pub fn set_bytes(&mut self, index: u16, sub: u8, bytes: &[u8]) {
         if let Some(e) = self.entries.get_mut(&(index, sub)) {

@@ -1,0 +1,255 @@
+//! `uwml plant --bus URI [--nodes 1,2,3] [--scenario NAME|FILE] [--faults FILE] [--truth FILE]
+//! [--lockstep]` and its extra options.
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use uwml_core::bench::{bench_scenario, BenchParams, BenchSetup, Effects};
+use uwml_core::scenario::{by_name, Scenario, SCENARIOS};
+
+use crate::faults::{self, Fault};
+use crate::plant::{run, PlantOptions, PlantSim, Truth};
+
+const USAGE: &str =
+    "usage: uwml plant --bus URI [--nodes 1,2,3] [--scenario NAME|FILE] [--faults FILE]
+                  [--fault kind=K,node=N,cycle=C[,duration=D][,code=X][,delay_us=U]]...
+                  [--truth FILE] [--lockstep] [--seed N] [--duration S] [--hold S]
+                  [--brake-engage-ms MS]
+
+Simulated Elmo Gold Twitter drives (CiA 301/402, CST) on the bus, one per joint, with the leg
+physics of the scenario behind them (default paper-experiment).
+
+  --bus URI            socketcand://HOST:PORT/CHANNEL, socketcan://IFACE or mem://NAME
+  --nodes LIST         node ids in joint order (default 1,2,3)
+  --scenario NAME|FILE a scenario name or a bench TOML file (all bench effects on)
+  --faults FILE        fault file ([[fault]] tables, see docs/firmware_sim.md)
+  --fault SPEC         one fault on the command line (repeatable)
+  --truth FILE         CSV of the true joint and foot trajectory, one row per cycle
+  --lockstep           physics and drive clock advance one period per SYNC only
+  --seed N             seed of the bench's sensor noise (default 1)
+  --duration S         stop after S seconds of plant time
+  --hold S             lock-step: after a disconnect fault, run the drives' own clock S more
+                       seconds of plant time (default 2)
+  --brake-engage-ms MS brake engage delay 0x2F90 (default 20)";
+
+/// Parsed command line.
+#[derive(Clone, Debug)]
+pub struct Args {
+    /// Bus URI.
+    pub bus: String,
+    /// Plant options.
+    pub plant: PlantOptions,
+    /// Truth file.
+    pub truth: Option<PathBuf>,
+    /// Lock-step.
+    pub lockstep: bool,
+    /// Plant-time limit [s].
+    pub duration: Option<f64>,
+    /// Hold after a disconnect in lock-step [s].
+    pub hold: f64,
+}
+
+fn scenario_arg(s: &str) -> Result<Scenario, String> {
+    if let Some(sc) = by_name(s) {
+        return Ok(*sc);
+    }
+    let path = std::path::Path::new(s);
+    if !path.exists() {
+        let names: Vec<&str> = SCENARIOS.iter().map(|s| s.name).collect();
+        return Err(format!(
+            "--scenario {s:?}: neither a scenario name ({}) nor an existing file",
+            names.join(", ")
+        ));
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| format!("--scenario {s}: {e}"))?;
+    let params = BenchParams::from_toml_str(&text).map_err(|e| format!("--scenario {s}: {e}"))?;
+    Ok(bench_scenario(BenchSetup {
+        params,
+        effects: Effects::ALL,
+    }))
+}
+
+/// Parse the arguments (without the program name).
+pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
+    let mut bus = None;
+    let mut nodes = vec![1u8, 2, 3];
+    let mut scenario =
+        *by_name("paper-experiment").ok_or("the paper-experiment scenario is missing")?;
+    let mut fault_list: Vec<Fault> = Vec::new();
+    let mut truth = None;
+    let mut lockstep = false;
+    let mut seed = 1u64;
+    let mut duration = None;
+    let mut hold = 2.0;
+    let mut brake = None;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut val = |name: &str| {
+            it.next()
+                .cloned()
+                .ok_or_else(|| format!("{name}: value missing\n{USAGE}"))
+        };
+        match a.as_str() {
+            "-h" | "--help" => return Ok(None),
+            "--bus" => bus = Some(val("--bus")?),
+            "--nodes" => {
+                let v = val("--nodes")?;
+                nodes = v
+                    .split(',')
+                    .map(|n| {
+                        n.trim()
+                            .parse::<u8>()
+                            .ok()
+                            .filter(|n| (1..=127).contains(n))
+                    })
+                    .collect::<Option<Vec<u8>>>()
+                    .ok_or_else(|| {
+                        format!("--nodes {v:?}: a comma-separated list of node ids 1–127")
+                    })?;
+            }
+            "--scenario" => scenario = scenario_arg(&val("--scenario")?)?,
+            "--faults" => {
+                let p = val("--faults")?;
+                let text = std::fs::read_to_string(&p).map_err(|e| format!("--faults {p}: {e}"))?;
+                fault_list.extend(faults::parse_toml(&text, &p)?);
+            }
+            "--fault" => fault_list.push(faults::parse_arg(&val("--fault")?)?),
+            "--truth" => truth = Some(PathBuf::from(val("--truth")?)),
+            "--lockstep" => lockstep = true,
+            "--seed" => {
+                let v = val("--seed")?;
+                seed = v
+                    .parse()
+                    .map_err(|_| format!("--seed {v:?}: an integer 0–2^64−1"))?;
+            }
+            "--duration" => {
+                let v = val("--duration")?;
+                let d: f64 = v
+                    .parse()
+                    .ok()
+                    .filter(|d: &f64| d.is_finite() && *d > 0.0 && *d <= 1e6)
+                    .ok_or_else(|| {
+                        format!("--duration {v:?}: seconds of plant time, > 0 and ≤ 1e6")
+                    })?;
+                duration = Some(d);
+            }
+            "--hold" => {
+                let v = val("--hold")?;
+                hold = v
+                    .parse()
+                    .ok()
+                    .filter(|d: &f64| d.is_finite() && *d >= 0.0 && *d <= 3600.0)
+                    .ok_or_else(|| format!("--hold {v:?}: seconds, 0–3600"))?;
+            }
+            "--brake-engage-ms" => {
+                let v = val("--brake-engage-ms")?;
+                brake = Some(
+                    v.parse::<u16>()
+                        .map_err(|_| format!("--brake-engage-ms {v:?}: milliseconds, 0–65535"))?,
+                );
+            }
+            other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
+        }
+    }
+    let bus = bus.ok_or_else(|| format!("--bus URI is required\n{USAGE}"))?;
+    for f in &fault_list {
+        if let Some(n) = f.node {
+            if !nodes.contains(&n) {
+                return Err(format!(
+                    "fault {} at cycle {}: node {n} is not in --nodes {nodes:?}",
+                    f.kind_name(),
+                    f.cycle
+                ));
+            }
+        }
+    }
+    Ok(Some(Args {
+        bus,
+        plant: PlantOptions {
+            nodes,
+            scenario,
+            seed,
+            faults: fault_list,
+            brake_engage_ms: brake,
+        },
+        truth,
+        lockstep,
+        duration,
+        hold,
+    }))
+}
+
+/// `uwml plant ARGS…`: returns the exit code (0 ok, 2 usage or configuration error, 1 run error).
+pub fn cli_main(args: &[String]) -> i32 {
+    let a = match parse_args(args) {
+        Ok(Some(a)) => a,
+        Ok(None) => {
+            println!("{USAGE}");
+            return 0;
+        }
+        Err(e) => {
+            eprintln!("uwml plant: {e}");
+            return 2;
+        }
+    };
+    let mut sim = match PlantSim::new(&a.plant) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("uwml plant: {e}");
+            return 2;
+        }
+    };
+    if let Some(p) = &a.truth {
+        match Truth::create(p) {
+            Ok(t) => sim.set_truth(t),
+            Err(e) => {
+                eprintln!("uwml plant: {e}");
+                return 2;
+            }
+        }
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&stop)) {
+            eprintln!("uwml plant: cannot handle signal {sig}: {e}");
+        }
+    }
+    let bus = match uwml_can::open(&a.bus) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("uwml plant: --bus {}: {e}", a.bus);
+            return 1;
+        }
+    };
+    eprintln!(
+        "uwml plant: scenario {}, nodes {:?}, {} mode, bus {}",
+        a.plant.scenario.name,
+        a.plant.nodes,
+        if a.lockstep { "lock-step" } else { "real-time" },
+        a.bus
+    );
+    let end = run(bus, &mut sim, a.lockstep, a.duration, a.hold, &stop);
+    let states: Vec<String> = sim
+        .drives
+        .iter()
+        .map(|d| format!("node {}: {:?}", d.node_id(), d.state()))
+        .collect();
+    match end {
+        Ok(end) => {
+            eprintln!(
+                "uwml plant: {:?} after {} cycles ({} SYNCs, plant time {:.3} s); {}",
+                end,
+                sim.physics.k,
+                sim.syncs,
+                sim.physics.t(),
+                states.join(", ")
+            );
+            0
+        }
+        Err(e) => {
+            eprintln!("uwml plant: {e}");
+            1
+        }
+    }
+}
