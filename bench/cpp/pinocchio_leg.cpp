@@ -99,9 +99,13 @@ static void time_it(const char *name, F f, const Inputs &in, int repeats, int ba
               name, per[per.size() / 2], per.front(), per[per.size() * 9 / 10], repeats, batch, last ? "" : ",");
 }
 
+// `pinocchio_leg [REPEATS [BATCH]]` times every figure and prints JSON;
+// `pinocchio_leg --count FIGURE N` runs N calls of one figure untimed, for callgrind's
+// instruction counts (bench/run_all.py differences two N, as for uwml's benches/icount.rs).
 int main(int argc, char **argv) {
-  int repeats = argc > 1 ? std::atoi(argv[1]) : 301;
-  int batch = argc > 2 ? std::atoi(argv[2]) : 2000;
+  const bool count = argc > 1 && std::string(argv[1]) == "--count";
+  int repeats = (!count && argc > 1) ? std::atoi(argv[1]) : 301;
+  int batch = (!count && argc > 2) ? std::atoi(argv[2]) : 2000;
   pin::Model model = build_leg();
   if (check(model)) return 1;
   pin::Data data(model);
@@ -137,6 +141,31 @@ int main(int argc, char **argv) {
     pin::nonLinearEffects(model, data, q, dq);
     return data.M(0, 0) + data.nle[1];
   };
+  if (count) {
+    if (argc < 4) {
+      std::fprintf(stderr, "usage: pinocchio_leg --count FIGURE N\n");
+      return 2;
+    }
+    const std::string fig = argv[2];
+    const long n = std::atol(argv[3]);
+    double sink = 0;
+    for (long k = 0; k < n; ++k) {
+      const auto &q = in.q[k & 63];
+      const auto &dq = in.dq[k & 63];
+      if (fig == "crba") sink += crba(q, dq);
+      else if (fig == "coriolis_matrix") sink += cor(q, dq);
+      else if (fig == "gravity") sink += grav(q, dq);
+      else if (fig == "mcg") sink += mcg(q, dq);
+      else if (fig == "m_nle") sink += m_nle(q, dq);
+      else {
+        std::fprintf(stderr, "unknown figure %s\n", fig.c_str());
+        return 2;
+      }
+    }
+    g_sink = sink;
+    std::printf("%s %ld checksum %g\n", fig.c_str(), n, sink);
+    return 0;
+  }
   std::printf("{\n  \"library\": \"pinocchio\",\n  \"version\": \"%s\",\n  \"compiler\": \"g++ %s\",\n",
               PINOCCHIO_VERSION, __VERSION__);
   std::printf("  \"model_check\": \"SPEC 1 reference values at q=(0.294,0.158,-0.105) matched\",\n");

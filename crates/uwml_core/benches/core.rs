@@ -9,7 +9,8 @@
 mod common;
 
 use common::{
-    controller, dynamics, inputs, uw_nominal, uw_nominal_terms, CONTROLLERS, DYNAMICS, N_INPUTS,
+    controller, dynamics, inputs, plant_period, rigid_plant, uw_nominal, uw_nominal_terms,
+    CONTROLLERS, DYNAMICS, N_INPUTS, PLANT,
 };
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -56,6 +57,22 @@ fn rigid_body(c: &mut Criterion) {
     g.finish();
 }
 
+fn plant(c: &mut Criterion) {
+    let xs = inputs();
+    let p = rigid_plant();
+    let mut g = c.benchmark_group("plant");
+    for (name, n) in PLANT {
+        let mut k = 0usize;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                k = (k + 1) & (N_INPUTS - 1);
+                black_box(plant_period(black_box(&p), n, black_box(&xs[k])))
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     // Short windows: the figures are tens to hundreds of ns, and 8 engineers share 2 cores.
@@ -63,6 +80,6 @@ criterion_group! {
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2))
         .sample_size(50);
-    targets = controllers, rigid_body
+    targets = controllers, rigid_body, plant
 }
 criterion_main!(benches);

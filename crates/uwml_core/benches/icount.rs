@@ -8,7 +8,8 @@
 mod common;
 
 use common::{
-    controller, dynamics, inputs, uw_nominal, uw_nominal_terms, CONTROLLERS, DYNAMICS, N_INPUTS,
+    controller, dynamics, inputs, plant_period, rigid_plant, uw_nominal, uw_nominal_terms,
+    CONTROLLERS, DYNAMICS, N_INPUTS, PLANT,
 };
 use std::hint::black_box;
 use std::process::ExitCode;
@@ -25,6 +26,9 @@ fn main() -> ExitCode {
             println!("{n}");
         }
         println!("uw_nominal_m_bias");
+        for (n, _) in PLANT {
+            println!("{n}");
+        }
         return ExitCode::SUCCESS;
     }
     let name = args[0].as_str();
@@ -50,6 +54,11 @@ fn main() -> ExitCode {
         let uw = uw_nominal();
         for k in 0..n {
             sum += uw_nominal_terms(black_box(&uw), black_box(&xs[k & (N_INPUTS - 1)]));
+        }
+    } else if let Some(&(_, sub)) = PLANT.iter().find(|(p, _)| *p == name) {
+        let p = rigid_plant();
+        for k in 0..n {
+            sum += plant_period(black_box(&p), sub, black_box(&xs[k & (N_INPUTS - 1)]));
         }
     } else {
         eprintln!("icount: unknown figure {name:?}; `icount --list` prints the names");

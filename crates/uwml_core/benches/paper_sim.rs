@@ -47,7 +47,10 @@ fn main() {
             .and_then(|i| args.get(i + 1))
             .cloned()
     };
-    let repeats: usize = get("--repeats").and_then(|s| s.parse().ok()).unwrap_or(5).max(1);
+    let repeats: usize = get("--repeats")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5)
+        .max(1);
     let duration: Option<f64> = get("--duration").and_then(|s| s.parse().ok());
     let json = args.iter().any(|a| a == "--json");
     let sim_s = duration.unwrap_or(PAPER_SIM.duration);
@@ -97,7 +100,9 @@ fn main() {
             t1
         );
     } else {
-        println!("paper-sim {sim_s} s: 10 sub-steps median {m10:.4} s, 1 sub-step median {m1:.4} s");
+        println!(
+            "paper-sim {sim_s} s: 10 sub-steps median {m10:.4} s, 1 sub-step median {m1:.4} s"
+        );
         println!(
             "max |q(10) - q(1)| = {max_diff:.3e} rad at step {worst_k} (admissible if <= 1e-9)"
         );

@@ -179,3 +179,24 @@ pub fn uw_nominal_terms(n: &UnderwaterNominal<LegParams>, x: &Input) -> f64 {
     let b = n.bias(&x.q, &x.dq);
     m[0][0] + b[1]
 }
+
+/// Plant figures (same work as the MuJoCo baseline: rigid leg, no disturbance schedule, one
+/// 1 ms period with the torque held): name → RK4 sub-steps.
+pub const PLANT: [(&str, usize); 2] = [("plant_period_10", 10), ("plant_period_1", 1)];
+
+/// The rigid plant of the plant figures.
+pub fn rigid_plant() -> uwml_core::plant::RigidPlant {
+    uwml_core::plant::RigidPlant {
+        leg: LegParams::paper(),
+        conditions: uwml_core::plant::PaperConditions::none(),
+    }
+}
+
+/// One control period of the plant from input `x` with a torque near gravity compensation.
+#[inline(always)]
+pub fn plant_period(plant: &uwml_core::plant::RigidPlant, substeps: usize, x: &Input) -> f64 {
+    let s = uwml_core::plant::PlantState { q: x.q, dq: x.dq };
+    let tau = [5.0, 180.0, 10.0];
+    let y = uwml_core::plant::integrate(plant, 1.0, &s, &tau, 1e-3, substeps);
+    y.q[1] + y.dq[2]
+}

@@ -1,0 +1,471 @@
+#!/usr/bin/env python3
+"""Run uwml's benchmarks and the baselines side by side in ONE run; write bench/results.json and
+regenerate BENCHMARKS.md (issue 9, STYLE "Claims you can check").
+
+    .venv/bin/python bench/run_all.py            # everything (~10–15 min on 2 shared cores)
+    .venv/bin/python bench/run_all.py --quick    # shorter repeats: a smoke run, not for the table
+    .venv/bin/python bench/run_all.py --only rust,pinocchio_cpp   # some sections
+    .venv/bin/python bench/run_all.py --render   # BENCHMARKS.md from the existing results.json
+
+Sections (each records `uptime`'s load before it runs, because the machine is shared):
+  rust           criterion medians (crates/uwml_core/benches/core.rs)
+  icount         callgrind instruction counts per call, uwml and Pinocchio C++ (stable figures)
+  paper_sim      100 s paper-sim at 10 and 1 RK4 sub-steps + their agreement
+  pinocchio_cpp  Pinocchio C++ (header-only, -O3) M, C, G
+  pinocchio_py   Pinocchio Python bindings M, C, G
+  numpy          plain-numpy ASTSMC-ESO step and paper-sim loop (extrapolated to 100 s)
+  mujoco         MuJoCo RK4 plant period
+  python         pytest-benchmark of the uwml Python API (bench/python/)
+  runtime        uwml rt on the virtual bus + the host's own wake-up lateness (bench/runtime.py)
+
+Nothing here asserts a timing: the table reports medians and says, per acceptance figure,
+whether the measured value meets the issue's target.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import os
+import platform
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+BENCH = ROOT / "bench"
+OUT_JSON = BENCH / "results.json"
+OUT_MD = ROOT / "BENCHMARKS.md"
+PY = sys.executable
+SECTIONS = ["rust", "icount", "paper_sim", "pinocchio_cpp", "pinocchio_py", "numpy", "mujoco", "python", "runtime"]
+
+
+def log(msg: str) -> None:
+    print(f"[run_all {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
+
+
+def sh(cmd: list[str], *, env: dict[str, str] | None = None, timeout: float = 3600, check: bool = True) -> subprocess.CompletedProcess[str]:
+    log("$ " + " ".join(shlex.quote(c) for c in cmd))
+    e = dict(os.environ)
+    if env:
+        e.update(env)
+    p = subprocess.run(cmd, cwd=ROOT, env=e, capture_output=True, text=True, timeout=timeout)
+    if check and p.returncode != 0:
+        raise RuntimeError(f"{cmd[0]} exited {p.returncode}:\n{p.stdout[-3000:]}\n{p.stderr[-3000:]}")
+    return p
+
+
+def load_avg() -> str:
+    try:
+        return Path("/proc/loadavg").read_text().split(" ", 3)[:3].__str__()
+    except OSError:
+        return "?"
+
+
+def machine() -> dict[str, Any]:
+    info: dict[str, Any] = {"platform": platform.platform(), "python": platform.python_version()}
+    try:
+        lscpu = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        for key in ("Model name", "CPU(s)", "Thread(s) per core", "Hypervisor vendor", "L2 cache", "L3 cache"):
+            m = re.search(rf"^{re.escape(key)}:\s*(.+)$", lscpu, re.M)
+            if m:
+                info[key] = m.group(1).strip()
+    except OSError:
+        pass
+    for name, cmd in (("rustc", ["rustc", "--version"]), ("g++", ["g++", "--version"]), ("valgrind", ["valgrind", "--version"])):
+        try:
+            info[name] = subprocess.run(cmd, capture_output=True, text=True).stdout.splitlines()[0]
+        except (OSError, IndexError):
+            info[name] = "not found"
+    try:
+        info["git_commit"] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True, text=True).stdout
+        info["git_dirty"] = bool(dirty.strip())
+    except OSError:
+        pass
+    return info
+
+
+# ---- Rust ----------------------------------------------------------------------------------------
+def cargo_bench_executables() -> dict[str, str]:
+    """Build the uwml_core benches (release/bench profile) and return {target name: executable}."""
+    p = sh(["cargo", "bench", "-p", "uwml_core", "--no-run", "--message-format=json"])
+    exes: dict[str, str] = {}
+    for line in p.stdout.splitlines():
+        try:
+            msg = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if msg.get("reason") == "compiler-artifact" and msg.get("executable") and "bench" in msg["target"]["kind"]:
+            exes[msg["target"]["name"]] = msg["executable"]
+    return exes
+
+
+def run_rust(quick: bool) -> dict[str, Any]:
+    """Criterion medians [ns] from target/criterion/<group>/<name>/new/estimates.json."""
+    args = ["cargo", "bench", "-p", "uwml_core", "--bench", "core", "--"]
+    if quick:
+        args += ["--warm-up-time", "0.2", "--measurement-time", "0.5", "--sample-size", "20"]
+    crit = ROOT / "target" / "criterion"
+    started = time.time()
+    sh(args, timeout=3600)
+    out: dict[str, Any] = {}
+    for est in crit.glob("*/*/new/estimates.json"):
+        if est.stat().st_mtime < started - 1:
+            continue  # a stale figure from an earlier run must not pass as this run's
+        group, name = est.parts[-4], est.parts[-3]
+        d = json.loads(est.read_text())
+        out[f"{group}/{name}"] = {
+            "median_ns": d["median"]["point_estimate"],
+            "ci95_ns": [d["median"]["confidence_interval"]["lower_bound"], d["median"]["confidence_interval"]["upper_bound"]],
+        }
+    return out
+
+
+def callgrind_ir(cmd: list[str]) -> int:
+    p = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", *cmd], cwd=ROOT, capture_output=True, text=True)
+    m = re.search(r"Collected\s*:\s*(\d+)", p.stderr)
+    if p.returncode != 0 or not m:
+        raise RuntimeError(f"callgrind failed for {cmd}: {p.stderr[-2000:]}")
+    return int(m.group(1))
+
+
+def per_call_ir(cmd: list[str], n1: int, n2: int) -> float:
+    """Instructions per call: (Ir(n2) − Ir(n1)) / (n2 − n1), start-up cost cancelled."""
+    return (callgrind_ir([*cmd, str(n2)]) - callgrind_ir([*cmd, str(n1)])) / (n2 - n1)
+
+
+def run_icount(quick: bool) -> dict[str, Any]:
+    if not shutil.which("valgrind"):
+        return {"skipped": "valgrind not installed"}
+    exes = cargo_bench_executables()
+    ic = exes["icount"]
+    names = subprocess.run([ic, "--list"], capture_output=True, text=True, check=True).stdout.split()
+    n1, n2 = (200, 1200) if quick else (1000, 11000)
+    out: dict[str, Any] = {"method": f"valgrind --tool=callgrind, (Ir(N={n2}) - Ir(N={n1})) / {n2 - n1}", "uwml": {}, "pinocchio_cpp": {}}
+    for name in names:
+        a, b = (n1 // 10, n2 // 10) if name.startswith("plant_period_10") else (n1, n2)
+        out["uwml"][name] = per_call_ir([ic, name], a, b)
+        log(f"icount uwml {name}: {out['uwml'][name]:.0f} instructions/call")
+    pin = pinocchio_binary()
+    if pin:
+        for name in ("crba", "coriolis_matrix", "gravity", "mcg", "m_nle"):
+            out["pinocchio_cpp"][name] = per_call_ir([pin, "--count", name], n1, n2)
+            log(f"icount pinocchio {name}: {out['pinocchio_cpp'][name]:.0f} instructions/call")
+    return out
+
+
+def run_paper_sim(quick: bool) -> dict[str, Any]:
+    exes = cargo_bench_executables()
+    args = [exes["paper_sim"], "--json", "--repeats", "3" if quick else "7"]
+    if quick:
+        args += ["--duration", "20"]
+    return json.loads(sh(args, timeout=3600).stdout)
+
+
+# ---- Baselines -----------------------------------------------------------------------------------
+def pinocchio_binary() -> str | None:
+    exe = ROOT / "target" / "bench" / "pinocchio_leg"
+    src = BENCH / "cpp" / "pinocchio_leg.cpp"
+    if not exe.exists() or exe.stat().st_mtime < src.stat().st_mtime:
+        try:
+            sh(["bash", str(BENCH / "build_pinocchio.sh"), str(exe)], env={"PYTHON": PY}, timeout=1800)
+        except RuntimeError as err:
+            log(f"Pinocchio C++ baseline not built: {err}")
+            return None
+    return str(exe)
+
+
+def run_pinocchio_cpp(quick: bool) -> dict[str, Any]:
+    exe = pinocchio_binary()
+    if not exe:
+        return {"skipped": "could not build (pip install -r bench/requirements.txt)"}
+    d = json.loads(sh([exe, "51" if quick else "301", "2000"]).stdout)
+    d["flags"] = "g++ -std=c++17 -O3 -DNDEBUG (+ Pinocchio's BOOST_* defines), header-only"
+    return d
+
+
+def run_py_script(script: str, quick: bool, extra: list[str] | None = None) -> dict[str, Any]:
+    env = {"UWML_BENCH_QUICK": "1" if quick else "0"}
+    p = sh([PY, str(BENCH / script), *(extra or [])], env=env, timeout=3600, check=False)
+    if p.returncode != 0:
+        return {"skipped": f"{script} failed: {p.stderr.strip().splitlines()[-1] if p.stderr.strip() else p.returncode}"}
+    return json.loads(p.stdout)
+
+
+def run_numpy(quick: bool) -> dict[str, Any]:
+    extra = ["--json", "--duration", "0.5" if quick else "2"]
+    try:
+        import uwml
+
+        if hasattr(uwml, "simulate") and hasattr(uwml, "AstSmcEso"):
+            extra.append("--compare")
+    except ImportError:
+        pass
+    return run_py_script("numpy_baseline.py", quick, extra)
+
+
+# ---- Python API and runtime ----------------------------------------------------------------------
+def run_python(quick: bool) -> dict[str, Any]:
+    out_json = ROOT / "target" / "bench" / "pytest_benchmark.json"
+    out_json.parent.mkdir(parents=True, exist_ok=True)
+    if out_json.exists():
+        out_json.unlink()
+    args = [PY, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(BENCH / "python"), f"--benchmark-json={out_json}", "--benchmark-disable-gc"]
+    if quick:
+        args += ["--benchmark-max-time=0.2", "--benchmark-min-rounds=5"]
+    p = sh(args, timeout=3600, check=False)
+    res: dict[str, Any] = {"pytest_tail": p.stdout.strip().splitlines()[-3:]}
+    if out_json.exists():
+        data = json.loads(out_json.read_text())
+        for b in data.get("benchmarks", []):
+            st = b["stats"]
+            res[b["name"]] = {
+                "median_ns": st["median"] * 1e9,
+                "min_ns": st["min"] * 1e9,
+                "rounds": st["rounds"],
+                "extra": b.get("extra_info", {}),
+            }
+    return res
+
+
+def run_runtime(quick: bool) -> dict[str, Any]:
+    return run_py_script("runtime.py", quick, ["--json"])
+
+
+RUNNERS = {
+    "rust": run_rust,
+    "icount": run_icount,
+    "paper_sim": run_paper_sim,
+    "pinocchio_cpp": run_pinocchio_cpp,
+    "pinocchio_py": lambda q: run_py_script("pinocchio_py.py", q),
+    "numpy": run_numpy,
+    "mujoco": lambda q: run_py_script("mujoco_baseline.py", q),
+    "python": run_python,
+    "runtime": run_runtime,
+}
+
+
+# ---- BENCHMARKS.md -------------------------------------------------------------------------------
+def g(d: Any, *path: str) -> Any:
+    for p in path:
+        if not isinstance(d, dict) or p not in d:
+            return None
+        d = d[p]
+    return d
+
+
+def fmt_ns(ns: float | None) -> str:
+    if ns is None:
+        return "—"
+    if ns >= 1e9:
+        return f"{ns / 1e9:.3g} s"
+    if ns >= 1e6:
+        return f"{ns / 1e6:.3g} ms"
+    if ns >= 1e3:
+        return f"{ns / 1e3:.3g} µs"
+    return f"{ns:.3g} ns"
+
+
+def ratio(base: float | None, ours: float | None) -> str:
+    if not base or not ours:
+        return "—"
+    return f"{base / ours:.1f}×"
+
+
+def verdict(ok: bool | None) -> str:
+    return "—" if ok is None else ("met" if ok else "**not met**")
+
+
+def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
+    """(acceptance rows, detail rows): figure, uwml, baseline, baseline value, ratio, target, verdict."""
+    rust = r.get("rust", {})
+    ic = r.get("icount", {})
+    pc = g(r, "pinocchio_cpp", "figures") or {}
+    pp = g(r, "pinocchio_py", "figures") or {}
+    npb = r.get("numpy", {})
+    mj = g(r, "mujoco", "figures") or {}
+    ps = r.get("paper_sim", {})
+    py = r.get("python", {})
+    rt = r.get("runtime", {})
+
+    def crit(name: str) -> float | None:
+        return g(rust, name, "median_ns")
+
+    acc: list[list[str]] = []
+    ast = crit("controller_step/astsmc_eso")
+    np_step = g(npb, "controller_step", "median_ns")
+    acc.append(["ASTSMC-ESO step, Table 3, no underwater terms", fmt_ns(ast), "numpy (same law)", fmt_ns(np_step), ratio(np_step, ast), "≤ 100 ns", verdict(None if ast is None else ast <= 100)])
+    astuw = crit("controller_step/astsmc_eso_uw")
+    acc.append(["ASTSMC-ESO step with underwater compensation", fmt_ns(astuw), "—", "—", "—", "report (aim ≤ 500 ns)", verdict(None if astuw is None else astuw <= 500)])
+    mcg, pmcg = crit("dynamics/mcg"), g(pc, "mcg", "median_ns")
+    acc.append(["M + C + G (matrices), wall time", fmt_ns(mcg), "Pinocchio C++ crba + computeCoriolisMatrix + computeGeneralizedGravity", fmt_ns(pmcg), ratio(pmcg, mcg), "≥ 10× (aim 20×)", verdict(None if not (mcg and pmcg) else pmcg / mcg >= 10)])
+    imcg, ipmcg = g(ic, "uwml", "mcg"), g(ic, "pinocchio_cpp", "mcg")
+    if imcg and ipmcg:
+        acc.append(["M + C + G, instructions per call (callgrind)", f"{imcg:.0f}", "Pinocchio C++", f"{ipmcg:.0f}", ratio(ipmcg, imcg), "(stable cross-check)", "—"])
+    w10, w1 = g(ps, "wall_s_10_substeps", "median"), g(ps, "wall_s_1_substep", "median")
+    diff = ps.get("max_abs_q_diff_1_vs_10_rad")
+    sim_s = ps.get("simulated_s", 100.0)
+    np100 = g(npb, "paper_sim", "wall_100s_extrapolated_s")
+    scale = 100.0 / sim_s if sim_s else 1.0
+    acc.append([f"paper-sim 100 s, 10 RK4 sub-steps{'' if sim_s == 100 else f' (from {sim_s} s ×{scale:g})'}", fmt_ns(w10 * scale * 1e9) if w10 else "—", f"numpy loop (extrapolated from {g(npb, 'paper_sim', 'extrapolated_from_s')} s)", fmt_ns(np100 * 1e9) if np100 else "—", ratio(np100, w10 * scale if w10 else None), "≤ 0.3 s", verdict(None if w10 is None else w10 * scale <= 0.3)])
+    acc.append(["paper-sim 100 s, 1 RK4 sub-step", fmt_ns(w1 * scale * 1e9) if w1 else "—", "—", "—", "—", "≤ 0.1 s", verdict(None if w1 is None else w1 * scale <= 0.1)])
+    acc.append(["max abs q(1 sub-step) − q(10 sub-steps) over paper-sim", f"{diff:.2e} rad" if diff is not None else "—", "—", "—", "—", "≤ 1e-9 rad", verdict(None if diff is None else diff <= 1e-9)])
+    pstep = g(py, "test_step_numpy", "median_ns")
+    acc.append(["Python `step()`, numpy in/out", fmt_ns(pstep), "numpy implementation", fmt_ns(np_step), ratio(np_step, pstep), "≤ 1 µs", verdict(None if pstep is None else pstep <= 1000)])
+    plo = g(py, "test_step_low_overhead", "median_ns")
+    acc.append(["Python low-overhead step", fmt_ns(plo) if plo else "not provided", "—", "—", "—", "≤ 300 ns", verdict(None if plo is None else plo <= 300)])
+    b1, b2 = g(py, "test_simulate_batch_1_thread", "median_ns"), g(py, "test_simulate_batch_2_threads", "median_ns")
+    acc.append(["`simulate_batch` speed-up, 2 threads vs 1", ratio(b1, b2) if (b1 and b2) else "—", "—", "—", "—", "≥ 1.8×", verdict(None if not (b1 and b2) else b1 / b2 >= 1.8)])
+    rt99 = g(rt, "runtime", "work_us", "p99")
+    acc.append(["Runtime's own per-cycle work, p99", f"{rt99:.1f} µs" if rt99 is not None else "—", "—", "—", "—", "≤ 20 µs", verdict(None if rt99 is None else rt99 <= 20)])
+
+    # Detail rows: figure, uwml time, uwml instr, baseline, baseline time, baseline instr, ratio.
+    det: list[list[str]] = []
+
+    def instr(v: float | None) -> str:
+        return f"{v:.0f}" if v else "—"
+
+    for name in ("astsmc_eso", "astsmc_eso_uw", "smc_eso", "smc_eso_uw", "smc", "smc_uw", "afsmc", "afsmc_uw"):
+        v = crit(f"controller_step/{name}")
+        base = np_step if name == "astsmc_eso" else None
+        det.append([f"controller step `{name}`", fmt_ns(v), instr(g(ic, "uwml", name)), "numpy" if base else "", fmt_ns(base) if base else "", "", ratio(base, v) if base else ""])
+    for name, label in (("crba", "M (crba)"), ("coriolis_matrix", "C matrix"), ("gravity", "G"), ("mcg", "M + C + G"), ("m_nle", "M and C q̇ + G (Pinocchio: crba + nonLinearEffects)")):
+        ours, base, basepy = crit(f"dynamics/{name}"), g(pc, name, "median_ns"), g(pp, name, "median_ns")
+        iu, ip = g(ic, "uwml", name), g(ic, "pinocchio_cpp", name)
+        det.append([label, fmt_ns(ours), instr(iu), "Pinocchio C++", fmt_ns(base), instr(ip), f"{ratio(base, ours)} (instr {ratio(ip, iu)})"])
+        det.append([label, fmt_ns(ours), instr(iu), "Pinocchio Python", fmt_ns(basepy), "", ratio(basepy, ours)])
+    det.append(["underwater nominal Mn + Fn (GL8 Morison, seal, oil)", fmt_ns(crit("dynamics/uw_nominal_m_bias")), instr(g(ic, "uwml", "uw_nominal_m_bias")), "", "", "", ""])
+    p10 = crit("plant/plant_period_10")
+    mjp = g(mj, "plant_period_10_substeps", "median_ns")
+    det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), "MuJoCo RK4 (Python, mj_step nstep=10)", fmt_ns(mjp), "", ratio(mjp, p10)])
+    np_plant = g(npb, "plant_period", "median_ns")
+    det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), "numpy", fmt_ns(np_plant), "", ratio(np_plant, p10)])
+    det.append(["plant, one 1 ms period, 1 RK4 sub-step", fmt_ns(crit("plant/plant_period_1")), instr(g(ic, "uwml", "plant_period_1")), "", "", "", ""])
+    for key, label in (("test_simulate_paper_sim", "Python `uwml.simulate` paper-sim"), ("test_simulate_batch_1_thread", "`simulate_batch`, 1 thread"), ("test_simulate_batch_2_threads", "`simulate_batch`, 2 threads"), ("test_step_numpy", "Python `step()` numpy in/out"), ("test_step_low_overhead", "Python low-overhead step")):
+        v = g(py, key, "median_ns")
+        if v is not None:
+            extra = g(py, key, "extra")
+            det.append([label, fmt_ns(v), "", ", ".join(f"{k}={val}" for k, val in extra.items()) if extra else "", "", "", ""])
+    return acc, det
+
+
+def render(r: dict[str, Any]) -> str:
+    acc, det = rows(r)
+    m = r.get("machine", {})
+    lines = [
+        "# Benchmarks",
+        "",
+        "Generated by `bench/run_all.py` from `bench/results.json`; do not edit by hand (rerun it:",
+        "`make bench`, or `.venv/bin/python bench/run_all.py`). Medians; wall times on a shared,",
+        "noisy machine (the load average recorded before each section is in results.json), so the",
+        "instruction counts (callgrind) are the stable figures for comparisons.",
+        "",
+        f"- Date: {r.get('date', '?')} · command: `{r.get('command', '?')}` · commit {m.get('git_commit', '?')}{' (dirty tree)' if m.get('git_dirty') else ''}",
+        f"- Machine: {m.get('Model name', '?')}, {m.get('CPU(s)', '?')} CPU(s), {m.get('Hypervisor vendor', 'bare metal') and 'VM (' + str(m.get('Hypervisor vendor')) + ')'}; {m.get('rustc', '')}; {m.get('g++', '')}",
+        f"- Load average before each section: " + ", ".join(f"{k} {v}" for k, v in r.get("load", {}).items()),
+        "- Profiles: Rust `--release` (opt-level 3, codegen-units 4, no `-C target-cpu`); C++ `-O3 -DNDEBUG`, no `-march`.",
+        "",
+        "## Acceptance figures (issue 9)",
+        "",
+        "| figure | uwml | baseline | baseline value | ratio | target | verdict |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    lines += ["| " + " | ".join(row) + " |" for row in acc]
+    lines += ["", "## All figures", "", "| figure | uwml | uwml instr/call | baseline | baseline value | baseline instr/call | ratio |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    lines += ["| " + " | ".join(row) + " |" for row in det]
+    notes = r.get("notes", [])
+    if notes:
+        lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
+    rt = r.get("runtime")
+    if isinstance(rt, dict) and rt and "skipped" not in rt:
+        lines += ["", "## Runtime (virtual bus)", "", "```json", json.dumps(rt, indent=2), "```"]
+    lines += ["", "## How each figure is measured", "", HOW, ""]
+    return "\n".join(lines)
+
+
+HOW = """\
+- **Controller steps**: `crates/uwml_core/benches/core.rs` (criterion), inputs cycling through 64
+  states near the gait start in ± pairs; the `_uw` variants compensate every underwater term the
+  nominal model has (τfn, τsn, τwn = drag + buoyancy by 8-point Gauss–Legendre, added mass in Mn),
+  at 1000 m and 2 °C. The numpy baseline is `bench/numpy_baseline.py` (same law, same gains).
+- **M + C + G**: uwml's `mass_matrix` + `coriolis_matrix` + `gravity`, three calls, against
+  Pinocchio 4's `crba` + `computeCoriolisMatrix` + `computeGeneralizedGravity` on the same leg
+  (`bench/cpp/pinocchio_leg.cpp`, built by `bench/build_pinocchio.sh` against the headers PyPI's
+  `pin` ships, checked against SPEC §1's reference values before timing). "M and C q̇ + G" is what a
+  controller actually needs: uwml's `rigid_body_terms` vs Pinocchio's `crba` + `nonLinearEffects`.
+- **Instruction counts**: `benches/icount.rs` and `pinocchio_leg --count` under
+  `valgrind --tool=callgrind`, differenced between two iteration counts.
+- **paper-sim**: `benches/paper_sim.rs`, `sim::run_scenario(PAPER_SIM)` 100 s with the metrics,
+  median of several runs; the 1-sub-step figure counts only where its joint trajectory agrees with
+  10 sub-steps to 1e-9 rad (SPEC §6), and the table shows that agreement.
+- **Plant**: one 1 ms period of the rigid leg (no disturbance schedule) with the torque held, vs
+  MuJoCo's RK4 on `bench/leg.xml` (`mj_step(nstep=10)` at 0.1 ms, checked against the numpy RK4).
+- **Python**: `bench/python/` with pytest-benchmark (`make bench`; not collected by `pytest tests`).
+- **Runtime**: `bench/runtime.py` — the rt program on the virtual bus, and the host's own wake-up
+  lateness measured separately so the runtime's share is visible.
+"""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="short repeats (smoke run; not for the table)")
+    ap.add_argument("--only", default="", help=f"comma-separated sections of {','.join(SECTIONS)}")
+    ap.add_argument("--render", action="store_true", help="only regenerate BENCHMARKS.md from results.json")
+    args = ap.parse_args()
+    if args.render:
+        OUT_MD.write_text(render(json.loads(OUT_JSON.read_text())))
+        log(f"wrote {OUT_MD}")
+        return
+    only = [s for s in args.only.split(",") if s] or SECTIONS
+    bad = [s for s in only if s not in SECTIONS]
+    if bad:
+        sys.exit(f"run_all.py: unknown section(s) {bad}; known: {SECTIONS}")
+    # A partial run updates the sections it ran and keeps the others from the last full run.
+    results: dict[str, Any] = json.loads(OUT_JSON.read_text()) if (OUT_JSON.exists() and args.only) else {}
+    results["date"] = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    results["command"] = "bench/run_all.py " + " ".join(sys.argv[1:])
+    results["machine"] = machine()
+    results.setdefault("load", {})
+    results.setdefault("section_wall_s", {})
+    for sec in only:
+        results["load"][sec] = load_avg()
+        log(f"section {sec} (load {results['load'][sec]})")
+        t0 = time.time()
+        try:
+            results[sec] = RUNNERS[sec](args.quick)
+        except Exception as err:  # one failed section must not lose the others' figures
+            log(f"section {sec} failed: {err}")
+            results[sec] = {"skipped": f"failed: {str(err).splitlines()[0][:300]}"}
+        results["section_wall_s"][sec] = round(time.time() - t0, 1)
+        OUT_JSON.write_text(json.dumps(results, indent=2, default=float))
+    results["notes"] = notes(results)
+    OUT_JSON.write_text(json.dumps(results, indent=2, default=float))
+    OUT_MD.write_text(render(results))
+    log(f"wrote {OUT_JSON} and {OUT_MD}")
+
+
+def notes(r: dict[str, Any]) -> list[str]:
+    out = []
+    for sec in SECTIONS:
+        s = r.get(sec)
+        if isinstance(s, dict) and "skipped" in s:
+            out.append(f"section `{sec}` not measured: {s['skipped']}")
+    cmp_ = g(r, "numpy", "compare_uwml_max_abs_q_diff_rad")
+    if cmp_ is not None:
+        out.append(f"numpy baseline vs `uwml.simulate` (paper-sim, first {g(r, 'numpy', 'paper_sim', 'simulated_s')} s): max |Δq| = {cmp_:.2e} rad — the two compute the same trajectory.")
+    if g(r, "mujoco", "check_vs_numpy_rk4_max_abs") is not None:
+        out.append(f"MuJoCo RK4 period vs numpy RK4 period: max |Δ| = {g(r, 'mujoco', 'check_vs_numpy_rk4_max_abs'):.1e} (same scheme, same ODE).")
+    if r.get("python", {}).get("pytest_tail"):
+        out.append("pytest-benchmark: " + " / ".join(r["python"]["pytest_tail"]))
+    return out
+
+
+if __name__ == "__main__":
+    main()
