@@ -1,0 +1,89 @@
+"""Timing of the uwml Python API: `step()` with numpy in/out, the low-overhead step variant if the
+binding has one, `simulate` (paper-sim 100 s) and `simulate_batch` on 1 and 2 threads.
+
+These are benchmarks, not tests: nothing asserts a time. bench/run_all.py reads the medians from
+pytest-benchmark's JSON and compares them with the issue's targets in BENCHMARKS.md. Inputs are
+fixed numpy arrays built once, as in a user's loop (building them per call would time numpy).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+uwml = pytest.importorskip("uwml")
+
+Q = np.array([0.2942, 0.3670, -0.2803])
+DQ = np.array([0.01, 0.12, -0.05])
+Q_REF = Q + 1e-4
+DQ_REF = DQ + 1e-3
+DDQ_REF = np.array([0.3, -0.2, 0.4])
+
+# Names a low-overhead step could have (e.g. writing into a caller's array, or plain floats).
+LOW_OVERHEAD = ("step_into", "step_tuple", "step_floats", "step_fast")
+QUICK = os.environ.get("UWML_BENCH_QUICK", "") not in ("", "0")
+
+
+def _controller():
+    if not hasattr(uwml, "AstSmcEso"):
+        pytest.skip("uwml.AstSmcEso not in this build of the extension")
+    return uwml.AstSmcEso()
+
+
+def test_step_numpy(benchmark):
+    ctrl = _controller()
+    tau = ctrl.step(Q, DQ, Q_REF, DQ_REF, DDQ_REF)
+    assert tau.shape == (3,) and np.all(np.isfinite(tau))
+    benchmark.extra_info["call"] = "AstSmcEso().step(q, dq, q_ref, dq_ref, ddq_ref) -> ndarray (3,)"
+    benchmark(ctrl.step, Q, DQ, Q_REF, DQ_REF, DDQ_REF)
+
+
+def test_step_low_overhead(benchmark):
+    ctrl = _controller()
+    name = next((n for n in LOW_OVERHEAD if hasattr(ctrl, n)), None)
+    if name is None:
+        pytest.skip(f"no low-overhead step variant ({', '.join(LOW_OVERHEAD)}) in this build")
+    fn = getattr(ctrl, name)
+    benchmark.extra_info["call"] = name
+    if name == "step_into":
+        out = np.empty(3)
+        fn(out, Q, DQ, Q_REF, DQ_REF, DDQ_REF)
+        assert np.all(np.isfinite(out))
+        benchmark(fn, out, Q, DQ, Q_REF, DQ_REF, DDQ_REF)
+    else:
+        args = tuple(tuple(float(x) for x in v) for v in (Q, DQ, Q_REF, DQ_REF, DDQ_REF))
+        fn(*args)
+        benchmark(fn, *args)
+
+
+def test_simulate_paper_sim(benchmark):
+    if not hasattr(uwml, "simulate"):
+        pytest.skip("uwml.simulate not in this build")
+    duration = 20.0 if QUICK else 100.0
+    benchmark.extra_info["duration_s"] = duration
+    res = benchmark.pedantic(
+        uwml.simulate, args=(uwml.AstSmcEso(), "paper-sim"), kwargs={"duration": duration}, rounds=1 if QUICK else 3, iterations=1
+    )
+    assert len(res.t) == round(duration / 1e-3)
+
+
+def _batch(threads: int, benchmark) -> None:
+    if not hasattr(uwml, "simulate_batch"):
+        pytest.skip("uwml.simulate_batch not in this build")
+    n_runs, duration = (4, 5.0) if QUICK else (4, 25.0)
+    runs = [{"scenario": "paper-sim", "duration": duration, "seed": i} for i in range(n_runs)]
+    benchmark.extra_info.update({"runs": n_runs, "duration_s": duration, "threads": threads})
+    out = benchmark.pedantic(
+        uwml.simulate_batch, args=(runs,), kwargs={"record": False, "progress": False, "threads": threads}, rounds=1 if QUICK else 3, iterations=1
+    )
+    assert len(out) == n_runs
+
+
+def test_simulate_batch_1_thread(benchmark):
+    _batch(1, benchmark)
+
+
+def test_simulate_batch_2_threads(benchmark):
+    _batch(2, benchmark)
