@@ -188,12 +188,34 @@ impl Trig23 {
     }
 }
 
-/// `M`, `∂M/∂q2`, `∂M/∂q3` (∂M/∂q1 = 0 because joint 1 is vertical).
+/// `M` and the five distinct non-zero entries of `∂M/∂q2`, `∂M/∂q3` (∂M/∂q1 = 0 because
+/// joint 1 is vertical; M22, M23 depend on q3 only; M33 is constant):
+/// `∂M/∂q2 = [[d2m11, d2m12, f], [d2m12, 0, 0], [f, 0, 0]]`,
+/// `∂M/∂q3 = [[d3m11, f, f], [f, 2h, h], [f, h, 0]]`.
 #[derive(Clone, Copy)]
 struct MassAndPartials {
     m: Mat3,
-    d2: Mat3,
-    d3: Mat3,
+    d2m11: f64,
+    d3m11: f64,
+    d2m12: f64,
+    f: f64,
+    h: f64,
+}
+
+impl MassAndPartials {
+    /// The two partial-derivative matrices (for `coriolis_matrix`; the fast paths use the
+    /// scalars directly so no multiplications by structural zeros are spent).
+    fn matrices(&self) -> (Mat3, Mat3) {
+        let (f, h) = (self.f, self.h);
+        (
+            [
+                [self.d2m11, self.d2m12, f],
+                [self.d2m12, 0.0, 0.0],
+                [f, 0.0, 0.0],
+            ],
+            [[self.d3m11, f, f], [f, 2.0 * h, h], [f, h, 0.0]],
+        )
+    }
 }
 
 impl Default for LegParams {
@@ -558,21 +580,25 @@ impl LegParams {
         let h = m3 * l2 * (a3 * c3 - b3 * s3); // ∂3 M23; ∂3 M22 = 2h
         MassAndPartials {
             m: [[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]],
-            d2: [[d2m11, d2m12, f], [d2m12, 0.0, 0.0], [f, 0.0, 0.0]],
-            d3: [[d3m11, f, f], [f, 2.0 * h, h], [f, h, 0.0]],
+            d2m11,
+            d3m11,
+            d2m12,
+            f,
+            h,
         }
     }
 
-    /// `C(q, q̇) q̇ = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q` from the partials.
+    /// `C(q, q̇) q̇ = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q` from the partials, expanded by hand: with the
+    /// sparsity of ∂M/∂q the q̇1 q̇2 and q̇1 q̇3 terms of rows 2–3 cancel exactly.
     #[inline(always)]
     fn c_dq_from(mp: &MassAndPartials, dq: &Vec3) -> Vec3 {
-        let v2 = math::mat_vec(&mp.d2, dq);
-        let v3 = math::mat_vec(&mp.d3, dq);
-        let mdot_dq = math::axpy(&math::scale(dq[1], &v2), dq[2], &v3);
+        let [w1, w2, w3] = *dq;
+        let (f, h) = (mp.f, mp.h);
+        let w23 = w2 + w3;
         [
-            mdot_dq[0],
-            mdot_dq[1] - 0.5 * math::dot(dq, &v2),
-            mdot_dq[2] - 0.5 * math::dot(dq, &v3),
+            (mp.d2m11 * w2 + mp.d3m11 * w3) * w1 + (mp.d2m12 * w2 + f * w3) * w2 + f * w23 * w3,
+            h * (2.0 * w2 + w3) * w3 - 0.5 * mp.d2m11 * w1 * w1,
+            -h * w2 * w2 - 0.5 * mp.d3m11 * w1 * w1,
         ]
     }
 
@@ -605,8 +631,9 @@ impl LegParams {
     pub fn coriolis_matrix(&self, q: &Vec3, dq: &Vec3) -> Mat3 {
         let mp = self.mass_and_partials(&Trig23::new(q));
         // C = ½(Ṁ + B − Bᵀ) with B[:, j] = (∂M/∂q_j) q̇ and ∂M/∂q1 = 0.
-        let b1 = math::mat_vec(&mp.d2, dq);
-        let b2 = math::mat_vec(&mp.d3, dq);
+        let (d2, d3) = mp.matrices();
+        let b1 = math::mat_vec(&d2, dq);
+        let b2 = math::mat_vec(&d3, dq);
         let b = [
             [0.0, b1[0], b2[0]],
             [0.0, b1[1], b2[1]],
@@ -615,7 +642,7 @@ impl LegParams {
         let mut c = [[0.0; 3]; 3];
         for (i, row) in c.iter_mut().enumerate() {
             for (j, cij) in row.iter_mut().enumerate() {
-                let mdot = mp.d2[i][j] * dq[1] + mp.d3[i][j] * dq[2];
+                let mdot = d2[i][j] * dq[1] + d3[i][j] * dq[2];
                 *cij = 0.5 * (mdot + b[i][j] - b[j][i]);
             }
         }
