@@ -64,6 +64,9 @@ pub struct ControllerConfig {
     pub kind: ControllerKind,
     /// Observer bandwidth ω0 [rad/s] (`None` = the parameter set's own).
     pub omega0: Option<f64>,
+    /// Nominal model compensated: the underwater one (drag, buoyancy, seal, oil at the
+    /// configured depth and temperature) or the rigid body alone.
+    pub underwater_nominal: bool,
 }
 
 /// `[trajectory]`: approach and gait.
@@ -97,6 +100,14 @@ pub struct EnvironmentConfig {
     pub depth_m: f64,
     /// Compensation-oil temperature [°C].
     pub oil_temperature_c: f64,
+}
+
+impl EnvironmentConfig {
+    /// Ambient pressure at the depth [MPa]: atmosphere plus a seawater column
+    /// (ρ = 1025 kg/m³, g = 9.81 m/s²), the input of the underwater models.
+    pub fn pressure_mpa(&self) -> f64 {
+        0.101_325 + 1025.0 * 9.81 * self.depth_m * 1e-6
+    }
 }
 
 /// `[run]`: timing and host.
@@ -320,7 +331,7 @@ const RUN_KEYS: &[&str] = &[
     "post_stop_s",
     "boot_timeout_s",
 ];
-const CONTROLLER_KEYS: &[&str] = &["kind", "gains", "omega0", "delay_periods"];
+const CONTROLLER_KEYS: &[&str] = &["kind", "gains", "omega0", "delay_periods", "nominal"];
 const TRAJ_KEYS: &[&str] = &["approach_s", "settle_s", "gait_cycles"];
 const LIMIT_KEYS: &[&str] = &["tau_max_nm", "q_min_rad", "q_max_rad", "dq_max_rad_s"];
 const ENV_KEYS: &[&str] = &["depth_m", "oil_temperature_c"];
@@ -435,7 +446,22 @@ impl RtConfig {
                 Some(c.float(t, "controller", "omega0", "rad/s", 0.0, 1000.0, true, None)?)
             }
         };
-        let controller = ControllerConfig { kind, omega0 };
+        let underwater_nominal = match t.get("nominal") {
+            None => true,
+            Some(Value::String(s)) if s == "underwater" => true,
+            Some(Value::String(s)) if s == "rigid" => false,
+            Some(_) => {
+                return Err(c.err(
+                    "controller.nominal",
+                    "allowed \"underwater\" (default) or \"rigid\"",
+                ))
+            }
+        };
+        let controller = ControllerConfig {
+            kind,
+            omega0,
+            underwater_nominal,
+        };
 
         let t = c.table(&root, "trajectory", false)?.unwrap_or(&empty);
         c.unknown_keys("trajectory", t, TRAJ_KEYS)?;

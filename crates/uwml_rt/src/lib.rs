@@ -3,6 +3,9 @@
 //! - [`config`]: the TOML configuration, validated with errors naming file, key, unit and range.
 //! - [`schedule`]: approach, settle, gait: the reference at cycle k.
 //! - [`cycle`]: one control cycle without I/O (hook, supervisor, controller, limits, metrics).
+//! - [`canopen_link`]: the `DriveLink` over `uwml_canopen`'s master and a `CanBus`.
+//! - [`drives`]: the `[drives]` section as the CANopen master's configuration.
+//! - [`cli`]: `uwml rt` itself.
 //! - [`link`]: what a cycle needs from the CANopen master (the `DriveLink` trait).
 //! - [`runtime`]: the cyclic loop on absolute deadlines or in lock-step.
 //! - [`report`]: the exit summary and the JSON report of SPEC §10.
@@ -11,8 +14,11 @@
 //! - [`telemetry`]: telemetry CSV and candump-format bus log, written off the cycle.
 //! - [`rtos`]: absolute-deadline sleep, SCHED_FIFO, mlockall, SIGINT/SIGTERM.
 
+pub mod canopen_link;
+pub mod cli;
 pub mod config;
 pub mod cycle;
+pub mod drives;
 pub mod link;
 pub mod report;
 pub mod rtos;
@@ -22,9 +28,4 @@ pub mod stats;
 pub mod supervisor;
 pub mod telemetry;
 
-/// `uwml rt` entry point: returns the process exit code.
-pub fn cli_main(args: &[String]) -> i32 {
-    let _ = args;
-    eprintln!("uwml rt: not yet wired");
-    2
-}
+pub use cli::cli_main;

@@ -1,0 +1,499 @@
+//! `uwml rt`: argument parsing, configuration, boot, the loop, the report.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use uwml_canopen::drive::MasterConfig;
+use uwml_core::control::{
+    AfsmcParams, AnyParams, AstSmcEsoParams, Controller, SmcEsoParams, SmcParams,
+};
+use uwml_core::dynamics::NominalDynamics;
+use uwml_core::leg::LegParams;
+use uwml_core::math::Vec3;
+use uwml_core::traj::Gait;
+use uwml_core::underwater::{
+    Environment, NominalSplit, Terms, UnderwaterNominal, UnderwaterParams,
+};
+
+use crate::canopen_link::CanopenLink;
+use crate::config::{ControllerKind, RtConfig};
+use crate::cycle::{CycleCore, NanHook};
+use crate::link::DriveLink;
+use crate::runtime::{run_loop, LoopOptions};
+use crate::schedule::Schedule;
+use crate::supervisor::{FaultKind, Supervisor, SupervisorParams};
+use crate::telemetry::Recorder;
+
+const USAGE: &str =
+    "usage: uwml rt --config FILE --bus URI [--lockstep] [--duration S] [--report FILE]
+              [--check] [--telemetry FILE] [--bus-log FILE]
+              [--inject-nan CYCLE[:JOINT]] [--stop-master-heartbeat CYCLE]
+              [--expect-fault KIND@CYCLE] [--lockstep-wait-ms MS]
+
+Runs the configured controller at the SYNC rate against the CiA 402 drives on the bus:
+boot (NMT, SDO configuration, PDO remap, enable in CST), a quintic approach from the measured
+pose to the gait start, the gait, then a braked stop. SIGINT/SIGTERM stop the leg the same way.
+
+  --config FILE        runtime TOML (see configs/demo.toml and docs/deployment.md)
+  --bus URI            socketcan://IFACE | socketcand://HOST:PORT/CHANNEL | mem://NAME
+  --lockstep           no wall-clock pacing: each cycle waits for the TPDOs of its SYNC
+  --duration S         gait duration [s] (default: trajectory.gait_cycles × 8 s)
+  --report FILE        write the JSON report (SPEC §10)
+  --check              validate the configuration and read back every drive; moves nothing
+  --telemetry FILE     per-cycle CSV (t, q, dq, q_ref, tau, x3_hat, L, state, timing)
+  --bus-log FILE       candump-format log of every frame sent and received
+  --inject-nan C[:J]   test hook: joint J (1-3, default 1) of the converted position is NaN at
+                       cycle C of the cyclic phase
+  --stop-master-heartbeat C  test hook: stop producing the master heartbeat at cycle C
+  --expect-fault K@C   a fault injected outside the runtime (plant side) at SYNC cycle C of the
+                       cyclic phase, so the report can give its latency; K a report kind
+  --lockstep-wait-ms MS  lock-step: wall-clock wait for missing TPDOs (default 300)";
+
+/// Parsed arguments.
+#[derive(Clone, Debug, Default)]
+pub struct Args {
+    /// `--config`.
+    pub config: Option<PathBuf>,
+    /// `--bus`.
+    pub bus: Option<String>,
+    /// `--lockstep`.
+    pub lockstep: bool,
+    /// `--duration` [s].
+    pub duration_s: Option<f64>,
+    /// `--report`.
+    pub report: Option<PathBuf>,
+    /// `--check`.
+    pub check: bool,
+    /// `--telemetry`.
+    pub telemetry: Option<PathBuf>,
+    /// `--bus-log`.
+    pub bus_log: Option<PathBuf>,
+    /// `--inject-nan`.
+    pub nan_hook: Option<NanHook>,
+    /// `--stop-master-heartbeat`.
+    pub stop_master_heartbeat: Option<u64>,
+    /// `--expect-fault`.
+    pub expected_faults: Vec<(FaultKind, u64)>,
+    /// `--lockstep-wait-ms`.
+    pub lockstep_wait_ms: u64,
+}
+
+/// Parse the command line (without the program name).
+pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
+    let mut a = Args {
+        lockstep_wait_ms: 300,
+        ..Args::default()
+    };
+    let mut it = args.iter();
+    while let Some(arg) = it.next() {
+        let mut val = |name: &str| {
+            it.next()
+                .cloned()
+                .ok_or_else(|| format!("{name} needs a value"))
+        };
+        match arg.as_str() {
+            "-h" | "--help" => return Ok(None),
+            "--config" => a.config = Some(PathBuf::from(val("--config")?)),
+            "--bus" => a.bus = Some(val("--bus")?),
+            "--lockstep" => a.lockstep = true,
+            "--check" => a.check = true,
+            "--duration" => {
+                let v = val("--duration")?;
+                let d: f64 = v.parse().map_err(|_| {
+                    format!("--duration {v:?}: expected seconds (a number in (0, 86400])")
+                })?;
+                if !(d > 0.0 && d <= 86_400.0) {
+                    return Err(format!("--duration {v}: allowed (0, 86400] s"));
+                }
+                a.duration_s = Some(d);
+            }
+            "--report" => a.report = Some(PathBuf::from(val("--report")?)),
+            "--telemetry" => a.telemetry = Some(PathBuf::from(val("--telemetry")?)),
+            "--bus-log" => a.bus_log = Some(PathBuf::from(val("--bus-log")?)),
+            "--inject-nan" => {
+                let v = val("--inject-nan")?;
+                let (c, j) = v.split_once(':').unwrap_or((v.as_str(), "1"));
+                let cycle: u64 = c
+                    .parse()
+                    .map_err(|_| format!("--inject-nan {v:?}: cycle must be an integer ≥ 0"))?;
+                let joint: usize = j
+                    .parse()
+                    .ok()
+                    .filter(|j| (1..=3).contains(j))
+                    .ok_or_else(|| format!("--inject-nan {v:?}: joint allowed 1–3"))?;
+                a.nan_hook = Some(NanHook {
+                    cycle,
+                    joint: joint - 1,
+                });
+            }
+            "--stop-master-heartbeat" => {
+                let v = val("--stop-master-heartbeat")?;
+                a.stop_master_heartbeat = Some(v.parse().map_err(|_| {
+                    format!("--stop-master-heartbeat {v:?}: cycle must be an integer ≥ 0")
+                })?);
+            }
+            "--expect-fault" => {
+                let v = val("--expect-fault")?;
+                let (k, c) = v
+                    .split_once('@')
+                    .ok_or_else(|| format!("--expect-fault {v:?}: expected KIND@CYCLE"))?;
+                let kind = FaultKind::parse(k).ok_or_else(|| {
+                    format!(
+                        "--expect-fault {v:?}: kind allowed {}",
+                        FaultKind::ALL.map(|k| k.as_str()).join(", ")
+                    )
+                })?;
+                let cycle: u64 = c
+                    .parse()
+                    .map_err(|_| format!("--expect-fault {v:?}: cycle must be an integer ≥ 0"))?;
+                a.expected_faults.push((kind, cycle));
+            }
+            "--lockstep-wait-ms" => {
+                let v = val("--lockstep-wait-ms")?;
+                a.lockstep_wait_ms = v
+                    .parse()
+                    .ok()
+                    .filter(|x| (1..=60_000).contains(x))
+                    .ok_or_else(|| format!("--lockstep-wait-ms {v:?}: allowed 1–60000 ms"))?;
+            }
+            other => return Err(format!("unknown argument {other:?}")),
+        }
+    }
+    if a.config.is_none() {
+        return Err("--config FILE is required".into());
+    }
+    if a.bus.is_none() {
+        return Err("--bus URI is required".into());
+    }
+    Ok(Some(a))
+}
+
+/// The nominal model the controller compensates, at the configured operating point.
+pub fn nominal_model(cfg: &RtConfig) -> Result<UnderwaterNominal<LegParams>, String> {
+    let env = Environment {
+        pressure_mpa: cfg.environment.pressure_mpa(),
+        temperature_c: cfg.environment.oil_temperature_c,
+    };
+    let terms = if cfg.controller.underwater_nominal {
+        // The paper's nominal model has no added mass (SPEC §8); drag, buoyancy, seal and oil
+        // are compensated with the default nominal/true split of DISTURBANCES.md.
+        Terms {
+            added_mass: false,
+            ..Terms::ALL
+        }
+    } else {
+        Terms::NONE
+    };
+    UnderwaterNominal::new(
+        LegParams::paper(),
+        UnderwaterParams::DEFAULT,
+        NominalSplit::DEFAULT,
+        terms,
+        env,
+    )
+    .map_err(|e| cfg.error("environment", e.to_string()).to_string())
+}
+
+/// Build the configured controller (Table 6 gains, `delay_periods = 1`, the configured torque
+/// limit as `tau_max`, measured observer initialisation).
+pub fn build_controller(cfg: &RtConfig) -> Result<Box<dyn Controller + Send>, String> {
+    let h = f64::from(cfg.run.period_us) * 1e-6;
+    let tau_max = Some(cfg.limits.tau_max_nm);
+    let om = cfg.controller.omega0;
+    let p = match cfg.controller.kind {
+        ControllerKind::AstSmcEso => {
+            let mut p = AstSmcEsoParams::table6();
+            p.h = h;
+            p.delay_periods = 1;
+            p.tau_max = tau_max;
+            if let Some(w) = om {
+                p.omega0 = w;
+            }
+            AnyParams::AstSmcEso(p)
+        }
+        ControllerKind::SmcEso => {
+            let mut p = SmcEsoParams::table6();
+            p.h = h;
+            p.delay_periods = 1;
+            p.tau_max = tau_max;
+            if let Some(w) = om {
+                p.omega0 = w;
+            }
+            AnyParams::SmcEso(p)
+        }
+        ControllerKind::Smc => {
+            let mut p = SmcParams::table6();
+            p.h = h;
+            p.delay_periods = 1;
+            p.tau_max = tau_max;
+            AnyParams::Smc(p)
+        }
+        ControllerKind::Afsmc => {
+            let mut p = AfsmcParams::table6();
+            p.h = h;
+            p.delay_periods = 1;
+            p.tau_max = tau_max;
+            AnyParams::Afsmc(p)
+        }
+    };
+    let model = nominal_model(cfg)?;
+    let c = p
+        .build(model)
+        .map_err(|e| cfg.error("controller", e.to_string()).to_string())?;
+    Ok(Box::new(c))
+}
+
+/// The CANopen master's configuration from the `[drives]` section.
+pub fn master_config(cfg: &RtConfig) -> Result<MasterConfig, String> {
+    crate::drives::master_config(cfg).map_err(|e| e.to_string())
+}
+
+fn host_conditions(rt: &str) -> String {
+    let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
+    let preempt = std::fs::read_to_string("/sys/kernel/realtime")
+        .map(|s| s.trim() == "1")
+        .unwrap_or(false);
+    let cpus = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    format!(
+        "{rt}; kernel {} ({}); {cpus} CPUs; loadavg {}",
+        kernel.trim(),
+        if preempt {
+            "PREEMPT_RT"
+        } else {
+            "not PREEMPT_RT"
+        },
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    )
+}
+
+/// `uwml rt`.
+pub fn cli_main(args: &[String]) -> i32 {
+    let a = match parse_args(args) {
+        Ok(Some(a)) => a,
+        Ok(None) => {
+            println!("{USAGE}");
+            return 0;
+        }
+        Err(e) => {
+            eprintln!("uwml rt: {e}\n{USAGE}");
+            return 2;
+        }
+    };
+    match run(&a) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("uwml rt: {e}");
+            1
+        }
+    }
+}
+
+fn run(a: &Args) -> Result<i32, String> {
+    let (Some(cfg_path), Some(bus)) = (a.config.as_ref(), a.bus.as_ref()) else {
+        return Err("--config and --bus are required".into());
+    };
+    let cfg = RtConfig::load(cfg_path).map_err(|e| e.to_string())?;
+    let (mcfg, vel) = crate::drives::parse(&cfg).map_err(|e| e.to_string())?;
+    let n_tol = cfg
+        .safety
+        .missed_cycle_tolerance
+        .unwrap_or(u32::from(mcfg.missed_cycle_tolerance));
+    let controller = build_controller(&cfg)?;
+    let nominal = nominal_model(&cfg)?;
+    let gait = Gait::new(LegParams::paper(), uwml_core::traj::CycloidParams::paper())
+        .map_err(|e| format!("gait: {e}"))?;
+    let h = f64::from(cfg.run.period_us) * 1e-6;
+    let gait_s = a
+        .duration_s
+        .unwrap_or(cfg.trajectory.gait_cycles * gait.path.period);
+
+    let stop = crate::rtos::stop_flag()?;
+    let mut link = CanopenLink::open(bus, mcfg, vel, a.lockstep).map_err(|e| e.to_string())?;
+
+    if a.check {
+        println!(
+            "uwml rt --check: configuration {} valid ({} drives, N = {n_tol})",
+            cfg.file.display(),
+            mcfg.n_drives()
+        );
+        let checks = link.check().map_err(|e| e.to_string())?;
+        let mut ok = true;
+        for c in &checks {
+            println!("node {}: {}", c.node, if c.ok { "ok" } else { "MISMATCH" });
+            for l in &c.lines {
+                println!("  {l}");
+            }
+            ok &= c.ok;
+        }
+        return Ok(if ok { 0 } else { 1 });
+    }
+
+    let recorder = Recorder::new(
+        a.telemetry.as_deref(),
+        a.bus_log.as_deref(),
+        bus_iface(bus),
+        1 << 16,
+    )?;
+    let rt = if a.lockstep {
+        "lock-step (no real-time scheduling requested)".to_string()
+    } else {
+        let s = crate::rtos::enter_realtime(cfg.run.realtime_priority);
+        let d = s.describe();
+        if s.fifo_priority.is_none() || !s.memory_locked {
+            eprintln!("uwml rt: not fully real-time: {d}");
+        }
+        d
+    };
+
+    // Boot; hold the leg against gravity and buoyancy from the first enabled cycle.
+    let hold = |q: &Vec3| nominal.bias(q, &[0.0; 3]);
+    let q0 = match link.boot(&hold) {
+        Ok(q) => q,
+        Err(e) => {
+            let _ = link.shutdown();
+            return Err(e.to_string());
+        }
+    };
+    eprintln!(
+        "uwml rt: boot done; measured pose q = [{:.4}, {:.4}, {:.4}] rad",
+        q0[0], q0[1], q0[2]
+    );
+    let schedule = Schedule::new(
+        gait,
+        q0,
+        cfg.trajectory.approach_s,
+        cfg.trajectory.settle_s,
+        gait_s,
+        h,
+    )?;
+    let sup = Supervisor::new(SupervisorParams {
+        missed_tolerance: n_tol,
+        q_min: cfg.limits.q_min_rad,
+        q_max: cfg.limits.q_max_rad,
+        dq_max: cfg.limits.dq_max_rad_s,
+    });
+    let run_cycles = schedule.gait_end() + (0.2 / h) as u64;
+    let mut core = CycleCore::new(controller, sup, schedule, cfg.limits.tau_max_nm, hold(&q0));
+    let deadline_us = cfg
+        .run
+        .deadline_us
+        .unwrap_or_else(|| default_deadline_us(cfg.run.period_us, link.rpdo_wire_us()));
+    let opts = LoopOptions {
+        lockstep: a.lockstep,
+        period_us: cfg.run.period_us,
+        deadline_us,
+        lockstep_wait: Duration::from_millis(a.lockstep_wait_ms),
+        run_cycles,
+        post_stop_cycles: (cfg.run.post_stop_s / h).round() as u64,
+        nan_hook: a.nan_hook,
+        stop_master_heartbeat_at: a.stop_master_heartbeat,
+        expected_faults: a.expected_faults.clone(),
+        missed_tolerance: n_tol,
+        bus: bus.clone(),
+        controller: cfg.controller.kind.name().to_string(),
+        host: host_conditions(&rt),
+    };
+    let res = run_loop(&mut link, &mut core, &opts, &recorder, &stop);
+    let _ = link.shutdown();
+    crate::rtos::leave_realtime();
+    let rec = recorder.finish();
+    let mut report = res.report;
+    report.telemetry_dropped = rec.dropped;
+    if let Some(e) = rec.error {
+        eprintln!("uwml rt: {e}");
+    }
+    print!("{}", report.summary());
+    if let Some(p) = &a.report {
+        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+        std::fs::write(p, report.to_json())
+            .map_err(|e| format!("{}: cannot write the report: {e}", p.display()))?;
+    }
+    Ok(match report.outcome {
+        "fault" => 3,
+        _ => 0,
+    })
+}
+
+/// The compute deadline after SYNC [µs]: the RPDOs must be on the wire before the next SYNC;
+/// with their worst-case wire time and a margin of one heartbeat frame (CANOPEN.md: about 650 µs
+/// for three 4-byte RPDOs at 1 ms).
+pub fn default_deadline_us(period_us: u32, rpdo_wire_us: u32) -> u32 {
+    // Margin: one 1-byte frame (65 µs, a heartbeat) that may sit in front of the RPDOs.
+    let margin = crate::stats::frame_time_us(1, false);
+    period_us
+        .saturating_sub(rpdo_wire_us + margin)
+        .max(period_us / 10)
+}
+
+fn bus_iface(uri: &str) -> &str {
+    uri.rsplit(['/', ':'])
+        .next()
+        .filter(|s| !s.is_empty())
+        .unwrap_or("can0")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn s(v: &[&str]) -> Vec<String> {
+        v.iter().map(|x| x.to_string()).collect()
+    }
+
+    #[test]
+    fn arguments() {
+        let a = parse_args(&s(&[
+            "--config",
+            "c.toml",
+            "--bus",
+            "mem://x",
+            "--lockstep",
+            "--duration",
+            "8",
+            "--inject-nan",
+            "500:2",
+            "--expect-fault",
+            "drive_fault@42",
+        ]))
+        .unwrap()
+        .unwrap();
+        assert!(a.lockstep);
+        assert_eq!(a.duration_s, Some(8.0));
+        assert_eq!(
+            a.nan_hook,
+            Some(NanHook {
+                cycle: 500,
+                joint: 1
+            })
+        );
+        assert_eq!(a.expected_faults, vec![(FaultKind::DriveFault, 42)]);
+        assert!(parse_args(&s(&["--help"])).unwrap().is_none());
+        for bad in [
+            vec!["--bus", "mem://x"],
+            vec!["--config", "c"],
+            vec!["--config", "c", "--bus", "b", "--duration", "-1"],
+            vec!["--config", "c", "--bus", "b", "--inject-nan", "5:4"],
+            vec!["--config", "c", "--bus", "b", "--expect-fault", "nope@3"],
+            vec!["--config", "c", "--bus", "b", "--frobnicate"],
+        ] {
+            assert!(parse_args(&s(&bad)).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn deadline_from_layout() {
+        // Three 4-byte RPDOs: 285 µs → 1000 − 285 − 65 = 650 µs (CANOPEN.md).
+        assert_eq!(default_deadline_us(1000, 285), 650);
+        assert_eq!(bus_iface("socketcand://127.0.0.1:29536/vcan0"), "vcan0");
+        assert_eq!(bus_iface("socketcan://can0"), "can0");
+        assert_eq!(bus_iface("mem://leg"), "leg");
+    }
+}
