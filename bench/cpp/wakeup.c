@@ -1,0 +1,54 @@
+/* The host's own wake-up lateness at 1 kHz, measured apart from the runtime so its share of the
+ * runtime's period error and SYNC->TPDO latency is visible (issue 9 item 4).
+ *
+ * Sleeps to absolute CLOCK_MONOTONIC deadlines k * period (clock_nanosleep TIMER_ABSTIME, as
+ * uwml_rt's rtos::sleep_until_ns does) and records how late each wake-up is. No real-time
+ * priority unless the caller runs it under chrt. Prints one JSON object (percentiles in µs).
+ *
+ * usage: wakeup [CYCLES [PERIOD_US]]   (default 100000 cycles of 1000 µs)
+ */
+#define _GNU_SOURCE
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+static uint64_t now_ns(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (uint64_t)ts.tv_sec * 1000000000ull + (uint64_t)ts.tv_nsec;
+}
+
+static int cmp(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+int main(int argc, char **argv) {
+  long n = argc > 1 ? atol(argv[1]) : 100000;
+  long period_us = argc > 2 ? atol(argv[2]) : 1000;
+  if (n < 10 || period_us < 10) {
+    fprintf(stderr, "usage: wakeup [CYCLES>=10 [PERIOD_US>=10]]\n");
+    return 2;
+  }
+  double *late = malloc(sizeof(double) * (size_t)n);
+  if (!late) return 1;
+  const uint64_t period = (uint64_t)period_us * 1000ull;
+  const uint64_t t0 = now_ns() + 2 * period;
+  long missed = 0;
+  for (long k = 0; k < n; ++k) {
+    uint64_t target = t0 + (uint64_t)k * period;
+    struct timespec ts = {(time_t)(target / 1000000000ull), (long)(target % 1000000000ull)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) != 0) {
+    }
+    double l = (double)(now_ns() - target) / 1000.0;
+    late[k] = l;
+    if (l > (double)period_us) ++missed;
+  }
+  qsort(late, (size_t)n, sizeof(double), cmp);
+  printf("{\"cycles\": %ld, \"period_us\": %ld, \"lateness_us\": {\"p50\": %.2f, \"p99\": %.2f, "
+         "\"p999\": %.2f, \"max\": %.2f}, \"wakeups_later_than_one_period\": %ld}\n",
+         n, period_us, late[n / 2], late[(long)(n * 0.99)], late[(long)(n * 0.999)], late[n - 1], missed);
+  free(late);
+  return 0;
+}
