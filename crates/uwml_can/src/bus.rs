@@ -197,6 +197,14 @@ pub trait CanBus {
         self.recv_deadline(Instant::now())
     }
 
+    /// Wait up to `timeout` until every frame sent so far has left this handle (handed to the
+    /// kernel or the in-process bus). Ok(true) when done, Ok(false) on timeout. Backends that
+    /// never queue return Ok(true) at once.
+    fn flush(&mut self, timeout: Duration) -> Result<bool, BusError> {
+        let _ = timeout;
+        Ok(true)
+    }
+
     /// The backend's clock [µs], the one `timestamp_us` of received frames is on.
     fn now_us(&self) -> u64 {
         crate::timing::monotonic_us()
@@ -312,10 +320,16 @@ impl BusUri {
 pub fn open(uri: &str) -> Result<Box<dyn CanBus + Send>, BusError> {
     match BusUri::parse(uri)? {
         BusUri::Mem { name } => Ok(Box::new(crate::mem::MemBus::open(&name))),
-        // The socketcand client and the SocketCAN backend land in the next commits.
-        other => Err(BusError::Unsupported(format!(
-            "{other:?}: backend not built yet"
-        ))),
+        BusUri::Socketcand {
+            host,
+            port,
+            channel,
+        } => Ok(Box::new(crate::socketcand_client::SocketcandBus::connect(
+            &host, port, &channel, uri,
+        )?)),
+        BusUri::SocketCan { iface } => Ok(Box::new(crate::socketcan_bus::SocketCanBus::open(
+            &iface, uri,
+        )?)),
     }
 }
 

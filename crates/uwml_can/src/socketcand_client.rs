@@ -329,12 +329,37 @@ impl CanBus for SocketcandBus {
         }
     }
 
+    fn flush(&mut self, timeout: Duration) -> Result<bool, BusError> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            self.flush_pending()?;
+            if self.pending.is_empty() {
+                return Ok(true);
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(false);
+            }
+            let mut fds = [PollFd::new(self.stream.as_raw_fd(), POLLOUT)];
+            sys::poll(&mut fds, Some(deadline - now)).map_err(BusError::Io)?;
+        }
+    }
+
     fn stats(&self) -> BusStats {
         self.stats
     }
 
     fn uri(&self) -> &str {
         &self.uri
+    }
+}
+
+impl Drop for SocketcandBus {
+    fn drop(&mut self) {
+        // Frames the caller sent must not vanish with the handle: give them a bounded time.
+        if self.closed.is_none() && !self.pending.is_empty() {
+            let _ = self.flush(Duration::from_millis(200));
+        }
     }
 }
 

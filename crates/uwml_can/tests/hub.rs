@@ -1,0 +1,432 @@
+//! The hub over real loopback TCP: byte-exact handshake and frames, the join delay, ordering and
+//! no echo with several clients, channels, the candump log, bus-load accounting, refusals.
+//! Correctness only, no timing asserts beyond generous upper bounds on waits.
+
+use std::io::{Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::os::unix::net::UnixStream;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use uwml_can::hub::{Hub, HubConfig, HubStats};
+use uwml_can::{CanBus, Frame, SocketcandBus};
+
+struct Running {
+    addr: SocketAddr,
+    stop: UnixStream,
+    handle: JoinHandle<HubStats>,
+}
+
+fn start(mut cfg: HubConfig) -> Running {
+    cfg.port = 0;
+    cfg.quiet = true;
+    let mut hub = Hub::bind(cfg).expect("bind");
+    let addr = hub.local_addr();
+    let (rx, tx) = UnixStream::pair().unwrap();
+    let handle = std::thread::spawn(move || hub.run(Some(&rx)).expect("hub run"));
+    Running {
+        addr,
+        stop: tx,
+        handle,
+    }
+}
+
+impl Running {
+    fn stop(mut self) -> HubStats {
+        self.stop.write_all(b"x").unwrap();
+        self.handle.join().unwrap()
+    }
+    fn client(&self, channel: &str) -> SocketcandBus {
+        let uri = format!("socketcand://{}/{channel}", self.addr);
+        SocketcandBus::connect("127.0.0.1", self.addr.port(), channel, &uri).expect("connect")
+    }
+}
+
+/// Read exactly what one `read` returns (up to 4 KiB), waiting up to 5 s.
+fn read_once(s: &mut TcpStream) -> Vec<u8> {
+    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let mut buf = [0u8; 4096];
+    let n = s.read(&mut buf).expect("read");
+    buf[..n].to_vec()
+}
+
+fn read_until(s: &mut TcpStream, want_len: usize) -> Vec<u8> {
+    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let mut out = Vec::new();
+    let mut buf = [0u8; 4096];
+    while out.len() < want_len {
+        let n = s.read(&mut buf).expect("read");
+        assert!(n > 0, "closed");
+        out.extend_from_slice(&buf[..n]);
+    }
+    out
+}
+
+fn raw_join(addr: SocketAddr, channel: &str) -> TcpStream {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_nodelay(true).unwrap();
+    assert_eq!(read_once(&mut s), b"< hi >", "< hi > must arrive alone");
+    s.write_all(format!("< open {channel} >").as_bytes())
+        .unwrap();
+    assert_eq!(read_once(&mut s), b"< ok >");
+    s.write_all(b"< rawmode >").unwrap();
+    assert_eq!(read_once(&mut s), b"< ok >");
+    s
+}
+
+#[test]
+fn byte_exact_handshake_and_frames_with_join_delay() {
+    let hub = start(HubConfig::default());
+    let mut a = raw_join(hub.addr, "vcan0");
+    let mut b = TcpStream::connect(hub.addr).unwrap();
+    b.set_nodelay(true).unwrap();
+    assert_eq!(read_once(&mut b), b"< hi >");
+    b.write_all(b"< open vcan0 >").unwrap();
+    assert_eq!(read_once(&mut b), b"< ok >");
+    let t_ok = Instant::now();
+    b.write_all(b"< rawmode >").unwrap();
+    // A sends right after B's < ok > left the hub: the < ok > must still come alone, the frames
+    // only after the join delay (B reads well within it, so a shared segment would show).
+    std::thread::sleep(Duration::from_millis(5));
+    a.write_all(b"< send 205 4 f 0 64 0 >< send 080 0  >< send 1ABCDEF0 2 aa 5 >")
+        .unwrap();
+    assert_eq!(
+        read_once(&mut b),
+        b"< ok >",
+        "< ok > must not share a write with frames"
+    );
+    let got = read_until(&mut b, 1);
+    let waited = t_ok.elapsed();
+    assert!(
+        waited >= Duration::from_millis(15),
+        "frames came {waited:?} after < ok >, before the join delay"
+    );
+    let text = String::from_utf8(got).unwrap();
+    // `< frame 205 SEC.USEC 0F006400 >< frame 080 SEC.USEC  >< frame 1ABCDEF0 SEC.USEC AA05 >`, in one write.
+    let parts: Vec<&str> = text.split("><").collect();
+    assert_eq!(parts.len(), 3, "{text:?}");
+    let check = |p: &str, id: &str, data: &str| {
+        let p = p.trim_start_matches('<').trim_end_matches('>');
+        let w: Vec<&str> = p.split(' ').collect();
+        // ["", "frame", ID, TS, DATA, ""] — DATA empty for an empty frame (two spaces).
+        assert_eq!(w.len(), 6, "{p:?}");
+        assert_eq!(
+            (w[0], w[1], w[2], w[4], w[5]),
+            ("", "frame", id, data, ""),
+            "{p:?}"
+        );
+        let (sec, usec) = w[3].split_once('.').unwrap();
+        assert!(
+            sec.parse::<u64>().unwrap() > 1_600_000_000,
+            "wall-clock seconds: {sec}"
+        );
+        assert_eq!(usec.len(), 6);
+    };
+    check(parts[0], "205", "0F006400");
+    check(parts[1], "080", "");
+    check(parts[2], "1ABCDEF0", "AA05");
+    assert!(
+        text.contains("< frame 080 ") && text.contains("  >< frame 1ABCDEF0"),
+        "{text:?}"
+    );
+    // No echo to the sender; echo command answered.
+    a.write_all(b"< echo >").unwrap();
+    assert_eq!(read_once(&mut a), b"< echo >");
+    drop((a, b));
+    let s = hub.stop();
+    assert_eq!(s.frames_in, 3);
+    assert_eq!(s.frames_out, 3);
+    assert_eq!(s.parse_errors, 0);
+}
+
+#[test]
+fn three_clients_total_order_and_no_echo() {
+    let hub = start(HubConfig::default());
+    const N: u32 = 3000;
+    // A silent observer sees every frame: the bus order. Each sender must see exactly that
+    // order minus its own frames.
+    let mut observer = hub.client("vcan0");
+    let senders: Vec<SocketcandBus> = (0..3).map(|_| hub.client("vcan0")).collect();
+    std::thread::sleep(Duration::from_millis(60)); // past every client's join delay
+    let handles: Vec<_> = senders
+        .into_iter()
+        .enumerate()
+        .map(|(k, mut bus)| {
+            std::thread::spawn(move || {
+                let id = 0x181 + k as u32;
+                let mut received = Vec::new();
+                let mut seq = 0u32;
+                let deadline = Instant::now() + Duration::from_secs(30);
+                while seq < N || received.len() < 2 * N as usize {
+                    if seq < N {
+                        let batch: Vec<Frame> = (0..1 + seq % 7)
+                            .take_while(|i| seq + i < N)
+                            .map(|i| Frame::new(id, &(seq + i).to_le_bytes()).unwrap())
+                            .collect();
+                        seq += batch.len() as u32;
+                        bus.send_batch(&batch).unwrap();
+                    }
+                    while let Some(f) = bus
+                        .recv_deadline(Instant::now() + Duration::from_micros(50))
+                        .unwrap()
+                    {
+                        received.push((f.id, u32::from_le_bytes(f.data[..4].try_into().unwrap())));
+                    }
+                    assert!(
+                        Instant::now() < deadline,
+                        "client {k}: {} of {} frames",
+                        received.len(),
+                        2 * N
+                    );
+                }
+                assert!(bus.flush(Duration::from_secs(5)).unwrap());
+                (id, received)
+            })
+        })
+        .collect();
+    let mut bus_order = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while bus_order.len() < 3 * N as usize {
+        if let Some(f) = observer.recv_deadline(deadline).unwrap() {
+            bus_order.push((f.id, u32::from_le_bytes(f.data[..4].try_into().unwrap())));
+        } else {
+            panic!("observer: {} of {} frames", bus_order.len(), 3 * N);
+        }
+    }
+    // Each sender's frames appear in its own order.
+    for k in 0..3u32 {
+        let seqs: Vec<u32> = bus_order
+            .iter()
+            .filter(|(id, _)| *id == 0x181 + k)
+            .map(|(_, s)| *s)
+            .collect();
+        assert_eq!(
+            seqs,
+            (0..N).collect::<Vec<_>>(),
+            "sender {k} order on the bus"
+        );
+    }
+    for h in handles {
+        let (id, received) = h.join().unwrap();
+        assert!(
+            received.iter().all(|(i, _)| *i != id),
+            "client 0x{id:X} got its own frames back"
+        );
+        let expected: Vec<(u32, u32)> = bus_order
+            .iter()
+            .copied()
+            .filter(|(i, _)| *i != id)
+            .collect();
+        assert_eq!(received.len(), expected.len());
+        assert!(
+            received == expected,
+            "client 0x{id:X} saw another order than the bus"
+        );
+    }
+    assert_eq!(observer.try_recv().unwrap(), None);
+    let s = hub.stop();
+    assert_eq!(s.frames_in, 3 * N as u64);
+    assert_eq!(s.frames_out, 3 * N as u64 * 3);
+}
+
+#[test]
+fn channels_are_separate_and_bcm_mode_gets_nothing() {
+    let hub = start(HubConfig::default());
+    let mut a = hub.client("vcan0");
+    let mut b = hub.client("vcan0");
+    let mut other = hub.client("vcan1");
+    // A client that opened but stayed in broadcast-manager mode.
+    let mut bcm = TcpStream::connect(hub.addr).unwrap();
+    assert_eq!(read_once(&mut bcm), b"< hi >");
+    bcm.write_all(b"< open vcan0 >").unwrap();
+    assert_eq!(read_once(&mut bcm), b"< ok >");
+    std::thread::sleep(Duration::from_millis(40));
+    a.send(&Frame::new(0x123, &[1]).unwrap()).unwrap();
+    let f = b
+        .recv_timeout(Duration::from_secs(5))
+        .unwrap()
+        .expect("frame on vcan0");
+    assert_eq!((f.id, f.payload()), (0x123, &[1u8][..]));
+    assert!(f.timestamp_us > 0);
+    assert_eq!(
+        other.recv_timeout(Duration::from_millis(100)).unwrap(),
+        None
+    );
+    bcm.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    let mut buf = [0u8; 64];
+    assert!(bcm.read(&mut buf).is_err(), "a bcm-mode client got data");
+    drop((a, b, other, bcm));
+    let s = hub.stop();
+    let names: Vec<&str> = s.channels.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["vcan0", "vcan1"]);
+}
+
+#[test]
+fn candump_log_and_bus_load() {
+    let dir = std::env::temp_dir().join(format!("uwml_can_hub_log_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("bus.log");
+    let hub = start(HubConfig {
+        log: Some(log.clone()),
+        ..HubConfig::default()
+    });
+    let mut master = hub.client("vcan0");
+    let mut drive = hub.client("vcan0");
+    std::thread::sleep(Duration::from_millis(40));
+    // 20 cycles of the default layout, one write each: SYNC + 3 × TPDO1 (8 B) + 3 × RPDO1 (4 B)
+    // = 745 µs of worst-case bus time per 1 ms cycle; then one overloaded cycle (SYNC + 8 × 8 B).
+    for k in 0..20u8 {
+        let mut cycle = vec![Frame::new(0x080, &[]).unwrap()];
+        for n in 1..=3 {
+            cycle.push(Frame::new(0x180 + n, &[k; 8]).unwrap());
+        }
+        for n in 1..=3 {
+            cycle.push(Frame::new(0x200 + n, &[k; 4]).unwrap());
+        }
+        master.send_batch(&cycle).unwrap();
+        for _ in 0..cycle.len() {
+            drive
+                .recv_timeout(Duration::from_secs(5))
+                .unwrap()
+                .expect("frame");
+        }
+    }
+    let mut burst = vec![Frame::new(0x080, &[]).unwrap()];
+    burst.extend((0..8).map(|n| Frame::new(0x190 + n, &[0xEE; 8]).unwrap()));
+    burst.push(Frame::new_extended(0x1234_5678, &[0x01, 0x02]).unwrap());
+    master.send_batch(&burst).unwrap();
+    for _ in 0..burst.len() {
+        drive
+            .recv_timeout(Duration::from_secs(5))
+            .unwrap()
+            .expect("frame");
+    }
+    // The closing SYNC ends the overloaded cycle.
+    master.send(&Frame::new(0x080, &[]).unwrap()).unwrap();
+    drive
+        .recv_timeout(Duration::from_secs(5))
+        .unwrap()
+        .expect("frame");
+    drop((master, drive));
+    let s = hub.stop();
+    let (_, load) = &s.channels[0];
+    // SYNC + 8 × 135 µs + extended 2 B (100 bits) = 1235 µs in the burst cycle.
+    assert!((load.cyclic_worst - 1.235).abs() < 1e-9, "{load:?}");
+    assert_eq!(load.overloaded_cycles, 1, "{load:?}");
+    assert_eq!(load.frames, 20 * 7 + 10 + 1);
+    assert!(load.window_worst > 0.0 && load.mean > 0.0);
+
+    let text = std::fs::read_to_string(&log).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 20 * 7 + 10 + 1);
+    let body = |l: &str| l.split_once(") ").unwrap().1.to_string();
+    assert_eq!(body(lines[0]), "vcan0 080#");
+    assert_eq!(body(lines[1]), "vcan0 181#0000000000000000");
+    assert_eq!(body(lines[4]), "vcan0 201#00000000");
+    assert_eq!(body(lines[20 * 7 + 9]), "vcan0 12345678#0102");
+    let ts = lines[0]
+        .strip_prefix('(')
+        .unwrap()
+        .split_once(')')
+        .unwrap()
+        .0;
+    let (sec, usec) = ts.split_once('.').unwrap();
+    assert!(sec.parse::<u64>().unwrap() > 1_600_000_000);
+    assert_eq!(usec.len(), 6);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn refuses_non_loopback_and_bad_arguments() {
+    let cfg = HubConfig {
+        host: "0.0.0.0".into(),
+        port: 0,
+        ..HubConfig::default()
+    };
+    let e = Hub::bind(cfg)
+        .err()
+        .expect("non-loopback bind must be refused");
+    assert!(
+        e.contains("--allow-non-loopback") && e.contains("0.0.0.0"),
+        "{e}"
+    );
+    let args = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    for (bad, field) in [
+        (&["--port", "70000"][..], "--port"),
+        (&["--bitrate", "0"][..], "--bitrate"),
+        (&["--cycle-us", "x"][..], "--cycle-us"),
+        (&["--cycle-clock", "tai"][..], "--cycle-clock"),
+        (&["--duration", "0"][..], "--duration"),
+        (&["--frobnicate"][..], "--frobnicate"),
+    ] {
+        let e = HubConfig::from_args(&args(bad))
+            .err()
+            .expect("bad argument accepted");
+        assert!(e.contains(field), "{e}");
+    }
+    assert!(HubConfig::from_args(&args(&["--help"])).unwrap().is_none());
+    let c = HubConfig::from_args(&args(&[
+        "--port",
+        "0",
+        "--window-ms",
+        "10",
+        "--cycle-clock",
+        "wall",
+    ]))
+    .unwrap()
+    .unwrap();
+    assert_eq!((c.port, c.window_us), (0, 10_000));
+    assert_eq!(uwml_can::hub::cli_main(&args(&["--port", "99999"])), 2);
+}
+
+#[test]
+fn garbage_from_a_client_does_not_hurt_others() {
+    let hub = start(HubConfig::default());
+    let mut a = raw_join(hub.addr, "vcan0");
+    let mut b = hub.client("vcan0");
+    std::thread::sleep(Duration::from_millis(40));
+    a.write_all(b"junk< send 800 0 >< send 12 9 >< frobnicate >< send 7FF 1 ff >")
+        .unwrap();
+    let f = b
+        .recv_timeout(Duration::from_secs(5))
+        .unwrap()
+        .expect("the valid frame");
+    assert_eq!((f.id, f.payload()), (0x7FF, &[0xFFu8][..]));
+    let reply = String::from_utf8(read_once(&mut a)).unwrap();
+    assert!(
+        reply.contains("< error unsupported command frobnicate"),
+        "{reply:?}"
+    );
+    let mut c = hub.client("vcan0");
+    std::thread::sleep(Duration::from_millis(40));
+    b.send(&Frame::new(0x100, &[]).unwrap()).unwrap();
+    assert_eq!(
+        c.recv_timeout(Duration::from_secs(5)).unwrap().unwrap().id,
+        0x100
+    );
+    drop((a, b, c));
+    let s = hub.stop();
+    assert_eq!(s.parse_errors, 3);
+}
+
+#[test]
+fn socketcand_client_reports_a_dead_server() {
+    let hub = start(HubConfig::default());
+    let mut a = hub.client("vcan0");
+    let _stats = hub.stop();
+    let e = loop {
+        match a.recv_timeout(Duration::from_secs(5)) {
+            Err(e) => break e,
+            Ok(None) => panic!("no disconnect seen"),
+            Ok(Some(_)) => {}
+        }
+    };
+    assert_eq!(e.kind(), uwml_can::BusErrorKind::Disconnected);
+    assert!(e.is_fatal());
+    // The URI constructor reaches the same client.
+    let e = uwml_can::open("socketcand://127.0.0.1:1/vcan0")
+        .err()
+        .unwrap();
+    assert_eq!(e.kind(), uwml_can::BusErrorKind::Disconnected, "{e}");
+}
