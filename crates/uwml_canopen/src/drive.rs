@@ -272,3 +272,72 @@ impl MasterConfig {
         self.drives.iter().flatten().count()
     }
 }
+
+impl Scaling {
+    /// The leg's joint defaults where CANOPEN.md fixes them (gear 160, Gold's 0x6075 = 0x6076 =
+    /// 1000, ‰ relative to rated current) with the motor data given: Kt [N·m/A], encoder counts
+    /// per motor revolution, efficiency.
+    pub fn leg_joint(kt_nm_per_a: f64, counts_per_motor_rev: f64, efficiency: f64) -> Scaling {
+        Scaling {
+            gear_ratio: 160.0,
+            efficiency,
+            kt_nm_per_a,
+            rated_current_ma: 1000,
+            rated_torque_mnm: 1000,
+            basis: TorqueBasis::RatedCurrent,
+            counts_per_joint_rev: counts_per_motor_rev * 160.0,
+            direction: 1.0,
+            offset_rad: 0.0,
+            max_torque_permille: 1000,
+        }
+    }
+}
+
+impl DriveConfig {
+    /// A drive with the defaults of CANOPEN.md: default PDO layout, heartbeat 100 ms (consumed
+    /// by the master with 300 ms), the master's heartbeat consumed by the drive with 300 ms,
+    /// 0x6007 = 3 (quick stop on lost connection), 0x605A = 2 (quick stop ramp, then switch on
+    /// disabled), no 0x2F75, CST support checked.
+    pub fn new(node: NodeId, scaling: Scaling) -> DriveConfig {
+        DriveConfig {
+            node,
+            layout: PdoLayout::default(),
+            scaling,
+            heartbeat_producer_ms: 100,
+            heartbeat_consumer_ms: 300,
+            master_heartbeat_consumer_ms: 300,
+            abort_connection_option: 3,
+            quick_stop_option: 2,
+            extrapolation_cycles: None,
+            check_supported_modes: true,
+        }
+    }
+}
+
+impl MasterConfig {
+    /// A master for these drives (at most [`MAX_DRIVES`]; extra ones are ignored) with the
+    /// defaults: master node 127, heartbeat 100 ms, SYNC 1000 µs, N = 3, SDO timeout 100 ms,
+    /// boot timeout 3 s, NMT reset node at boot.
+    pub fn new(drives: &[DriveConfig]) -> MasterConfig {
+        let mut d = [None; MAX_DRIVES];
+        for (slot, c) in d.iter_mut().zip(drives) {
+            *slot = Some(*c);
+        }
+        MasterConfig {
+            drives: d,
+            master_node: DEFAULT_MASTER_NODE,
+            master_heartbeat_ms: 100,
+            sync_period_us: 1000,
+            missed_cycle_tolerance: 3,
+            sdo_timeout_us: 100_000,
+            boot_timeout_us: 3_000_000,
+            reset: crate::nmt::NmtCommand::ResetNode,
+        }
+    }
+}
+
+/// The master's default node id, 127 (checked at compile time).
+pub const DEFAULT_MASTER_NODE: NodeId = match NodeId::new(127) {
+    Ok(n) => n,
+    Err(_) => panic!("127 is a valid node id"),
+};
