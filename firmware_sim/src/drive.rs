@@ -1377,3 +1377,27 @@ impl OdAccess for Drive {
         self.write_object(index, sub, data)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sdo(d: &mut Drive, t: u64, p: [u8; 8]) {
+        d.on_frame(t, &Frame::new(0x600 + u32::from(d.node), &p).unwrap());
+    }
+
+    #[test]
+    fn shutdown_from_switch_on_disabled() {
+        let mut d = Drive::new(1, DriveParams::default()).unwrap();
+        d.power_on(0);
+        sdo(&mut d, 0, [0x2B, 0x40, 0x60, 0, 0x06, 0, 0, 0]);
+        let mut out = Vec::new();
+        d.drain_frames(&mut out);
+        assert_eq!(
+            d.state(),
+            State402::ReadyToSwitchOn,
+            "{out:?} {:?}",
+            d.take_events()
+        );
+    }
+}
