@@ -317,9 +317,15 @@ impl LegParams {
             let d0 = ii[0][0];
             let d1 = ii[0][0] * ii[1][1] - ii[0][1] * ii[0][1];
             let d2 = math::det(ii);
-            for d in [d0, d1, d2] {
+            // Sylvester's criterion; the value reported is the failing leading principal minor.
+            for (d, unit) in [(d0, "kg·m²"), (d1, "kg²·m⁴"), (d2, "kg³·m⁶")] {
                 if !(d > 0.0) {
-                    return err(INERTIA[i], d, "kg·m² (leading minor)", "positive definite");
+                    return err(
+                        INERTIA[i],
+                        d,
+                        unit,
+                        "positive definite (leading principal minors > 0)",
+                    );
                 }
             }
             let (a, b, c) = (ii[0][0], ii[1][1], ii[2][2]);

@@ -436,11 +436,11 @@ fn validate_names_field_unit_and_range() {
         (
             {
                 let mut l = ok;
-                l.links[1].inertia[2][2] = -1.0; // not positive definite
+                l.links[1].inertia[2][2] = -1.0; // not positive definite: the 3×3 minor fails
                 l
             },
             "links[1].inertia",
-            "kg·m²",
+            "kg³·m⁶",
         ),
         (
             {
