@@ -8,6 +8,8 @@
 #![deny(missing_docs)]
 
 pub mod cob;
+#[cfg(feature = "config")]
+pub mod config;
 pub mod drive;
 pub mod drive402;
 pub mod ds402;
