@@ -8,10 +8,38 @@ from __future__ import annotations
 from . import _uwml
 from ._uwml import __version__
 from ._uwml import Gait, LegModel, QuinticMove
+from ._uwml import (
+    Afsmc,
+    AfsmcParams,
+    AstSmcEso,
+    AstSmcEsoParams,
+    Finding,
+    SimResult,
+    Smc,
+    SmcEso,
+    SmcEsoParams,
+    SmcParams,
+    scenarios,
+    simulate,
+    validate_gains,
+)
 
 __all__ = [
     "__version__",
     "Gait",
     "LegModel",
     "QuinticMove",
+    "Afsmc",
+    "AfsmcParams",
+    "AstSmcEso",
+    "AstSmcEsoParams",
+    "Finding",
+    "SimResult",
+    "Smc",
+    "SmcEso",
+    "SmcEsoParams",
+    "SmcParams",
+    "scenarios",
+    "simulate",
+    "validate_gains",
 ]

@@ -3,9 +3,11 @@
 //! functions from its own file.
 use pyo3::prelude::*;
 
+mod control;
 mod errors;
 mod model;
 mod programs;
+mod sim;
 
 /// The private extension module `uwml._uwml`.
 #[pymodule]
@@ -13,5 +15,7 @@ fn _uwml(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     programs::register(m)?;
     model::register(m)?;
+    control::register(m)?;
+    sim::register(m)?;
     Ok(())
 }

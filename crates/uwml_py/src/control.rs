@@ -1,0 +1,507 @@
+//! Python bindings of the controllers (SPEC §10): parameter sets `AstSmcEsoParams`,
+//! `SmcEsoParams`, `SmcParams`, `AfsmcParams` (`table3()` / `table6()`, field getters,
+//! `replace(**changes)` which validates), the controllers `AstSmcEso`, `SmcEso`, `Smc`, `Afsmc`
+//! stepping on the paper's rigid nominal model, and `validate_gains`.
+//!
+//! Every bad value is a `ValueError` naming the field, its unit and the allowed range (the
+//! core's `ParamError`); an unknown field in `replace` is a `TypeError` listing the fields.
+use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use uwml_core::control::{
+    self as core_ctl, AnyParams, Controller, ObserverInit, ParamError, Reference,
+};
+use uwml_core::leg::LegParams;
+
+use crate::errors::{mat3_to_py, scalar, vec3, vec3_to_py};
+
+type Arr1<'py> = Bound<'py, PyArray1<f64>>;
+type Arr2<'py> = Bound<'py, PyArray2<f64>>;
+
+fn param_error(class: &str, e: ParamError) -> PyErr {
+    PyValueError::new_err(format!("{class}: {e}"))
+}
+
+/// A per-joint field: a (3,) array-like, or a scalar applied to every joint.
+fn joint_field(name: &str, v: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
+    if let Ok(x) = v.extract::<f64>() {
+        if !x.is_finite() {
+            return Err(PyValueError::new_err(format!("{name} = {x} is not finite")));
+        }
+        return Ok([x; 3]);
+    }
+    vec3(name, v)
+}
+
+fn observer_init_field(v: &Bound<'_, PyAny>) -> PyResult<ObserverInit> {
+    let s: String = v.extract().map_err(|_| {
+        PyTypeError::new_err("observer_init: expected the string \"measured\" or \"zero\"")
+    })?;
+    ObserverInit::from_name(&s).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "observer_init = {s:?}: must be \"measured\" or \"zero\""
+        ))
+    })
+}
+
+fn delay_field(v: &Bound<'_, PyAny>) -> PyResult<u8> {
+    let d: i64 = v.extract().map_err(|_| {
+        PyTypeError::new_err("delay_periods: expected the integer 0 or 1 [control periods]")
+    })?;
+    if d == 0 || d == 1 {
+        Ok(d as u8)
+    } else {
+        Err(PyValueError::new_err(format!(
+            "delay_periods = {d} [control periods]: must be 0 or 1"
+        )))
+    }
+}
+
+fn tau_max_field(v: &Bound<'_, PyAny>) -> PyResult<Option<[f64; 3]>> {
+    if v.is_none() {
+        Ok(None)
+    } else {
+        Ok(Some(joint_field("tau_max", v)?))
+    }
+}
+
+fn unknown_field(class: &str, name: &str, fields: &[&str]) -> PyErr {
+    PyTypeError::new_err(format!(
+        "{class}.replace: unknown field {name:?}; fields: {}",
+        fields.join(", ")
+    ))
+}
+
+fn vec3_repr(v: &[f64; 3]) -> String {
+    format!("[{}, {}, {}]", v[0], v[1], v[2])
+}
+
+fn tau_max_repr(t: &Option<[f64; 3]>) -> String {
+    match t {
+        None => "None".into(),
+        Some(v) => vec3_repr(v),
+    }
+}
+
+/// Generates a frozen params pyclass: getters, `replace`, `__repr__`, `__eq__`. Fields beyond
+/// the scalar/joint ones (observer_init) come in as whole methods and closures, because
+/// `#[pymethods]` sees its block before any nested macro would expand.
+macro_rules! params_class {
+    (
+        $py:ident, $core:ty, $pyname:literal, $doc:literal,
+        ctors { $($ctor:ident => $ctor_doc:literal),* },
+        default = $default:ident,
+        scalars { $($s:ident : $s_unit:literal),* },
+        joints { $($j:ident : $j_unit:literal),* },
+        extra_fields [ $($ef:literal),* ],
+        extra_replace = $extra_replace:expr,
+        extra_repr = $extra_repr:expr,
+        extra_methods { $($extra:tt)* }
+    ) => {
+        #[doc = $doc]
+        #[pyclass(frozen, eq, module = "uwml._uwml", name = $pyname)]
+        #[derive(Clone, PartialEq)]
+        pub struct $py {
+            pub inner: $core,
+        }
+
+        impl $py {
+            const FIELDS: &'static [&'static str] = &[
+                $(stringify!($s),)* $(stringify!($j),)* $($ef,)* "delay_periods", "tau_max"
+            ];
+        }
+
+        #[pymethods]
+        impl $py {
+            #[new]
+            fn py_new() -> Self {
+                $py { inner: <$core>::$default() }
+            }
+            $(
+                #[doc = $ctor_doc]
+                #[staticmethod]
+                fn $ctor() -> Self {
+                    $py { inner: <$core>::$ctor() }
+                }
+            )*
+            $(
+                #[doc = concat!("`", stringify!($s), "` [", $s_unit, "].")]
+                #[getter]
+                fn $s(&self) -> f64 {
+                    self.inner.$s
+                }
+            )*
+            $(
+                #[doc = concat!("`", stringify!($j), "` per joint [", $j_unit, "], shape (3,).")]
+                #[getter]
+                fn $j<'py>(&self, py: Python<'py>) -> Arr1<'py> {
+                    vec3_to_py(py, &self.inner.$j)
+                }
+            )*
+            /// Actuation delay [control periods], 0 or 1.
+            #[getter]
+            fn delay_periods(&self) -> u8 {
+                self.inner.delay_periods
+            }
+            /// Symmetric torque limit per joint [N·m], shape (3,), or None (unlimited).
+            #[getter]
+            fn tau_max<'py>(&self, py: Python<'py>) -> Option<Arr1<'py>> {
+                self.inner.tau_max.as_ref().map(|t| vec3_to_py(py, t))
+            }
+            $($extra)*
+
+            /// A copy with the given fields changed, validated (ValueError naming field, unit
+            /// and allowed range; TypeError for an unknown field). Per-joint fields accept a
+            /// (3,) array-like or a scalar for all joints.
+            #[pyo3(signature = (**changes))]
+            fn replace(&self, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+                let mut p = self.inner;
+                if let Some(d) = changes {
+                    for (k, v) in d.iter() {
+                        let key: String = k.extract()?;
+                        match key.as_str() {
+                            $(stringify!($s) => { p.$s = scalar(stringify!($s), &v)?; })*
+                            $(stringify!($j) => { p.$j = joint_field(stringify!($j), &v)?; })*
+                            "delay_periods" => { p.delay_periods = delay_field(&v)?; }
+                            "tau_max" => { p.tau_max = tau_max_field(&v)?; }
+                            other => {
+                                let handled: PyResult<bool> = ($extra_replace)(&mut p, other, &v);
+                                if !handled? {
+                                    return Err(unknown_field($pyname, other, Self::FIELDS));
+                                }
+                            }
+                        }
+                    }
+                }
+                p.validate().map_err(|e| param_error($pyname, e))?;
+                Ok($py { inner: p })
+            }
+
+            /// Field names, in order.
+            #[staticmethod]
+            fn fields() -> Vec<&'static str> {
+                Self::FIELDS.to_vec()
+            }
+
+            fn __repr__(&self) -> String {
+                let mut parts: Vec<String> = Vec::new();
+                $(parts.push(format!("{}={}", stringify!($s), self.inner.$s));)*
+                $(parts.push(format!("{}={}", stringify!($j), vec3_repr(&self.inner.$j)));)*
+                let extra: Vec<String> = ($extra_repr)(&self.inner);
+                parts.extend(extra);
+                parts.push(format!("delay_periods={}", self.inner.delay_periods));
+                parts.push(format!("tau_max={}", tau_max_repr(&self.inner.tau_max)));
+                format!("{}({})", $pyname, parts.join(", "))
+            }
+        }
+    };
+}
+
+fn set_observer_init(p: &mut ObserverInit, key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
+    if key == "observer_init" {
+        *p = observer_init_field(v)?;
+        Ok(true)
+    } else {
+        Ok(false)
+    }
+}
+
+params_class!(
+    AstSmcEsoParams, core_ctl::AstSmcEsoParams, "AstSmcEsoParams",
+    "ASTSMC-ESO parameters (eqs. 13–36, SPEC §4): `table3()` (simulation) or `table6()` (experiment).",
+    ctors {
+        table3 => "Table 3 (Section 5) with ω0 = 60, h = 1 ms, observer_init \"measured\".",
+        table6 => "Table 6 (Section 6) with ω0 = 60, h = 1 ms, observer_init \"measured\"."
+    },
+    default = table3,
+    scalars { h: "s", omega0: "rad/s" },
+    joints {
+        lambda1: "1/s", k10: "1/s", k20: "1/s²", alpha0: "rad^½/s^3/2", beta0: "rad/s³",
+        t_lp: "s", a: "1", l0: "1", rho0: "1/s", gamma: "1/s²", delta0: "1", epsilon: "1"
+    },
+    extra_fields ["observer_init"],
+    extra_replace = |p: &mut core_ctl::AstSmcEsoParams, k: &str, v: &Bound<'_, PyAny>| set_observer_init(&mut p.observer_init, k, v),
+    extra_repr = |p: &core_ctl::AstSmcEsoParams| vec![format!("observer_init={:?}", p.observer_init.name())],
+    extra_methods {
+        /// Observer initialisation: "measured" (x̂ = (q, q̇, 0)) or "zero" (x̂ = 0).
+        #[getter]
+        fn observer_init(&self) -> &'static str {
+            self.inner.observer_init.name()
+        }
+    }
+);
+
+params_class!(
+    SmcEsoParams, core_ctl::SmcEsoParams, "SmcEsoParams",
+    "SMC-ESO parameters (eqs. 17–19): `table6()` = SMC's Table 6 gains with ω0 = 60 (SPEC §5); delta = 0 is sign(s) as (19).",
+    ctors { table6 => "SMC's Table 6 gains, ω0 = 60, delta = 0 (sign)." },
+    default = table6,
+    scalars { h: "s", omega0: "rad/s" },
+    joints { lambda1: "1/s", lambda2: "1/s", lambda_r: "rad/s²", delta: "rad/s" },
+    extra_fields ["observer_init"],
+    extra_replace = |p: &mut core_ctl::SmcEsoParams, k: &str, v: &Bound<'_, PyAny>| set_observer_init(&mut p.observer_init, k, v),
+    extra_repr = |p: &core_ctl::SmcEsoParams| vec![format!("observer_init={:?}", p.observer_init.name())],
+    extra_methods {
+        /// Observer initialisation: "measured" (x̂ = (q, q̇, 0)) or "zero" (x̂ = 0).
+        #[getter]
+        fn observer_init(&self) -> &'static str {
+            self.inner.observer_init.name()
+        }
+    }
+);
+
+params_class!(
+    SmcParams, core_ctl::SmcParams, "SmcParams",
+    "SMC parameters (eq. 40 with boundary layer): `table6()`.",
+    ctors { table6 => "Table 6: λ1 = (400, 600, 600), λ2 = (10, 20, 8), λr = (150, 180, 100), δ = 0.1." },
+    default = table6,
+    scalars { h: "s" },
+    joints { lambda1: "1/s", lambda2: "N·m·s/rad", lambda_r: "N·m", delta: "rad/s" },
+    extra_fields [],
+    extra_replace = |_p: &mut core_ctl::SmcParams, _k: &str, _v: &Bound<'_, PyAny>| -> PyResult<bool> { Ok(false) },
+    extra_repr = |_p: &core_ctl::SmcParams| -> Vec<String> { Vec::new() },
+    extra_methods {}
+);
+
+params_class!(
+    AfsmcParams, core_ctl::AfsmcParams, "AfsmcParams",
+    "AFSMC parameters (eqs. 41–44): `table6()`.",
+    ctors { table6 => "Table 6: λ1 = (400, 600, 600), λ2 = (10, 20, 8), Γ = 1500; widths of (44); θmax = 500 N·m." },
+    default = table6,
+    scalars { h: "s" },
+    joints { lambda1: "1/s", lambda2: "N·m·s/rad", gamma: "N·m/rad", widths: "rad/s", theta_max: "N·m" },
+    extra_fields [],
+    extra_replace = |_p: &mut core_ctl::AfsmcParams, _k: &str, _v: &Bound<'_, PyAny>| -> PyResult<bool> { Ok(false) },
+    extra_repr = |_p: &core_ctl::AfsmcParams| -> Vec<String> { Vec::new() },
+    extra_methods {}
+);
+
+/// The reference and measurement of one step from Python arguments.
+fn step_inputs(
+    q: &Bound<'_, PyAny>,
+    dq: &Bound<'_, PyAny>,
+    q_ref: &Bound<'_, PyAny>,
+    dq_ref: &Bound<'_, PyAny>,
+    ddq_ref: &Bound<'_, PyAny>,
+) -> PyResult<([f64; 3], [f64; 3], Reference)> {
+    Ok((
+        vec3("q", q)?,
+        vec3("dq", dq)?,
+        Reference {
+            q: vec3("q_ref", q_ref)?,
+            dq: vec3("dq_ref", dq_ref)?,
+            ddq: vec3("ddq_ref", ddq_ref)?,
+        },
+    ))
+}
+
+/// Generates a controller pyclass over the core controller on the paper's rigid nominal model.
+macro_rules! controller_class {
+    ($py:ident, $core:ident, $params:ident, $pyname:literal, $doc:literal, extra_methods { $($extra:tt)* }) => {
+        #[doc = $doc]
+        #[pyclass(module = "uwml._uwml", name = $pyname)]
+        pub struct $py {
+            pub inner: core_ctl::$core<LegParams>,
+        }
+
+        impl $py {
+            pub fn any_params(&self) -> AnyParams {
+                AnyParams::$core(*self.inner.params())
+            }
+        }
+
+        #[pymethods]
+        impl $py {
+            #[new]
+            #[pyo3(signature = (params=None))]
+            fn py_new(params: Option<PyRef<'_, $params>>) -> PyResult<Self> {
+                let p = params.map(|p| p.inner).unwrap_or_default();
+                let inner = core_ctl::$core::new(p, LegParams::paper())
+                    .map_err(|e| param_error($pyname, e))?;
+                Ok($py { inner })
+            }
+            /// One control period: measurement q [rad], dq [rad/s] and the reference
+            /// q_ref [rad], dq_ref [rad/s], ddq_ref [rad/s²] (each shape (3,)) → torque [N·m].
+            fn step<'py>(
+                &mut self,
+                py: Python<'py>,
+                q: &Bound<'py, PyAny>,
+                dq: &Bound<'py, PyAny>,
+                q_ref: &Bound<'py, PyAny>,
+                dq_ref: &Bound<'py, PyAny>,
+                ddq_ref: &Bound<'py, PyAny>,
+            ) -> PyResult<Arr1<'py>> {
+                let (q, dq, r) = step_inputs(q, dq, q_ref, dq_ref, ddq_ref)?;
+                let out = self.inner.step(&q, &dq, &r);
+                Ok(vec3_to_py(py, &out.tau))
+            }
+            /// Back to the initial state (the next step initialises the observer again).
+            fn reset(&mut self) {
+                self.inner.reset();
+            }
+            /// The parameters (a copy).
+            #[getter]
+            fn params(&self) -> $params {
+                $params { inner: *self.inner.params() }
+            }
+            $($extra)*
+            fn __repr__(&self) -> String {
+                format!("{}(params={})", $pyname, $params { inner: *self.inner.params() }.__repr__())
+            }
+        }
+    };
+}
+
+controller_class!(AstSmcEso, AstSmcEso, AstSmcEsoParams, "AstSmcEso",
+    "ASTSMC-ESO on the paper's rigid nominal model; default parameters Table 3.",
+    extra_methods {
+        /// Observer state (3×3): rows x̂1 [rad], x̂2 [rad/s], x̂3 [rad/s²] (zeros before the
+        /// first step).
+        #[getter]
+        fn x_hat<'py>(&self, py: Python<'py>) -> Arr2<'py> {
+            mat3_to_py(py, &self.inner.state.eso.x)
+        }
+        /// The adaptive function L = max(l0 + l, ε) of each joint (32), shape (3,): the
+        /// value the next step uses (l0 before the first step).
+        #[getter(L)]
+        fn l_gain<'py>(&self, py: Python<'py>) -> Arr1<'py> {
+            let l = [
+                self.inner.adaptation(0).l_gain,
+                self.inner.adaptation(1).l_gain,
+                self.inner.adaptation(2).l_gain,
+            ];
+            vec3_to_py(py, &l)
+        }
+    }
+);
+controller_class!(SmcEso, SmcEso, SmcEsoParams, "SmcEso",
+    "SMC-ESO on the paper's rigid nominal model; default SmcEsoParams.table6().",
+    extra_methods {
+        /// Observer state (3×3): rows x̂1 [rad], x̂2 [rad/s], x̂3 [rad/s²].
+        #[getter]
+        fn x_hat<'py>(&self, py: Python<'py>) -> Arr2<'py> {
+            mat3_to_py(py, &self.inner.state.eso.x)
+        }
+    }
+);
+controller_class!(
+    Smc,
+    Smc,
+    SmcParams,
+    "Smc",
+    "SMC with boundary layer (eq. 40); default Table 6.",
+    extra_methods {}
+);
+controller_class!(
+    Afsmc,
+    Afsmc,
+    AfsmcParams,
+    "Afsmc",
+    "AFSMC (eqs. 41–44); default Table 6.",
+    extra_methods {}
+);
+
+/// Extract the parameters of any controller (or parameter object).
+pub fn any_params(obj: &Bound<'_, PyAny>) -> PyResult<AnyParams> {
+    if let Ok(c) = obj.cast::<AstSmcEso>() {
+        return Ok(c.borrow().any_params());
+    }
+    if let Ok(c) = obj.cast::<SmcEso>() {
+        return Ok(c.borrow().any_params());
+    }
+    if let Ok(c) = obj.cast::<Smc>() {
+        return Ok(c.borrow().any_params());
+    }
+    if let Ok(c) = obj.cast::<Afsmc>() {
+        return Ok(c.borrow().any_params());
+    }
+    if let Ok(p) = obj.cast::<AstSmcEsoParams>() {
+        return Ok(AnyParams::AstSmcEso(p.get().inner));
+    }
+    if let Ok(p) = obj.cast::<SmcEsoParams>() {
+        return Ok(AnyParams::SmcEso(p.get().inner));
+    }
+    if let Ok(p) = obj.cast::<SmcParams>() {
+        return Ok(AnyParams::Smc(p.get().inner));
+    }
+    if let Ok(p) = obj.cast::<AfsmcParams>() {
+        return Ok(AnyParams::Afsmc(p.get().inner));
+    }
+    Err(PyTypeError::new_err(
+        "controller: expected AstSmcEso, SmcEso, Smc or Afsmc (or their parameter objects)",
+    ))
+}
+
+/// The name of the controller behind `p`.
+pub fn controller_name(p: &AnyParams) -> &'static str {
+    match p {
+        AnyParams::AstSmcEso(_) => "AstSmcEso",
+        AnyParams::SmcEso(_) => "SmcEso",
+        AnyParams::Smc(_) => "Smc",
+        AnyParams::Afsmc(_) => "Afsmc",
+    }
+}
+
+/// A violated condition of Theorem 2 on one joint (a warning that the certificate does not
+/// hold, not a refusal).
+#[pyclass(frozen, module = "uwml._uwml")]
+#[derive(Clone)]
+pub struct Finding {
+    /// Identifier: A17, a<1/beta0, alpha0>5^0.25, beta0>1, k10>0, P>0, B>0 or Q>0.
+    #[pyo3(get)]
+    pub condition: String,
+    /// Joint 1–3.
+    #[pyo3(get)]
+    pub joint: u8,
+    /// The numbers that show the violation.
+    #[pyo3(get)]
+    pub detail: String,
+}
+
+#[pymethods]
+impl Finding {
+    fn __str__(&self) -> String {
+        self.detail.clone()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Finding(condition={:?}, joint={}, detail={:?})",
+            self.condition, self.joint, self.detail
+        )
+    }
+}
+
+/// Check the sufficient conditions of Theorem 2 (A17, 24–29, 35) on every joint; returns the
+/// violated ones (empty when all hold). Only ASTSMC-ESO has these conditions: other parameter
+/// sets (or controllers) give an empty list.
+#[pyfunction]
+fn validate_gains(params: &Bound<'_, PyAny>) -> PyResult<Vec<Finding>> {
+    let p = match any_params(params)? {
+        AnyParams::AstSmcEso(p) => p,
+        _ => return Ok(Vec::new()),
+    };
+    Ok(core_ctl::validate_gains(&p)
+        .iter()
+        .map(|f| Finding {
+            condition: f.condition.id().to_string(),
+            joint: f.joint,
+            detail: f.to_string(),
+        })
+        .collect())
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<AstSmcEsoParams>()?;
+    m.add_class::<SmcEsoParams>()?;
+    m.add_class::<SmcParams>()?;
+    m.add_class::<AfsmcParams>()?;
+    m.add_class::<AstSmcEso>()?;
+    m.add_class::<SmcEso>()?;
+    m.add_class::<Smc>()?;
+    m.add_class::<Afsmc>()?;
+    m.add_class::<Finding>()?;
+    m.add_function(wrap_pyfunction!(validate_gains, m)?)?;
+    Ok(())
+}
