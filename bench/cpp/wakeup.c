@@ -10,6 +10,7 @@
 #define _GNU_SOURCE
 #include <stdint.h>
 #include <stdio.h>
+#include <math.h>
 #include <stdlib.h>
 #include <time.h>
 
@@ -32,7 +33,9 @@ int main(int argc, char **argv) {
     return 2;
   }
   double *late = malloc(sizeof(double) * (size_t)n);
-  if (!late) return 1;
+  double *perr = malloc(sizeof(double) * (size_t)n);
+  if (!late || !perr) return 1;
+  uint64_t prev = 0;
   const uint64_t period = (uint64_t)period_us * 1000ull;
   const uint64_t t0 = now_ns() + 2 * period;
   long missed = 0;
@@ -41,14 +44,24 @@ int main(int argc, char **argv) {
     struct timespec ts = {(time_t)(target / 1000000000ull), (long)(target % 1000000000ull)};
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL) != 0) {
     }
-    double l = (double)(now_ns() - target) / 1000.0;
+    const uint64_t woke = now_ns();
+    double l = (double)(woke - target) / 1000.0;
     late[k] = l;
+    /* |interval between consecutive wake-ups - period|: the runtime's "period error" metric. */
+    perr[k] = k == 0 ? 0.0 : fabs((double)(woke - prev) - (double)period) / 1000.0;
+    prev = woke;
     if (l > (double)period_us) ++missed;
   }
   qsort(late, (size_t)n, sizeof(double), cmp);
+  qsort(perr + 1, (size_t)(n - 1), sizeof(double), cmp);
+  const double *pe = perr + 1;
+  const long m = n - 1;
   printf("{\"cycles\": %ld, \"period_us\": %ld, \"lateness_us\": {\"p50\": %.2f, \"p99\": %.2f, "
+         "\"p999\": %.2f, \"max\": %.2f}, \"period_error_us\": {\"p50\": %.2f, \"p99\": %.2f, "
          "\"p999\": %.2f, \"max\": %.2f}, \"wakeups_later_than_one_period\": %ld}\n",
-         n, period_us, late[n / 2], late[(long)(n * 0.99)], late[(long)(n * 0.999)], late[n - 1], missed);
+         n, period_us, late[n / 2], late[(long)(n * 0.99)], late[(long)(n * 0.999)], late[n - 1],
+         pe[m / 2], pe[(long)(m * 0.99)], pe[(long)(m * 0.999)], pe[m - 1], missed);
   free(late);
+  free(perr);
   return 0;
 }
