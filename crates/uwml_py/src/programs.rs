@@ -25,6 +25,14 @@ fn dispatch(name: &str, args: &[String]) -> Option<i32> {
 fn run_program(py: Python<'_>, name: &str, args: Vec<String>) -> PyResult<i32> {
     let name_owned = name.to_string();
     let code = py.detach(move || dispatch(&name_owned, &args));
+    // The program handles SIGINT itself (clean stop, stats printed), but the signal also reached
+    // Python's own handler, which queued a KeyboardInterrupt; drop that one so a clean stop exits
+    // with the program's code instead of a traceback. Any other pending exception propagates.
+    if let Err(e) = py.check_signals() {
+        if !e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(py) {
+            return Err(e);
+        }
+    }
     code.ok_or_else(|| {
         PyValueError::new_err(format!(
             "program: unknown program {name:?}; known: {}",

@@ -6,6 +6,9 @@
 //!   the frames read together are echoed in one batch (one write).
 //! - `send --bus URI --count N [--id ID] [--batch B] [--interval-us US]`: send N frames in batches.
 //! - `recv --bus URI --count N`: receive N frames and check their order.
+//! - `ping --bus URI --count N [--id ID] [--reply-id ID]`: send frame k, wait for its echo (the
+//!   reply id, same sequence number), N times; prints the round trip median/p99/max in µs and
+//!   the raw samples to `--samples FILE` if given (one µs value a line).
 //!
 //! Prints one summary line and exits 0 when every frame arrived in order, 1 otherwise, 2 on
 //! bad arguments.
@@ -23,6 +26,7 @@ struct Args {
     batch: usize,
     interval_us: u64,
     timeout: Duration,
+    samples: Option<String>,
 }
 
 fn parse_id(s: &str) -> Result<u32, String> {
@@ -47,6 +51,7 @@ fn parse(args: &[String]) -> Result<Args, String> {
         batch: 1,
         interval_us: 0,
         timeout: Duration::from_secs(20),
+        samples: None,
     };
     let mut it = args.iter().skip(1);
     while let Some(k) = it.next() {
@@ -72,6 +77,7 @@ fn parse(args: &[String]) -> Result<Args, String> {
                 a.timeout =
                     Duration::from_secs(v.parse().map_err(|_| "--timeout-s: whole seconds")?)
             }
+            "--samples" => a.samples = Some(v.clone()),
             _ => return Err(format!("unknown argument {k:?}")),
         }
     }
@@ -106,8 +112,9 @@ fn main() {
     let code = match a.mode.as_str() {
         "echo" | "recv" => receive(&mut *bus, &a, a.mode == "echo"),
         "send" => send(&mut *bus, &a),
+        "ping" => ping(&mut *bus, &a),
         m => {
-            eprintln!("uwml-can-peer: mode {m:?}: allowed echo, send, recv");
+            eprintln!("uwml-can-peer: mode {m:?}: allowed echo, send, recv, ping");
             2
         }
     };
@@ -206,6 +213,68 @@ fn send(bus: &mut (dyn CanBus + Send), a: &Args) -> i32 {
     println!(
         "peer: sent {} frames in {} writes",
         s.tx_frames, s.tx_writes
+    );
+    0
+}
+
+fn ping(bus: &mut (dyn CanBus + Send), a: &Args) -> i32 {
+    // The hub holds frames for a client for its join delay (20 ms) after the handshake; the
+    // first echo would measure that, not the bus.
+    std::thread::sleep(Duration::from_millis(50));
+    let mut rtt_us: Vec<f64> = Vec::with_capacity(a.count as usize);
+    let deadline = Instant::now() + a.timeout;
+    for k in 0..a.count as u32 {
+        let b = k.to_le_bytes();
+        let f = Frame::new(a.id, &[b[0], b[1], b[2], b[3], 0, 0, 0, 0]).expect("valid id");
+        let t0 = Instant::now();
+        if let Err(e) = bus.send(&f) {
+            println!("peer: ping {k}: send failed: {e}");
+            return 1;
+        }
+        loop {
+            match bus.recv_deadline(deadline) {
+                Ok(Some(r)) if r.id == a.reply_id && seq_of(&r) == Some(k) => break,
+                Ok(Some(r)) => {
+                    println!(
+                        "peer: ping {k}: unexpected frame id 0x{:X} seq {:?} (lost or reordered)",
+                        r.id,
+                        seq_of(&r)
+                    );
+                    return 1;
+                }
+                Ok(None) => {
+                    println!("peer: ping {k}: no echo before the timeout");
+                    return 1;
+                }
+                Err(e) => {
+                    println!("peer: ping {k}: {e}");
+                    return 1;
+                }
+            }
+        }
+        rtt_us.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+    if let Some(path) = &a.samples {
+        let text: String = rtt_us.iter().map(|v| format!("{v:.1}\n")).collect();
+        if let Err(e) = std::fs::write(path, text) {
+            println!("peer: --samples {path}: {e}");
+            return 1;
+        }
+    }
+    let mut sorted = rtt_us.clone();
+    sorted.sort_by(f64::total_cmp);
+    let q = |p: f64| {
+        sorted
+            .get(((sorted.len() as f64 - 1.0) * p).round() as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
+    println!(
+        "peer: ping {} round trips, none lost or reordered; rtt_us median {:.1} p99 {:.1} max {:.1}",
+        rtt_us.len(),
+        q(0.5),
+        q(0.99),
+        q(1.0)
     );
     0
 }
