@@ -23,6 +23,7 @@ from ._uwml import (
     simulate,
     validate_gains,
 )
+from ._uwml import bench_effects, paper_experiment_bench_toml, read_bench, simulate_batch
 
 __all__ = [
     "__version__",
@@ -42,4 +43,8 @@ __all__ = [
     "scenarios",
     "simulate",
     "validate_gains",
+    "bench_effects",
+    "paper_experiment_bench_toml",
+    "read_bench",
+    "simulate_batch",
 ]

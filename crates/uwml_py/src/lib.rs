@@ -3,6 +3,7 @@
 //! functions from its own file.
 use pyo3::prelude::*;
 
+mod batch;
 mod control;
 mod errors;
 mod model;
@@ -17,5 +18,6 @@ fn _uwml(m: &Bound<'_, PyModule>) -> PyResult<()> {
     model::register(m)?;
     control::register(m)?;
     sim::register(m)?;
+    batch::register(m)?;
     Ok(())
 }
