@@ -115,6 +115,7 @@ def run_rust(quick: bool) -> dict[str, Any]:
     crit = ROOT / "target" / "criterion"
     started = time.time()
     sh(args, timeout=3600)
+    sh([*args[:5], "whatif", *args[6:]], timeout=3600)
     out: dict[str, Any] = {}
     for est in crit.glob("*/*/new/estimates.json"):
         if est.stat().st_mtime < started - 1:
@@ -153,6 +154,8 @@ def run_icount(quick: bool) -> dict[str, Any]:
         a, b = (n1 // 10, n2 // 10) if name.startswith("plant_period_10") else (n1, n2)
         out["uwml"][name] = per_call_ir([ic, name], a, b)
         log(f"icount uwml {name}: {out['uwml'][name]:.0f} instructions/call")
+    if "whatif" in exes:
+        out["uwml"]["plant_period_10_fused"] = per_call_ir([exes["whatif"], "--count", "plant_period_10_fused"], n1 // 10, n2 // 10)
     pin = pinocchio_binary()
     if pin:
         for name in ("crba", "coriolis_matrix", "gravity", "mcg", "m_nle"):
@@ -347,6 +350,7 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), "MuJoCo RK4 (Python, mj_step nstep=10)", fmt_ns(mjp), "", ratio(mjp, p10)])
     np_plant = g(npb, "plant_period", "median_ns")
     det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), "numpy", fmt_ns(np_plant), "", ratio(np_plant, p10)])
+    det.append(["what-if: plant period, 10 sub-steps, one rigid_body_terms per evaluation (benches/whatif.rs)", fmt_ns(crit("whatif/plant_period_10_fused")), instr(g(ic, "uwml", "plant_period_10_fused")), "uwml today", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), ratio(p10, crit("whatif/plant_period_10_fused"))])
     det.append(["plant, one 1 ms period, 1 RK4 sub-step", fmt_ns(crit("plant/plant_period_1")), instr(g(ic, "uwml", "plant_period_1")), "", "", "", ""])
     for key, label in (("test_simulate_paper_sim", "Python `uwml.simulate` paper-sim"), ("test_simulate_batch_1_thread", "`simulate_batch`, 1 thread"), ("test_simulate_batch_2_threads", "`simulate_batch`, 2 threads"), ("test_step_numpy", "Python `step()` numpy in/out"), ("test_step_low_overhead", "Python low-overhead step")):
         v = g(py, key, "median_ns")
