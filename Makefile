@@ -26,7 +26,7 @@ dev: venv
 	flock $(VENV)/.build.lock maturin develop --release --quiet
 
 rust-test:
-	$(CARGO) test --workspace --quiet
+	$(CARGO) test --workspace --quiet --no-fail-fast
 
 nostd:
 	./scripts/check_nostd.sh
