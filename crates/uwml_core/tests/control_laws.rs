@@ -345,3 +345,83 @@ fn validator_reports_and_never_refuses() {
     }
     assert!(f.iter().all(|x| x.to_string().contains(x.condition.id())));
 }
+
+/// The rigid leg plus a constant external torque `d` on every joint (a constant disturbance
+/// the nominal model does not know).
+struct ConstantDisturbance {
+    leg: LegParams,
+    d: Vec3,
+}
+
+impl uwml_core::dynamics::PlantDynamics for ConstantDisturbance {
+    fn mass_matrix(&self, _t: f64, q: &Vec3) -> Mat3 {
+        self.leg.mass_matrix(q)
+    }
+    fn bias(&self, _t: f64, q: &Vec3, dq: &Vec3) -> Vec3 {
+        let b = NominalDynamics::bias(&self.leg, q, dq);
+        [b[0] + self.d[0], b[1] + self.d[1], b[2] + self.d[2]]
+    }
+}
+
+/// Closed loop on the gait with an injected constant torque: the ESO's x̂3 tracks the true
+/// lumped uncertainty x3 = −M(q)⁻¹ d, which varies only through M(q) along the gait; its error
+/// stays within the ramp bound 3 max|ẋ3| / ω0 of eq. (11) and shrinks as ω0 grows.
+#[test]
+fn eso_in_closed_loop_tracks_an_injected_disturbance_within_its_omega0_bound() {
+    let leg = LegParams::paper();
+    let plant = ConstantDisturbance {
+        leg,
+        d: [20.0, -40.0, 30.0],
+    };
+    let gait = Gait::paper();
+    let r0 = gait.joint_ref(0.0).unwrap();
+    let mut worst = Vec::new();
+    for &w in &[30.0, 60.0, 120.0] {
+        let mut p = AstSmcEsoParams::table3();
+        p.omega0 = w;
+        let mut c = AstSmcEso::new(p, leg).unwrap();
+        let cfg = LoopConfig {
+            x0: PlantState { q: r0.q, dq: r0.dq },
+            n_steps: 6000,
+            h: 1e-3,
+            substeps: 4,
+        };
+        let mut err: f64 = 0.0;
+        let mut rate: f64 = 0.0;
+        let mut prev: Option<Vec3> = None;
+        run_closed_loop(
+            &mut c,
+            &plant,
+            &mut IdealSensor,
+            &mut IdealActuator::new(0),
+            &gait,
+            &leg,
+            &cfg,
+            |rec| {
+                let minv = uwml_core::math::inverse(&leg.mass_matrix(&rec.q)).unwrap();
+                let md = mat_vec(&minv, &plant.d);
+                let x3 = [-md[0], -md[1], -md[2]];
+                if let Some(p) = prev {
+                    for i in 0..3 {
+                        rate = rate.max((x3[i] - p[i]).abs() / 1e-3);
+                    }
+                }
+                prev = Some(x3);
+                if rec.t >= 1.0 {
+                    for i in 0..3 {
+                        err = err.max((rec.out.x_hat[2][i] - x3[i]).abs());
+                    }
+                }
+            },
+        )
+        .unwrap();
+        let bound = 3.0 * rate / w;
+        println!("ω0 = {w}: max |x̃3| = {err:.3e} rad/s², ramp bound 3 max|ẋ3|/ω0 = {bound:.3e}");
+        // the bound is for the observer alone; sampling and the closed loop may add a little
+        // (measured: 0.84–0.95 of the bound)
+        assert!(err <= 1.05 * bound + 1e-6, "ω0 = {w}: {err} > {bound}");
+        worst.push(err);
+    }
+    // O(1/ω0): quadrupling ω0 cuts the error by at least 3
+    assert!(worst[0] / worst[2] > 3.0, "{worst:?}");
+}
