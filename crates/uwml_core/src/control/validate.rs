@@ -352,23 +352,18 @@ mod tests {
     }
 
     #[test]
-    fn gains_meeting_a17_can_pass_everything_but_q_is_checked_independently() {
+    fn gains_meeting_a17_and_a_pass_every_condition() {
+        // A17 with margin (×2) and a < 1/β0: the certificate holds, so P, B and Q are positive
+        // definite too (Q is computed independently from (26)–(28), not inferred from A17).
         let mut p = AstSmcEsoParams::table3();
         p.a = [0.05; 3];
         for i in 0..3 {
             p.k20[i] = 2.0 * a17_bound(p.alpha0[i], p.beta0[i], p.k10[i]);
         }
         let f = validate_gains(&p);
-        assert!(!f
-            .iter()
-            .any(|x| x.condition == Condition::A17 || x.condition == Condition::AInvBeta0));
-        // A17 was derived for Q > 0; whether the printed (27) agrees is reported, not assumed.
-        for x in f.iter() {
-            assert!(
-                x.condition == Condition::Q,
-                "unexpected {}",
-                x.condition.id()
-            );
-        }
+        assert!(f.is_empty(), "{:?}", f);
+        // and Q fails again once k20 drops below 2 k10² (its lower-right minor at ϑ = 0)
+        p.k20[0] = 1.9 * p.k10[0] * p.k10[0];
+        assert!(validate_gains(&p).has(Condition::Q, 1));
     }
 }
