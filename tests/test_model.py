@@ -230,3 +230,40 @@ def test_quintic_move() -> None:
         uwml.QuinticMove([0, 0, 0], [1, 1], 1.0)
     with pytest.raises(ValueError, match=r"^t"):
         mv.eval(float("nan"))
+
+
+# --- custom legs -------------------------------------------------------------------------
+
+
+def test_custom_leg_keywords() -> None:
+    paper = uwml.LegModel()
+    np.testing.assert_allclose(paper.coms[2], [-0.391, 0.0, -0.045])
+    np.testing.assert_allclose(paper.inertias[1], np.diag([0.135, 1.455, 1.375]))
+    heavy = uwml.LegModel(masses=paper.masses * 1.5, g=0.0)
+    np.testing.assert_array_equal(heavy.gravity(Q0), np.zeros(3))
+    # With (nearly) point-mass links, M is linear in the masses.
+    tiny = np.zeros((3, 3, 3)) + 1e-9 * np.eye(3)
+    point = uwml.LegModel(inertias=tiny)
+    point_heavy = uwml.LegModel(inertias=tiny, masses=paper.masses * 1.5)
+    np.testing.assert_allclose(point_heavy.mass_matrix(Q0), 1.5 * point.mass_matrix(Q0), rtol=1e-7, atol=1e-8)
+    offset = uwml.LegModel(lengths=[0.1, 0.66, 0.85], coms=paper.coms + 0.01)
+    q = offset.ik(offset.fk(Q0))
+    np.testing.assert_allclose(q, Q0, atol=1e-12)
+    assert not np.allclose(offset.mass_matrix(Q0), paper.mass_matrix(Q0))
+
+
+@pytest.mark.parametrize(
+    "kwargs, fragment",
+    [
+        ({"masses": [1.0, -1.0, 1.0]}, "links[1].mass"),
+        ({"lengths": [0.0, 0.0, 0.85]}, "lengths[1] (L2)"),
+        ({"g": float("nan")}, "g = NaN is not finite"),
+        ({"coms": np.zeros((2, 3))}, "coms: expected shape (3, 3)"),
+        ({"inertias": np.zeros((3, 3))}, "inertias: expected shape (3, 3, 3)"),
+        ({"inertias": np.zeros((3, 3, 3))}, "links[0].inertia"),
+    ],
+)
+def test_custom_leg_errors(kwargs: dict, fragment: str) -> None:
+    with pytest.raises(ValueError) as e:
+        uwml.LegModel(**kwargs)
+    assert fragment in str(e.value)

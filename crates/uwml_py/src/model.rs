@@ -1,14 +1,16 @@
 //! Python bindings of the leg model and the reference trajectories (SPEC §10):
 //! `uwml.LegModel`, `uwml.Gait`, `uwml.QuinticMove`. numpy float64 in and out; every bad input
 //! is a `ValueError` naming the argument.
-use numpy::{PyArray1, PyArray2};
+use numpy::ndarray::Array3;
+use numpy::{PyArray1, PyArray2, PyArray3};
 use pyo3::prelude::*;
 
 use uwml_core::leg::LegParams;
 use uwml_core::traj::{CycloidParams, Gait as CoreGait, JointRef, QuinticMove as CoreQuintic};
 
 use crate::errors::{
-    core_error, mat3_to_py, rows_to_py, scalar, value_error, vec3, vec3_to_py, vec_f64,
+    as_f64_array, core_error, mat3, mat3_to_py, rows_to_py, scalar, value_error, vec3, vec3_to_py,
+    vec_f64,
 };
 
 type Arr1<'py> = Bound<'py, PyArray1<f64>>;
@@ -26,9 +28,61 @@ pub struct LegModel {
 
 #[pymethods]
 impl LegModel {
+    /// `LegModel()` is the paper's leg; keywords replace parts of it (e.g. for model-mismatch
+    /// studies): `lengths` (3,) [m], `masses` (3,) [kg], `coms` (3, 3) one row per link in
+    /// frame {i} [m], `inertias` (3, 3, 3) about the COM in frame {i} [kg·m²], `g` [m/s²].
+    /// The result is validated (ValueError naming the field, unit and allowed range).
     #[new]
-    fn new() -> PyResult<Self> {
-        let params = LegParams::paper();
+    #[pyo3(signature = (*, lengths=None, masses=None, coms=None, inertias=None, g=None))]
+    fn new(
+        lengths: Option<&Bound<'_, PyAny>>,
+        masses: Option<&Bound<'_, PyAny>>,
+        coms: Option<&Bound<'_, PyAny>>,
+        inertias: Option<&Bound<'_, PyAny>>,
+        g: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let mut params = LegParams::paper();
+        if let Some(v) = lengths {
+            params.lengths = vec3("lengths", v)?;
+        }
+        if let Some(v) = masses {
+            let m = vec3("masses", v)?;
+            for (link, m) in params.links.iter_mut().zip(m) {
+                link.mass = m;
+            }
+        }
+        if let Some(v) = coms {
+            let c = mat3("coms", v)?;
+            for (link, c) in params.links.iter_mut().zip(c) {
+                link.com = c;
+            }
+        }
+        if let Some(v) = inertias {
+            let arr = as_f64_array("inertias", v)?;
+            let view = arr.as_array();
+            if view.shape() != [3, 3, 3] {
+                return Err(value_error(format!(
+                    "inertias: expected shape (3, 3, 3), got {:?}",
+                    view.shape()
+                )));
+            }
+            for (i, link) in params.links.iter_mut().enumerate() {
+                for r in 0..3 {
+                    for c in 0..3 {
+                        let x = view[[i, r, c]];
+                        if !x.is_finite() {
+                            return Err(value_error(format!(
+                                "inertias[{i}, {r}, {c}] = {x} is not finite"
+                            )));
+                        }
+                        link.inertia[r][c] = x;
+                    }
+                }
+            }
+        }
+        if let Some(v) = g {
+            params.gravity = scalar("g", v)?;
+        }
         params.validate().map_err(|e| core_error("LegModel", e))?;
         Ok(LegModel { params })
     }
@@ -44,6 +98,21 @@ impl LegModel {
     fn masses<'py>(&self, py: Python<'py>) -> Arr1<'py> {
         let l = &self.params.links;
         vec3_to_py(py, &[l[0].mass, l[1].mass, l[2].mass])
+    }
+
+    /// Centres of mass (3, 3), one row per link, in frame {i} [m].
+    #[getter]
+    fn coms<'py>(&self, py: Python<'py>) -> Arr2<'py> {
+        let l = &self.params.links;
+        mat3_to_py(py, &[l[0].com, l[1].com, l[2].com])
+    }
+
+    /// Inertias about the centres of mass (3, 3, 3), `[link, row, col]`, frame {i} [kg·m²].
+    #[getter]
+    fn inertias<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        let l = &self.params.links;
+        let a = Array3::from_shape_fn((3, 3, 3), |(i, r, c)| l[i].inertia[r][c]);
+        PyArray3::from_owned_array(py, a)
     }
 
     /// Gravitational acceleration g [m/s²] along −z0.
