@@ -248,3 +248,94 @@ impl Drive402 {
             && self.last_word == Command::EnableOperation.word()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sw(d: &mut Drive402, s: State402) -> Vec<Ds402Event> {
+        let mut v = Vec::new();
+        d.on_statusword(s.statusword_bits(), |e| v.push(e));
+        v
+    }
+
+    #[test]
+    fn holds_without_request_and_times_out_explicitly() {
+        let mut d = Drive402::new();
+        assert_eq!(d.controlword(), 0x0000); // unknown state: the safe word
+        sw(&mut d, State402::OperationEnabled);
+        assert_eq!(d.controlword(), 0x000F); // hold, no change unasked
+        sw(&mut d, State402::SwitchOnDisabled);
+        assert_eq!(d.controlword(), 0x0000);
+        d.request_state(Target402::OperationEnabled, 0, 50_000);
+        assert_eq!((d.controlword(), d.last_controlword().1), (0x0006, Some(2)));
+        let mut ev = Vec::new();
+        d.poll(49_999, |e| ev.push(e));
+        assert!(ev.is_empty());
+        d.poll(50_000, |e| ev.push(e));
+        assert_eq!(
+            ev,
+            vec![Ds402Event::Timeout {
+                target: Target402::OperationEnabled,
+                state: Some(State402::SwitchOnDisabled)
+            }]
+        );
+        assert_eq!(d.controlword(), 0x0000);
+    }
+
+    #[test]
+    fn fault_interrupts_request_and_reset_is_an_edge() {
+        let mut d = Drive402::new();
+        sw(&mut d, State402::SwitchedOn);
+        d.request_state(Target402::OperationEnabled, 0, 1_000_000);
+        let ev = sw(&mut d, State402::Fault);
+        assert!(ev.contains(&Ds402Event::Interrupted {
+            target: Target402::OperationEnabled,
+            state: Some(State402::Fault)
+        }));
+        assert_eq!(d.request(), None);
+        assert_eq!(d.controlword(), 0x0000);
+        assert!(d.request_fault_reset(0, 100_000));
+        assert!(!d.request_fault_reset(0, 100_000)); // one at a time
+        assert_eq!(d.controlword(), 0x0000); // bit 7 low first
+        assert_eq!(
+            (d.controlword(), d.last_controlword().1),
+            (0x0080, Some(15))
+        );
+        assert_eq!(d.controlword(), 0x0080);
+        let ev = sw(&mut d, State402::SwitchOnDisabled);
+        assert!(ev.contains(&Ds402Event::FaultCleared));
+        assert_eq!(d.controlword(), 0x0000); // not re-enabled
+                                             // Fault reset that does not clear in time.
+        sw(&mut d, State402::Fault);
+        d.request_fault_reset(0, 10);
+        let mut ev = Vec::new();
+        d.poll(10, |e| ev.push(e));
+        assert_eq!(ev, vec![Ds402Event::FaultResetTimeout]);
+    }
+
+    #[test]
+    fn quick_stop_transitions() {
+        let mut d = Drive402::new();
+        sw(&mut d, State402::OperationEnabled);
+        d.request_quick_stop();
+        assert_eq!(
+            (d.controlword(), d.last_controlword().1),
+            (0x0002, Some(11))
+        );
+        sw(&mut d, State402::QuickStopActive);
+        assert_eq!(d.controlword(), 0x0002);
+        assert!(!d.torque_allowed());
+        // Leaving quick stop only on the caller's request: 16 back to operation enabled.
+        d.request_state(Target402::OperationEnabled, 0, 1000);
+        assert_eq!(
+            (d.controlword(), d.last_controlword().1),
+            (0x000F, Some(16))
+        );
+        d.request_state(Target402::SwitchOnDisabled, 0, 1000);
+        assert_eq!(
+            (d.controlword(), d.last_controlword().1),
+            (0x0000, Some(12))
+        );
+    }
+}

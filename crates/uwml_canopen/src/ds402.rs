@@ -331,8 +331,9 @@ impl Target402 {
 
 /// The next step from `from` toward `target`: the transition number and the command, or `None`
 /// when `from` is the target or the path needs an action the master must not take on its own:
-/// leaving Fault (15 needs an explicit, edge-triggered reset), leaving quick stop (16/12 are the
-/// caller's decision), or the automatic states (0, 1, 13, 14).
+/// leaving Fault (15 needs an explicit, edge-triggered reset) or the automatic states (0, 1, 13,
+/// 14). From quick stop active, a request is explicit by definition: 16 back to operation
+/// enabled, or 12 to switch on disabled for any lower target.
 pub fn next_step(from: State402, target: Target402) -> Option<(u8, Command)> {
     use Target402 as T;
     let step = match (from, target) {
@@ -349,7 +350,9 @@ pub fn next_step(from: State402, target: Target402) -> Option<(u8, Command)> {
         (OperationEnabled, T::ReadyToSwitchOn) => (8, Command::Shutdown),
         (OperationEnabled, T::SwitchedOn) => (5, Command::SwitchOn),
         (OperationEnabled, T::OperationEnabled) => return None,
-        (QuickStopActive | Fault | FaultReactionActive | NotReadyToSwitchOn, _) => return None,
+        (QuickStopActive, T::OperationEnabled) => (16, Command::EnableOperation),
+        (QuickStopActive, _) => (12, Command::DisableVoltage),
+        (Fault | FaultReactionActive | NotReadyToSwitchOn, _) => return None,
     };
     Some(step)
 }
@@ -470,6 +473,7 @@ mod tests {
             ReadyToSwitchOn,
             SwitchedOn,
             OperationEnabled,
+            QuickStopActive,
         ] {
             for target in [
                 Target402::SwitchOnDisabled,

@@ -1,11 +1,61 @@
 //! Sans-I/O CANopen master (CiA 301 and CiA 402) for the three Elmo drives of the leg.
 //!
-//! Protocol building blocks, reusable on the server side (simulated drives):
+//! Nothing here reads a clock, touches a socket or allocates in the cycle: time comes in as
+//! `now_us`, received frames as a slice, and frames to send plus events go out into a
+//! caller-owned, fixed-capacity [`master::Actions`]. The same master runs over `mem://`, the
+//! `uwml vcan` hub or SocketCAN — the caller owns the bus (see `examples/canopen_probe.rs`).
+//!
+//! # Using the master (the runtime's view)
+//!
+//! ```text
+//! let cfg = config::parse_str(&toml)?.master;     // or build drive::MasterConfig directly
+//! let mut m = Master::new(cfg);
+//! let mut out = Actions::new();
+//!
+//! // Boot: an explicit state machine, advanced by poll().
+//! m.start_boot(BootOptions { reset: true, enable: true, fault_reset: false }, now_us, &mut out);
+//! loop {
+//!     bus.send_batch(out.frames.as_slice()); handle(out.events.as_slice()); out.clear();
+//!     let rx = /* frames received since the last call */;
+//!     m.poll(now_us, &rx, &mut out);                // SDO, NMT, heartbeat, EMCY, TPDOs, timers
+//!     if m.boot_phase() >= Starting { /* run the cycle below: the 402 enable rides on RPDO1 */ }
+//!     if m.boot_phase() == BootPhase::Done or Failed { break }
+//! }
+//!
+//! // Cycle k (1 kHz, on absolute deadlines):
+//! m.on_sync(now_us, &mut out);                      // SYNC k out (send at once)
+//! m.poll(now_us, &rx, &mut out);                    // TPDO1(k) → m.feedback(i): counts + rad, rad/s
+//! if m.feedback_complete() { /* all TPDO1 of SYNC k arrived: compute */ }
+//! m.finish_cycle(&torque_nm, &mut out);             // RPDO1(k): controlword + target torque [‰]
+//! ```
+//!
+//! Boot phases ([`master::BootPhase`]): `Resetting` (NMT reset, wait for every boot-up) →
+//! `Configuring` (per drive, in parallel, one SDO at a time per server: 0x1017, 0x1016, 0x1006,
+//! 0x6007, 0x605A, 0x60C2, 0x6072, optional 0x2F75; the remap of RPDO1–4/TPDO1–4; read-back of
+//! every enabled mapping; 0x6502 bit 9; 0x6060 = 10 and 0x6061 read back; 0x6041) → `Starting`
+//! (NMT start, wait for operational heartbeats) → `Enabling` (CiA 402 transitions 2, 3, 4 by
+//! RPDO1, torque 0 until operation enabled) → `Done`; any failure is [`master::BootError`] in
+//! [`master::Event::BootFailed`] and stops the boot. Every wait has a deadline
+//! ([`drive::MasterConfig::boot_timeout_us`], per SDO [`drive::MasterConfig::sdo_timeout_us`]).
+//!
+//! Power states change only on request ([`master::Master::request_state`],
+//! [`master::Master::quick_stop`], [`master::Master::fault_reset`] — one rising edge of bit 7);
+//! without one the controlword holds the present state, and a request is cancelled when the drive
+//! faults, so nothing is re-enabled behind the caller's back. Missed feedback is counted per drive
+//! at `finish_cycle` against the tolerance N ([`master::Event::LostFeedback`] beyond it).
+//!
+//! # Building blocks, reusable by CANopen servers (simulated drives)
+//!
 //! [`cob`] (COB-IDs, node id), [`nmt`] (NMT commands/states, heartbeat frames), [`sdo`] (abort
-//! codes, SDO command-byte codecs), [`emcy`] (EMCY codec), [`pdo`] (PDO mapping pack/unpack and
-//! the remap procedure), [`ds402`] (statusword/controlword, the CiA 402 transition table).
+//! codes ↔ u32, SDO command-byte codecs both directions), [`sdo_client`], [`emcy`] (EMCY codec,
+//! Elmo bytes), [`pdo`] (mapping pack/unpack, the remap procedure as SDO writes), [`ds402`]
+//! (statusword/controlword, the transition table with the standard's numbers, modes),
+//! [`drive402`] (the master-side 402 controller), [`drive`] (configuration as data) and, with
+//! the `config` feature, [`config`] (TOML with errors naming key, unit and range).
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
+// Units are written in brackets, `[µs]`, `[ms]`, `[‰]`: not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 pub mod cob;
 #[cfg(feature = "config")]

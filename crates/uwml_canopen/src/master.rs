@@ -590,7 +590,7 @@ impl Master {
             .drives
             .get_mut(i)
             .and_then(Option::as_mut)
-            .ok_or(StartError::Busy)?;
+            .ok_or(StartError::NoSuchDrive(i))?;
         let f = d.sdo.upload(index, sub, now_us, timeout_us)?;
         d.owner = SdoOwner::User;
         send(out, f);
@@ -598,6 +598,7 @@ impl Master {
     }
 
     /// Write `data` to `index:sub` of drive `i` (expedited ≤ 4 bytes, segmented above).
+    #[allow(clippy::too_many_arguments)]
     pub fn sdo_write(
         &mut self,
         i: usize,
@@ -612,7 +613,7 @@ impl Master {
             .drives
             .get_mut(i)
             .and_then(Option::as_mut)
-            .ok_or(StartError::Busy)?;
+            .ok_or(StartError::NoSuchDrive(i))?;
         let f = d.sdo.download(index, sub, data, now_us, timeout_us)?;
         d.owner = SdoOwner::User;
         send(out, f);
@@ -1061,6 +1062,49 @@ impl Master {
     }
 }
 
+/// A SYNC producer on a fixed period for callers without their own scheduler (the runtime
+/// schedules [`Master::on_sync`] on absolute deadlines itself): `due` says when the next SYNC
+/// is owed, keeping the grid (no drift) and skipping whole periods after a stall.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SyncProducer {
+    period_us: u64,
+    next_us: u64,
+    skipped: u64,
+}
+
+impl SyncProducer {
+    /// First SYNC at `start_us`, then every `period_us` (≥ 1).
+    pub fn new(period_us: u64, start_us: u64) -> SyncProducer {
+        SyncProducer {
+            period_us: period_us.max(1),
+            next_us: start_us,
+            skipped: 0,
+        }
+    }
+
+    /// Whether a SYNC is due at `now_us`; when it is, the next one is scheduled one period on
+    /// the grid (periods missed entirely are counted in [`SyncProducer::skipped`], not sent).
+    pub fn due(&mut self, now_us: u64) -> bool {
+        if now_us < self.next_us {
+            return false;
+        }
+        let late = (now_us - self.next_us) / self.period_us;
+        self.skipped += late;
+        self.next_us += (late + 1) * self.period_us;
+        true
+    }
+
+    /// When the next SYNC is due [µs].
+    pub fn next_us(&self) -> u64 {
+        self.next_us
+    }
+
+    /// Periods skipped because the caller came too late.
+    pub fn skipped(&self) -> u64 {
+        self.skipped
+    }
+}
+
 fn sync_mask(c: &DriveConfig) -> u8 {
     let mut m = 0u8;
     for (k, s) in c.layout.tpdo.iter().enumerate() {
@@ -1294,6 +1338,7 @@ fn build_script(cfg: &DriveConfig, master_node: u8, sync_period_us: u32) -> Scri
 }
 
 /// 0x60C2 {value, index} for a period: value × 10^index s (1 ms = {1, −3}).
+#[allow(clippy::manual_is_multiple_of)] // is_multiple_of needs Rust 1.87; the workspace allows 1.80
 pub fn interpolation_period(period_us: u32) -> (u8, i8) {
     if period_us % 1000 == 0 && period_us / 1000 <= 255 {
         ((period_us / 1000) as u8, -3)
@@ -1301,5 +1346,29 @@ pub fn interpolation_period(period_us: u32) -> (u8, i8) {
         ((period_us / 100) as u8, -4)
     } else {
         (period_us.min(255) as u8, -6)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sync_producer_keeps_the_grid() {
+        let mut s = SyncProducer::new(1000, 0);
+        assert!(s.due(0));
+        assert!(!s.due(999));
+        assert!(s.due(1003));
+        assert_eq!(s.next_us(), 2000);
+        assert!(s.due(4500));
+        assert_eq!((s.next_us(), s.skipped()), (5000, 2));
+    }
+
+    #[test]
+    fn interpolation_period_encoding() {
+        assert_eq!(interpolation_period(1000), (1, -3));
+        assert_eq!(interpolation_period(2000), (2, -3));
+        assert_eq!(interpolation_period(500), (5, -4));
+        assert_eq!(interpolation_period(250), (250, -6));
     }
 }

@@ -85,7 +85,7 @@ impl NmtRequest {
 
     /// Whether this request addresses `node`.
     pub fn addresses(&self, node: NodeId) -> bool {
-        self.node.map_or(true, |n| n == node)
+        self.node.is_none() || self.node == Some(node)
     }
 }
 

@@ -462,7 +462,7 @@ mod tests {
         let b =
             PdoMapping::new(&[MapEntry::new(0x2000, 1, 3), MapEntry::new(0x2000, 2, 5)]).unwrap();
         let (d, n) = b.pack(&[0b101, 0b10011]).unwrap();
-        assert_eq!((n, d[0]), (1, 0b10011_101));
+        assert_eq!((n, d[0]), (1, 0b1001_1101));
         assert_eq!(
             m.unpack(&[1, 2, 3], &mut out),
             Err(PdoError::ShortFrame { needed: 4, got: 3 })

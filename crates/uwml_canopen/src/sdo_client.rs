@@ -67,6 +67,8 @@ pub enum StartError {
     Busy,
     /// Download data longer than [`SDO_BUFFER`] bytes, or empty.
     BadLength(usize),
+    /// The master has no drive at this index.
+    NoSuchDrive(usize),
 }
 
 impl core::fmt::Display for StartError {
@@ -76,6 +78,7 @@ impl core::fmt::Display for StartError {
             StartError::BadLength(n) => {
                 write!(f, "SDO download of {n} bytes: allowed 1–{SDO_BUFFER}")
             }
+            StartError::NoSuchDrive(i) => write!(f, "no drive at index {i}"),
         }
     }
 }
