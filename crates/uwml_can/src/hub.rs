@@ -563,11 +563,7 @@ impl Hub {
         };
         self.clients[i].parser.push(&self.read_buf[..n]);
         let mut frames: Vec<Frame> = Vec::new();
-        loop {
-            let msg = match self.clients[i].parser.next_message() {
-                Some(m) => m,
-                None => break,
-            };
+        while let Some(msg) = self.clients[i].parser.next_message() {
             match msg {
                 Ok(Message::Send(f)) => {
                     if self.clients[i].channel.is_some() {

@@ -126,6 +126,12 @@ pub struct SocketCanBus {
 impl SocketCanBus {
     /// Open `iface` (e.g. `can0`) with all error frames enabled.
     pub fn open(iface: &str, uri: &str) -> Result<SocketCanBus, BusError> {
+        if let Err(e) = crate::sys::af_can_socket_probe() {
+            return Err(BusError::Io(io::Error::new(
+                e.kind(),
+                format!("{uri}: this kernel has no SocketCAN: socket(AF_CAN, SOCK_RAW, CAN_RAW) failed: {e}; use socketcand:// with `uwml vcan` or mem:// instead"),
+            )));
+        }
         let ctx = |e: io::Error| {
             BusError::Io(io::Error::new(
                 e.kind(),
@@ -323,8 +329,12 @@ mod tests {
         let mut a = match SocketCanBus::open(&iface, &uri) {
             Ok(b) => b,
             Err(e) => {
-                println!("SKIPPED socketcan_interface_exchange: {e}");
-                eprintln!("SKIPPED socketcan_interface_exchange: {e}");
+                // Written to the real stderr, not through eprintln!, so the reason shows even
+                // when the test harness captures the output of passing tests.
+                use std::io::Write;
+                let msg =
+                    format!("\nSKIPPED socketcan_interface_exchange (no kernel CAN here): {e}\n");
+                let _ = std::io::stderr().write_all(msg.as_bytes());
                 return;
             }
         };

@@ -32,7 +32,8 @@ pub const MAX_PENDING: usize = 64 * 1024;
 pub struct SocketcandBus {
     stream: TcpStream,
     parser: Parser,
-    queue: VecDeque<Frame>,
+    /// Parsed frames with the server's time stamp [µs].
+    queue: VecDeque<(Frame, u64)>,
     pending: Vec<u8>,
     scratch: Vec<u8>,
     read_buf: Box<[u8; 16384]>,
@@ -40,9 +41,11 @@ pub struct SocketcandBus {
     channel: String,
     stats: BusStats,
     closed: Option<String>,
-    /// The server's time stamp of the last frame received [µs since the epoch, server clock].
+    /// The server's time stamp of the last frame returned [µs since the epoch, server clock].
     last_server_ts_us: u64,
     protocol_errors: u64,
+    /// An error report parsed behind frames still queued; returned once they are taken.
+    pending_error: Option<BusError>,
 }
 
 impl SocketcandBus {
@@ -91,6 +94,7 @@ impl SocketcandBus {
             closed: None,
             last_server_ts_us: 0,
             protocol_errors: 0,
+            pending_error: None,
         };
         let deadline = Instant::now() + HANDSHAKE_TIMEOUT;
         bus.expect(Message::Hi, deadline, "greeting < hi >")?;
@@ -108,7 +112,7 @@ impl SocketcandBus {
         &self.channel
     }
 
-    /// The server's time stamp of the last frame received [µs, server clock].
+    /// The server's time stamp of the last frame returned by a receive [µs, server clock].
     pub fn last_server_timestamp_us(&self) -> u64 {
         self.last_server_ts_us
     }
@@ -125,7 +129,7 @@ impl SocketcandBus {
 
     fn expect(&mut self, want: Message, deadline: Instant, what: &str) -> Result<(), BusError> {
         loop {
-            while let Some(m) = self.parser.next_message() {
+            if let Some(m) = self.parser.next_message() {
                 return match m {
                     Ok(m) if m == want => Ok(()),
                     Ok(Message::Error(e)) => Err(BusError::Protocol(format!(
@@ -291,21 +295,28 @@ impl CanBus for SocketcandBus {
 
     fn recv_deadline(&mut self, deadline: Instant) -> Result<Option<Frame>, BusError> {
         loop {
-            if let Some(f) = self.queue.pop_front() {
+            if let Some((f, server_ts)) = self.queue.pop_front() {
                 self.stats.rx_frames += 1;
+                self.last_server_ts_us = server_ts;
                 return Ok(Some(f));
+            }
+            if let Some(e) = self.pending_error.take() {
+                return Err(e);
             }
             while let Some(m) = self.parser.next_message() {
                 match m {
                     Ok(Message::Frame(mut f)) => {
-                        self.last_server_ts_us = f.timestamp_us;
+                        let server_ts = f.timestamp_us;
                         f.timestamp_us = monotonic_us();
-                        self.queue.push_back(f);
+                        self.queue.push_back((f, server_ts));
                     }
                     Ok(Message::Error(text)) => match error_frame_class(&text) {
                         Some(class) => {
+                            // Report it in stream order: after the frames parsed before it.
                             self.stats.error_frames += 1;
-                            return Err(crate::socketcan_bus::classify_error(class, [0; 8]));
+                            self.pending_error =
+                                Some(crate::socketcan_bus::classify_error(class, [0; 8]));
+                            break;
                         }
                         // A complaint about something we sent: nothing to deliver.
                         None => self.protocol_errors += 1,
@@ -319,9 +330,13 @@ impl CanBus for SocketcandBus {
                     Err(_) => self.protocol_errors += 1,
                 }
             }
-            if let Some(f) = self.queue.pop_front() {
+            if let Some((f, server_ts)) = self.queue.pop_front() {
                 self.stats.rx_frames += 1;
+                self.last_server_ts_us = server_ts;
                 return Ok(Some(f));
+            }
+            if self.pending_error.is_some() {
+                continue;
             }
             if !self.fill(deadline)? {
                 return Ok(None);

@@ -66,3 +66,16 @@ pub fn poll(fds: &mut [PollFd], timeout: Option<Duration>) -> io::Result<usize> 
     }
     Ok(n as usize)
 }
+
+/// Whether this kernel can create a raw CAN socket: Ok, or the OS error (typically
+/// EAFNOSUPPORT, "Address family not supported by protocol", without CAN support).
+pub fn af_can_socket_probe() -> io::Result<()> {
+    // SAFETY: socket(2) takes plain integers; a returned descriptor is closed at once.
+    let fd = unsafe { libc::socket(libc::AF_CAN, libc::SOCK_RAW, libc::CAN_RAW) };
+    if fd < 0 {
+        return Err(io::Error::last_os_error());
+    }
+    // SAFETY: fd is a descriptor we own and use nowhere else.
+    unsafe { libc::close(fd) };
+    Ok(())
+}

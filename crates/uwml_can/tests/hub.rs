@@ -360,9 +360,7 @@ fn refuses_non_loopback_and_bad_arguments() {
         (&["--duration", "0"][..], "--duration"),
         (&["--frobnicate"][..], "--frobnicate"),
     ] {
-        let e = HubConfig::from_args(&args(bad))
-            .err()
-            .expect("bad argument accepted");
+        let e = HubConfig::from_args(&args(bad)).unwrap_err();
         assert!(e.contains(field), "{e}");
     }
     assert!(HubConfig::from_args(&args(&["--help"])).unwrap().is_none());

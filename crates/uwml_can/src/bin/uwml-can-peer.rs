@@ -231,25 +231,23 @@ fn ping(bus: &mut (dyn CanBus + Send), a: &Args) -> i32 {
             println!("peer: ping {k}: send failed: {e}");
             return 1;
         }
-        loop {
-            match bus.recv_deadline(deadline) {
-                Ok(Some(r)) if r.id == a.reply_id && seq_of(&r) == Some(k) => break,
-                Ok(Some(r)) => {
-                    println!(
-                        "peer: ping {k}: unexpected frame id 0x{:X} seq {:?} (lost or reordered)",
-                        r.id,
-                        seq_of(&r)
-                    );
-                    return 1;
-                }
-                Ok(None) => {
-                    println!("peer: ping {k}: no echo before the timeout");
-                    return 1;
-                }
-                Err(e) => {
-                    println!("peer: ping {k}: {e}");
-                    return 1;
-                }
+        match bus.recv_deadline(deadline) {
+            Ok(Some(r)) if r.id == a.reply_id && seq_of(&r) == Some(k) => {}
+            Ok(Some(r)) => {
+                println!(
+                    "peer: ping {k}: unexpected frame id 0x{:X} seq {:?} (lost or reordered)",
+                    r.id,
+                    seq_of(&r)
+                );
+                return 1;
+            }
+            Ok(None) => {
+                println!("peer: ping {k}: no echo before the timeout");
+                return 1;
+            }
+            Err(e) => {
+                println!("peer: ping {k}: {e}");
+                return 1;
             }
         }
         rtt_us.push(t0.elapsed().as_secs_f64() * 1e6);
