@@ -1,0 +1,109 @@
+//! The master over the real `mem://` backend of uwml_can (virtual clock, wire model), against
+//! three simulated drives on another handle: boot to operation enabled in CST, then 2000 SYNC
+//! cycles with every TPDO1 in time, and the same SDO conversation as the direct harness.
+
+mod common;
+
+use common::{Bench, SimDrive};
+use uwml_can::{CanBus, Frame, MemBus};
+use uwml_canopen::master::{Actions, BootOptions, BootPhase, Master};
+
+fn drain(bus: &mut MemBus) -> Vec<Frame> {
+    let mut v = Vec::new();
+    while let Ok(Some(f)) = bus.try_recv() {
+        v.push(f);
+    }
+    v
+}
+
+#[test]
+fn boot_and_cycle_over_mem_bus() {
+    let mut a = MemBus::open("canopen-master-test");
+    let mut b = MemBus::open("canopen-master-test");
+    let mut master = Master::new(common::config(&[1, 2, 3]));
+    let mut sims: Vec<SimDrive> = [1, 2, 3].iter().map(|&n| SimDrive::new(n)).collect();
+    let mut out = Actions::new();
+    let mut sent_by_master: Vec<Frame> = Vec::new();
+    master.start_boot(BootOptions::default(), a.now_us(), &mut out);
+    let mut cycles = 0u64;
+    let mut complete = 0u64;
+    let torque = [2.0, -1.0, 0.5];
+    for _ms in 0..20_000 {
+        let phase = master.boot_phase();
+        assert_ne!(phase, BootPhase::Failed, "{:?}", out.events.as_slice());
+        let cyclic = matches!(
+            phase,
+            BootPhase::Starting | BootPhase::Enabling | BootPhase::Done
+        );
+        let now = a.now_us();
+        if cyclic {
+            master.on_sync(now, &mut out);
+        }
+        for _ in 0..16 {
+            sent_by_master.extend_from_slice(out.frames.as_slice());
+            a.send_batch(out.frames.as_slice()).unwrap();
+            out.clear();
+            let mut replies = Vec::new();
+            for f in drain(&mut b) {
+                for s in &mut sims {
+                    replies.extend(s.handle(&f, now));
+                }
+            }
+            for s in &mut sims {
+                replies.extend(s.tick(now));
+            }
+            b.send_batch(&replies).unwrap();
+            let rx = drain(&mut a);
+            master.poll(a.now_us(), &rx, &mut out);
+            if out.frames.is_empty() {
+                break;
+            }
+        }
+        if cyclic {
+            if master.boot_phase() == BootPhase::Done {
+                cycles += 1;
+                complete += u64::from(master.feedback_complete());
+            }
+            master.finish_cycle(&torque, &mut out);
+        }
+        a.advance_us(1000);
+        if cycles == 2000 {
+            break;
+        }
+    }
+    assert_eq!(cycles, 2000);
+    assert_eq!(
+        complete, 2000,
+        "every TPDO1 of SYNC k arrived before the cycle ended"
+    );
+    for (i, s) in sims.iter().enumerate() {
+        assert_eq!(s.state, uwml_canopen::ds402::State402::OperationEnabled);
+        assert_eq!(master.missed_cycles(i), 0);
+        assert_eq!(s.applied_torque, master.torque_command(i).unwrap().permille);
+    }
+    // The SDO conversation with node 1 equals the direct lock-step harness's, byte for byte.
+    let mut direct = Bench::new(&[1, 2, 3]);
+    direct
+        .master
+        .start_boot(BootOptions::default(), 0, &mut direct.out);
+    for _ in 0..5000 {
+        direct.cyclic = matches!(
+            direct.master.boot_phase(),
+            BootPhase::Starting | BootPhase::Enabling | BootPhase::Done
+        );
+        if direct.master.boot_phase() == BootPhase::Done {
+            break;
+        }
+        direct.step();
+    }
+    let sdo = |log: &[Frame]| {
+        log.iter()
+            .filter(|f| f.id == 0x601)
+            .map(|f| f.data)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(sdo(&sent_by_master), sdo(&direct.log));
+    // 8 configuration writes + 31 remap writes (7 + 2 + 2 + 2 for RPDOs, 7 + 7 + 2 + 2 for TPDOs)
+    // + 14 mapping reads + 0x6502, 0x6060, 0x6061, 0x6041.
+    assert_eq!(sdo(&sent_by_master).len(), 57);
+}
