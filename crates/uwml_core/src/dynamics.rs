@@ -14,6 +14,11 @@ pub trait NominalDynamics {
     fn mass_matrix(&self, q: &Vec3) -> Mat3;
     /// Nominal bias torque `Cn(q, q̇) q̇ + Gn(q) + τfn + τsn − τwn` [N·m].
     fn bias(&self, q: &Vec3, dq: &Vec3) -> Vec3;
+    /// `(Mn(q), Fn(q, q̇))` together [kg·m², N·m]. Models that share work between the two (the
+    /// rigid leg shares its trigonometry) override this; the controllers' hot path calls it.
+    fn mass_and_bias(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        (self.mass_matrix(q), self.bias(q, dq))
+    }
 }
 
 /// The true dynamics a simulated plant integrates (eq. 3), possibly time-varying

@@ -695,6 +695,11 @@ impl NominalDynamics for LegParams {
         let mp = self.mass_and_partials(&t);
         math::add(&Self::c_dq_from(&mp, dq), &self.gravity_from(&t))
     }
+    /// `(M(q), C(q, q̇) q̇ + G(q))` in one pass sharing the trigonometry.
+    fn mass_and_bias(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        let r = self.rigid_body_terms(q, dq);
+        (r.m, math::add(&r.c_dq, &r.g))
+    }
 }
 
 #[cfg(test)]
