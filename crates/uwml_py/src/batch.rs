@@ -5,7 +5,8 @@
 //! "AFSMC"), `gains` ("table3" | "table6"; default Table 3 for ASTSMC-ESO, Table 6 for the
 //! others, as SPEC §10), `scenario` (a name of SPEC §8 or a path to a scenario TOML file),
 //! `duration` [s], `seed`, `effects` (bench scenarios: a list of effect names, "all" or "none"),
-//! `bench_file` (a bench TOML file replacing the committed one), `label` (echoed back).
+//! `bench_file` (a bench TOML file replacing the committed one), `label` (echoed back),
+//! `record` (overrides the call's `record` for this run).
 //! Runs are independent and deterministic, so the results do not depend on the thread count.
 use std::io::{IsTerminal, Write};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -37,6 +38,7 @@ struct RunSpec {
     duration: Option<f64>,
     seed: u64,
     label: Option<Py<PyAny>>,
+    record: Option<bool>,
 }
 
 /// The recorded arrays of one run (one row per control step).
@@ -342,6 +344,7 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
             "effects",
             "bench_file",
             "label",
+            "record",
         ]
         .contains(&k.as_str())
         {
@@ -410,7 +413,15 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
             .map_err(|_| value_error("run[\"seed\"] must be a non-negative integer"))?,
     };
     let label = run.get_item("label")?.map(|v| v.unbind());
+    let record = match run.get_item("record")? {
+        None => None,
+        Some(v) => Some(
+            v.extract::<bool>()
+                .map_err(|_| value_error("run[\"record\"] must be a bool"))?,
+        ),
+    };
     Ok(RunSpec {
+        record,
         controller,
         params,
         scenario,
@@ -588,7 +599,7 @@ fn simulate_batch<'py>(
             specs
                 .par_iter()
                 .map(|s| {
-                    let o = run_one(s, record);
+                    let o = run_one(s, s.record.unwrap_or(record));
                     done.fetch_add(1, Ordering::Relaxed);
                     o
                 })
@@ -660,7 +671,7 @@ fn simulate_batch<'py>(
                 spec.controller, spec.scenario.name, spec.seed
             )),
         }
-        if record {
+        if spec.record.unwrap_or(record) {
             let tr = &o.trace;
             d.set_item("t", PyArray1::from_slice(py, &tr.t))?;
             d.set_item("q", rows(py, &tr.q))?;

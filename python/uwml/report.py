@@ -1,0 +1,235 @@
+"""Plot and markdown helpers for ``uwml reproduce`` and ``uwml compare``.
+
+Plots use matplotlib's non-interactive Agg backend and are written as PNG; long traces are
+decimated for drawing only (every figure states its decimation-free source arrays in the report).
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Any, Dict, Iterable, List, Optional, Sequence
+
+import numpy as np
+
+AXES = ("x", "y", "z")
+JOINTS = ("joint 1", "joint 2", "joint 3")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def sha256_file(path: Path) -> str:
+    """SHA-256 of a file's bytes, hex."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def decimate(n: int, max_points: int = 8000) -> slice:
+    """A slice keeping at most ``max_points`` of ``n`` samples, evenly strided."""
+    step = max(1, n // max_points)
+    return slice(0, n, step)
+
+
+def fmt(x: float, digits: int = 3) -> str:
+    """Compact scientific/fixed formatting for tables."""
+    if x != x:  # NaN
+        return "–"
+    if x == 0.0:
+        return "0"
+    if abs(x) >= 1e-2 and abs(x) < 1e4:
+        return f"{x:.{digits}g}"
+    return f"{x:.{digits - 1}e}"
+
+
+def vec(v: Iterable[float], digits: int = 3) -> str:
+    """A 3-vector as ``[a, b, c]`` with :func:`fmt`."""
+    return "[" + ", ".join(fmt(float(x), digits) for x in v) + "]"
+
+
+def md_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """A GitHub-markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    for r in rows:
+        lines.append("| " + " | ".join(str(c) for c in r) + " |")
+    return "\n".join(lines)
+
+
+def plot_foot(run: Dict[str, Any], path: Path, title: str) -> None:
+    """Fig. 7 analogue: the foot path (x–z plane, reference and actual) and the foot error."""
+    plt = _plt()
+    t, foot, ref = run["t"], run["foot"], run["foot_ref"]
+    s = decimate(len(t))
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    ax[0].plot(ref[s, 0], ref[s, 2], "k--", lw=1, label="reference")
+    ax[0].plot(foot[s, 0], foot[s, 2], lw=0.8, label="foot (true plant)")
+    ax[0].set_xlabel("x [m]")
+    ax[0].set_ylabel("z [m]")
+    ax[0].set_title("(a) foot trajectory")
+    ax[0].legend()
+    err = (ref - foot) * 1e3
+    for i, a in enumerate(AXES):
+        ax[1].plot(t[s], err[s, i], lw=0.7, label=f"e_{a}")
+    ax[1].set_xlabel("t [s]")
+    ax[1].set_ylabel("foot error [mm]")
+    ax[1].set_title("(b) foot trajectory tracking error")
+    ax[1].legend()
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_joints(run: Dict[str, Any], path: Path, title: str) -> None:
+    """Fig. 8 analogue: joint positions (reference and actual) and joint errors."""
+    plt = _plt()
+    t, q, qr = run["t"], run["q"], run["q_ref"]
+    s = decimate(len(t))
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    for i in range(3):
+        ax[0].plot(t[s], qr[s, i], "k--", lw=0.8)
+        ax[0].plot(t[s], q[s, i], lw=0.8, label=f"q{i + 1}")
+        ax[1].plot(t[s], (qr - q)[s, i], lw=0.7, label=f"e{i + 1}")
+    ax[0].set_title("(a) joint position (dashed: reference)")
+    ax[0].set_xlabel("t [s]")
+    ax[0].set_ylabel("[rad]")
+    ax[0].legend()
+    ax[1].set_title("(b) joint position tracking error")
+    ax[1].set_xlabel("t [s]")
+    ax[1].set_ylabel("[rad]")
+    ax[1].legend()
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_uncertainty_torque(run: Dict[str, Any], path: Path, title: str) -> None:
+    """Fig. 9 analogue: x̂3 against the true injected uncertainty, per joint, and the torques."""
+    plt = _plt()
+    t, x3, x3t, tau = run["t"], run["x3_hat"], run["x3_true"], run["tau"]
+    s = decimate(len(t))
+    fig, ax = plt.subplots(2, 2, figsize=(12, 7))
+    for i in range(3):
+        a = ax.flat[i]
+        a.plot(t[s], x3t[s, i], "k", lw=1.2, alpha=0.6, label="true −Mn⁻¹Δ")
+        a.plot(t[s], x3[s, i], lw=0.7, label="ESO x̂3")
+        # The start transient (x̂ = 0 against the true state) would flatten the rest: scale
+        # the axis to t ≥ 1 s, as the paper's figure does.
+        late = t >= min(1.0, t[-1] / 2)
+        vals = np.concatenate([x3t[late, i], x3[late, i]])
+        vals = vals[np.isfinite(vals)]
+        if vals.size:
+            lo, hi = float(vals.min()), float(vals.max())
+            pad = 0.1 * max(hi - lo, 1e-9)
+            a.set_ylim(lo - pad, hi + pad)
+        a.set_title(f"(a{i + 1}) uncertainty, joint {i + 1} [rad/s²]")
+        a.set_xlabel("t [s]")
+        a.legend(fontsize=8)
+    a = ax.flat[3]
+    for i in range(3):
+        a.plot(t[s], tau[s, i], lw=0.7, label=f"τ{i + 1}")
+    a.set_title("(b) joint control torque [N·m]")
+    a.set_xlabel("t [s]")
+    a.set_yscale("symlog", linthresh=100.0)
+    a.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_l(run: Dict[str, Any], path: Path, title: str) -> None:
+    """Fig. 10 analogue: the adaptive function L_i(t)."""
+    plt = _plt()
+    t, l = run["t"], run["L"]
+    s = decimate(len(t))
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for i in range(3):
+        ax.plot(t[s], l[s, i], lw=0.8, label=f"L{i + 1}")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("L [1]")
+    ax.set_title(title)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_metric_bars(
+    table: Dict[str, Dict[str, List[float]]],
+    path: Path,
+    title: str,
+    reference: Optional[Dict[str, Dict[str, List[float]]]] = None,
+) -> None:
+    """Grouped bars of Me, μe, σe per axis and controller (log scale); ``reference`` (Table 7)
+    drawn as black ticks where given."""
+    plt = _plt()
+    names = list(table)
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
+    width = 0.8 / max(1, len(names))
+    for m, key in enumerate(("Me", "mu_e", "sigma_e")):
+        a = ax[m]
+        for c, name in enumerate(names):
+            vals = table[name][key]
+            xs = np.arange(3) + c * width
+            a.bar(xs, vals, width, label=name)
+            if reference and name in reference:
+                a.scatter(xs, reference[name][key], marker="_", s=200, color="k", zorder=3)
+        a.set_xticks(np.arange(3) + 0.4 - width / 2)
+        a.set_xticklabels(AXES)
+        a.set_yscale("log")
+        a.set_title({"Me": "Me [mm]", "mu_e": "μe [mm]", "sigma_e": "σe [mm]"}[key])
+    ax[0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_foot_errors(runs: Dict[str, Dict[str, Any]], path: Path, title: str, t0: float) -> None:
+    """Foot error norm per controller over time (Fig. 12b analogue), from ``t0``."""
+    plt = _plt()
+    fig, ax = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
+    for name, run in runs.items():
+        t = run["t"]
+        keep = t >= t0
+        err = (run["foot_ref"] - run["foot"])[keep] * 1e3
+        s = decimate(int(keep.sum()))
+        for i in range(3):
+            ax[i].plot(t[keep][s], err[s, i], lw=0.6, label=name)
+    for i, a in enumerate(AXES):
+        ax[i].set_ylabel(f"e_{a} [mm]")
+    ax[0].legend(fontsize=8, ncol=4)
+    ax[2].set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_ablation(
+    ablation: Dict[str, Dict[str, Dict[str, List[float]]]], path: Path, title: str
+) -> None:
+    """μe (mean over axes) per bench effect alone and controller, log scale."""
+    plt = _plt()
+    effects = list(ablation)
+    names = list(next(iter(ablation.values())))
+    fig, ax = plt.subplots(figsize=(12, 4.5))
+    width = 0.8 / max(1, len(names))
+    for c, name in enumerate(names):
+        vals = [float(np.mean(ablation[e][name]["mu_e"])) for e in effects]
+        ax.bar(np.arange(len(effects)) + c * width, vals, width, label=name)
+    ax.set_xticks(np.arange(len(effects)) + 0.4 - width / 2)
+    ax.set_xticklabels(effects, rotation=20)
+    ax.set_yscale("log")
+    ax.set_ylabel("mean over axes of μe [mm]")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,33 @@
+"""``uwml compare`` writes compare.md / compare.json / PNGs, and a rerun gives the same numbers."""
+from __future__ import annotations
+
+import json
+
+from uwml.cli import main
+
+
+def _run(out):
+    assert main(["compare", "--out", str(out), "--seeds", "1,2", "--duration", "8.3",
+                 "--no-progress"]) == 0
+    return json.loads((out / "compare.json").read_text())
+
+
+def test_compare_writes_files_and_is_reproducible(tmp_path):
+    a = _run(tmp_path / "a")
+    md = (tmp_path / "a" / "compare.md").read_text()
+    for png in ("compare_metrics.png", "compare_foot_error.png", "compare_ablation.png"):
+        assert (tmp_path / "a" / png).read_bytes()[:4] == b"\x89PNG"
+        assert png in md
+    assert set(a["controllers"]) == {"SMC", "AFSMC", "SMC-ESO", "ASTSMC-ESO"}
+    assert len(a["ranking"]) == 9
+    assert all(r["explanation"] for r in a["ranking"])
+    assert len(a["bench_file"]["sha256_compiled_in"]) == 64
+    assert a["bench_file"]["sha256_compiled_in"] in md
+    # Each effect alone plus the ideal bench.
+    assert set(a["ablation"]) == {"torque", "delay", "quantisation", "velocity_noise",
+                                  "mass_mismatch", "underwater", "rotor_inertia", "none"}
+    assert "Table 7" in md and "ablation" in md
+    b = _run(tmp_path / "b")
+    a.pop("timing")
+    b.pop("timing")
+    assert a == b
