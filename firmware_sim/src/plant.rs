@@ -228,10 +228,13 @@ impl PlantSim {
             } else {
                 now_us
             };
+            self.apply_faults(now);
+            if self.disconnected {
+                return; // cut at this cycle: this SYNC never reaches the drives
+            }
             self.lockstep_now_us = now;
             self.syncs += 1;
             self.last_sync_us = Some(now);
-            self.apply_faults(now);
             let (qm, dqm) = self.physics.measure();
             for (j, d) in self.drives.iter_mut().enumerate() {
                 d.set_feedback(qm[j], dqm[j]);
