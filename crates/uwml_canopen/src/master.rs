@@ -570,7 +570,12 @@ impl Master {
                     command,
                     NmtCommand::ResetNode | NmtCommand::ResetCommunication
                 ) {
+                    // A resetting node sends nothing until its boot-up (a real drive may take
+                    // seconds): the heartbeat consumer waits for that instead of timing out.
                     d.boot_seen = false;
+                    d.hb_last_us = None;
+                    d.hb_lost = false;
+                    d.nmt = None;
                 }
             }
         }
@@ -655,6 +660,15 @@ impl Master {
     /// mode CST and read-back → NMT start → (optionally) CiA 402 enable.
     pub fn start_boot(&mut self, opts: BootOptions, now_us: u64, out: &mut Actions) {
         self.opts = opts;
+        // A boot restarted mid-way must not take a late response for the new script.
+        for d in self.drives.iter_mut().flatten() {
+            if d.owner == SdoOwner::Boot {
+                if let Some(f) = d.sdo.abort(AbortCode::General).send {
+                    send(out, f);
+                }
+                d.owner = SdoOwner::None;
+            }
+        }
         if opts.reset {
             let reset = self.cfg.reset;
             for i in 0..MAX_DRIVES {

@@ -496,3 +496,57 @@ fn emcy_and_unexpected_boot_up_reported() {
     assert!(b.events.iter().any(|e| matches!(e, Event::BadEmcy { .. })));
     assert!(b.events.contains(&Event::UnexpectedBootUp { node: n(1) }));
 }
+
+#[test]
+fn reset_silences_the_heartbeat_consumer_until_boot_up() {
+    let mut b = Bench::new(&[1]);
+    boot(&mut b, NO_ENABLE);
+    b.drives[0].silent = true; // a real drive is quiet while it reboots
+    b.master.nmt(
+        uwml_canopen::nmt::NmtCommand::ResetNode,
+        Some(0),
+        &mut b.out,
+    );
+    for _ in 0..1500 {
+        b.step();
+    }
+    assert!(!b
+        .events
+        .iter()
+        .any(|e| matches!(e, Event::HeartbeatLost { .. })));
+    assert_eq!(b.master.nmt_state(0), None);
+    b.drives[0].silent = false;
+    b.drives[0].nmt = NmtState::PreOperational; // it rebooted
+    b.rx.push(Frame::new(0x701, &[0x00]).unwrap());
+    b.step();
+    assert!(b.events.contains(&Event::UnexpectedBootUp { node: n(1) }));
+    assert_eq!(b.master.nmt_state(0), Some(NmtState::PreOperational));
+}
+
+#[test]
+fn restarting_the_boot_aborts_its_outstanding_sdo() {
+    let mut b = Bench::new(&[1]);
+    b.master.start_boot(
+        BootOptions {
+            reset: false,
+            ..NO_ENABLE
+        },
+        0,
+        &mut b.out,
+    );
+    b.drives[0].silent = true;
+    b.step(); // the first configuration request is out, unanswered
+    b.master.start_boot(
+        BootOptions {
+            reset: false,
+            ..NO_ENABLE
+        },
+        b.now_us,
+        &mut b.out,
+    );
+    let abort = b.out.frames.as_slice()[0];
+    assert_eq!(
+        abort.payload(),
+        &[0x80, 0x17, 0x10, 0x00, 0x00, 0x00, 0x00, 0x08]
+    );
+}
