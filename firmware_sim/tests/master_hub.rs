@@ -1,6 +1,10 @@
 //! The Rust CANopen master (`uwml_canopen`) against three simulated drives over the `uwml vcan`
 //! hub: boot (NMT reset, SDO configuration, remap, CST, enable) and 10^4 SYNC cycles with every
 //! PDO exchanged; SYNC→last-TPDO latency reported (measured, not asserted: timing is noisy here).
+//!
+//! Lock-step (team rule: bus correctness runs lock-step): the plant's drives keep the SYNC time
+//! and the master runs on the same virtual clock (1 ms per cycle), so a stall of this host does
+//! not look like a lost master; the latency is measured on the wall clock.
 
 use std::os::unix::net::UnixStream;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -34,7 +38,7 @@ fn rust_master_ten_thousand_cycles_over_the_hub() {
     let hub_thread = std::thread::spawn(move || hub.run(Some(&stop_rx)));
     let uri = format!("socketcand://127.0.0.1:{port}/vcan0");
 
-    // The plant, real-time mode (drives on their own clock, physics one period per SYNC).
+    // The plant, lock-step (physics and drive clock advance one period per SYNC).
     let stop = Arc::new(AtomicBool::new(false));
     let plant_stop = Arc::clone(&stop);
     let plant_uri = uri.clone();
@@ -48,7 +52,7 @@ fn rust_master_ten_thousand_cycles_over_the_hub() {
         };
         let mut sim = PlantSim::new(&opts).unwrap();
         let bus = uwml_can::open(&plant_uri).unwrap();
-        let end = run(bus, &mut sim, false, None, 2.0, &plant_stop);
+        let end = run(bus, &mut sim, true, None, 2.0, &plant_stop);
         (end, sim.physics.k, sim.physics.x.q)
     });
 
@@ -74,7 +78,8 @@ fn rust_master_ten_thousand_cycles_over_the_hub() {
         .collect();
     let mut m = Master::new(MasterConfig::new(&drives));
     let t0 = Instant::now();
-    let now = |t0: &Instant| t0.elapsed().as_micros() as u64;
+    // The master's virtual clock [µs]: one period per loop iteration / cycle.
+    let mut vt: u64 = 0;
     let mut act = Actions::new();
     let mut events: Vec<String> = Vec::new();
     let flush = |bus: &mut Box<dyn CanBus + Send>, act: &mut Actions, events: &mut Vec<String>| {
@@ -104,7 +109,7 @@ fn rust_master_ten_thousand_cycles_over_the_hub() {
     };
 
     // Boot, with SYNC cycles once the drives are started (the enable runs over RPDO/TPDO).
-    m.start_boot(BootOptions::default(), now(&t0), &mut act);
+    m.start_boot(BootOptions::default(), vt, &mut act);
     flush(&mut bus, &mut act, &mut events);
     let boot_end = Instant::now() + Duration::from_secs(10);
     loop {
@@ -118,19 +123,20 @@ fn rust_master_ten_thousand_cycles_over_the_hub() {
             "boot timed out in {:?}: {events:#?}",
             m.boot_phase()
         );
+        vt += 1000;
         let cyclic = matches!(m.boot_phase(), BootPhase::Starting | BootPhase::Enabling);
         if cyclic {
-            m.on_sync(now(&t0), &mut act);
+            m.on_sync(vt, &mut act);
             flush(&mut bus, &mut act, &mut events);
         }
         let until = Instant::now() + Duration::from_millis(1);
         while let Ok(Some(f)) = bus.recv_deadline(until) {
-            m.poll(now(&t0), &[f], &mut act);
+            m.poll(vt, &[f], &mut act);
             if cyclic && m.feedback_complete() {
                 break;
             }
         }
-        m.poll(now(&t0), &[], &mut act);
+        m.poll(vt, &[], &mut act);
         if cyclic {
             let tau = hold(&m, &mut q_hold);
             m.finish_cycle(&tau, &mut act);
@@ -144,13 +150,15 @@ fn rust_master_ten_thousand_cycles_over_the_hub() {
     let mut lat_us = Vec::with_capacity(n);
     let mut incomplete = 0;
     for _ in 0..n {
+        vt += 1000;
         let ts = Instant::now();
-        m.on_sync(now(&t0), &mut act);
+        m.on_sync(vt, &mut act);
         flush(&mut bus, &mut act, &mut events);
-        let deadline = ts + Duration::from_millis(50);
+        // Lock-step: wait for the answer however loaded the host is (correctness, not timing).
+        let deadline = ts + Duration::from_secs(5);
         let mut done = false;
         while let Ok(Some(f)) = bus.recv_deadline(deadline) {
-            m.poll(now(&t0), &[f], &mut act);
+            m.poll(vt, &[f], &mut act);
             if m.feedback_complete() {
                 done = true;
                 break;
@@ -161,7 +169,7 @@ fn rust_master_ten_thousand_cycles_over_the_hub() {
         } else {
             incomplete += 1;
         }
-        m.poll(now(&t0), &[], &mut act);
+        m.poll(vt, &[], &mut act);
         let tau = hold(&m, &mut q_hold);
         m.finish_cycle(&tau, &mut act);
         flush(&mut bus, &mut act, &mut events);
