@@ -11,6 +11,7 @@ Sections (each records `uptime`'s load before it runs, because the machine is sh
   rust           criterion medians (crates/uwml_core/benches/core.rs)
   icount         callgrind instruction counts per call, uwml and Pinocchio C++ (stable figures)
   paper_sim      100 s paper-sim at 10 and 1 RK4 sub-steps + their agreement
+  master         the CANopen master's per-cycle PDO work (bench/master, outside the workspace)
   pinocchio_cpp  Pinocchio C++ (header-only, -O3) M, C, G
   pinocchio_py   Pinocchio Python bindings M, C, G
   numpy          plain-numpy ASTSMC-ESO step and paper-sim loop (extrapolated to 100 s)
@@ -43,7 +44,7 @@ BENCH = ROOT / "bench"
 OUT_JSON = BENCH / "results.json"
 OUT_MD = ROOT / "BENCHMARKS.md"
 PY = sys.executable
-SECTIONS = ["rust", "icount", "paper_sim", "pinocchio_cpp", "pinocchio_py", "numpy", "mujoco", "python", "runtime"]
+SECTIONS = ["rust", "icount", "paper_sim", "master", "pinocchio_cpp", "pinocchio_py", "numpy", "mujoco", "python", "runtime"]
 
 
 def log(msg: str) -> None:
@@ -172,6 +173,16 @@ def run_paper_sim(quick: bool) -> dict[str, Any]:
     return json.loads(sh(args, timeout=3600).stdout)
 
 
+def run_master(quick: bool) -> dict[str, Any]:
+    sh(["cargo", "build", "--release", "--manifest-path", str(BENCH / "master" / "Cargo.toml"), "--target-dir", str(ROOT / "target" / "master-bench")], timeout=1800)
+    exe = str(ROOT / "target" / "master-bench" / "release" / "uwml_master_bench")
+    out = json.loads(sh([exe, "--json"]).stdout)
+    if shutil.which("valgrind"):
+        n1, n2 = (200, 1200) if quick else (1000, 11000)
+        out["instructions_per_cycle"] = per_call_ir([exe, "--count"], n1, n2)
+    return out
+
+
 # ---- Baselines -----------------------------------------------------------------------------------
 def pinocchio_binary() -> str | None:
     exe = ROOT / "target" / "bench" / "pinocchio_leg"
@@ -246,6 +257,7 @@ RUNNERS = {
     "rust": run_rust,
     "icount": run_icount,
     "paper_sim": run_paper_sim,
+    "master": run_master,
     "pinocchio_cpp": run_pinocchio_cpp,
     "pinocchio_py": lambda q: run_py_script("pinocchio_py.py", q),
     "numpy": run_numpy,
@@ -326,8 +338,11 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     acc.append(["Python low-overhead step", fmt_ns(plo) if plo else "not provided", "—", "—", "—", "≤ 300 ns", verdict(None if plo is None else plo <= 300)])
     b1, b2 = g(py, "test_simulate_batch_1_thread", "median_ns"), g(py, "test_simulate_batch_2_threads", "median_ns")
     acc.append(["`simulate_batch` speed-up, 2 threads vs 1", ratio(b1, b2) if (b1 and b2) else "—", "—", "—", "—", "≥ 1.8×", verdict(None if not (b1 and b2) else b1 / b2 >= 1.8)])
-    rt99 = g(rt, "runtime", "work_us", "p99")
-    acc.append(["Runtime's own per-cycle work, p99", f"{rt99:.1f} µs" if rt99 is not None else "—", "—", "—", "—", "≤ 20 µs", verdict(None if rt99 is None else rt99 <= 20)])
+    for tag, label in (("realtime", "real time, SCHED_FIFO 80"), ("lockstep", "lock-step")):
+        rep = g(rt, tag, "report") or {}
+        w99 = g(rep, "compute_us", "p99")
+        cond = f"{rep.get('total_cycles')} cycles, outcome {rep.get('outcome')}, load {g(rt, tag, 'load_before')}" if rep else "not run"
+        acc.append([f"Runtime's own per-cycle work (last TPDO in → RPDOs sent), p99, {label}", f"{w99:.1f} µs" if w99 is not None else "—", "—", "—", cond, "≤ 20 µs", verdict(None if w99 is None else w99 <= 20)])
 
     # Detail rows: figure, uwml time, uwml instr, baseline, baseline time, baseline instr, ratio.
     det: list[list[str]] = []
@@ -352,6 +367,25 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), "numpy", fmt_ns(np_plant), "", ratio(np_plant, p10)])
     det.append(["what-if: plant period, 10 sub-steps, one rigid_body_terms per evaluation (benches/whatif.rs)", fmt_ns(crit("whatif/plant_period_10_fused")), instr(g(ic, "uwml", "plant_period_10_fused")), "uwml today", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), ratio(p10, crit("whatif/plant_period_10_fused"))])
     det.append(["plant, one 1 ms period, 1 RK4 sub-step", fmt_ns(crit("plant/plant_period_1")), instr(g(ic, "uwml", "plant_period_1")), "", "", "", ""])
+    mc = r.get("master", {})
+    if g(mc, "master_cycle", "median_ns") is not None:
+        det.append(["CANopen master per-cycle PDO work (SYNC, 3 TPDO1 decoded, 3 RPDO encoded)", fmt_ns(g(mc, "master_cycle", "median_ns")), instr(mc.get("instructions_per_cycle")), "", "", "", f"{mc.get('frames_per_cycle')} frames/cycle"])
+    for tag in ("realtime", "lockstep"):
+        rep = g(rt, tag, "report") or {}
+        for key in ("period_error_us", "sync_to_tpdo_us", "compute_us"):
+            pc_ = rep.get(key) or {}
+            if pc_.get("count"):
+                det.append([f"runtime {tag}: {key[:-3]} [µs] p50 / p99 / p99.9 / max", " / ".join(f"{pc_.get(q, float('nan')):.0f}" for q in ("p50", "p99", "p999", "max")), "", "", "", "", f"{pc_.get('count')} samples"])
+        if rep:
+            det.append([f"runtime {tag}: missed cycles / total", f"{rep.get('missed_cycles')} / {rep.get('total_cycles')}", "", "", "", "", f"outcome {rep.get('outcome')}"])
+    if g(rt, "lockstep", "wall_per_cycle_us") is not None:
+        det.append(["lock-step cycle cost (wall / cycle: hub round trip + plant + runtime)", f"{g(rt, 'lockstep', 'wall_per_cycle_us'):.0f} µs", "", "", "", "", ""])
+    for tag in ("sched_other", "sched_fifo_80"):
+        hw = g(rt, "host_wakeup", tag) or {}
+        for key in ("lateness_us", "period_error_us"):
+            pc_ = hw.get(key)
+            if pc_:
+                det.append([f"host alone ({tag}): wake-up {key[:-3].replace('_', ' ')} [µs] p50 / p99 / p99.9 / max", " / ".join(f"{pc_[q]:.0f}" for q in ("p50", "p99", "p999", "max")), "", "", "", "", f"{hw.get('cycles')} cycles, load {hw.get('load_before')}"])
     for key, label in (("test_simulate_paper_sim", "Python `uwml.simulate` paper-sim"), ("test_simulate_batch_1_thread", "`simulate_batch`, 1 thread"), ("test_simulate_batch_2_threads", "`simulate_batch`, 2 threads"), ("test_step_numpy", "Python `step()` numpy in/out"), ("test_step_low_overhead", "Python low-overhead step")):
         v = g(py, key, "median_ns")
         if v is not None:
@@ -387,9 +421,6 @@ def render(r: dict[str, Any]) -> str:
     notes = r.get("notes", [])
     if notes:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
-    rt = r.get("runtime")
-    if isinstance(rt, dict) and rt and "skipped" not in rt:
-        lines += ["", "## Runtime (virtual bus)", "", "```json", json.dumps(rt, indent=2), "```"]
     lines += ["", "## How each figure is measured", "", HOW, ""]
     return "\n".join(lines)
 

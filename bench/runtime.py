@@ -136,7 +136,7 @@ def main() -> None:
     # The gait duration that gives >= `cycles` cyclic-phase cycles after approach (3 s) + settle.
     gait_s = max(1.0, args.cycles / 1000.0)
     res["realtime"] = chain(gait_s, lockstep=False, tag="realtime")
-    res["lockstep"] = chain(min(gait_s, 20.0), lockstep=True, tag="lockstep")
+    res["lockstep"] = chain(gait_s, lockstep=True, tag="lockstep")
     rep = res["realtime"].get("report") or {}
     res["runtime"] = {
         "work_us": rep.get("compute_us"),
