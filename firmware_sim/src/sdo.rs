@@ -5,46 +5,49 @@
 //! (for COB-ID 0x580+n) come out; the object dictionary is reached through [`OdAccess`], so
 //! the drive decides what a write means (PDO remap rules, 402 mode checks, limits).
 
-/// CiA 301 SDO abort codes used by the server.
+/// CiA 301 SDO abort codes used by the server, as `u32` values of the master's
+/// [`uwml_canopen::sdo::AbortCode`] (one table of codes for both sides).
 pub mod abort {
+    use uwml_canopen::sdo::AbortCode;
+
     /// Toggle bit not alternated.
-    pub const TOGGLE: u32 = 0x0503_0000;
+    pub const TOGGLE: u32 = AbortCode::ToggleBit.code();
     /// SDO protocol timed out.
-    pub const TIMEOUT: u32 = 0x0504_0000;
+    pub const TIMEOUT: u32 = AbortCode::Timeout.code();
     /// Client/server command specifier not valid or unknown.
-    pub const BAD_COMMAND: u32 = 0x0504_0001;
+    pub const BAD_COMMAND: u32 = AbortCode::InvalidCommand.code();
     /// Unsupported access to an object.
-    pub const UNSUPPORTED_ACCESS: u32 = 0x0601_0000;
+    pub const UNSUPPORTED_ACCESS: u32 = AbortCode::UnsupportedAccess.code();
     /// Attempt to read a write-only object.
-    pub const WRITE_ONLY: u32 = 0x0601_0001;
+    pub const WRITE_ONLY: u32 = AbortCode::WriteOnly.code();
     /// Attempt to write a read-only object.
-    pub const READ_ONLY: u32 = 0x0601_0002;
+    pub const READ_ONLY: u32 = AbortCode::ReadOnly.code();
     /// Object does not exist in the object dictionary.
-    pub const NO_OBJECT: u32 = 0x0602_0000;
+    pub const NO_OBJECT: u32 = AbortCode::NoObject.code();
     /// Object cannot be mapped to the PDO.
-    pub const NOT_MAPPABLE: u32 = 0x0604_0041;
+    pub const NOT_MAPPABLE: u32 = AbortCode::NotMappable.code();
     /// The number and length of the objects to be mapped would exceed the PDO length.
-    pub const MAPPING_TOO_LONG: u32 = 0x0604_0042;
+    pub const MAPPING_TOO_LONG: u32 = AbortCode::MappingTooLong.code();
     /// General parameter incompatibility.
-    pub const PARAM_INCOMPATIBLE: u32 = 0x0604_0043;
+    pub const PARAM_INCOMPATIBLE: u32 = AbortCode::ParameterIncompatibility.code();
     /// Data type does not match, length of service parameter does not match.
-    pub const TYPE_MISMATCH: u32 = 0x0607_0010;
+    pub const TYPE_MISMATCH: u32 = AbortCode::TypeLengthMismatch.code();
     /// Length of service parameter too high.
-    pub const LENGTH_TOO_HIGH: u32 = 0x0607_0012;
+    pub const LENGTH_TOO_HIGH: u32 = AbortCode::LengthTooHigh.code();
     /// Length of service parameter too low.
-    pub const LENGTH_TOO_LOW: u32 = 0x0607_0013;
+    pub const LENGTH_TOO_LOW: u32 = AbortCode::LengthTooLow.code();
     /// Sub-index does not exist.
-    pub const NO_SUB_INDEX: u32 = 0x0609_0011;
+    pub const NO_SUB_INDEX: u32 = AbortCode::NoSubIndex.code();
     /// Invalid value for parameter (download only).
-    pub const VALUE_RANGE: u32 = 0x0609_0030;
+    pub const VALUE_RANGE: u32 = AbortCode::ValueRange.code();
     /// Value of parameter written too high.
-    pub const VALUE_TOO_HIGH: u32 = 0x0609_0031;
+    pub const VALUE_TOO_HIGH: u32 = AbortCode::ValueTooHigh.code();
     /// Value of parameter written too low.
-    pub const VALUE_TOO_LOW: u32 = 0x0609_0032;
+    pub const VALUE_TOO_LOW: u32 = AbortCode::ValueTooLow.code();
     /// General error.
-    pub const GENERAL: u32 = 0x0800_0000;
+    pub const GENERAL: u32 = AbortCode::General.code();
     /// Data cannot be transferred or stored because of the present device state.
-    pub const DEVICE_STATE: u32 = 0x0800_0022;
+    pub const DEVICE_STATE: u32 = AbortCode::CannotStoreDeviceState.code();
 }
 
 /// The object dictionary as the SDO server sees it. Errors are CiA 301 abort codes.

@@ -86,6 +86,7 @@ fn sdo_expedited_segmented_and_aborts() {
     );
 
     // Abort codes (CiA 301): [0x80, index, sub, code LE].
+    // (Every response is also decoded by the master's SDO codec in `Rig::sdo_raw`.)
     let ab = |i: u16, s: u8, c: u32| {
         let i = i.to_le_bytes();
         let c = c.to_le_bytes();

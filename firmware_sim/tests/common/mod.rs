@@ -120,6 +120,24 @@ impl Rig {
             .filter(|g| g.id == 0x580 + u32::from(node))
             .collect();
         assert_eq!(resp.len(), 1, "one SDO response expected, got {got:?}");
+        // Cross-check with the independent codec of the master (uwml_canopen).
+        let d = uwml_canopen::sdo::SdoResponse::decode(resp[0].payload());
+        assert!(
+            d.is_ok(),
+            "the master's codec rejects {:02X?}: {d:?}",
+            resp[0].data
+        );
+        if let Ok(uwml_canopen::sdo::SdoResponse::Abort { code, .. }) = d {
+            assert_eq!(
+                code.code(),
+                u32::from_le_bytes([
+                    resp[0].data[4],
+                    resp[0].data[5],
+                    resp[0].data[6],
+                    resp[0].data[7]
+                ])
+            );
+        }
         resp[0].data
     }
 
