@@ -3,7 +3,7 @@
 The hub runs as a child process on a free loopback port (`--port 0`, the chosen port is read
 from its first line); every process is terminated when the test ends. The hub is
 ``.venv/bin/uwml vcan`` when the extension links it, else the cargo-built ``uwml-vcan``; the Rust
-client is the cargo-built ``uwml-can-peer`` (built once per session with ``cargo build --release``).
+client is the cargo-built ``uwml-can-peer`` (built once per session, ``cargo build --profile test``).
 Correctness only: order, loss, byte content, the log; no timing asserts.
 """
 from __future__ import annotations
@@ -15,9 +15,10 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
-from typing import Iterator, List, Optional
+from typing import Any, Iterator, List, Optional
 
 import pytest
 
@@ -29,19 +30,23 @@ VENV_UWML = ROOT / ".venv" / "bin" / "uwml"
 
 
 def _cargo_bins() -> Path:
-    """Build (if needed) and locate uwml-vcan and uwml-can-peer in the release profile."""
+    """Build (if needed) and locate uwml-vcan and uwml-can-peer.
+
+    The `test` profile (optimised, into target/debug) shares its dependencies with
+    `cargo test --workspace`, which `make test` runs first, so this only relinks uwml_can.
+    """
     cargo = shutil.which("cargo")
-    release = TARGET / "release"
+    out = TARGET / "debug"
     if cargo is None:
-        if (release / "uwml-can-peer").exists():
-            return release
-        pytest.skip("cargo not found and target/release/uwml-can-peer not built: cannot run the Rust client")
+        if (out / "uwml-can-peer").exists():
+            return out
+        pytest.skip("cargo not found and target/debug/uwml-can-peer not built: cannot run the Rust client")
     subprocess.run(
-        [cargo, "build", "--release", "--quiet", "-p", "uwml_can", "--bins"],
+        [cargo, "build", "--quiet", "--profile", "test", "-p", "uwml_can", "--bins"],
         cwd=ROOT,
         check=True,
     )
-    return release
+    return out
 
 
 _BINS: Optional[Path] = None
@@ -73,10 +78,13 @@ class Hub:
     """A running hub process on a free loopback port."""
 
     def __init__(self, *extra: str) -> None:
+        # stderr to a file: after the first line is read through the buffered pipe, the rest
+        # must be read from that same buffer (communicate() would bypass it and lose lines).
+        self.err = tempfile.TemporaryFile(mode="w+")
         self.proc = subprocess.Popen(
             hub_command() + ["--host", "127.0.0.1", "--port", "0", "--quiet", *extra],
             stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
+            stderr=self.err,
             text=True,
         )
         assert self.proc.stdout is not None
@@ -84,7 +92,8 @@ class Hub:
         m = re.search(r"listening on 127\.0\.0\.1:(\d+)", line)
         if not m:
             self.proc.kill()
-            raise RuntimeError(f"hub did not start: {line!r} {self.proc.stderr.read() if self.proc.stderr else ''}")
+            self.proc.wait(timeout=20)
+            raise RuntimeError(f"hub did not start: {line!r} {_read_all(self.err)}")
         self.port = int(m.group(1))
         self.output = ""
 
@@ -98,8 +107,10 @@ class Hub:
         """Signal the hub, wait for it, return its final stats (the JSON line)."""
         if self.proc.poll() is None:
             self.proc.send_signal(sig)
-        out, err = self.proc.communicate(timeout=20)
-        self.output = out + err
+        self.proc.wait(timeout=20)
+        assert self.proc.stdout is not None
+        out = self.proc.stdout.read()
+        self.output = out + _read_all(self.err)
         assert self.proc.returncode == 0, self.output
         m = re.search(r"^uwml vcan stats: (\{.*\})$", out, re.M)
         assert m, self.output
@@ -108,31 +119,41 @@ class Hub:
     def kill(self) -> None:
         if self.proc.poll() is None:
             self.proc.kill()
-            self.proc.communicate(timeout=20)
+            self.proc.wait(timeout=20)
+
+
+def _read_all(f: Any) -> str:
+    f.seek(0)
+    return str(f.read())
 
 
 class Peer:
     """A running uwml-can-peer process, ready when its first line says so."""
 
     def __init__(self, *args: str) -> None:
+        self.err = tempfile.TemporaryFile(mode="w+")
         self.proc = subprocess.Popen(
-            [str(bins() / "uwml-can-peer"), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+            [str(bins() / "uwml-can-peer"), *args], stdout=subprocess.PIPE, stderr=self.err, text=True
         )
         assert self.proc.stdout is not None
         line = self.proc.stdout.readline()
         if not line.startswith("peer: ready"):
             self.proc.kill()
-            raise RuntimeError(f"peer did not start: {line!r} {self.proc.stderr.read() if self.proc.stderr else ''}")
+            self.proc.wait(timeout=20)
+            raise RuntimeError(f"peer did not start: {line!r} {_read_all(self.err)}")
 
     def wait(self, timeout: float = 30) -> str:
-        out, err = self.proc.communicate(timeout=timeout)
-        assert self.proc.returncode == 0, out + err
+        """Wait for the exit; its stdout after the ready line (it prints only a few lines)."""
+        self.proc.wait(timeout=timeout)
+        assert self.proc.stdout is not None
+        out = self.proc.stdout.read()
+        assert self.proc.returncode == 0, out + _read_all(self.err)
         return out
 
     def kill(self) -> None:
         if self.proc.poll() is None:
             self.proc.kill()
-            self.proc.communicate(timeout=20)
+            self.proc.wait(timeout=20)
 
 
 @pytest.fixture
@@ -262,9 +283,13 @@ def test_log_is_read_back_by_python_can(tmp_path: Path) -> None:
     assert stats["frames_in"] == 201
     read = list(can.CanutilsLogReader(str(log)))
     assert len(read) == len(sent)
-    for (channel, s), r in zip(sent, read):
-        assert r.channel == channel
-        assert (r.arbitration_id, bytes(r.data), r.is_extended_id) == (s.arbitration_id, bytes(s.data), s.is_extended_id)
+    # Each channel is its own bus: order holds within a channel, not across channels.
+    for channel in ("vcan0", "can1"):
+        want = [m for ch, m in sent if ch == channel]
+        got = [r for r in read if r.channel == channel]
+        assert len(got) == len(want)
+        for s_, r in zip(want, got):
+            assert (r.arbitration_id, bytes(r.data), r.is_extended_id) == (s_.arbitration_id, bytes(s_.data), s_.is_extended_id)
     stamps = [r.timestamp for r in read]
     assert stamps == sorted(stamps) and abs(stamps[0] - time.time()) < 600
     first = log.read_text().splitlines()[0]
