@@ -253,3 +253,64 @@ pub fn cli_main(args: &[String]) -> i32 {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(s: &str) -> Vec<String> {
+        s.split_whitespace().map(String::from).collect()
+    }
+
+    #[test]
+    fn parses_the_spec_form_and_extras() {
+        let a = parse_args(&args(
+            "--bus mem://x --nodes 4,5,6 --lockstep --seed 3 --fault kind=bus_off,node=5,cycle=9",
+        ))
+        .unwrap()
+        .unwrap();
+        assert_eq!(a.bus, "mem://x");
+        assert_eq!(a.plant.nodes, vec![4, 5, 6]);
+        assert!(a.lockstep);
+        assert_eq!(a.plant.seed, 3);
+        assert_eq!(a.plant.scenario.name, "paper-experiment");
+        assert_eq!(a.plant.faults.len(), 1);
+        assert!(parse_args(&args("--help")).unwrap().is_none());
+    }
+
+    #[test]
+    fn example_fault_file_and_bench_file_scenario() {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+        let a = parse_args(&args(&format!(
+            "--bus mem://y --faults {root}/firmware_sim/faults/example.toml --scenario {root}/scenarios/paper-experiment.bench.toml"
+        )))
+        .unwrap()
+        .unwrap();
+        assert_eq!(a.plant.faults.len(), 4);
+        assert!(matches!(
+            a.plant.scenario.bench,
+            uwml_core::scenario::BenchModel::Bench(_)
+        ));
+        assert!(PlantSim::new(&a.plant).is_ok());
+    }
+
+    #[test]
+    fn errors_name_the_option_and_range() {
+        for (line, want) in [
+            ("--nodes 1,2", "--bus"),
+            ("--bus mem://x --nodes 1,200", "1–127"),
+            ("--bus mem://x --scenario nope", "paper-sim"),
+            ("--bus mem://x --duration -1", "--duration"),
+            ("--bus mem://x --frobnicate", "unknown argument"),
+            (
+                "--bus mem://x --nodes 1,2 --fault kind=drop_tpdo,node=3,cycle=1",
+                "node 3",
+            ),
+        ] {
+            let e = parse_args(&args(line)).unwrap_err();
+            assert!(e.contains(want), "{line}: {e}");
+        }
+        assert_eq!(cli_main(&args("--bus mem://z --nodes 1,1")), 2);
+        assert_eq!(cli_main(&args("--bus tcp://nowhere")), 1);
+    }
+}
