@@ -428,3 +428,120 @@ fn socketcand_client_reports_a_dead_server() {
         .unwrap();
     assert_eq!(e.kind(), uwml_can::BusErrorKind::Disconnected, "{e}");
 }
+
+/// The leg's cycle at 1 kHz with five clients: a master (SYNC, then 3 RPDOs once the 3 TPDOs of
+/// that SYNC arrived), three drives (TPDO1 on SYNC), and a silent logger. Lock-step by causality:
+/// the master waits for frames, so every check is exact; the pacing is real time (one SYNC per
+/// ms), and the measured SYNC → last TPDO latency is printed, not asserted.
+#[test]
+fn five_clients_at_1khz_default_layout() {
+    const CYCLES: u32 = 500;
+    let hub = start(HubConfig::default());
+    let mut master = hub.client("vcan0");
+    let mut logger = hub.client("vcan0");
+    let drives: Vec<SocketcandBus> = (0..3).map(|_| hub.client("vcan0")).collect();
+    std::thread::sleep(Duration::from_millis(60));
+    let drive_threads: Vec<_> = drives
+        .into_iter()
+        .enumerate()
+        .map(|(n, mut bus)| {
+            std::thread::spawn(move || {
+                let node = n as u32 + 1;
+                let mut k = 0u32;
+                let mut rpdos = 0u32;
+                let deadline = Instant::now() + Duration::from_secs(30);
+                while rpdos < CYCLES {
+                    let f = bus
+                        .recv_deadline(deadline)
+                        .unwrap()
+                        .expect("drive: frame before the deadline");
+                    match f.id {
+                        0x080 => {
+                            // TPDO1: position + velocity, 8 bytes, tagged with the cycle.
+                            let mut d = [0u8; 8];
+                            d[..4].copy_from_slice(&k.to_le_bytes());
+                            bus.send(&Frame::new(0x180 + node, &d).unwrap()).unwrap();
+                            k += 1;
+                        }
+                        id if id == 0x200 + node => {
+                            // RPDO1 of cycle k−1 arrives after SYNC k−1 and before SYNC k.
+                            let c = u32::from_le_bytes(f.data[..4].try_into().unwrap());
+                            assert_eq!(c + 1, k, "drive {node}: RPDO of cycle {c} after SYNC {k}");
+                            rpdos += 1;
+                        }
+                        _ => {}
+                    }
+                }
+                assert!(bus.flush(Duration::from_secs(5)).unwrap());
+            })
+        })
+        .collect();
+    let mut latency_us = Vec::with_capacity(CYCLES as usize);
+    let t0 = Instant::now();
+    for k in 0..CYCLES {
+        let due = t0 + Duration::from_millis(u64::from(k));
+        if let Some(d) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(d);
+        }
+        let sent = Instant::now();
+        master.send(&Frame::new(0x080, &[]).unwrap()).unwrap();
+        let mut seen = 0;
+        while seen < 3 {
+            let f = master
+                .recv_timeout(Duration::from_secs(5))
+                .unwrap()
+                .expect("TPDO within 5 s");
+            assert!((0x181..=0x183).contains(&f.id), "master got 0x{:X}", f.id);
+            assert_eq!(
+                u32::from_le_bytes(f.data[..4].try_into().unwrap()),
+                k,
+                "TPDO of another cycle"
+            );
+            seen += 1;
+        }
+        latency_us.push(sent.elapsed().as_secs_f64() * 1e6);
+        let rpdos: Vec<Frame> = (1..=3)
+            .map(|n| Frame::new(0x200 + n, &k.to_le_bytes()).unwrap())
+            .collect();
+        master.send_batch(&rpdos).unwrap();
+    }
+    for t in drive_threads {
+        t.join().unwrap();
+    }
+    // The logger saw the whole bus: per cycle SYNC, 3 TPDOs, 3 RPDOs.
+    let mut log = Vec::new();
+    while log.len() < CYCLES as usize * 7 {
+        log.push(
+            logger
+                .recv_timeout(Duration::from_secs(5))
+                .unwrap()
+                .expect("logger frame")
+                .id,
+        );
+    }
+    for (k, cyc) in log.chunks(7).enumerate() {
+        assert_eq!(cyc[0], 0x080, "cycle {k}");
+        let mut t: Vec<u32> = cyc[1..4].to_vec();
+        t.sort_unstable();
+        assert_eq!(t, [0x181, 0x182, 0x183], "cycle {k}");
+        assert_eq!(&cyc[4..], &[0x201, 0x202, 0x203], "cycle {k}");
+    }
+    drop((master, logger));
+    let s = hub.stop();
+    let (_, load) = &s.channels[0];
+    // SYNC + 3 × 8 B + 3 × 4 B = 745 µs per 1 ms cycle, exactly (CANOPEN.md).
+    assert!((load.cyclic_worst - 0.745).abs() < 1e-9, "{load:?}");
+    assert_eq!(load.frames, u64::from(CYCLES) * 7);
+    latency_us.sort_by(f64::total_cmp);
+    let q = |p: f64| latency_us[((latency_us.len() - 1) as f64 * p) as usize];
+    println!(
+        "1 kHz, 5 clients, {CYCLES} cycles: SYNC → 3rd TPDO median {:.0} µs, p99 {:.0} µs, max {:.0} µs; hub load cyclic_worst {:.1} %, window_worst {:.1} %, mean {:.1} %, {} overloaded cycles",
+        q(0.5),
+        q(0.99),
+        q(1.0),
+        load.cyclic_worst * 100.0,
+        load.window_worst * 100.0,
+        load.mean * 100.0,
+        load.overloaded_cycles
+    );
+}
