@@ -6,7 +6,7 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use uwml_core::bench::{bench_scenario, BenchParams, BenchSetup, Effects};
-use uwml_core::scenario::{by_name, Scenario, SCENARIOS};
+use uwml_core::scenario::{by_name, BenchModel, Scenario, SCENARIOS};
 
 use crate::faults::{self, Fault};
 use crate::plant::{run, PlantOptions, PlantSim, Truth};
@@ -22,7 +22,8 @@ physics of the scenario behind them (default paper-experiment).
 
   --bus URI            socketcand://HOST:PORT/CHANNEL, socketcan://IFACE or mem://NAME
   --nodes LIST         node ids in joint order (default 1,2,3)
-  --scenario NAME|FILE a scenario name or a bench TOML file (all bench effects on)
+  --scenario NAME|FILE a scenario name, a scenario file ([scenario] base = …, effects, bench_file,
+                       seed; docs/scenarios.md) or a bench file (all bench effects on)
   --faults FILE        fault file ([[fault]] tables, see docs/firmware_sim.md)
   --fault SPEC         one fault on the command line (repeatable)
   --truth FILE         CSV of the true joint and foot trajectory, one row per cycle
@@ -50,9 +51,134 @@ pub struct Args {
     pub hold: f64,
 }
 
-fn scenario_arg(s: &str) -> Result<Scenario, String> {
+fn effects_from(names: &[String], origin: &str) -> Result<Effects, String> {
+    let mut e = Effects::NONE;
+    for n in names {
+        match n.as_str() {
+            "all" => e = Effects::ALL,
+            "none" => {}
+            other => {
+                let one = Effects::only(other).ok_or_else(|| {
+                    format!("{origin}: effects: unknown effect {other:?}; expected \"all\", \"none\" or one of {:?}", Effects::NAMES)
+                })?;
+                e.torque |= one.torque;
+                e.delay |= one.delay;
+                e.quantisation |= one.quantisation;
+                e.velocity_noise |= one.velocity_noise;
+                e.mass_mismatch |= one.mass_mismatch;
+                e.underwater |= one.underwater;
+                e.rotor_inertia |= one.rotor_inertia;
+            }
+        }
+    }
+    Ok(e)
+}
+
+/// A scenario file in the format of docs/scenarios.md (`[scenario] base = …, effects = […],
+/// bench_file = …, duration_s, seed`) or a bench file (all effects on). Returns the scenario
+/// and the file's default seed.
+fn scenario_file(path: &std::path::Path) -> Result<(Scenario, Option<u64>), String> {
+    let origin = format!("--scenario {}", path.display());
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{origin}: {e}"))?;
+    let doc: toml::Table = text
+        .parse()
+        .map_err(|e| format!("{origin}: not valid TOML: {e}"))?;
+    let Some(t) = doc.get("scenario").and_then(|v| v.as_table()) else {
+        let params = BenchParams::from_toml_str(&text).map_err(|e| format!("{origin}: {e}"))?;
+        return Ok((
+            bench_scenario(BenchSetup {
+                params,
+                effects: Effects::ALL,
+            }),
+            None,
+        ));
+    };
+    for k in t.keys() {
+        if ![
+            "base",
+            "duration_s",
+            "metrics_window_s",
+            "effects",
+            "bench_file",
+            "seed",
+        ]
+        .contains(&k.as_str())
+        {
+            return Err(format!("{origin}: unknown key [scenario] {k}"));
+        }
+    }
+    let base_name = t
+        .get("base")
+        .and_then(|v| v.as_str())
+        .ok_or_else(|| format!("{origin}: [scenario] base (a scenario name) is required"))?;
+    let base = *by_name(base_name)
+        .ok_or_else(|| format!("{origin}: base = {base_name:?} is not a scenario name"))?;
+    let effects = match t.get("effects") {
+        None => None,
+        Some(v) => {
+            let names: Option<Vec<String>> = v
+                .as_array()
+                .and_then(|a| a.iter().map(|x| x.as_str().map(String::from)).collect());
+            Some(effects_from(
+                &names.ok_or_else(|| format!("{origin}: effects must be a list of strings"))?,
+                &origin,
+            )?)
+        }
+    };
+    let bench_file = t.get("bench_file").map(|v| {
+        v.as_str()
+            .map(|b| path.parent().unwrap_or(std::path::Path::new(".")).join(b))
+            .ok_or_else(|| format!("{origin}: bench_file must be a string"))
+    });
+    let mut sc = base;
+    if bench_file.is_some() || effects.is_some() {
+        let (mut params, mut fx) = match base.bench {
+            BenchModel::PaperExperiment(fx) => (BenchParams::paper_experiment().map_err(|e| format!("committed bench file: {e}"))?, fx),
+            BenchModel::Bench(s) => (s.params, s.effects),
+            BenchModel::Ideal => {
+                return Err(format!("{origin}: scenario {base_name:?} has no bench: effects and bench_file apply to bench scenarios"))
+            }
+        };
+        if let Some(b) = bench_file {
+            let b = b?;
+            let text = std::fs::read_to_string(&b)
+                .map_err(|e| format!("{origin}: bench_file {}: {e}", b.display()))?;
+            params = BenchParams::from_toml_str(&text)
+                .map_err(|e| format!("{origin}: bench_file {}: {e}", b.display()))?;
+        }
+        if let Some(e) = effects {
+            fx = e;
+        }
+        sc = bench_scenario(BenchSetup {
+            params,
+            effects: fx,
+        });
+        sc.name = base.name;
+    }
+    if let Some(d) = t.get("duration_s") {
+        let d = d
+            .as_float()
+            .or_else(|| d.as_integer().map(|i| i as f64))
+            .filter(|d| d.is_finite() && *d > 0.0 && *d <= 1e6);
+        sc.duration = d.ok_or_else(|| {
+            format!("{origin}: duration_s must be a number of seconds in (0, 1e6]")
+        })?;
+    }
+    let seed = match t.get("seed") {
+        None => None,
+        Some(v) => Some(
+            v.as_integer()
+                .filter(|s| *s >= 0)
+                .ok_or_else(|| format!("{origin}: seed must be an integer ≥ 0"))?
+                as u64,
+        ),
+    };
+    Ok((sc, seed))
+}
+
+fn scenario_arg(s: &str) -> Result<(Scenario, Option<u64>), String> {
     if let Some(sc) = by_name(s) {
-        return Ok(*sc);
+        return Ok((*sc, None));
     }
     let path = std::path::Path::new(s);
     if !path.exists() {
@@ -62,12 +188,7 @@ fn scenario_arg(s: &str) -> Result<Scenario, String> {
             names.join(", ")
         ));
     }
-    let text = std::fs::read_to_string(path).map_err(|e| format!("--scenario {s}: {e}"))?;
-    let params = BenchParams::from_toml_str(&text).map_err(|e| format!("--scenario {s}: {e}"))?;
-    Ok(bench_scenario(BenchSetup {
-        params,
-        effects: Effects::ALL,
-    }))
+    scenario_file(path)
 }
 
 /// Parse the arguments (without the program name).
@@ -80,6 +201,7 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
     let mut truth = None;
     let mut lockstep = false;
     let mut seed = 1u64;
+    let mut seed_given = false;
     let mut duration = None;
     let mut hold = 2.0;
     let mut brake = None;
@@ -108,7 +230,13 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
                         format!("--nodes {v:?}: a comma-separated list of node ids 1–127")
                     })?;
             }
-            "--scenario" => scenario = scenario_arg(&val("--scenario")?)?,
+            "--scenario" => {
+                let (sc, file_seed) = scenario_arg(&val("--scenario")?)?;
+                scenario = sc;
+                if let (Some(fs), false) = (file_seed, seed_given) {
+                    seed = fs;
+                }
+            }
             "--faults" => {
                 let p = val("--faults")?;
                 let text = std::fs::read_to_string(&p).map_err(|e| format!("--faults {p}: {e}"))?;
@@ -122,6 +250,7 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
                 seed = v
                     .parse()
                     .map_err(|_| format!("--seed {v:?}: an integer 0–2^64−1"))?;
+                seed_given = true;
             }
             "--duration" => {
                 let v = val("--duration")?;
@@ -292,6 +421,27 @@ mod tests {
             uwml_core::scenario::BenchModel::Bench(_)
         ));
         assert!(PlantSim::new(&a.plant).is_ok());
+        let dir = std::env::temp_dir().join(format!("uwml-plant-sc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("s.toml");
+        std::fs::write(&f, "[scenario]\nbase = \"paper-experiment\"\neffects = [\"torque\", \"delay\"]\nseed = 7\n").unwrap();
+        let a = parse_args(&args(&format!("--bus mem://y --scenario {}", f.display())))
+            .unwrap()
+            .unwrap();
+        assert_eq!(a.plant.seed, 7);
+        let BenchModel::Bench(setup) = a.plant.scenario.bench else {
+            panic!("bench")
+        };
+        assert!(setup.effects.torque && setup.effects.delay && !setup.effects.velocity_noise);
+        std::fs::write(
+            &f,
+            "[scenario]\nbase = \"paper-sim\"\neffects = [\"torque\"]\n",
+        )
+        .unwrap();
+        let e =
+            parse_args(&args(&format!("--bus mem://y --scenario {}", f.display()))).unwrap_err();
+        assert!(e.contains("no bench"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]
