@@ -5,7 +5,7 @@ Cross-process, over loopback only: the `uwml vcan` hub (a child process on a fre
 the cargo-built `canopen_probe` example of crates/uwml_canopen running the master's real boot
 (NMT reset → boot-up → SDO configuration → remap of every PDO with read-back → CST with
 read-back → NMT start), then segmented and expedited transfers, a TPDO3 remap in pre-operational
-read back, and a server abort. The LocalNode's own object dictionary is checked afterwards, so the
+read back, a server abort, and a timeout abort on the wire. The LocalNode's own object dictionary is checked afterwards, so the
 master's view is confirmed by the other side. Every process is terminated when the test ends.
 """
 from __future__ import annotations
@@ -98,6 +98,7 @@ def drive_od(node: int) -> "cod.ObjectDictionary":
         mapping = comm + 0x200
         _record(od, f"pdo map {mapping:04X}", mapping, [_var("n", mapping, 0, U8, "rw", 0)] + [_var(f"e{k}", mapping, k, U32) for k in range(1, 9)])
     od.add_object(_var("domain", 0x2000, 0, cod.DOMAIN, "rw", b""))
+    od.add_object(_var("slow", 0x2001, 0, U32, "ro", 7))
     for index, dtype, access, default in [
         (0x6007, I16, "rw", 0), (0x6040, U16, "rw", 0), (0x6041, U16, "ro", 0x0250), (0x605A, I16, "rw", 0),
         (0x6060, I8, "rw", 0), (0x6061, I8, "ro", 0), (0x6064, I32, "ro", 0), (0x606C, I32, "ro", 0),
@@ -141,7 +142,15 @@ class Drive:
         self.writes: List[tuple] = []
         self.nmt_seen: List[int] = []
         self.node.add_write_callback(self._on_write)
+        self.node.add_read_callback(self._on_read)
         self.network.subscribe(0, self._on_nmt)
+        self.requests: List[bytes] = []
+        self.network.subscribe(0x600 + NODE, lambda can_id, data, ts: self.requests.append(bytes(data)))
+
+    def _on_read(self, index: int, subindex: int, od: object) -> None:
+        if index == 0x2001:
+            time.sleep(0.6)  # slower than the master's 200 ms timeout for this object
+        return None
 
     def _on_write(self, index: int, subindex: int, od: object, data: bytes) -> None:
         self.writes.append((index, subindex, bytes(data)))
@@ -194,6 +203,7 @@ def test_rust_master_boots_reads_writes_and_remaps_local_node() -> None:
         for name in [
             "boot_up_detected", "boot_done", "operational", "read_0x1008_segmented", "write_read_0x2000_segmented",
             "write_read_0x6072_expedited", "pre_operational", "tpdo3_remapped_and_read_back", "operational_again", "abort_no_object",
+            "timeout_abort", "after_timeout",
         ]:
             assert checks.get(name) is True, (name, checks)
         # The other side's view: what the LocalNode stores after the master's boot and remap.
@@ -209,6 +219,8 @@ def test_rust_master_boots_reads_writes_and_remaps_local_node() -> None:
         assert drive.value(0x6060, 0) == b"\x0a" and drive.value(0x6061, 0) == b"\x0a"
         assert drive.value(0x2000, 0) == b"uwml segmented download test"
         assert u32(0x6072, 0) == 1234
+        # The master's timeout abort reached the drive, byte-exact: 0x80, 0x2001:00, 0x05040000.
+        assert bytes([0x80, 0x01, 0x20, 0x00, 0x00, 0x00, 0x04, 0x05]) in drive.requests
         # The remap order on the wire: invalidate, type, count 0, entries, count, validate.
         tpdo1 = [(i, s, int.from_bytes(d, "little")) for i, s, d in drive.writes if i in (0x1800, 0x1A00)]
         assert tpdo1 == [

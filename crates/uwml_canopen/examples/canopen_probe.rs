@@ -7,7 +7,8 @@
 //! read-back → mode CST with read-back → NMT start, no 402 enable), then: reads 0x1008
 //! (segmented upload), writes and reads 0x2000 (segmented download), writes and reads 0x6072
 //! (expedited), goes pre-operational, remaps TPDO3 to torque actual + mode display and reads the
-//! mapping back, restarts, and reads a missing object (expecting abort 0x06020000). Prints one
+//! mapping back, restarts, reads a missing object (expecting abort 0x06020000) and a slow one
+//! (expecting its own timeout abort 0x05040000 on the bus). Prints one
 //! JSON object per line (`{"event": …}`) and a final `{"summary": …}`; exit 0 when every check
 //! holds.
 
@@ -86,9 +87,18 @@ impl Probe {
     }
 
     fn read(&mut self, index: u16, sub: u8) -> Result<Vec<u8>, String> {
+        self.read_with_timeout(index, sub, 500_000)
+    }
+
+    fn read_with_timeout(
+        &mut self,
+        index: u16,
+        sub: u8,
+        timeout_us: u64,
+    ) -> Result<Vec<u8>, String> {
         let now = self.now_us();
         self.master
-            .sdo_read(0, index, sub, 500_000, now, &mut self.out)
+            .sdo_read(0, index, sub, timeout_us, now, &mut self.out)
             .map_err(|e| e.to_string())?;
         let e = self.run_until(Duration::from_secs(2), |e, _| {
             matches!(e, Event::SdoRead { index: i, sub: s, .. } | Event::SdoWritten { index: i, sub: s, .. } if *i == index && *s == sub)
@@ -306,6 +316,23 @@ fn main() {
     p.check(
         "abort_no_object",
         r.as_ref().is_err_and(|e| e.starts_with("0x06020000")),
+        format!("{r:?}"),
+    );
+    // 7. A server too slow for the object's timeout (the test's LocalNode sleeps on 0x2001):
+    // the master aborts with 0x05040000 on the bus and reports the typed timeout.
+    let r = p.read_with_timeout(0x2001, 0, 200_000);
+    p.check(
+        "timeout_abort",
+        r.as_ref().is_err_and(|e| e.starts_with("0x05040000")),
+        format!("{r:?}"),
+    );
+    // The late answer is ignored and the next transfer works.
+    std::thread::sleep(Duration::from_millis(800));
+    let _ = p.run_until(Duration::from_millis(100), |_, _| false);
+    let r = p.read(0x6072, 0);
+    p.check(
+        "after_timeout",
+        r.as_deref() == Ok(&1234u16.to_le_bytes()[..]),
         format!("{r:?}"),
     );
     finish(p);
