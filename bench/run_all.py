@@ -10,6 +10,7 @@ regenerate BENCHMARKS.md (issue 9, STYLE "Claims you can check").
 Sections (each records `uptime`'s load before it runs, because the machine is shared):
   rust           criterion medians (crates/uwml_core/benches/core.rs)
   icount         callgrind instruction counts per call, uwml and Pinocchio C++ (stable figures)
+  paired         M+C+G (and M, C q̇ + G): uwml and Pinocchio C++ timed by the same loop, alternately
   paper_sim      100 s paper-sim at 10 and 1 RK4 sub-steps + their agreement
   master         the CANopen master's per-cycle PDO work (bench/master, outside the workspace)
   pinocchio_cpp  Pinocchio C++ (header-only, -O3) M, C, G
@@ -44,7 +45,7 @@ BENCH = ROOT / "bench"
 OUT_JSON = BENCH / "results.json"
 OUT_MD = ROOT / "BENCHMARKS.md"
 PY = sys.executable
-SECTIONS = ["rust", "icount", "paper_sim", "master", "pinocchio_cpp", "pinocchio_py", "numpy", "mujoco", "python", "runtime"]
+SECTIONS = ["rust", "icount", "paired", "paper_sim", "master", "pinocchio_cpp", "pinocchio_py", "numpy", "mujoco", "python", "runtime"]
 
 
 def log(msg: str) -> None:
@@ -165,6 +166,29 @@ def run_icount(quick: bool) -> dict[str, Any]:
     return out
 
 
+def run_paired(quick: bool) -> dict[str, Any]:
+    """uwml and Pinocchio C++ alternately, same timing loop (median of batch means), so both
+    see the same machine load; the figure is the median of the per-round ratios."""
+    exes = cargo_bench_executables()
+    pin = pinocchio_binary()
+    if not pin:
+        return {"skipped": "Pinocchio C++ baseline not built"}
+    rounds, reps = (3, 51) if quick else (9, 201)
+    out: dict[str, Any] = {"rounds": rounds, "method": f"alternating rounds; each: median over {reps} batches of 2000 calls"}
+    for fig in ("mcg", "m_nle"):
+        ours, base, ratios = [], [], []
+        for _ in range(rounds):
+            u = json.loads(subprocess.run([exes["icount"], "--time", fig, str(reps)], capture_output=True, text=True, check=True).stdout)["median_ns"]
+            p = json.loads(subprocess.run([pin, "--time", fig, str(reps)], capture_output=True, text=True, check=True).stdout)["result"][fig]["median_ns"]
+            ours.append(u)
+            base.append(p)
+            ratios.append(p / u)
+        med = lambda v: sorted(v)[len(v) // 2]  # noqa: E731
+        out[fig] = {"uwml_median_ns": med(ours), "pinocchio_median_ns": med(base), "ratio_median": med(ratios), "ratios": ratios, "uwml_ns": ours, "pinocchio_ns": base}
+        log(f"paired {fig}: uwml {med(ours):.1f} ns, Pinocchio {med(base):.1f} ns, ratio {med(ratios):.1f}x")
+    return out
+
+
 def run_paper_sim(quick: bool) -> dict[str, Any]:
     exes = cargo_bench_executables()
     args = [exes["paper_sim"], "--json", "--repeats", "3" if quick else "7"]
@@ -256,6 +280,7 @@ def run_runtime(quick: bool) -> dict[str, Any]:
 RUNNERS = {
     "rust": run_rust,
     "icount": run_icount,
+    "paired": run_paired,
     "paper_sim": run_paper_sim,
     "master": run_master,
     "pinocchio_cpp": run_pinocchio_cpp,
@@ -319,8 +344,14 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     acc.append(["ASTSMC-ESO step, Table 3, no underwater terms", fmt_ns(ast), "numpy (same law)", fmt_ns(np_step), ratio(np_step, ast), "≤ 100 ns", verdict(None if ast is None else ast <= 100)])
     astuw = crit("controller_step/astsmc_eso_uw")
     acc.append(["ASTSMC-ESO step with underwater compensation", fmt_ns(astuw), "—", "—", "—", "report (aim ≤ 500 ns)", verdict(None if astuw is None else astuw <= 500)])
+    pr = g(r, "paired", "mcg")
+    if pr:
+        acc.append(["M + C + G (matrices), wall time, paired rounds (same loop, alternating)", fmt_ns(pr["uwml_median_ns"]), "Pinocchio C++ crba + computeCoriolisMatrix + computeGeneralizedGravity", fmt_ns(pr["pinocchio_median_ns"]), f"{pr['ratio_median']:.1f}×", "≥ 10× (aim 20×)", verdict(pr["ratio_median"] >= 10) + (" (aim 20× " + ("met" if pr["ratio_median"] >= 20 else "not met") + ")")])
     mcg, pmcg = crit("dynamics/mcg"), g(pc, "mcg", "median_ns")
-    acc.append(["M + C + G (matrices), wall time", fmt_ns(mcg), "Pinocchio C++ crba + computeCoriolisMatrix + computeGeneralizedGravity", fmt_ns(pmcg), ratio(pmcg, mcg), "≥ 10× (aim 20×)", verdict(None if not (mcg and pmcg) else pmcg / mcg >= 10)])
+    acc.append(["M + C + G (matrices), wall time, criterion vs the C++ harness (separate moments)", fmt_ns(mcg), "Pinocchio C++ crba + computeCoriolisMatrix + computeGeneralizedGravity", fmt_ns(pmcg), ratio(pmcg, mcg), "≥ 10× (aim 20×)", verdict(None if not (mcg and pmcg) else pmcg / mcg >= 10)])
+    pn = g(r, "paired", "m_nle")
+    if pn:
+        acc.append(["M and C q̇ + G (what a controller needs), paired rounds", fmt_ns(pn["uwml_median_ns"]), "Pinocchio C++ crba + nonLinearEffects", fmt_ns(pn["pinocchio_median_ns"]), f"{pn['ratio_median']:.1f}×", "(report)", "—"])
     imcg, ipmcg = g(ic, "uwml", "mcg"), g(ic, "pinocchio_cpp", "mcg")
     if imcg and ipmcg:
         acc.append(["M + C + G, instructions per call (callgrind)", f"{imcg:.0f}", "Pinocchio C++", f"{ipmcg:.0f}", ratio(ipmcg, imcg), "(stable cross-check)", "—"])

@@ -104,6 +104,9 @@ static void time_it(const char *name, F f, const Inputs &in, int repeats, int ba
 // instruction counts (bench/run_all.py differences two N, as for uwml's benches/icount.rs).
 int main(int argc, char **argv) {
   const bool count = argc > 1 && std::string(argv[1]) == "--count";
+  // `--time FIGURE [REPEATS [BATCH]]`: one figure, the same loop, one JSON line (for pairing
+  // with uwml's `icount --time FIGURE`).
+  const bool time_one = argc > 2 && std::string(argv[1]) == "--time";
   int repeats = (!count && argc > 1) ? std::atoi(argv[1]) : 301;
   int batch = (!count && argc > 2) ? std::atoi(argv[2]) : 2000;
   pin::Model model = build_leg();
@@ -141,6 +144,23 @@ int main(int argc, char **argv) {
     pin::nonLinearEffects(model, data, q, dq);
     return data.M(0, 0) + data.nle[1];
   };
+  if (time_one) {
+    const std::string fig = argv[2];
+    const int reps = argc > 3 ? std::atoi(argv[3]) : 301;
+    const int bat = argc > 4 ? std::atoi(argv[4]) : 2000;
+    std::printf("{\"figure\": \"%s\", \"result\": {\n", fig.c_str());
+    if (fig == "crba") time_it("crba", crba, in, reps, bat, true);
+    else if (fig == "coriolis_matrix") time_it("coriolis_matrix", cor, in, reps, bat, true);
+    else if (fig == "gravity") time_it("gravity", grav, in, reps, bat, true);
+    else if (fig == "mcg") time_it("mcg", mcg, in, reps, bat, true);
+    else if (fig == "m_nle") time_it("m_nle", m_nle, in, reps, bat, true);
+    else {
+      std::fprintf(stderr, "unknown figure %s\n", fig.c_str());
+      return 2;
+    }
+    std::printf("}}\n");
+    return 0;
+  }
   if (count) {
     if (argc < 4) {
       std::fprintf(stderr, "usage: pinocchio_leg --count FIGURE N\n");

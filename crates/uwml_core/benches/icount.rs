@@ -31,6 +31,9 @@ fn main() -> ExitCode {
         }
         return ExitCode::SUCCESS;
     }
+    if args[0] == "--time" {
+        return time_mode(&args[1..]);
+    }
     let name = args[0].as_str();
     let n: usize = match args.get(1).map(|s| s.parse()) {
         Some(Ok(n)) => n,
@@ -65,5 +68,51 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     println!("{name} {n} checksum {sum:e}");
+    ExitCode::SUCCESS
+}
+
+/// `icount --time FIGURE [REPEATS [BATCH]]`: the dynamics figure timed with the very loop of
+/// bench/cpp/pinocchio_leg.cpp's `--time` (median over REPEATS of the mean of BATCH calls,
+/// steady clock), so run_all.py can alternate the two programs and pair their medians.
+fn time_mode(args: &[String]) -> ExitCode {
+    let Some(name) = args
+        .first()
+        .map(String::as_str)
+        .filter(|n| DYNAMICS.contains(n))
+    else {
+        eprintln!("usage: icount --time FIGURE [REPEATS [BATCH]]  (FIGURE one of {DYNAMICS:?})");
+        return ExitCode::from(2);
+    };
+    let repeats: usize = args
+        .get(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(301)
+        .max(1);
+    let batch: usize = args
+        .get(2)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2000)
+        .max(1);
+    let xs = inputs();
+    let leg = LegParams::paper();
+    let mut sink = 0.0;
+    for k in 0..batch {
+        sink += dynamics(name, black_box(&leg), black_box(&xs[k & (N_INPUTS - 1)]));
+    }
+    let mut per = Vec::with_capacity(repeats);
+    for _ in 0..repeats {
+        let t0 = std::time::Instant::now();
+        for k in 0..batch {
+            sink += dynamics(name, black_box(&leg), black_box(&xs[k & (N_INPUTS - 1)]));
+        }
+        per.push(t0.elapsed().as_secs_f64() * 1e9 / batch as f64);
+    }
+    black_box(sink);
+    per.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+    println!(
+        "{{\"figure\": \"{name}\", \"median_ns\": {:.2}, \"min_ns\": {:.2}}}",
+        per[per.len() / 2],
+        per[0]
+    );
     ExitCode::SUCCESS
 }
