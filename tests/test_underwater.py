@@ -121,3 +121,48 @@ def test_committed_bench_file_is_the_compiled_one():
     assert uwml.paper_experiment_bench_toml() == text
     b = uwml.read_bench(str(root / "scenarios" / "paper-experiment.bench.toml"))
     assert b["joint_torque_limit_nm"] == pytest.approx(384.0)
+
+
+_finite = st.floats(-3.0, 3.0, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(q=st.lists(st.floats(-3.2, 3.2), min_size=3, max_size=3),
+       dq=st.lists(_finite, min_size=3, max_size=3),
+       p=st.floats(0.0, 120.0), t=st.floats(-5.0, 80.0))
+def test_bounded_inputs_give_finite_bounded_torques(q, dq, p, t):
+    import uwml
+
+    r = uwml.underwater_terms(np.array(q), np.array(dq), p, t)
+    for k in ("drag", "buoyancy", "seal", "oil"):
+        assert r[k].shape == (3,) and np.all(np.isfinite(r[k]))
+    dq = np.array(dq)
+    # Buoyancy ≤ total buoyant force × reach; seal ≤ breakaway + viscous; both dissipative.
+    assert np.max(np.abs(r["buoyancy"])) <= 118.1 * 1.51
+    tc = 2.0 + 0.3 * p
+    assert np.all(np.abs(r["seal"]) <= 1.5 * tc + np.exp(0.017 * p) * np.abs(dq) + 1e-9)
+    assert np.all(r["seal"] * dq >= 0) and np.all(r["oil"] * dq >= 0)
+    ma = r["added_mass"]
+    assert np.allclose(ma, ma.T) and np.min(np.linalg.eigvalsh(ma)) >= -1e-9
+
+
+@settings(max_examples=200, deadline=None)
+@given(tau=st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=3, max_size=3))
+def test_drive_output_is_finite_on_the_grid_and_within_the_limit(tau):
+    import uwml
+
+    out = uwml.bench_drive_apply(tau)
+    assert np.all(np.isfinite(out)) and np.all(np.abs(out) <= 384.0)
+    steps = out / 0.192
+    assert np.allclose(steps, np.round(steps), atol=1e-6)
+
+
+@settings(max_examples=5, deadline=None)
+@given(seed=st.integers(0, 2**63 - 1))
+def test_same_seed_gives_identical_runs(seed):
+    simulate_batch = _batch()
+    run = {"controller": "ASTSMC-ESO", "gains": "table6", "scenario": "paper-experiment",
+           "duration": 0.3, "seed": seed}
+    a, b = simulate_batch([run, run], progress=False)
+    for k in ("q", "dq", "tau", "tau_applied", "x3_hat"):
+        assert np.array_equal(a[k], b[k])

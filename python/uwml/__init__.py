@@ -24,6 +24,7 @@ from ._uwml import (
     validate_gains,
 )
 from ._uwml import bench_effects, paper_experiment_bench_toml, read_bench, simulate_batch
+from ._uwml import bench_drive_apply, underwater_terms
 
 __all__ = [
     "__version__",
@@ -47,4 +48,6 @@ __all__ = [
     "paper_experiment_bench_toml",
     "read_bench",
     "simulate_batch",
+    "bench_drive_apply",
+    "underwater_terms",
 ]

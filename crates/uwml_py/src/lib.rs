@@ -8,6 +8,7 @@ mod control;
 mod errors;
 mod model;
 mod programs;
+mod underwater;
 mod sim;
 
 /// The private extension module `uwml._uwml`.
@@ -19,5 +20,6 @@ fn _uwml(m: &Bound<'_, PyModule>) -> PyResult<()> {
     control::register(m)?;
     sim::register(m)?;
     batch::register(m)?;
+    underwater::register(m)?;
     Ok(())
 }
