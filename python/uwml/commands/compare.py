@@ -165,6 +165,22 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: Optional[
             ablation[e][c] = _mean_metrics(rs)
 
     window = traces[CONTROLLERS[0]]["metrics_window"]
+    # Torque diagnostics of the first seed over the metrics window: how often the drive limit
+    # clips the command, and the mean step-to-step torque change (a chattering measure).
+    limit = derived["joint_torque_limit_nm"] if derived else float("inf")
+    torque_diag: Dict[str, Dict[str, List[float]]] = {}
+    for c, tr in traces.items():
+        keep = tr["t"] >= window[0]
+        tau = tr["tau"][keep]
+        ta = tr["tau_applied"][keep]
+        torque_diag[c] = {
+            "saturated_fraction": np.mean(np.abs(tau) >= limit - 1e-9, axis=0).tolist()
+            if len(tau) else [float("nan")] * 3,
+            "mean_abs_dtau_nm": np.mean(np.abs(np.diff(ta, axis=0)), axis=0).tolist()
+            if len(ta) > 1 else [float("nan")] * 3,
+            "peak_abs_tau_nm": np.max(np.abs(tau), axis=0).tolist()
+            if len(tau) else [float("nan")] * 3,
+        }
     ranking = []
     for m in METRICS:
         for i, a in enumerate(AXES):
@@ -206,6 +222,7 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: Optional[
         "ranking": ranking,
         "ranking_holds_count": int(sum(r["holds"] for r in ranking)),
         "ablation": ablation,
+        "torque_diagnostics": torque_diag,
         "ablation_note": "effects without a random stage run on the first seed only (their "
                          "result does not depend on the seed); velocity_noise on every seed",
         "timing": {"wall_s": wall, "simulation_wall_s": sim_wall, "runs": len(runs)},
@@ -256,6 +273,18 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
         "![metrics](compare_metrics.png)",
         "",
         "![foot error](compare_foot_error.png)",
+        "",
+        f"Torque over the metrics window (seed {doc['seeds'][0]}): fraction of steps at the drive "
+        "limit, mean |Δτ| between consecutive periods (chattering), peak |τ|:",
+        "",
+        rp.md_table(["controller", "at limit [joints 1, 2, 3]", "mean step change of τ [N·m]", "peak of abs τ [N·m]"],
+                    [[c, rp.vec(d["saturated_fraction"]), rp.vec(d["mean_abs_dtau_nm"]),
+                      rp.vec(d["peak_abs_tau_nm"], 4)] for c, d in doc["torque_diagnostics"].items()]),
+        "",
+        "SMC-ESO (SPEC §5: SMC's Table 6 gains, λr multiplying sign(s) without a boundary layer) "
+        "chatters by design; where its switching torque exceeds the drive limit its error is set "
+        "by the limit and the delay rather than by the observer (see the ablation rows `torque` "
+        "and `delay`). It is not part of Table 7.",
         "",
         f"## Does Table 7's ranking (SMC > AFSMC > ASTSMC-ESO) hold? "
         f"{doc['ranking_holds_count']} of 9",
