@@ -217,6 +217,38 @@ pub trait CanBus {
     fn uri(&self) -> &str;
 }
 
+/// A boxed bus is a bus, so generic code (`fn run<B: CanBus>(bus: B)`) takes what [`open`]
+/// returns. Every method forwards, so the backend's own overrides are kept.
+impl<B: CanBus + ?Sized> CanBus for Box<B> {
+    fn send(&mut self, frame: &Frame) -> Result<(), BusError> {
+        (**self).send(frame)
+    }
+    fn send_batch(&mut self, frames: &[Frame]) -> Result<(), BusError> {
+        (**self).send_batch(frames)
+    }
+    fn recv_deadline(&mut self, deadline: Instant) -> Result<Option<Frame>, BusError> {
+        (**self).recv_deadline(deadline)
+    }
+    fn recv_timeout(&mut self, timeout: Duration) -> Result<Option<Frame>, BusError> {
+        (**self).recv_timeout(timeout)
+    }
+    fn try_recv(&mut self) -> Result<Option<Frame>, BusError> {
+        (**self).try_recv()
+    }
+    fn flush(&mut self, timeout: Duration) -> Result<bool, BusError> {
+        (**self).flush(timeout)
+    }
+    fn now_us(&self) -> u64 {
+        (**self).now_us()
+    }
+    fn stats(&self) -> BusStats {
+        (**self).stats()
+    }
+    fn uri(&self) -> &str {
+        (**self).uri()
+    }
+}
+
 /// A parsed bus URI (SPEC §10).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum BusUri {
@@ -336,6 +368,26 @@ pub fn open(uri: &str) -> Result<Box<dyn CanBus + Send>, BusError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn open_selects_the_backend_and_boxes_are_buses() {
+        fn generic<B: CanBus>(mut b: B) -> String {
+            b.send(&Frame::new(0x100, &[1]).unwrap()).unwrap();
+            b.uri().to_string()
+        }
+        let mut rx = open("mem://bus-open-test").unwrap();
+        let tx = open("mem://bus-open-test").unwrap();
+        assert_eq!(generic(tx), "mem://bus-open-test");
+        assert_eq!(rx.try_recv().unwrap().unwrap().payload(), &[1]);
+        assert_eq!(
+            rx.now_us(),
+            0,
+            "mem:// keeps its virtual clock through the box"
+        );
+        let e = open("socketcan://nonexistent0").err().unwrap();
+        assert_eq!(e.kind(), BusErrorKind::Io, "{e}");
+        assert!(e.to_string().contains("socketcan://nonexistent0"), "{e}");
+    }
 
     #[test]
     fn uri_parsing() {

@@ -175,9 +175,13 @@ impl SocketcandBus {
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => {}
                 Err(e) => return Err(self.fail(e)),
             }
-            // Nothing to read: flush what we owe the server while we wait for it.
+            // Nothing to read: flush what we owe the server while we wait for it (and also on a
+            // pure poll, so a caller that only polls still gets its queued frames out).
             let now = Instant::now();
             if now >= deadline {
+                if !self.pending.is_empty() {
+                    self.flush_pending()?;
+                }
                 return Ok(false);
             }
             let events = if self.pending.is_empty() {
