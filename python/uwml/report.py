@@ -35,6 +35,26 @@ def decimate(n: int, max_points: int = 8000) -> slice:
     return slice(0, n, step)
 
 
+def envelope(t: np.ndarray, y: np.ndarray, max_points: int = 4000):
+    """Decimate a spiky signal for drawing without losing its peaks: per bucket, the minimum and
+    the maximum (in time order). ``y`` is 1-D."""
+    n = len(t)
+    if n <= 2 * max_points:
+        return t, y
+    b = n // max_points
+    m = (n // b) * b
+    tb = t[:m].reshape(-1, b)
+    yb = y[:m].reshape(-1, b)
+    i_min = np.argmin(yb, axis=1)
+    i_max = np.argmax(yb, axis=1)
+    rows = np.arange(len(yb))
+    first = np.minimum(i_min, i_max)
+    second = np.maximum(i_min, i_max)
+    tt = np.column_stack([tb[rows, first], tb[rows, second]]).ravel()
+    yy = np.column_stack([yb[rows, first], yb[rows, second]]).ravel()
+    return tt, yy
+
+
 def fmt(x: float, digits: int = 3) -> str:
     """Compact scientific/fixed formatting for tables."""
     if x != x:  # NaN
@@ -71,12 +91,16 @@ def plot_foot(run: Dict[str, Any], path: Path, title: str) -> None:
     ax[0].set_ylabel("z [m]")
     ax[0].set_title("(a) foot trajectory")
     ax[0].legend()
-    err = (ref - foot) * 1e3
+    # The error panel shows the metrics window (the approach transient would hide the rest).
+    t_from = run.get("metrics_window", (t[0], t[-1]))[0]
+    keep = t >= min(t_from, t[-1])
+    err = ((ref - foot) * 1e3)[keep]
+    tk = t[keep]
     for i, a in enumerate(AXES):
-        ax[1].plot(t[s], err[s, i], lw=0.7, label=f"e_{a}")
+        ax[1].plot(*envelope(tk, err[:, i]), lw=0.7, label=f"e_{a}")
     ax[1].set_xlabel("t [s]")
     ax[1].set_ylabel("foot error [mm]")
-    ax[1].set_title("(b) foot trajectory tracking error")
+    ax[1].set_title(f"(b) foot trajectory tracking error, t ≥ {t_from:g} s")
     ax[1].legend()
     fig.suptitle(title)
     fig.tight_layout()
@@ -90,15 +114,18 @@ def plot_joints(run: Dict[str, Any], path: Path, title: str) -> None:
     t, q, qr = run["t"], run["q"], run["q_ref"]
     s = decimate(len(t))
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    t_from = run.get("metrics_window", (t[0], t[-1]))[0]
+    keep = t >= min(t_from, t[-1])
+    tk, ek = t[keep], (qr - q)[keep]
     for i in range(3):
         ax[0].plot(t[s], qr[s, i], "k--", lw=0.8)
         ax[0].plot(t[s], q[s, i], lw=0.8, label=f"q{i + 1}")
-        ax[1].plot(t[s], (qr - q)[s, i], lw=0.7, label=f"e{i + 1}")
+        ax[1].plot(*envelope(tk, ek[:, i]), lw=0.7, label=f"e{i + 1}")
     ax[0].set_title("(a) joint position (dashed: reference)")
     ax[0].set_xlabel("t [s]")
     ax[0].set_ylabel("[rad]")
     ax[0].legend()
-    ax[1].set_title("(b) joint position tracking error")
+    ax[1].set_title(f"(b) joint position tracking error, t ≥ {t_from:g} s")
     ax[1].set_xlabel("t [s]")
     ax[1].set_ylabel("[rad]")
     ax[1].legend()
@@ -199,9 +226,8 @@ def plot_foot_errors(runs: Dict[str, Dict[str, Any]], path: Path, title: str, t0
         t = run["t"]
         keep = t >= t0
         err = (run["foot_ref"] - run["foot"])[keep] * 1e3
-        s = decimate(int(keep.sum()))
         for i in range(3):
-            ax[i].plot(t[keep][s], err[s, i], lw=0.6, label=name)
+            ax[i].plot(*envelope(t[keep], err[:, i]), lw=0.6, label=name)
     for i, a in enumerate(AXES):
         ax[i].set_ylabel(f"e_{a} [mm]")
     ax[0].legend(fontsize=8, ncol=4)
