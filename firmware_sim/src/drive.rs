@@ -1401,3 +1401,105 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod reaction_tests {
+    use super::*;
+
+    fn enabled(abort_option: i16) -> Drive {
+        let mut d = Drive::new(1, DriveParams::default()).unwrap();
+        d.power_on(0);
+        let w = |d: &mut Drive, p: [u8; 8]| d.on_frame(0, &Frame::new(0x601, &p).unwrap());
+        let o = abort_option.to_le_bytes();
+        w(&mut d, [0x2B, 0x07, 0x60, 0, o[0], o[1], 0, 0]);
+        w(&mut d, [0x2F, 0x60, 0x60, 0, 10, 0, 0, 0]);
+        d.on_frame(0, &Frame::new(0x000, &[0x01, 0x01]).unwrap());
+        for cw in [0x06u8, 0x07, 0x0F] {
+            w(&mut d, [0x2B, 0x40, 0x60, 0, cw, 0, 0, 0]);
+        }
+        assert_eq!(d.state(), State402::OperationEnabled);
+        d
+    }
+
+    #[test]
+    fn abort_connection_options_on_nmt_stop() {
+        // CiA 402 0x6007: 0 no action, 1 fault, 2 disable voltage, 3 quick stop.
+        for (opt, want) in [
+            (0, State402::OperationEnabled),
+            (1, State402::FaultReactionActive),
+            (2, State402::SwitchOnDisabled),
+            (3, State402::QuickStopActive),
+        ] {
+            let mut d = enabled(opt);
+            d.on_frame(1000, &Frame::new(0x000, &[0x02, 0x00]).unwrap());
+            assert_eq!(d.state(), want, "0x6007 = {opt}");
+            assert_eq!(d.nmt_state(), NmtState::Stopped);
+            if opt != 0 {
+                d.poll(1000 + 20_000);
+                assert!(
+                    d.brake_locked(),
+                    "0x6007 = {opt}: braked after the engage delay"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn quick_stop_ramp_follows_0x6087_until_the_brake_locks() {
+        let mut d = enabled(3);
+        d.on_frame(
+            0,
+            &Frame::new(0x601, &[0x2B, 0x71, 0x60, 0, 0xE8, 0x03, 0, 0]).unwrap(),
+        ); // 1000 ‰
+        d.poll(0);
+        assert_eq!(d.torque_permille(), 1000.0);
+        d.on_frame(
+            0,
+            &Frame::new(0x601, &[0x2B, 0x40, 0x60, 0, 0x02, 0, 0, 0]).unwrap(),
+        ); // quick stop
+        assert_eq!(d.state(), State402::QuickStopActive);
+        d.poll(10_000);
+        assert!(
+            (d.torque_permille() - 900.0).abs() < 1e-9,
+            "{}",
+            d.torque_permille()
+        ); // 10000 ‰/s × 10 ms
+        assert!(!d.brake_locked());
+        d.poll(20_000);
+        assert!(d.brake_locked());
+        assert_eq!(d.torque_permille(), 0.0);
+        // 0x605A = 6: stays in quick stop active; enable operation (16) brings it back.
+        d.on_frame(
+            20_000,
+            &Frame::new(0x601, &[0x2B, 0x40, 0x60, 0, 0x0F, 0, 0, 0]).unwrap(),
+        );
+        assert_eq!(d.state(), State402::OperationEnabled);
+    }
+
+    #[test]
+    fn enabling_requires_cst() {
+        let mut d = Drive::new(2, DriveParams::default()).unwrap();
+        d.power_on(0);
+        for cw in [0x06u8, 0x07, 0x0F] {
+            d.on_frame(
+                0,
+                &Frame::new(0x602, &[0x2B, 0x40, 0x60, 0, cw, 0, 0, 0]).unwrap(),
+            );
+        }
+        assert_eq!(
+            d.state(),
+            State402::SwitchedOn,
+            "no mode: operation enable refused"
+        );
+        assert!(d.brake_locked());
+        let bad = DriveParams {
+            efficiency: 1.5,
+            ..DriveParams::default()
+        };
+        let e = Drive::new(1, bad).unwrap_err();
+        assert!(e.contains("efficiency") && e.contains("(0, 1]"), "{e}");
+        assert!(Drive::new(0, DriveParams::default())
+            .unwrap_err()
+            .contains("1–127"));
+    }
+}
