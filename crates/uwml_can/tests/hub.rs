@@ -545,3 +545,60 @@ fn five_clients_at_1khz_default_layout() {
         load.overloaded_cycles
     );
 }
+
+/// A client that sends a megabyte of seeded random bytes mixed with valid messages: the hub
+/// neither panics nor stalls, relays exactly the valid frames that survived intact, and serves
+/// the other clients throughout.
+#[test]
+fn a_megabyte_of_junk_from_one_client() {
+    let hub = start(HubConfig::default());
+    let mut junk_client = raw_join(hub.addr, "vcan0");
+    let mut rx = hub.client("vcan0");
+    let mut bystander = hub.client("vcan0");
+    std::thread::sleep(Duration::from_millis(40));
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let mut stream = Vec::with_capacity(1 << 20);
+    while stream.len() < 1 << 20 {
+        for _ in 0..(next() % 64) {
+            // Random bytes, but never '<' or '>' so the valid messages below stay intact.
+            let b = next() as u8;
+            stream.push(if b == b'<' || b == b'>' { b'x' } else { b });
+        }
+        // Close any message the random bytes may have opened, then one valid frame.
+        stream.extend_from_slice(b">< send 321 2 ab cd >");
+    }
+    let valid = stream
+        .windows(20)
+        .filter(|w| w == b"< send 321 2 ab cd >")
+        .count();
+    junk_client.write_all(&stream).unwrap();
+    // Meanwhile the bystander keeps talking.
+    bystander.send(&Frame::new(0x123, &[7]).unwrap()).unwrap();
+    let mut got_321 = 0usize;
+    let mut got_123 = 0usize;
+    while got_321 < valid || got_123 < 1 {
+        let f = rx
+            .recv_timeout(Duration::from_secs(10))
+            .unwrap()
+            .expect("frames keep flowing");
+        match f.id {
+            0x321 => {
+                assert_eq!(f.payload(), &[0xAB, 0xCD]);
+                got_321 += 1
+            }
+            0x123 => got_123 += 1,
+            other => panic!("unexpected frame 0x{other:X}"),
+        }
+    }
+    assert_eq!(rx.recv_timeout(Duration::from_millis(50)).unwrap(), None);
+    drop((junk_client, rx, bystander));
+    let s = hub.stop();
+    assert_eq!(s.frames_in as usize, valid + 1);
+    assert!(s.parse_errors > 0);
+}
