@@ -2,6 +2,7 @@
 //! (counting global allocator): the 1 kHz paths never allocate.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use uwml_core::bench::{BenchParams, Drive, JointSensors};
@@ -16,9 +17,17 @@ use uwml_core::underwater::*;
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only this thread's allocations count: the test harness allocates on its own threads
+    // (output capture, timers) while a test runs.
+    static COUNT_HERE: Cell<bool> = const { Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if COUNT_HERE.with(|c| c.get()) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -87,6 +96,8 @@ fn underwater_and_bench_runs_do_not_allocate() {
 /// One test function: the allocation counter is global, so parallel tests would see each other.
 #[test]
 fn no_allocations() {
+    COUNT_HERE.with(|c| c.set(true));
     underwater_models_and_bench_stages_do_not_allocate();
     underwater_and_bench_runs_do_not_allocate();
+    COUNT_HERE.with(|c| c.set(false));
 }
