@@ -149,28 +149,49 @@ impl SocketCanBus {
     }
 
     fn write_one(&mut self, f: &CanFrame) -> Result<(), BusError> {
-        let mut retries = 0;
-        loop {
-            match self.sock.write_frame(f) {
-                Ok(()) => {
-                    self.stats.tx_writes += 1;
-                    return Ok(());
-                }
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-                Err(e)
-                    if e.raw_os_error() == Some(libc::ENOBUFS)
-                        || e.kind() == io::ErrorKind::WouldBlock =>
-                {
-                    if retries == ENOBUFS_RETRIES {
-                        self.stats.tx_buffer_full += 1;
-                        return Err(BusError::BufferFull { retries });
-                    }
-                    retries += 1;
-                    self.stats.tx_retries += 1;
-                    std::thread::sleep(ENOBUFS_RETRY_WAIT);
-                }
-                Err(e) => return Err(io_error(&self.uri, e)),
+        let sock = &self.sock;
+        write_with_retry(
+            || sock.write_frame(f),
+            &mut self.stats,
+            &self.uri,
+            ENOBUFS_RETRIES,
+            ENOBUFS_RETRY_WAIT,
+        )
+    }
+}
+
+/// One write with the bounded ENOBUFS retry: `write` is retried after `wait` at most `retries`
+/// times while it fails with ENOBUFS (or EAGAIN); each retry counts in `stats.tx_retries`, a
+/// final failure in `stats.tx_buffer_full`. Separate from the socket so the policy is tested
+/// without kernel CAN.
+pub fn write_with_retry<W: FnMut() -> io::Result<()>>(
+    mut write: W,
+    stats: &mut BusStats,
+    uri: &str,
+    retries: u32,
+    wait: Duration,
+) -> Result<(), BusError> {
+    let mut done = 0;
+    loop {
+        match write() {
+            Ok(()) => {
+                stats.tx_writes += 1;
+                return Ok(());
             }
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+            Err(e)
+                if e.raw_os_error() == Some(libc::ENOBUFS)
+                    || e.kind() == io::ErrorKind::WouldBlock =>
+            {
+                if done == retries {
+                    stats.tx_buffer_full += 1;
+                    return Err(BusError::BufferFull { retries: done });
+                }
+                done += 1;
+                stats.tx_retries += 1;
+                std::thread::sleep(wait);
+            }
+            Err(e) => return Err(io_error(uri, e)),
         }
     }
 }
@@ -237,6 +258,62 @@ impl CanBus for SocketCanBus {
 mod tests {
     use super::*;
     use crate::BusErrorKind;
+
+    #[test]
+    fn enobufs_is_retried_a_bounded_number_of_times_and_counted() {
+        let enobufs = || io::Error::from_raw_os_error(libc::ENOBUFS);
+        // Two ENOBUFS, then success.
+        let mut stats = BusStats::default();
+        let mut n = 0;
+        let r = write_with_retry(
+            || {
+                n += 1;
+                if n <= 2 {
+                    Err(enobufs())
+                } else {
+                    Ok(())
+                }
+            },
+            &mut stats,
+            "socketcan://t",
+            10,
+            Duration::ZERO,
+        );
+        assert!(r.is_ok());
+        assert_eq!(
+            (stats.tx_retries, stats.tx_buffer_full, stats.tx_writes),
+            (2, 0, 1)
+        );
+        // Always ENOBUFS: 1 try + 10 retries, then BufferFull.
+        let mut stats = BusStats::default();
+        let mut calls = 0;
+        let e = write_with_retry(
+            || {
+                calls += 1;
+                Err(enobufs())
+            },
+            &mut stats,
+            "socketcan://t",
+            10,
+            Duration::ZERO,
+        )
+        .unwrap_err();
+        assert!(matches!(e, BusError::BufferFull { retries: 10 }), "{e}");
+        assert_eq!(calls, 11);
+        assert_eq!((stats.tx_retries, stats.tx_buffer_full), (10, 1));
+        // Interface gone: Disconnected at once, no retry.
+        let mut stats = BusStats::default();
+        let e = write_with_retry(
+            || Err(io::Error::from_raw_os_error(libc::ENETDOWN)),
+            &mut stats,
+            "socketcan://t",
+            10,
+            Duration::ZERO,
+        )
+        .unwrap_err();
+        assert_eq!(e.kind(), BusErrorKind::Disconnected);
+        assert_eq!(stats.tx_retries, 0);
+    }
 
     #[test]
     fn data_and_remote_frames_round_trip() {
