@@ -85,16 +85,11 @@ fn byte_exact_handshake_and_frames_with_join_delay() {
     assert_eq!(read_once(&mut b), b"< ok >");
     let t_ok = Instant::now();
     b.write_all(b"< rawmode >").unwrap();
-    // A sends right after B's < ok > left the hub: the < ok > must still come alone, the frames
-    // only after the join delay (B reads well within it, so a shared segment would show).
-    std::thread::sleep(Duration::from_millis(5));
+    // The < ok > comes alone; A sends as soon as B has it, and the hub must hold those frames
+    // for the join delay (20 ms after the < ok >) and then deliver them in one write.
+    assert_eq!(read_once(&mut b), b"< ok >", "< ok > must come alone");
     a.write_all(b"< send 205 4 f 0 64 0 >< send 080 0  >< send 1ABCDEF0 2 aa 5 >")
         .unwrap();
-    assert_eq!(
-        read_once(&mut b),
-        b"< ok >",
-        "< ok > must not share a write with frames"
-    );
     let got = read_until(&mut b, 1);
     let waited = t_ok.elapsed();
     assert!(

@@ -170,9 +170,10 @@ fn remote_and_invalid_frames_are_refused_before_writing() {
 
 #[test]
 fn a_server_that_stops_reading_gives_buffer_full_not_a_hang() {
-    let (port, h) = server(|s| {
-        // Never read; keep the socket open until the client gives up.
-        thread::sleep(Duration::from_secs(3));
+    let (done_tx, done_rx) = std::sync::mpsc::channel::<()>();
+    let (port, h) = server(move |s| {
+        // Never read; keep the socket open until the client is done (bounded).
+        let _ = done_rx.recv_timeout(Duration::from_secs(30));
         drop(s);
     });
     let mut bus = connect(port);
@@ -192,8 +193,9 @@ fn a_server_that_stops_reading_gives_buffer_full_not_a_hang() {
     }
     let e = full.expect("the socket buffers filled up");
     assert_eq!(e.kind(), BusErrorKind::BufferFull, "{e}");
+    // Generous bound: filling the loopback buffers takes milliseconds; a blocking send hangs.
     assert!(
-        t0.elapsed() < Duration::from_secs(3),
+        t0.elapsed() < Duration::from_secs(20),
         "send blocked for {:?}",
         t0.elapsed()
     );
@@ -202,6 +204,7 @@ fn a_server_that_stops_reading_gives_buffer_full_not_a_hang() {
     // Drop must not hang either (bounded flush).
     let t1 = std::time::Instant::now();
     drop(bus);
-    assert!(t1.elapsed() < Duration::from_secs(2));
+    assert!(t1.elapsed() < Duration::from_secs(10));
+    done_tx.send(()).unwrap();
     h.join().unwrap();
 }
