@@ -110,24 +110,33 @@ def cargo_bench_executables() -> dict[str, str]:
 
 
 def run_rust(quick: bool) -> dict[str, Any]:
-    """Criterion medians [ns] from target/criterion/<group>/<name>/new/estimates.json."""
+    """Criterion medians [ns] from target/criterion/<group>/<name>/new/estimates.json.
+
+    The machine is shared: criterion runs `runs` times (3; 1 with --quick) and each figure keeps
+    the lowest of its per-run medians (`median_ns`, "best of N runs", the least-disturbed
+    estimate) beside all of them (`run_medians_ns`) and the load average before each run."""
     args = ["cargo", "bench", "-p", "uwml_core", "--bench", "core", "--"]
     if quick:
         args += ["--warm-up-time", "0.2", "--measurement-time", "0.5", "--sample-size", "20"]
     crit = ROOT / "target" / "criterion"
-    started = time.time()
-    sh(args, timeout=3600)
-    sh([*args[:5], "whatif", *args[6:]], timeout=3600)
+    runs = 1 if quick else 3
     out: dict[str, Any] = {}
-    for est in crit.glob("*/*/new/estimates.json"):
-        if est.stat().st_mtime < started - 1:
-            continue  # a stale figure from an earlier run must not pass as this run's
-        group, name = est.parts[-4], est.parts[-3]
-        d = json.loads(est.read_text())
-        out[f"{group}/{name}"] = {
-            "median_ns": d["median"]["point_estimate"],
-            "ci95_ns": [d["median"]["confidence_interval"]["lower_bound"], d["median"]["confidence_interval"]["upper_bound"]],
-        }
+    loads = []
+    for _ in range(runs):
+        loads.append(load_avg())
+        started = time.time()
+        sh(args, timeout=3600)
+        sh([*args[:5], "whatif", *args[6:]], timeout=3600)
+        for est in crit.glob("*/*/new/estimates.json"):
+            if est.stat().st_mtime < started - 1:
+                continue  # a stale figure from an earlier run must not pass as this run's
+            group, name = est.parts[-4], est.parts[-3]
+            d = json.loads(est.read_text())
+            rec = out.setdefault(f"{group}/{name}", {"run_medians_ns": []})
+            rec["run_medians_ns"].append(d["median"]["point_estimate"])
+    for rec in out.values():
+        rec["median_ns"] = min(rec["run_medians_ns"])
+    out["_meta"] = {"runs": runs, "load_before_each_run": loads, "statistic": "lowest per-run criterion median (best of runs)"}
     return out
 
 
@@ -158,6 +167,9 @@ def run_icount(quick: bool) -> dict[str, Any]:
         log(f"icount uwml {name}: {out['uwml'][name]:.0f} instructions/call")
     if "whatif" in exes:
         out["uwml"]["plant_period_10_fused"] = per_call_ir([exes["whatif"], "--count", "plant_period_10_fused"], n1 // 10, n2 // 10)
+        out["uwml"]["astsmc_eso_lean"] = per_call_ir([exes["whatif"], "--count", "astsmc_eso_lean"], n1, n2)
+        for w in ("astsmc_eso_uw_fused", "astsmc_eso_uw_linear"):
+            out["uwml"][w] = per_call_ir([exes["whatif"], "--count", w], n1 // 2, n2 // 2)
     pin = pinocchio_binary()
     if pin:
         for name in ("crba", "coriolis_matrix", "gravity", "mcg", "m_nle"):
@@ -396,6 +408,9 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), "MuJoCo RK4 (Python, mj_step nstep=10)", fmt_ns(mjp), "", ratio(mjp, p10)])
     np_plant = g(npb, "plant_period", "median_ns")
     det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), "numpy", fmt_ns(np_plant), "", ratio(np_plant, p10)])
+    det.append(["what-if: lean ASTSMC-ESO step (benches/whatif.rs: LDLᵀ with reciprocals, precomputed 1/(aβ0), 1/Tlp, one √ per joint, τ only)", fmt_ns(crit("whatif/astsmc_eso_lean")), instr(g(ic, "uwml", "astsmc_eso_lean")), "uwml today", fmt_ns(ast), instr(g(ic, "uwml", "astsmc_eso")), ratio(ast, crit("whatif/astsmc_eso_lean"))])
+    for w, lab in (("astsmc_eso_uw_fused", "one quadrature pass"), ("astsmc_eso_uw_linear", "one pass + linear-Jacobian closed forms")):
+        det.append([f"what-if: ASTSMC-ESO step with underwater compensation, {lab}", fmt_ns(crit(f"whatif/{w}")), instr(g(ic, "uwml", w)), "uwml today", fmt_ns(astuw), instr(g(ic, "uwml", "astsmc_eso_uw")), ratio(astuw, crit(f"whatif/{w}"))])
     det.append(["what-if: plant period, 10 sub-steps, one rigid_body_terms per evaluation (benches/whatif.rs)", fmt_ns(crit("whatif/plant_period_10_fused")), instr(g(ic, "uwml", "plant_period_10_fused")), "uwml today", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), ratio(p10, crit("whatif/plant_period_10_fused"))])
     det.append(["plant, one 1 ms period, 1 RK4 sub-step", fmt_ns(crit("plant/plant_period_1")), instr(g(ic, "uwml", "plant_period_1")), "", "", "", ""])
     mc = r.get("master", {})
@@ -425,6 +440,40 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     return acc, det
 
 
+def hotspots(r: dict[str, Any]) -> list[str]:
+    """What callgrind shows and what each what-if (same equations, checked) saves, from results."""
+    ic = g(r, "icount", "uwml") or {}
+
+    def pair(now: str, new: str) -> str:
+        a, b = ic.get(now), ic.get(new)
+        return f"{a:.0f} → {b:.0f} instructions per call ({(1 - b / a) * 100:.0f} % fewer)" if a and b else "not measured"
+
+    return [
+        f"- **ASTSMC-ESO step** (`control/astsmc.rs`): {pair('astsmc_eso', 'astsmc_eso_lean')} with (1) Mn⁻¹ by LDLᵀ"
+        " with reciprocals instead of `solve_spd` (3 √ and 9 ÷ on one dependency chain → 0 √, 3 ÷);"
+        " (2) `1/(a β0)` and `1/Tlp` precomputed in `new`/`set_params`; (3) `α |s|^½ = α0 √(L|s|)`,"
+        " one √ per joint; (4) the step returning τ with diagnostics read from the state. What remains"
+        " is `rigid_body_terms` (≈ 500 instructions, 2 of them `sincos`): precomputing the"
+        " parameter-only products of `mass_and_partials` once per `LegParams` is the next step.",
+        f"- **Underwater nominal model** (`underwater.rs`): {pair('astsmc_eso_uw', 'astsmc_eso_uw_fused')} for the step"
+        " by overriding `NominalDynamics::mass_and_bias` in `UnderwaterNominal` with ONE `hydro_terms` pass"
+        " (today `mass_matrix` and `bias` each run `link_frames` and 16 quadrature points);"
+        f" {pair('astsmc_eso_uw', 'astsmc_eso_uw_linear')} with, in addition, Jv(x) = J0 + x J1 along a link:"
+        " buoyancy and added mass in closed form from Σw, Σwx, Σwx² (exact for GL8), drag on"
+        " v(x) = v0 + x v1. Then `joint_resistance` dominates: 24 `exp` and 8 `tanh` per step, of which"
+        " the pressure factors exp(αp p) (seal bf(p), oil μ(p, T)) depend on the environment only and"
+        " can be computed in `set_environment`.",
+        f"- **Plant** (`plant.rs`): {pair('plant_period_10', 'plant_period_10_fused')} per 1 ms period by one"
+        " `rigid_body_terms` per RK4 evaluation instead of `mass_matrix` + `bias` (trigonometry and M twice);"
+        " `PlantDynamics::mass_and_bias` is the hook for it.",
+        "- **Python `step()`** (`crates/uwml_py/src/errors.rs`): `vec3` formats the element index for the"
+        " error message of every element before checking it (`check_finite(name, &format!(\"[{i}]\"), v)`):"
+        " 15 `String` allocations and formats per step. Format only when the value is not finite. Each of"
+        " the 5 inputs also takes a numpy readonly borrow; a `step_into(out, ...)` or one (5, 3) input"
+        " array variant cuts the output allocation and 4 of the 5 borrows.",
+    ]
+
+
 def render(r: dict[str, Any]) -> str:
     acc, det = rows(r)
     m = r.get("machine", {})
@@ -443,6 +492,9 @@ def render(r: dict[str, Any]) -> str:
         "",
         "## Acceptance figures (issue 9)",
         "",
+        "Criterion figures are the best (lowest) of 3 runs' medians; all runs' medians are in",
+        "results.json. Verdicts compare with the issue's targets; nothing is asserted in tests.",
+        "",
         "| figure | uwml | baseline | baseline value | ratio | target | verdict |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
@@ -452,6 +504,7 @@ def render(r: dict[str, Any]) -> str:
     notes = r.get("notes", [])
     if notes:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
+    lines += ["", "## Hot spots and the fixes measured in benches/whatif.rs", ""] + hotspots(r)
     lines += ["", "## How each figure is measured", "", HOW, ""]
     return "\n".join(lines)
 
