@@ -242,9 +242,11 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
         if !inputs_finite(q, dq, r) {
             return ControlOutput::fault();
         }
-        let p = self.params;
-        let mn = self.model.mass_matrix(q);
-        let f = self.model.bias(q, dq);
+        // By reference: copying the parameters (~300 bytes) cost a memcpy per step.
+        let p = &self.params;
+        // One call: models that share work between Mn and Fn (the rigid leg's trigonometry,
+        // the underwater model's quadrature) do it once per step.
+        let (mn, f) = self.model.mass_and_bias(q, dq);
 
         // 1. Observer (SPEC §6): τa is the limited output applied over [k−1, k].
         let tau_a = self.state.applied.applied(p.delay_periods);

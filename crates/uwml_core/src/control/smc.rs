@@ -98,8 +98,9 @@ impl<N: NominalDynamics> Controller for Smc<N> {
             return ControlOutput::fault();
         }
         let p = &self.params;
-        let mn = self.model.mass_matrix(q);
-        let f = self.model.bias(q, dq);
+        // One call: models that share work between Mn and Fn (the rigid leg's trigonometry,
+        // the underwater model's quadrature) do it once per step.
+        let (mn, f) = self.model.mass_and_bias(q, dq);
         let e1 = sub(&r.q, q);
         let e2 = sub(&r.dq, dq);
         let mut s = [0.0; 3];
