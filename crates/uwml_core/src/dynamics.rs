@@ -30,4 +30,10 @@ pub trait PlantDynamics {
     /// True bias torque `C q̇ + G + τf + τs − τw + d(t)` at time `t` [s] [N·m], such that
     /// `M q̈ = τ − bias`.
     fn bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> Vec3;
+    /// `(M(t, q), bias(t, q, q̇))` together [kg·m², N·m]. The RK4 stages of
+    /// [`integrate`](crate::plant::integrate) call this once per evaluation; models that share
+    /// work between the two (trigonometry, quadrature) override it.
+    fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        (self.mass_matrix(t, q), self.bias(t, q, dq))
+    }
 }

@@ -119,6 +119,15 @@ impl PlantDynamics for RigidPlant {
         let b = scale(k, &add(&rb.c_dq, &rb.g));
         [b[0] + d, b[1] + d, b[2] + d]
     }
+    /// Both of the above from one `rigid_body_terms` (one trigonometry, one `M`); the same
+    /// arithmetic, so bit-identical to the separate calls.
+    fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        let rb = self.leg.rigid_body_terms(q, dq);
+        let k = self.conditions.parametric_factor(t);
+        let d = self.conditions.external_torque(t);
+        let b = scale(k, &add(&rb.c_dq, &rb.g));
+        (mat_scale(k, &rb.m), [b[0] + d, b[1] + d, b[2] + d])
+    }
 }
 
 /// Joint-space state of the plant: `q` [rad], `q̇` [rad/s].
@@ -134,8 +143,8 @@ pub struct PlantState {
 /// definite (impossible for a physical plant) yields NaN, which the runner reports.
 #[inline]
 pub fn acceleration<P: PlantDynamics>(plant: &P, t: f64, q: &Vec3, dq: &Vec3, tau: &Vec3) -> Vec3 {
-    let m = plant.mass_matrix(t, q);
-    let rhs = sub(tau, &plant.bias(t, q, dq));
+    let (m, bias) = plant.mass_and_bias(t, q, dq);
+    let rhs = sub(tau, &bias);
     solve_spd(&m, &rhs).unwrap_or([f64::NAN; 3])
 }
 
