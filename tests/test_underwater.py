@@ -166,3 +166,14 @@ def test_same_seed_gives_identical_runs(seed):
     a, b = simulate_batch([run, run], progress=False)
     for k in ("q", "dq", "tau", "tau_applied", "x3_hat"):
         assert np.array_equal(a[k], b[k])
+
+
+def test_simulate_accepts_a_scenario_file(tmp_path):
+    import uwml
+
+    f = tmp_path / "uw.toml"
+    f.write_text('[scenario]\nbase = "paper-sim-uw"\nduration_s = 2.5\n')
+    r = uwml.simulate(uwml.AstSmcEso(), str(f))
+    assert len(r) == 2500
+    with pytest.raises(ValueError, match="scenario file"):
+        uwml.simulate(uwml.AstSmcEso(), str(tmp_path / "missing.toml"))

@@ -327,6 +327,12 @@ fn scenario_from_file(path: &str) -> PyResult<(Scenario, Option<u64>)> {
     Ok((s, seed))
 }
 
+/// A custom scenario from a TOML file, for `uwml.simulate` (its `seed` key is ignored there: the
+/// seed is `simulate`'s argument).
+pub fn scenario_file(path: &str) -> PyResult<Scenario> {
+    scenario_from_file(path).map(|(s, _)| s)
+}
+
 fn scenario_names() -> Vec<&'static str> {
     scenario::SCENARIOS.iter().map(|s| s.name).collect()
 }

@@ -164,8 +164,12 @@ impl SimResult {
     }
 }
 
-fn lookup(name: &str) -> PyResult<&'static Scenario> {
-    scenario::by_name(name).ok_or_else(|| {
+fn lookup(name: &str) -> PyResult<Scenario> {
+    // (H3) A path ending in .toml is a custom scenario file (docs/scenarios.md).
+    if name.ends_with(".toml") {
+        return crate::batch::scenario_file(name);
+    }
+    scenario::by_name(name).copied().ok_or_else(|| {
         let known: Vec<&str> = scenario::SCENARIOS.iter().map(|s| s.name).collect();
         PyValueError::new_err(format!(
             "scenario: unknown {name:?}; known: {}",
@@ -187,7 +191,8 @@ fn simulate(
     seed: u64,
 ) -> PyResult<SimResult> {
     let params: AnyParams = any_params(controller)?;
-    let sc = lookup(scenario)?;
+    let sc_owned = lookup(scenario)?;
+    let sc = &sc_owned;
     if let Some(d) = duration {
         if !(d.is_finite() && d > 0.0 && d <= 1e6) {
             return Err(PyValueError::new_err(format!(
