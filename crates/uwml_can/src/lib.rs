@@ -4,6 +4,11 @@
 //! [`timing`] has the worst-case bus-time accounting; [`socketcand`] the protocol parser and
 //! formatter. See docs/can.md.
 
+#![warn(missing_docs)]
+// Units are written in brackets after a description ("timestamp [µs]"), as on `Frame`; rustdoc
+// would take them for links.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 pub mod bus;
 pub mod frame;
 pub mod hub;
