@@ -216,6 +216,9 @@ def run_master(quick: bool) -> dict[str, Any]:
     if shutil.which("valgrind"):
         n1, n2 = (200, 1200) if quick else (1000, 11000)
         out["instructions_per_cycle"] = per_call_ir([exe, "--count"], n1, n2)
+    rc = str(ROOT / "target" / "master-bench" / "release" / "runtime_cycle")
+    out["runtime_cycle"] = json.loads(sh([rc, "--json", "--cycles", "20000" if quick else "100000"]).stdout)
+    out["runtime_cycle"]["load_before"] = load_avg()
     return out
 
 
@@ -381,6 +384,10 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     acc.append(["Python low-overhead step", fmt_ns(plo) if plo else "not provided", "—", "—", "—", "≤ 300 ns", verdict(None if plo is None else plo <= 300)])
     b1, b2 = g(py, "test_simulate_batch_1_thread", "median_ns"), g(py, "test_simulate_batch_2_threads", "median_ns")
     acc.append(["`simulate_batch` speed-up, 2 threads vs 1", ratio(b1, b2) if (b1 and b2) else "—", "—", "—", "—", "≥ 1.8×", verdict(None if not (b1 and b2) else b1 / b2 >= 1.8)])
+    rc = g(r, "master", "runtime_cycle")
+    if rc:
+        w = rc["work_us"]
+        acc.append([f"Runtime's own per-cycle work WITHOUT I/O (master SYNC/TPDO/RPDO + CycleCore::step, {rc.get('controller')} with its configured nominal model), p99", f"{w['p99']:.2f} µs", "—", "—", f"{rc['cycles']} cycles; p50 {w['p50']:.2f}, p99.9 {w['p999']:.2f}, max {w['max']:.0f} µs", "≤ 20 µs", verdict(w["p99"] <= 20)])
     for tag, label in (("realtime", "real time, SCHED_FIFO 80"), ("lockstep", "lock-step")):
         rep = g(rt, tag, "report") or {}
         w99 = g(rep, "compute_us", "p99")
