@@ -177,3 +177,19 @@ def test_simulate_accepts_a_scenario_file(tmp_path):
     assert len(r) == 2500
     with pytest.raises(ValueError, match="scenario file"):
         uwml.simulate(uwml.AstSmcEso(), str(tmp_path / "missing.toml"))
+
+
+def test_simulate_batch_sweeps_parameter_sets_and_matches_simulate():
+    import uwml
+
+    base = uwml.AstSmcEsoParams.table3()
+    sets = [base, base.replace(omega0=40.0)]
+    out = uwml.simulate_batch(
+        [{"controller": p, "scenario": "paper-sim-uw", "duration": 2.5} for p in sets], progress=False)
+    assert out[0]["controller"] == "ASTSMC-ESO"
+    assert not np.array_equal(out[0]["x3_hat"], out[1]["x3_hat"])
+    single = uwml.simulate(uwml.AstSmcEso(base), "paper-sim-uw", duration=2.5)
+    assert np.array_equal(single.q, out[0]["q"])
+    assert np.array_equal(single.metrics()["Me"], out[0]["metrics"]["Me"])
+    with pytest.raises(ValueError, match="gains"):
+        uwml.simulate_batch([{"controller": base, "gains": "table6"}], progress=False)

@@ -2,7 +2,8 @@
 //! progress bar on stderr; plus custom scenarios from TOML and the bench-file reader.
 //!
 //! Each run is a dict (all keys optional): `controller` ("ASTSMC-ESO", "SMC-ESO", "SMC",
-//! "AFSMC"), `gains` ("table3" | "table6"; default Table 3 for ASTSMC-ESO, Table 6 for the
+//! "AFSMC", or a controller / parameter object such as `uwml.AstSmcEsoParams.table6()
+//! .replace(...)` — parameter sets sweep this way), `gains` ("table3" | "table6"; default Table 3 for ASTSMC-ESO, Table 6 for the
 //! others, as SPEC §10), `scenario` (a name of SPEC §8 or a path to a scenario TOML file),
 //! `duration` [s], `seed`, `effects` (bench scenarios: a list of effect names, "all" or "none"),
 //! `bench_file` (a bench TOML file replacing the committed one), `label` (echoed back),
@@ -96,13 +97,17 @@ fn params_for(controller: &str, gains: Option<&str>) -> PyResult<(String, AnyPar
             )))
         }
     };
-    let canonical = match p {
+    Ok((canonical_name(&p).to_string(), p))
+}
+
+/// The paper's name of a controller.
+fn canonical_name(p: &AnyParams) -> &'static str {
+    match p {
         AnyParams::AstSmcEso(_) => "ASTSMC-ESO",
         AnyParams::SmcEso(_) => "SMC-ESO",
         AnyParams::Smc(_) => "SMC",
         AnyParams::Afsmc(_) => "AFSMC",
-    };
-    Ok((canonical.to_string(), p))
+    }
 }
 
 /// Parse a list of effect names ("all", "none", or names of `Effects::NAMES`).
@@ -367,8 +372,24 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
                 .map_err(|_| value_error(format!("run[{k:?}] must be a string"))),
         }
     };
-    let controller = get_str("controller")?.unwrap_or_else(|| "ASTSMC-ESO".into());
-    let (controller, params) = params_for(&controller, get_str("gains")?.as_deref())?;
+    // A controller name (with `gains`), or any controller / parameter object of uwml (its own
+    // gains: parameter sets sweep this way).
+    let (controller, params) = match run.get_item("controller")? {
+        Some(obj) if !obj.is_none() && obj.extract::<String>().is_err() => {
+            if run.get_item("gains")?.is_some() {
+                return Err(value_error(
+                    "run: `gains` applies to a controller given by name, not to a controller or \
+                     parameter object",
+                ));
+            }
+            let p = crate::control::any_params(&obj)?;
+            (canonical_name(&p).to_string(), p)
+        }
+        _ => {
+            let name = get_str("controller")?.unwrap_or_else(|| "ASTSMC-ESO".into());
+            params_for(&name, get_str("gains")?.as_deref())?
+        }
+    };
     let scen = get_str("scenario")?.unwrap_or_else(|| "paper-sim".into());
     let (base, file_seed) = if scen.ends_with(".toml") {
         scenario_from_file(&scen)?
