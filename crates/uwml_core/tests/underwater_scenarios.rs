@@ -38,6 +38,74 @@ fn paper_sim_uw_table3_meets_the_papers_accuracy() {
     assert!(by_name("paper-sim-uw").is_some() && by_name("paper-experiment").is_some());
 }
 
+/// SPEC §8: with the added mass in the plant only (not in Mn), an independent implementation
+/// finds ≈ 1.04e-5 rad — the choice matters. Same loop as `paper-sim-uw` with the nominal's
+/// added mass switched off.
+#[test]
+fn paper_sim_uw_without_added_mass_in_mn_matches_the_spec_figure() {
+    use uwml_core::leg::LegParams;
+    use uwml_core::plant::{PaperConditions, PlantState, RigidPlant};
+    use uwml_core::sim::{run_closed_loop, IdealActuator, IdealSensor, LoopConfig};
+    use uwml_core::traj::Gait;
+    use uwml_core::underwater::*;
+
+    let leg = LegParams::paper();
+    let env = Environment::DEPTH_1000M;
+    let uw = UnderwaterParams::DEFAULT;
+    let plant = UnderwaterPlant::new(
+        RigidPlant {
+            leg,
+            conditions: PaperConditions::paper(),
+        },
+        uw,
+        Terms::ALL,
+        [0.0; 3],
+        env,
+    )
+    .unwrap();
+    let terms = Terms {
+        added_mass: false,
+        ..Terms::ALL
+    };
+    let nominal = UnderwaterNominal::new(leg, uw, NominalSplit::DEFAULT, terms, env).unwrap();
+    let resolved = uwml_core::sim::with_run_options(
+        &AnyParams::AstSmcEso(AstSmcEsoParams::table3()),
+        &PAPER_SIM_UW,
+    )
+    .unwrap();
+    let mut ctrl = resolved.build(nominal).unwrap();
+    let cfg = LoopConfig {
+        x0: PlantState {
+            q: [0.294, 0.158, -0.105],
+            dq: [0.0; 3],
+        },
+        n_steps: 100_000,
+        h: 1e-3,
+        substeps: 10,
+    };
+    let mut jmax = [0.0f64; 3];
+    run_closed_loop(
+        &mut ctrl,
+        &plant,
+        &mut IdealSensor,
+        &mut IdealActuator::new(0),
+        &Gait::paper(),
+        &leg,
+        &cfg,
+        |r| {
+            if r.t >= 2.0 {
+                for i in 0..3 {
+                    jmax[i] = jmax[i].max((r.reference.q[i] - r.q[i]).abs());
+                }
+            }
+        },
+    )
+    .unwrap();
+    let worst = jmax.iter().cloned().fold(0.0, f64::max);
+    println!("added mass in the plant only: joint err max {jmax:?} rad");
+    assert!((worst - 1.04e-5).abs() < 0.05 * 1.04e-5, "{worst}");
+}
+
 fn controllers() -> [(&'static str, AnyParams); 4] {
     [
         ("SMC", AnyParams::Smc(SmcParams::table6())),
