@@ -466,7 +466,7 @@ impl SpeedPressureTable {
         f: impl Fn(f64, f64) -> f64,
     ) -> Result<Self, ParamError> {
         let (ns, np) = (speed.len(), pressure.len());
-        if ns < 2 || ns > TABLE_MAX_SPEEDS || np == 0 || np > TABLE_MAX_PRESSURES {
+        if !(2..=TABLE_MAX_SPEEDS).contains(&ns) || !(1..=TABLE_MAX_PRESSURES).contains(&np) {
             // Let `new` report the bad count.
             return Self::new(speed, pressure, &[]);
         }
@@ -524,6 +524,8 @@ impl SpeedPressureTable {
 }
 
 /// The seal-resistance model of one joint: parametric or a bench table.
+// The table variant is ~1.2 kB by design: fixed capacity instead of a heap allocation.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SealModel {
     /// The parametric Stribeck–Coulomb–viscous model.
@@ -551,6 +553,7 @@ impl SealModel {
 }
 
 /// The compensation-oil model of one joint: parametric or a bench table.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum OilModel {
     /// The parametric viscous model with pressure and temperature dependence.
@@ -664,7 +667,9 @@ pub enum Quadrature {
     Strips(u16),
 }
 
-/// Nodes of the 8-point Gauss–Legendre rule on [−1, 1] (Abramowitz & Stegun, Table 25.4).
+/// Nodes of the 8-point Gauss–Legendre rule on [−1, 1] (Abramowitz & Stegun, Table 25.4;
+/// the published digits are kept).
+#[allow(clippy::excessive_precision)]
 const GL8_X: [f64; 8] = [
     -0.960_289_856_497_536_3,
     -0.796_666_477_413_626_7,
@@ -676,6 +681,7 @@ const GL8_X: [f64; 8] = [
     0.960_289_856_497_536_3,
 ];
 /// Weights of the 8-point Gauss–Legendre rule (sum 2).
+#[allow(clippy::excessive_precision)]
 const GL8_W: [f64; 8] = [
     0.101_228_536_290_376_3,
     0.222_381_034_453_374_5,
