@@ -379,11 +379,14 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     acc.append(["paper-sim 100 s, 1 RK4 sub-step", fmt_ns(w1 * scale * 1e9) if w1 else "—", "—", "—", "—", "≤ 0.1 s", verdict(None if w1 is None else w1 * scale <= 0.1)])
     acc.append(["max abs q(1 sub-step) − q(10 sub-steps) over paper-sim", f"{diff:.2e} rad" if diff is not None else "—", "—", "—", "—", "≤ 1e-9 rad", verdict(None if diff is None else diff <= 1e-9)])
     pstep = g(py, "test_step_numpy", "median_ns")
-    acc.append(["Python `step()`, numpy in/out", fmt_ns(pstep), "numpy implementation", fmt_ns(np_step), ratio(np_step, pstep), "≤ 1 µs", verdict(None if pstep is None else pstep <= 1000)])
+    pmin = g(py, "test_step_numpy", "min_ns")
+    acc.append(["Python `step()`, numpy in/out (median; min in brackets)", f"{fmt_ns(pstep)} ({fmt_ns(pmin)})" if pstep else "—", "numpy implementation", fmt_ns(np_step), ratio(np_step, pstep), "≤ 1 µs", verdict(None if pstep is None else pstep <= 1000)])
     plo = g(py, "test_step_low_overhead", "median_ns")
     acc.append(["Python low-overhead step", fmt_ns(plo) if plo else "not provided", "—", "—", "—", "≤ 300 ns", verdict(None if plo is None else plo <= 300)])
     b1, b2 = g(py, "test_simulate_batch_1_thread", "median_ns"), g(py, "test_simulate_batch_2_threads", "median_ns")
-    acc.append(["`simulate_batch` speed-up, 2 threads vs 1", ratio(b1, b2) if (b1 and b2) else "—", "—", "—", "—", "≥ 1.8×", verdict(None if not (b1 and b2) else b1 / b2 >= 1.8)])
+    cpw = g(py, "test_simulate_batch_2_threads", "extra", "cpu_per_wall")
+    lb = g(py, "test_simulate_batch_2_threads", "extra", "load_before")
+    acc.append(["`simulate_batch` speed-up, 2 threads vs 1 (wall)", ratio(b1, b2) if (b1 and b2) else "—", "—", "—", f"CPU/wall on 2 threads {cpw}, load {lb}" if cpw else "—", "≥ 1.8×", verdict(None if not (b1 and b2) else b1 / b2 >= 1.8)])
     rc = g(r, "master", "runtime_cycle")
     if rc:
         w = rc["work_us"]

@@ -9,6 +9,8 @@ fixed numpy arrays built once, as in a user's loop (building them per call would
 from __future__ import annotations
 
 import os
+import resource
+import time
 
 import numpy as np
 import pytest
@@ -79,6 +81,14 @@ def _batch(threads: int, benchmark) -> None:
         uwml.simulate_batch, args=(runs,), kwargs={"record": False, "progress": False, "threads": threads}, rounds=1 if QUICK else 3, iterations=1
     )
     assert len(out) == n_runs
+    # CPU seconds per wall second of one more batch: ≈ the thread count when the threads really
+    # run in parallel, whatever the other processes on the machine do to the wall time.
+    r0, t0 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
+    uwml.simulate_batch(runs, record=False, progress=False, threads=threads)
+    r1, t1 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    benchmark.extra_info["cpu_per_wall"] = round(cpu / (t1 - t0), 2)
+    benchmark.extra_info["load_before"] = [round(x, 2) for x in os.getloadavg()]
 
 
 def test_simulate_batch_1_thread(benchmark):
