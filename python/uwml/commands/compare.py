@@ -227,8 +227,9 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: Optional[
                          "result does not depend on the seed); velocity_noise on every seed",
         "timing": {"wall_s": wall, "simulation_wall_s": sim_wall, "runs": len(runs)},
     }
+    md = _markdown(doc, main, spread, ablation, effects)  # adds the pairwise summary to doc
     (out / "compare.json").write_text(json.dumps(doc, indent=2))
-    (out / "compare.md").write_text(_markdown(doc, main, spread, ablation, effects))
+    (out / "compare.md").write_text(md)
     return doc
 
 
@@ -290,6 +291,25 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
         f"{doc['ranking_holds_count']} of 9",
         "",
     ]
+    # Pairwise summary over the nine numbers, and each controller's most frequent dominant effect.
+    pairs = [("SMC", "AFSMC"), ("AFSMC", "ASTSMC-ESO"), ("SMC", "ASTSMC-ESO")]
+    counts = {f"{a} > {b}": sum(r["emulated_mm"][a] > r["emulated_mm"][b] for r in doc["ranking"])
+              for a, b in pairs}
+    lines.append("Pairwise, over the nine numbers: " + "; ".join(
+        f"{k} on {v} of 9" for k, v in counts.items()) + ".")
+    dom = {}
+    for c in RANKED:
+        tally: Dict[str, int] = {}
+        for m in METRICS:
+            for i in range(3):
+                e = max(effects, key=lambda e: ablation[e][c][m][i])
+                tally[e] = tally.get(e, 0) + 1
+        dom[c] = max(tally, key=tally.get)
+    lines.append("Largest single effect (most often over the nine numbers): " + "; ".join(
+        f"{c}: {e} ({EFFECT_WORDS[e]})" for c, e in dom.items()) + ".")
+    lines.append("")
+    doc["pairwise_counts"] = counts
+    doc["dominant_effect"] = dom
     rows = []
     for r in doc["ranking"]:
         e = r["emulated_mm"]
