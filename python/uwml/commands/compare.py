@@ -344,9 +344,9 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
         if full < w:
             lines.append(
                 f"- {c}: the full bench ({rp.fmt(full)} mm) is better than {worst} alone "
-                f"({rp.fmt(w)} mm): the effects interact (e.g. the physical damping of the seal "
-                "and oil terms, or the sensor quantisation, change how the loop responds to the "
-                "delay), so single-effect figures bound contributions rather than add up.")
+                f"({rp.fmt(w)} mm): the effects interact (e.g. the true inertia and damping that "
+                "other effects add lower the loop's bandwidth and restore phase margin against "
+                "the delay), so single-effect figures rank sensitivities and do not add up.")
     lines.append("")
     rows = []
     for e in effects + ["none"]:
