@@ -167,6 +167,7 @@ def run_icount(quick: bool) -> dict[str, Any]:
         log(f"icount uwml {name}: {out['uwml'][name]:.0f} instructions/call")
     if "whatif" in exes:
         out["uwml"]["plant_period_10_fused"] = per_call_ir([exes["whatif"], "--count", "plant_period_10_fused"], n1 // 10, n2 // 10)
+        out["uwml"]["plant_period_10_consts"] = per_call_ir([exes["whatif"], "--count", "plant_period_10_consts"], n1 // 10, n2 // 10)
         out["uwml"]["astsmc_eso_lean"] = per_call_ir([exes["whatif"], "--count", "astsmc_eso_lean"], n1, n2)
         for w in ("astsmc_eso_uw_fused", "astsmc_eso_uw_linear"):
             out["uwml"][w] = per_call_ir([exes["whatif"], "--count", w], n1 // 2, n2 // 2)
@@ -422,6 +423,7 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     for w, lab in (("astsmc_eso_uw_fused", "one quadrature pass"), ("astsmc_eso_uw_linear", "one pass + linear-Jacobian closed forms")):
         det.append([f"what-if: ASTSMC-ESO step with underwater compensation, {lab}", fmt_ns(crit(f"whatif/{w}")), instr(g(ic, "uwml", w)), "uwml today", fmt_ns(astuw), instr(g(ic, "uwml", "astsmc_eso_uw")), ratio(astuw, crit(f"whatif/{w}"))])
     det.append(["what-if: plant period, 10 sub-steps, one rigid_body_terms per evaluation (benches/whatif.rs)", fmt_ns(crit("whatif/plant_period_10_fused")), instr(g(ic, "uwml", "plant_period_10_fused")), "uwml today", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), ratio(p10, crit("whatif/plant_period_10_fused"))])
+    det.append(["what-if: plant period, 10 sub-steps, fused + parameter-only products precomputed (LegConsts)", fmt_ns(crit("whatif/plant_period_10_consts")), instr(g(ic, "uwml", "plant_period_10_consts")), "uwml today", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), ratio(p10, crit("whatif/plant_period_10_consts"))])
     det.append(["plant, one 1 ms period, 1 RK4 sub-step", fmt_ns(crit("plant/plant_period_1")), instr(g(ic, "uwml", "plant_period_1")), "", "", "", ""])
     mc = r.get("master", {})
     if g(mc, "master_cycle", "median_ns") is not None:
@@ -475,7 +477,11 @@ def hotspots(r: dict[str, Any]) -> list[str]:
         " can be computed in `set_environment`.",
         f"- **Plant** (`plant.rs`): {pair('plant_period_10', 'plant_period_10_fused')} per 1 ms period by one"
         " `rigid_body_terms` per RK4 evaluation instead of `mass_matrix` + `bias` (trigonometry and M twice);"
-        " `PlantDynamics::mass_and_bias` is the hook for it.",
+        " `PlantDynamics::mass_and_bias` is the hook for it (now used by `plant.rs`);"
+        f" {pair('plant_period_10', 'plant_period_10_consts')} with, in addition, the parameter-only products of"
+        " `mass_and_partials` / `gravity_from` (m2·z2, m3·l2·a3, 2(Ixx − Iyy), the constant parts of M11 and"
+        " M22, g·m) computed once per `LegParams` (a `LegConsts` built in `validate`/`new`) — this is what"
+        " `paper-sim` at 10 sub-steps needs to approach 0.3 s: 10⁵ periods × the plant's instructions dominate.",
         "- **Python `step()`** (`crates/uwml_py/src/errors.rs`): `vec3` formats the element index for the"
         " error message of every element before checking it (`check_finite(name, &format!(\"[{i}]\"), v)`):"
         " 15 `String` allocations and formats per step. Format only when the value is not finite. Each of"
