@@ -188,7 +188,8 @@ pub fn mat_norm_inf(m: &Mat3) -> f64 {
 /// Determinant.
 #[inline]
 pub fn det(m: &Mat3) -> f64 {
-    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }
 /// Inverse by the adjugate; `None` when `|det| ≤ 1e-300` or the result is not finite.
@@ -260,6 +261,42 @@ pub fn solve_spd(m: &Mat3, b: &Vec3) -> Option<Vec3> {
     }
 }
 
+/// Solve `m x = b` for a symmetric positive definite `m` by the adjugate (Cramer's rule), using
+/// only the upper triangle of `m`. `None` when `m` is not positive definite (Sylvester: a leading
+/// principal minor ≤ 0 or not finite) or the result is not finite.
+///
+/// Same answer as [`solve_spd`] to rounding (a few ulps for the leg's well-conditioned inertia),
+/// but one division instead of Cholesky's chain of three square roots and six dependent
+/// divisions, so the latency is a fraction: this is the solve on the controllers' and the
+/// plant's hot paths.
+#[inline]
+pub fn solve_spd_adj(m: &Mat3, b: &Vec3) -> Option<Vec3> {
+    let (m00, m01, m02) = (m[0][0], m[0][1], m[0][2]);
+    let (m11, m12, m22) = (m[1][1], m[1][2], m[2][2]);
+    // Cofactors of the symmetric matrix (the adjugate is symmetric too).
+    let c00 = m11 * m22 - m12 * m12;
+    let c01 = m02 * m12 - m01 * m22;
+    let c02 = m01 * m12 - m02 * m11;
+    let c11 = m00 * m22 - m02 * m02;
+    let c12 = m01 * m02 - m00 * m12;
+    let c22 = m00 * m11 - m01 * m01;
+    let d = m00 * c00 + m01 * c01 + m02 * c02;
+    if !(m00 > 0.0 && c22 > 0.0 && d > 0.0) {
+        return None;
+    }
+    let k = 1.0 / d;
+    let x = [
+        k * (c00 * b[0] + c01 * b[1] + c02 * b[2]),
+        k * (c01 * b[0] + c11 * b[1] + c12 * b[2]),
+        k * (c02 * b[0] + c12 * b[1] + c22 * b[2]),
+    ];
+    if is_finite3(&x) {
+        Some(x)
+    } else {
+        None
+    }
+}
+
 /// `R` for a rotation of angle `theta` [rad] about z.
 #[inline]
 pub fn rot_z(theta: f64) -> Mat3 {
@@ -282,6 +319,31 @@ mod tests {
         }
         let r = mat_vec(&m, &x2);
         assert!(norm_inf(&sub(&r, &b)) < 1e-14);
+    }
+
+    #[test]
+    fn adjugate_solve_agrees_with_cholesky() {
+        let ms = [
+            [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]],
+            // the leg's inertia at the SPEC §1 reference state
+            crate::leg::LegParams::paper().mass_matrix(&[0.294, 0.158, -0.105]),
+            [[1e-3, 0.0, 0.0], [0.0, 1e3, 1.0], [0.0, 1.0, 2.0]],
+        ];
+        for m in &ms {
+            for b in [[1.0, -2.0, 0.5], [150.0, -3.0, 1e-3], [0.0; 3]] {
+                let x1 = solve_spd(m, &b).unwrap();
+                let x2 = solve_spd_adj(m, &b).unwrap();
+                for i in 0..3 {
+                    assert!((x1[i] - x2[i]).abs() <= 1e-13 * norm_inf(&x1).max(1e-300));
+                }
+            }
+        }
+        let indefinite = [[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        assert!(solve_spd_adj(&indefinite, &[1.0; 3]).is_none());
+        let negative = [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]; // det > 0
+        assert!(solve_spd_adj(&negative, &[1.0; 3]).is_none());
+        assert!(solve_spd_adj(&[[f64::NAN; 3]; 3], &[1.0; 3]).is_none());
+        assert!(solve_spd_adj(&IDENTITY3, &[f64::INFINITY, 0.0, 0.0]).is_none());
     }
 
     #[test]

@@ -10,7 +10,7 @@
 
 use crate::dynamics::PlantDynamics;
 use crate::leg::LegParams;
-use crate::math::{add, axpy, mat_scale, scale, sin, solve_spd, sub, Mat3, Vec3};
+use crate::math::{add, axpy, mat_scale, scale, sin, solve_spd_adj, sub, Mat3, Vec3};
 use core::f64::consts::PI;
 
 /// A closed time interval `[t0, t1]` [s].
@@ -145,7 +145,7 @@ pub struct PlantState {
 pub fn acceleration<P: PlantDynamics>(plant: &P, t: f64, q: &Vec3, dq: &Vec3, tau: &Vec3) -> Vec3 {
     let (m, bias) = plant.mass_and_bias(t, q, dq);
     let rhs = sub(tau, &bias);
-    solve_spd(&m, &rhs).unwrap_or([f64::NAN; 3])
+    solve_spd_adj(&m, &rhs).unwrap_or([f64::NAN; 3])
 }
 
 /// Integrate the plant over `[t, t + h]` with the torque `tau` [N·m] held, by `substeps` classic

@@ -21,7 +21,7 @@ use super::{
     ParamError, Reference, RunOptions,
 };
 use crate::dynamics::NominalDynamics;
-use crate::math::{abs, add, mat_vec, sign, solve_spd, sqrt, sub, Vec3};
+use crate::math::{abs, add, mat_vec, sign, solve_spd_adj, sqrt, sub, Vec3};
 
 /// ASTSMC-ESO parameters (`Copy`). Build a controller with [`AstSmcEso::new`], which validates.
 /// Units: `L` and everything multiplying it are treated as dimensionless scalings of the
@@ -257,7 +257,7 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
         // A nominal inertia that is not positive definite cannot come from a rigid body; if a
         // model ever returns one, the observer runs without its model term rather than fail.
         eso.update(&mut self.state.eso, p.observer_init, q, dq, || {
-            solve_spd(&mn, &sub(&tau_a, &f)).unwrap_or([0.0; 3])
+            solve_spd_adj(&mn, &sub(&tau_a, &f)).unwrap_or([0.0; 3])
         });
         let x3 = self.state.eso.x[2];
 

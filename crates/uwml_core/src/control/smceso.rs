@@ -15,7 +15,7 @@ use super::{
     ParamError, Reference, RunOptions,
 };
 use crate::dynamics::NominalDynamics;
-use crate::math::{add, mat_vec, sign, solve_spd, sub, Vec3};
+use crate::math::{add, mat_vec, sign, solve_spd_adj, sub, Vec3};
 
 /// SMC-ESO parameters (`Copy`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -134,7 +134,7 @@ impl<N: NominalDynamics> Controller for SmcEso<N> {
             h: p.h,
         }
         .update(&mut self.state.eso, p.observer_init, q, dq, || {
-            solve_spd(&mn, &sub(&tau_a, &f)).unwrap_or([0.0; 3])
+            solve_spd_adj(&mn, &sub(&tau_a, &f)).unwrap_or([0.0; 3])
         });
         let x3 = self.state.eso.x[2];
         let e1 = sub(&r.q, q);
