@@ -667,6 +667,7 @@ impl LegParams {
 
     /// `M(q)`, `C(q, q̇) q̇` and `G(q)` in one pass sharing the trigonometry (the hot path of
     /// controllers and plants).
+    #[inline]
     pub fn rigid_body_terms(&self, q: &Vec3, dq: &Vec3) -> RigidBodyTerms {
         let t = Trig23::new(q);
         let mp = self.mass_and_partials(&t);
@@ -696,6 +697,7 @@ impl NominalDynamics for LegParams {
         math::add(&Self::c_dq_from(&mp, dq), &self.gravity_from(&t))
     }
     /// `(M(q), C(q, q̇) q̇ + G(q))` in one pass sharing the trigonometry.
+    #[inline]
     fn mass_and_bias(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
         let r = self.rigid_body_terms(q, dq);
         (r.m, math::add(&r.c_dq, &r.g))
