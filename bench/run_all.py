@@ -452,6 +452,73 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     return acc, det
 
 
+def plot(r: dict[str, Any], path: Path) -> bool:
+    """bench/benchmarks.png: uwml beside each baseline (log scale), and the runtime's latencies."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    rust = r.get("rust", {})
+    crit = lambda n: g(rust, n, "median_ns")  # noqa: E731
+    groups = [
+        ("ASTSMC-ESO step", [("uwml (Rust)", crit("controller_step/astsmc_eso")), ("uwml from Python", g(r, "python", "test_step_numpy", "median_ns")), ("numpy", g(r, "numpy", "controller_step", "median_ns"))]),
+        ("M + C + G", [("uwml", g(r, "paired", "mcg", "uwml_median_ns")), ("Pinocchio C++", g(r, "paired", "mcg", "pinocchio_median_ns")), ("Pinocchio Python", g(r, "pinocchio_py", "figures", "mcg", "median_ns"))]),
+        ("plant, 1 ms, 10 RK4", [("uwml", crit("plant/plant_period_10")), ("MuJoCo", g(r, "mujoco", "figures", "plant_period_10_substeps", "median_ns")), ("numpy", g(r, "numpy", "plant_period", "median_ns"))]),
+        ("paper-sim 100 s", [("uwml 10 sub-steps", (g(r, "paper_sim", "wall_s_10_substeps", "median") or 0) * 1e9 or None), ("uwml 1 sub-step", (g(r, "paper_sim", "wall_s_1_substep", "median") or 0) * 1e9 or None), ("numpy (extrap.)", (g(r, "numpy", "paper_sim", "wall_100s_extrapolated_s") or 0) * 1e9 or None)]),
+    ]
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [3, 2]})
+    labels, vals, colors, y = [], [], [], 0
+    yt = []
+    for title, items in groups:
+        for name, v in items:
+            if v:
+                labels.append(f"{title}: {name}")
+                vals.append(v)
+                colors.append("tab:blue" if name.startswith("uwml") else "tab:gray")
+                yt.append(y)
+                y += 1
+        y += 0.6
+    ax.barh(yt, vals, color=colors)
+    ax.set_yticks(yt, labels, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xscale("log")
+    ax.set_xlabel("time per call [ns] (log; blue = uwml, grey = baseline)")
+    for yy, v in zip(yt, vals):
+        ax.text(v, yy, " " + fmt_ns(v), va="center", fontsize=7)
+    ax.set_title("uwml beside its baselines (medians)")
+    series = []
+    rc = g(r, "master", "runtime_cycle", "work_us")
+    if rc:
+        series.append(("runtime work, no I/O", rc))
+    for tag, lab in (("realtime", "rt compute_us (real time)"), ("lockstep", "rt compute_us (lock-step)")):
+        pc_ = g(r, "runtime", tag, "report", "compute_us")
+        if pc_ and pc_.get("count"):
+            series.append((lab, pc_))
+    pc_ = g(r, "runtime", "realtime", "report", "period_error_us")
+    if pc_ and pc_.get("count"):
+        series.append(("rt period error", pc_))
+    hw = g(r, "runtime", "host_wakeup", "sched_fifo_80", "period_error_us")
+    if hw:
+        series.append(("host alone: period error (FIFO)", hw))
+    qs = ("p50", "p99", "p999", "max")
+    for i, (lab, pc_) in enumerate(series):
+        ax2.plot(range(4), [max(float(pc_.get(q, float("nan"))), 1e-2) for q in qs], marker="o", label=lab)
+    ax2.axhline(20, color="tab:red", ls="--", lw=1, label="target: work p99 ≤ 20 µs")
+    ax2.set_xticks(range(4), ["p50", "p99", "p99.9", "max"])
+    ax2.set_yscale("log")
+    ax2.set_ylabel("µs (log)")
+    ax2.set_title("1 kHz runtime on the virtual bus")
+    ax2.legend(fontsize=7)
+    fig.suptitle(f"{r.get('date', '')} · {g(r, 'machine', 'Model name')} · load before the run {g(r, 'load', 'rust')}", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
 def hotspots(r: dict[str, Any]) -> list[str]:
     """What callgrind shows and what each what-if (same equations, checked) saves, from results."""
     ic = g(r, "icount", "uwml") or {}
@@ -506,6 +573,8 @@ def render(r: dict[str, Any]) -> str:
         f"- Load average before each section: " + ", ".join(f"{k} {v}" for k, v in r.get("load", {}).items()),
         "- Profiles: Rust `--release` (opt-level 3, codegen-units 4, no `-C target-cpu`); C++ `-O3 -DNDEBUG`, no `-march`.",
         "",
+        "![uwml beside its baselines; runtime latencies](bench/benchmarks.png)",
+        "",
         "## Acceptance figures (issue 9)",
         "",
         "Criterion figures are the best (lowest) of 3 runs' medians; all runs' medians are in",
@@ -555,6 +624,7 @@ def main() -> None:
     ap.add_argument("--render", action="store_true", help="only regenerate BENCHMARKS.md from results.json")
     args = ap.parse_args()
     if args.render:
+        plot(json.loads(OUT_JSON.read_text()), BENCH / "benchmarks.png")
         OUT_MD.write_text(render(json.loads(OUT_JSON.read_text())))
         log(f"wrote {OUT_MD}")
         return
@@ -582,8 +652,9 @@ def main() -> None:
         OUT_JSON.write_text(json.dumps(results, indent=2, default=float))
     results["notes"] = notes(results)
     OUT_JSON.write_text(json.dumps(results, indent=2, default=float))
+    plot(results, BENCH / "benchmarks.png")
     OUT_MD.write_text(render(results))
-    log(f"wrote {OUT_JSON} and {OUT_MD}")
+    log(f"wrote {OUT_JSON}, {OUT_MD} and bench/benchmarks.png")
 
 
 def notes(r: dict[str, Any]) -> list[str]:
