@@ -7,7 +7,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 /// Names of the programs `run_program` knows, in the order `uwml --help` lists them.
-const PROGRAMS: &[&str] = &["vcan", "plant"];
+const PROGRAMS: &[&str] = &["vcan", "plant", "rt"];
 
 fn dispatch(name: &str, args: &[String]) -> Option<i32> {
     // Each program crate adds its arm here: `"vcan" => Some(uwml_can::hub::cli_main(args)),`
@@ -15,6 +15,7 @@ fn dispatch(name: &str, args: &[String]) -> Option<i32> {
     match name {
         "vcan" => Some(uwml_can::hub::cli_main(args)),
         "plant" => Some(uwml_firmware_sim::cli_main(args)),
+        "rt" => Some(uwml_rt::cli_main(args)),
         _ => None,
     }
 }

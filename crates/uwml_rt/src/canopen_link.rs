@@ -42,6 +42,9 @@ pub struct CanopenLink {
     hb_enabled: bool,
     vel: crate::drives::VelocityScale,
     sync_at_start: u64,
+    /// Frames of the boot (unbounded: the boot may allocate; the cycle does not).
+    boot_log: Vec<(u64, Frame, bool)>,
+    booting: bool,
 }
 
 fn bus_err(e: BusError) -> LinkError {
@@ -103,13 +106,9 @@ impl CanopenLink {
             hb_enabled: true,
             vel,
             sync_at_start: 0,
+            boot_log: Vec::new(),
+            booting: true,
         })
-    }
-
-    /// SYNCs produced during the boot: cycle k of the cyclic phase is SYNC number
-    /// `k + 1 + sync_offset()` on the bus (the drives' count).
-    pub fn sync_offset(&self) -> u64 {
-        self.sync_at_start
     }
 
     /// The master (read-only), e.g. for tests.
@@ -131,7 +130,9 @@ impl CanopenLink {
     }
 
     fn log_frame(&mut self, t_us: u64, f: &Frame, sent: bool) {
-        if self.log_len < LOG_CAP {
+        if self.booting {
+            self.boot_log.push((t_us, *f, sent));
+        } else if self.log_len < LOG_CAP {
             self.log[self.log_len] = (t_us, *f, sent);
             self.log_len += 1;
         } else {
@@ -468,6 +469,7 @@ impl DriveLink for CanopenLink {
         self.hb_lost = None;
         self.now_us = self.wall_us();
         self.sync_at_start = self.master.cycle();
+        self.booting = false;
         let mut q = [0.0; 3];
         for (j, qj) in q.iter_mut().enumerate().take(self.n.min(3)) {
             *qj = self.master.feedback(j).map_or(f64::NAN, |f| f.position_rad);
@@ -539,8 +541,15 @@ impl DriveLink for CanopenLink {
             }
             drives[j] = drive_state(self.master.ds402(j).and_then(|c| c.state()));
         }
+        let cycle = self.master.cycle();
+        let none_received = (0..self.n).all(|j| {
+            self.master
+                .feedback(j)
+                .map_or(true, |f| f.sync_cycle != cycle)
+        });
         Feedback {
             complete: self.master.feedback_complete(),
+            none_received,
             q,
             dq,
             drives,
@@ -566,6 +575,12 @@ impl DriveLink for CanopenLink {
     }
 
     fn drain_frames(&mut self, f: &mut dyn FnMut(u64, &Frame, bool)) {
+        if !self.boot_log.is_empty() {
+            for (t, fr, sent) in &self.boot_log {
+                f(*t, fr, *sent);
+            }
+            self.boot_log = Vec::new();
+        }
         for (t, fr, sent) in &self.log[..self.log_len] {
             f(*t, fr, *sent);
         }
@@ -594,6 +609,10 @@ impl DriveLink for CanopenLink {
             &mut self.actions,
         );
         self.flush(t)
+    }
+
+    fn sync_offset(&self) -> u64 {
+        self.sync_at_start
     }
 
     fn drive_heartbeat_timeout_ms(&self) -> u32 {

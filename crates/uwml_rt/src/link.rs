@@ -33,6 +33,8 @@ impl std::fmt::Display for LinkError {
 pub struct Feedback {
     /// Every drive's TPDO1 of this SYNC arrived.
     pub complete: bool,
+    /// No drive's synchronous TPDO of this SYNC arrived.
+    pub none_received: bool,
     /// Joint positions [rad] (the last received where incomplete).
     pub q: Vec3,
     /// Joint velocities [rad/s].
@@ -97,6 +99,10 @@ pub trait DriveLink {
 
     /// Leave the drives braked: quick stop / disable, NMT pre-operational. Best effort.
     fn shutdown(&mut self) -> Result<(), LinkError>;
+
+    /// SYNCs produced during the boot: cycle k of the cyclic phase is the drives' cycle
+    /// `k + sync_offset()` (their count of SYNCs, from 0).
+    fn sync_offset(&self) -> u64;
 
     /// The drives' heartbeat consumer time as the master sees it [ms] (for the report's bound).
     fn drive_heartbeat_timeout_ms(&self) -> u32;

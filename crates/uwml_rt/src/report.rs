@@ -64,6 +64,8 @@ pub struct Report {
     pub controller: String,
     /// Bus URI.
     pub bus: String,
+    /// SYNCs of the boot: report cycles are the drives' count = cyclic-phase cycle + this.
+    pub sync_offset: u64,
     /// Telemetry records that could not be written (0 in a healthy run).
     pub telemetry_dropped: u64,
     /// How the run ended: "completed", "stopped" (signal), "fault".
@@ -178,6 +180,7 @@ impl Report {
         let _ = writeln!(s, "  \"controller\": \"{}\",", esc(&self.controller));
         let _ = writeln!(s, "  \"bus\": \"{}\",", esc(&self.bus));
         let _ = writeln!(s, "  \"host\": \"{}\",", esc(&self.host));
+        let _ = writeln!(s, "  \"sync_offset\": {},", self.sync_offset);
         let _ = writeln!(s, "  \"telemetry_dropped\": {},", self.telemetry_dropped);
         let _ = writeln!(s, "  \"outcome\": \"{}\"", self.outcome);
         s.push_str("}\n");

@@ -82,6 +82,28 @@ pub fn run_loop(
     let mut k: u64 = 0;
     let log_frames = recorder.logs_frames();
     let wall0_us = realtime_us();
+    let mono0_us = monotonic_ns() / 1000;
+    // Bus-log time stamps: wall time; lock-step frames carry the master's (virtual) clock.
+    let to_wall = move |t_us: u64| {
+        if opts.lockstep {
+            wall0_us + t_us
+        } else {
+            (wall0_us + t_us).saturating_sub(mono0_us)
+        }
+    };
+    // Cycles on the CLI and in the report are the drives' SYNC count (the fault files' cycles).
+    let off = link.sync_offset();
+    let nan_hook = opts.nan_hook.map(|h| crate::cycle::NanHook {
+        cycle: h.cycle.saturating_sub(off),
+        joint: h.joint,
+    });
+    let stop_hb = opts.stop_master_heartbeat_at.map(|c| c.saturating_sub(off));
+    // The boot's frames go to the bus log, not into the cyclic load figures.
+    link.drain_frames(&mut |t_us, f, _sent| {
+        if log_frames {
+            recorder.frame(to_wall(t_us), f);
+        }
+    });
 
     loop {
         let target_ns = t0 + k * period_ns;
@@ -93,7 +115,7 @@ pub fn run_loop(
         } else {
             monotonic_ns() / 1000
         };
-        let hb = opts.stop_master_heartbeat_at.map_or(true, |c| k < c);
+        let hb = stop_hb.map_or(true, |c| k < c);
         let sync_ns = monotonic_ns();
         let period_err = match last_sync_ns {
             Some(p) if !opts.lockstep => {
@@ -140,11 +162,12 @@ pub fn run_loop(
             sync_hist.add(sync_to_tpdo);
         }
         let mut q = fb.q;
-        apply_nan_hook(opts.nan_hook, k, &mut q);
+        apply_nan_hook(nan_hook, k, &mut q);
         let finite = q.iter().chain(fb.dq.iter()).all(|x| x.is_finite());
         let obs = Observation {
             cycle: k,
             feedback_complete: complete,
+            feedback_none: fb.none_received,
             late_send,
             finite,
             q,
@@ -170,11 +193,7 @@ pub fn run_loop(
         link.drain_frames(&mut |t_us, f, _sent| {
             bus.frame(f.len, f.extended, is_cyclic(f));
             if log_frames {
-                let t = if opts.lockstep {
-                    wall0_us + t_us
-                } else {
-                    wall0_us + t_us.saturating_sub(t0 / 1000)
-                };
+                let t = to_wall(t_us);
                 recorder.frame(t, f);
             }
         });
@@ -228,7 +247,9 @@ pub fn run_loop(
 
     let sup = core.supervisor();
     let mut faults = Vec::new();
-    if let Some(rec) = sup.fault() {
+    if let Some(mut rec) = sup.fault() {
+        rec.detected_cycle += off;
+        rec.safe_cycle = rec.safe_cycle.map(|c| c + off);
         let consumer_cycles =
             (link.drive_heartbeat_timeout_ms() * 1000).div_ceil(opts.period_us.max(1));
         let injected = match rec.kind {
@@ -276,6 +297,7 @@ pub fn run_loop(
         host: opts.host.clone(),
         controller: opts.controller.clone(),
         bus: opts.bus.clone(),
+        sync_offset: off,
         telemetry_dropped: 0,
         outcome: match sup.state() {
             SupervisorState::Safe { fault: Some(_) }

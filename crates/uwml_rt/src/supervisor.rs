@@ -168,6 +168,8 @@ pub struct Observation {
     pub cycle: u64,
     /// Every drive's TPDO1 of SYNC k arrived before the deadline.
     pub feedback_complete: bool,
+    /// No drive delivered any TPDO1 this cycle (total silence: the drives' connection is gone).
+    pub feedback_none: bool,
     /// The RPDOs of the previous cycle left too late to precede this SYNC (counts as missed).
     pub late_send: bool,
     /// The converted measurement (q, q̇) is finite (meaningful only with `feedback_complete`).
@@ -194,6 +196,7 @@ impl Observation {
         Observation {
             cycle,
             feedback_complete: true,
+            feedback_none: false,
             late_send: false,
             finite: true,
             q,
@@ -235,6 +238,8 @@ pub struct Supervisor {
     stop_cycle: Option<u64>,
     max_missed_run: u32,
     missed_total: u64,
+    silent_run: u32,
+    bus_gone: bool,
 }
 
 impl Supervisor {
@@ -247,6 +252,8 @@ impl Supervisor {
             stop_cycle: None,
             max_missed_run: 0,
             missed_total: 0,
+            silent_run: 0,
+            bus_gone: false,
         }
     }
 
@@ -289,7 +296,7 @@ impl Supervisor {
                 detail,
             });
         }
-        if kind == FaultKind::Disconnect {
+        if kind == FaultKind::Disconnect && self.bus_gone {
             // Nothing reaches the drives any more; their own SYNC/heartbeat timeouts stop them.
             self.state = SupervisorState::Safe { fault: Some(kind) };
             return Command::None;
@@ -304,6 +311,12 @@ impl Supervisor {
         if missed {
             self.missed_total += 1;
         }
+        self.silent_run = if o.feedback_none {
+            self.silent_run + 1
+        } else {
+            0
+        };
+        self.bus_gone |= o.disconnected;
         match self.state {
             SupervisorState::Safe { .. } => {
                 if self.fault.map(|f| f.kind) == Some(FaultKind::Disconnect) || o.disconnected {
@@ -375,7 +388,14 @@ impl Supervisor {
             };
             self.max_missed_run = self.max_missed_run.max(run);
             if run > self.params.missed_tolerance {
-                return self.raise(FaultKind::LostFeedback, None, run, k);
+                // Every drive silent for the whole run: the drives' side of the bus is gone
+                // (cable, hub); otherwise one drive's feedback is lost.
+                let kind = if self.silent_run >= run {
+                    FaultKind::Disconnect
+                } else {
+                    FaultKind::LostFeedback
+                };
+                return self.raise(kind, None, run, k);
             }
             self.state = SupervisorState::Holding { missed: run };
             return Command::HoldLast;
@@ -606,6 +626,28 @@ mod tests {
         assert!(s.is_final());
         assert_eq!(s.step(&nominal(3)), Command::None);
         assert_eq!(s.fault().unwrap().kind, FaultKind::Disconnect);
+    }
+
+    #[test]
+    fn total_silence_beyond_n_is_a_disconnect_with_quick_stop() {
+        let mut s = Supervisor::new(params());
+        s.step(&nominal(0));
+        for k in 1..=4 {
+            let o = Observation {
+                feedback_complete: false,
+                feedback_none: true,
+                ..nominal(k)
+            };
+            let c = s.step(&o);
+            if k < 4 {
+                assert_eq!(c, Command::HoldLast);
+            } else {
+                // The master's own bus still works: it commands the quick stop anyway.
+                assert_eq!(c, Command::QuickStop);
+            }
+        }
+        assert_eq!(s.fault().unwrap().kind, FaultKind::Disconnect);
+        assert!(!s.is_final());
     }
 
     #[test]

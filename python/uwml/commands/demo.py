@@ -1,0 +1,250 @@
+"""``uwml demo --out DIR``: the deployment stack end to end, in real time.
+
+Starts the socketcand-protocol hub (``uwml vcan``), the simulated drives with the leg physics
+of the ``paper-experiment`` bench (``uwml plant --truth``) and the 1 kHz runtime with the Table 6
+ASTSMC-ESO (``uwml rt``), runs the approach and one full gait (8 s), then merges the plant's
+true trajectory into ``DIR/report.json`` (the foot error of SPEC §10 is the true one), keeps the
+candump log ``DIR/bus.log``, draws PNG plots of tracking and timing and prints a summary.
+Every process it starts is stopped again, whatever happens.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Dict, List, Optional
+
+from ..cli import command
+
+REPO = Path(__file__).resolve().parents[3]
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _wait_port(port: int, timeout: float) -> bool:
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.2) as s:
+                s.recv(16)  # the hub's "< hi >"
+                return True
+        except OSError:
+            time.sleep(0.05)
+    return False
+
+
+def _uwml(*args: str) -> List[str]:
+    return [sys.executable, "-m", "uwml", *args]
+
+
+def _stop(p: Optional[subprocess.Popen], name: str) -> None:
+    if p is None or p.poll() is not None:
+        return
+    p.send_signal(signal.SIGTERM)
+    try:
+        p.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        print(f"uwml demo: {name} ignored SIGTERM; killing it", file=sys.stderr)
+        p.kill()
+        p.wait(timeout=5)
+
+
+def _read_csv(path: Path) -> Dict[str, List[str]]:
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    head = rows[0]
+    cols: Dict[str, List[str]] = {h: [] for h in head}
+    for r in rows[1:]:
+        if len(r) != len(head):
+            continue  # a row cut by a stopped writer
+        for h, v in zip(head, r):
+            cols[h].append(v)
+    return cols
+
+
+def merge_truth(report: dict, telemetry: Path, truth: Path) -> dict:
+    """Foot and joint errors of the TRUE plant state over the gait (SPEC §10).
+
+    The plant steps its physics once per SYNC (rows with ``clock == "sync"``); its n-th SYNC
+    row (from 0) is SYNC n+1 on the bus, i.e. the runtime's cycle ``n − sync_offset``. The
+    reference of cycle k is the runtime's ``q_ref`` (telemetry), its foot ``FK(q_ref)``.
+    """
+    import numpy as np
+
+    from .. import LegModel
+
+    leg = LegModel()
+    tel = _read_csv(telemetry)
+    tr = _read_csv(truth)
+    off = int(report["sync_offset"])
+    sync_rows = [i for i, c in enumerate(tr["clock"]) if c == "sync"]
+    q_true = np.array([[float(tr[f"q{j}_rad"][i]) for j in (1, 2, 3)] for i in sync_rows])
+    foot_true = np.array([[float(tr[f"foot_{a}_m"][i]) for a in "xyz"] for i in sync_rows])
+    cyc = np.array([int(c) for c in tel["cycle"]])
+    phase = np.array([int(p) for p in tel["phase"]])
+    state = np.array([int(s) for s in tel["state"]])
+    qref = np.array([[float(tel[f"q_ref{j}"][i]) for j in (1, 2, 3)] for i in range(len(cyc))])
+    gait = (phase == 2) & (state == 0)
+    idx = cyc[gait] + off  # index into the SYNC rows
+    ok = idx < len(sync_rows)
+    idx = idx[ok]
+    qr = qref[gait][ok]
+    if len(idx) == 0:
+        raise RuntimeError("no gait cycle matches the plant's true trajectory")
+    foot_ref = np.array([leg.fk(q) for q in qr])
+    e_mm = np.abs(foot_true[idx] - foot_ref) * 1e3
+    e_q = np.abs(q_true[idx] - qr)
+    out = dict(report)
+    out["foot_error_mm"] = {
+        "max": e_mm.max(axis=0).tolist(),
+        "mean": e_mm.mean(axis=0).tolist(),
+        "std": e_mm.std(axis=0).tolist(),
+        "source": "true (plant --truth)",
+        "measured": report.get("foot_error_mm"),
+    }
+    out["joint_error_rad_max"] = e_q.max(axis=0).tolist()
+    out["joint_error_rad_max_measured"] = report.get("joint_error_rad_max")
+    out["gait_cycles_compared"] = int(len(idx))
+    out["_plot"] = {"t": (cyc[gait][ok] * 1e-3).tolist(), "e_mm": e_mm.tolist(), "foot_true": foot_true[idx].tolist(), "foot_ref": foot_ref.tolist()}
+    return out
+
+
+def plots(out_dir: Path, merged: dict, telemetry: Path) -> List[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    p = merged["_plot"]
+    t = np.array(p["t"])
+    e = np.array(p["e_mm"])
+    ft = np.array(p["foot_true"])
+    fr = np.array(p["foot_ref"])
+    files = []
+    fig, ax = plt.subplots(2, 1, figsize=(9, 7))
+    ax[0].plot(fr[:, 0], fr[:, 2], "k--", label="reference (eq. 37)")
+    ax[0].plot(ft[:, 0], ft[:, 2], "C0", lw=1, label="true foot (plant)")
+    ax[0].set_xlabel("x [m]")
+    ax[0].set_ylabel("z [m]")
+    ax[0].set_title("Foot path over the gait, ASTSMC-ESO over CANopen at 1 kHz")
+    ax[0].legend()
+    for j, a in enumerate("xyz"):
+        ax[1].plot(t, e[:, j], lw=0.8, label=f"|e_{a}|")
+    ax[1].set_xlabel("time since start of the cyclic phase [s]")
+    ax[1].set_ylabel("true foot error [mm]")
+    ax[1].legend()
+    fig.tight_layout()
+    f = out_dir / "tracking.png"
+    fig.savefig(f, dpi=110)
+    plt.close(fig)
+    files.append(f)
+
+    tel = _read_csv(telemetry)
+    s2t = np.array([float(x) for x in tel["sync_to_tpdo_us"]])
+    per = np.array([float(x) for x in tel["period_error_us"]])
+    comp = np.array([float(x) for x in tel["compute_us"]])
+    tt = np.array([float(x) for x in tel["t"]])
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    ax[0, 0].plot(tt, s2t, ".", ms=1)
+    ax[0, 0].set_ylabel("SYNC → last TPDO1 [µs]")
+    ax[0, 1].hist(s2t[np.isfinite(s2t)], bins=200, log=True)
+    ax[0, 1].set_xlabel("SYNC → last TPDO1 [µs]")
+    ax[1, 0].plot(tt, per, ".", ms=1)
+    ax[1, 0].set_ylabel("|SYNC interval − 1000 µs| [µs]")
+    ax[1, 0].set_xlabel("t [s]")
+    ax[1, 1].hist(per[np.isfinite(per)], bins=200, log=True, label="period error")
+    ax[1, 1].hist(comp[np.isfinite(comp)], bins=200, log=True, alpha=0.6, label="compute")
+    ax[1, 1].set_xlabel("µs")
+    ax[1, 1].legend()
+    fig.suptitle("Loop timing (real time on this host)")
+    fig.tight_layout()
+    f = out_dir / "timing.png"
+    fig.savefig(f, dpi=110)
+    plt.close(fig)
+    files.append(f)
+    return files
+
+
+def run_demo(out_dir: Path, config: Path, duration: float, timeout: float) -> int:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    port = _free_port()
+    bus = f"socketcand://127.0.0.1:{port}/vcan0"
+    truth = out_dir / "truth.csv"
+    rt_report = out_dir / "rt_report.json"
+    telemetry = out_dir / "telemetry.csv"
+    bus_log = out_dir / "bus.log"
+    hub = plant = rt = None
+    logs = {n: open(out_dir / f"{n}.log", "w") for n in ("hub", "plant")}
+    try:
+        hub = subprocess.Popen(_uwml("vcan", "--host", "127.0.0.1", "--port", str(port)), stdout=logs["hub"], stderr=subprocess.STDOUT)
+        if not _wait_port(port, 10):
+            print("uwml demo: the hub did not come up", file=sys.stderr)
+            return 1
+        plant = subprocess.Popen(_uwml("plant", "--bus", bus, "--truth", str(truth)), stdout=logs["plant"], stderr=subprocess.STDOUT)
+        time.sleep(0.5)
+        print(f"uwml demo: hub on 127.0.0.1:{port}, plant (paper-experiment) and runtime (Table 6 ASTSMC-ESO) starting")
+        rt = subprocess.Popen(_uwml(
+            "rt", "--config", str(config), "--bus", bus, "--duration", str(duration),
+            "--report", str(rt_report), "--telemetry", str(telemetry), "--bus-log", str(bus_log),
+        ))
+        try:
+            code = rt.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            print(f"uwml demo: the runtime did not finish within {timeout} s", file=sys.stderr)
+            return 1
+    finally:
+        _stop(rt, "runtime")
+        _stop(plant, "plant")
+        _stop(hub, "hub")
+        for f in logs.values():
+            f.close()
+    if not rt_report.exists():
+        print(f"uwml demo: the runtime wrote no report (exit {code})", file=sys.stderr)
+        return 1
+    report = json.loads(rt_report.read_text())
+    merged = merge_truth(report, telemetry, truth)
+    files = plots(out_dir, merged, telemetry)
+    merged.pop("_plot")
+    (out_dir / "report.json").write_text(json.dumps(merged, indent=2) + "\n")
+    fe = merged["foot_error_mm"]
+    bl = merged["bus_load_pct"]
+    print("uwml demo summary")
+    print(f"  gait cycles {merged['cycles']} (compared with the truth: {merged['gait_cycles_compared']}), "
+          f"missed {merged['missed_cycles']} of {merged['total_cycles']}, N = {merged['missed_cycle_tolerance']}, faults {len(merged['faults'])}")
+    print("  true foot error max  [mm] " + " ".join(f"{x:.4f}" for x in fe["max"]))
+    print("  true foot error mean [mm] " + " ".join(f"{x:.4f}" for x in fe["mean"]))
+    for k in ("sync_to_tpdo_us", "period_error_us"):
+        p = merged[k]
+        print(f"  {k:<16} p50 {p['p50']:.0f}  p99 {p['p99']:.0f}  p99.9 {p['p999']:.0f}  max {p['max']:.0f}")
+    print(f"  bus load cyclic_worst {bl['cyclic_worst']:.1f} %, window_worst {bl['window_worst']:.1f} %, mean {bl['mean']:.1f} %")
+    print(f"  host: {merged['host']}")
+    print(f"  files: {out_dir / 'report.json'}, {bus_log}, " + ", ".join(str(f) for f in files))
+    return 0 if code == 0 else int(code)
+
+
+@command("demo", "run hub, simulated drives and the 1 kHz runtime end to end in real time; report, bus log, plots")
+def configure(parser: argparse.ArgumentParser):
+    parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory (default out/demo)")
+    parser.add_argument("--config", type=Path, default=REPO / "configs" / "demo.toml", help="runtime configuration")
+    parser.add_argument("--duration", type=float, default=8.0, help="gait duration [s] (default one gait, 8 s)")
+    parser.add_argument("--timeout", type=float, default=120.0, help="give up after this many seconds")
+
+    def run(args: argparse.Namespace) -> int:
+        if not (0 < args.duration <= 3600):
+            print("uwml demo: --duration allowed (0, 3600] s", file=sys.stderr)
+            return 2
+        return run_demo(args.out, args.config, args.duration, args.timeout)
+
+    return run
