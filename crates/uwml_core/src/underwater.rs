@@ -984,6 +984,33 @@ impl<D: NominalDynamics> NominalDynamics for UnderwaterNominal<D> {
         }
         b
     }
+
+    /// (H9) `mass_matrix` and `bias` from ONE `hydro_terms` pass (one `link_frames`, 16
+    /// quadrature points) and the rigid model's own `mass_and_bias`. Added mass, drag and
+    /// buoyancy accumulate separately in `hydro_terms`, so this is bit-identical to the two calls.
+    fn mass_and_bias(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        let (mut m, mut b) = self.rigid.mass_and_bias(q, dq);
+        if self.terms.any_hydro() {
+            let h = hydro_terms(&self.params.hydro, q, dq, self.quadrature, self.terms);
+            if self.terms.added_mass {
+                m = math::mat_add(&m, &h.added_mass);
+            }
+            if self.terms.drag || self.terms.buoyancy {
+                let tw = math::add(&h.drag, &h.buoyancy);
+                b = math::axpy(&b, -self.split.hydro_factor, &tw);
+            }
+        }
+        if self.terms.seal || self.terms.oil {
+            let (tf, ts) = joint_resistance(&self.params, dq, &self.env);
+            if self.terms.seal {
+                b = math::axpy(&b, self.split.seal_factor, &tf);
+            }
+            if self.terms.oil {
+                b = math::axpy(&b, self.split.oil_factor, &ts);
+            }
+        }
+        (m, b)
+    }
 }
 
 /// The true plant dynamics with underwater terms (eq. 3): `M = Mrigid(t) + MA + diag(N² Jm)`,
@@ -1089,5 +1116,33 @@ impl<D: PlantDynamics> PlantDynamics for UnderwaterPlant<D> {
             }
         }
         b
+    }
+
+    /// (H9) `mass_matrix` and `bias` from ONE `hydro_terms` pass and the rigid plant's own
+    /// `mass_and_bias` (the RK4 stages call this); bit-identical to the two calls.
+    fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        let (mut m, mut b) = self.rigid.mass_and_bias(t, q, dq);
+        if self.terms.any_hydro() {
+            let h = hydro_terms(&self.params.hydro, q, dq, self.quadrature, self.terms);
+            if self.terms.added_mass {
+                m = math::mat_add(&m, &h.added_mass);
+            }
+            if self.terms.drag || self.terms.buoyancy {
+                b = math::sub(&b, &math::add(&h.drag, &h.buoyancy));
+            }
+        }
+        for j in 0..3 {
+            m[j][j] += self.rotor_inertia[j];
+        }
+        if self.terms.seal || self.terms.oil {
+            let (tf, ts) = joint_resistance(&self.params, dq, &self.env);
+            if self.terms.seal {
+                b = math::add(&b, &tf);
+            }
+            if self.terms.oil {
+                b = math::add(&b, &ts);
+            }
+        }
+        (m, b)
     }
 }
