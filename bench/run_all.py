@@ -377,7 +377,7 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     np100 = g(npb, "paper_sim", "wall_100s_extrapolated_s")
     scale = 100.0 / sim_s if sim_s else 1.0
     acc.append([f"paper-sim 100 s, 10 RK4 sub-steps{'' if sim_s == 100 else f' (from {sim_s} s ×{scale:g})'}", fmt_ns(w10 * scale * 1e9) if w10 else "—", f"numpy loop (extrapolated from {g(npb, 'paper_sim', 'extrapolated_from_s')} s)", fmt_ns(np100 * 1e9) if np100 else "—", ratio(np100, w10 * scale if w10 else None), "≤ 0.3 s", verdict(None if w10 is None else w10 * scale <= 0.3)])
-    acc.append(["paper-sim 100 s, 1 RK4 sub-step", fmt_ns(w1 * scale * 1e9) if w1 else "—", "—", "—", "—", "≤ 0.1 s", verdict(None if w1 is None else w1 * scale <= 0.1)])
+    acc.append([f"paper-sim 100 s, 1 RK4 sub-step{'' if sim_s == 100 else f' (from {sim_s} s ×{scale:g})'}", fmt_ns(w1 * scale * 1e9) if w1 else "—", "—", "—", "—", "≤ 0.1 s", verdict(None if w1 is None else w1 * scale <= 0.1)])
     acc.append(["max abs q(1 sub-step) − q(10 sub-steps) over paper-sim", f"{diff:.2e} rad" if diff is not None else "—", "—", "—", "—", "≤ 1e-9 rad", verdict(None if diff is None else diff <= 1e-9)])
     pstep = g(py, "test_step_numpy", "median_ns")
     pmin = g(py, "test_step_numpy", "min_ns")
@@ -387,7 +387,7 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     b1, b2 = g(py, "test_simulate_batch_1_thread", "median_ns"), g(py, "test_simulate_batch_2_threads", "median_ns")
     cpw = g(py, "test_simulate_batch_2_threads", "extra", "cpu_per_wall")
     lb = g(py, "test_simulate_batch_2_threads", "extra", "load_before")
-    acc.append(["`simulate_batch` speed-up, 2 threads vs 1 (wall)", ratio(b1, b2) if (b1 and b2) else "—", "—", "—", f"CPU/wall on 2 threads {cpw}, load {lb}" if cpw else "—", "≥ 1.8×", verdict(None if not (b1 and b2) else b1 / b2 >= 1.8)])
+    acc.append(["`simulate_batch` speed-up, 2 threads vs 1 (wall)", ratio(b1, b2) if (b1 and b2) else "—", "—", "—", f"CPU/wall on 2 threads {cpw} (2.0 = both cores got), load {', '.join(f'{x:.2f}' for x in lb) if lb else '?'}" if cpw else "—", "≥ 1.8×", verdict(None if not (b1 and b2) else b1 / b2 >= 1.8)])
     rc = g(r, "master", "runtime_cycle")
     if rc:
         w = rc["work_us"]
@@ -395,7 +395,8 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     for tag, label in (("realtime", "real time, SCHED_FIFO 80"), ("lockstep", "lock-step")):
         rep = g(rt, tag, "report") or {}
         w99 = g(rep, "compute_us", "p99")
-        cond = f"{rep.get('total_cycles')} cycles, outcome {rep.get('outcome')}, load {g(rt, tag, 'load_before')}" if rep else "not run"
+        lb = g(rt, tag, "load_before")
+        cond = f"{rep.get('total_cycles')} cycles, outcome {rep.get('outcome')}, load {', '.join(f'{x:.2f}' for x in lb) if lb else '?'}" if rep else "not run"
         acc.append([f"Runtime's own per-cycle work (last TPDO in → RPDOs sent), p99, {label}", f"{w99:.1f} µs" if w99 is not None else "—", "—", "—", cond, "≤ 20 µs", verdict(None if w99 is None else w99 <= 20)])
 
     # Detail rows: figure, uwml time, uwml instr, baseline, baseline time, baseline instr, ratio.
@@ -577,7 +578,7 @@ def render(r: dict[str, Any]) -> str:
         "",
         "## Acceptance figures (issue 9)",
         "",
-        "Criterion figures are the best (lowest) of 3 runs' medians; all runs' medians are in",
+        f"Criterion figures are the best (lowest) of {g(r, 'rust', '_meta', 'runs') or '?'} run(s)' medians; all runs' medians are in",
         "results.json. Verdicts compare with the issue's targets; nothing is asserted in tests.",
         "",
         "| figure | uwml | baseline | baseline value | ratio | target | verdict |",
