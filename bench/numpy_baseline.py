@@ -106,6 +106,33 @@ def dynamics(q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
     return m, cdq, g
 
 
+class PinocchioDynamics:
+    """M, C q̇, G from Pinocchio's Python bindings (crba, nonLinearEffects,
+    computeGeneralizedGravity) on the same leg: what a roboticist who already has Pinocchio
+    would call instead of writing the dynamics (`--dynamics pinocchio`)."""
+
+    def __init__(self) -> None:
+        import pinocchio as pin
+
+        from pin_leg import build_model
+
+        self.pin = pin
+        self.model = build_model()
+        self.data = self.model.createData()
+
+    def __call__(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        pin, model, data = self.pin, self.model, self.data
+        m = pin.crba(model, data, q)
+        m = np.triu(m) + np.triu(m, 1).T  # crba fills the upper triangle only
+        g = pin.computeGeneralizedGravity(model, data, q).copy()
+        nle = pin.nonLinearEffects(model, data, q, dq)
+        return m, nle - g, g
+
+
+# The dynamics the controller and the plant call (numpy closed form unless --dynamics pinocchio).
+DYNAMICS = dynamics
+
+
 # ---- SPEC §1 eqs. (1), (2) and §7 eq. (37): kinematics and the reference -----------------------
 def jacobian_terms(q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Foot Jacobian J(q) and Jdot(q, dq) dq of eq. (1) (analytic)."""
@@ -202,7 +229,7 @@ class AstSmcEso:
 
     def step(self, q: np.ndarray, dq: np.ndarray, q_ref: np.ndarray, dq_ref: np.ndarray, ddq_ref: np.ndarray) -> np.ndarray:
         h, w0 = self.h, self.w0
-        mn, cdq, gn = dynamics(q, dq)
+        mn, cdq, gn = DYNAMICS(q, dq)
         f = cdq + gn
         # 1. Observer (eqs. 7-12), forward Euler with the current sample.
         if self.first:
@@ -247,7 +274,7 @@ class AstSmcEso:
 # ---- SPEC §8: the paper-sim plant and loop ----------------------------------------------------
 def plant_accel(t: float, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """True rigid plant: conditions 2 (eq. 38, [20, 40] s) and 3 (eq. 39, [60, 80] s)."""
-    m, cdq, g = dynamics(q, dq)
+    m, cdq, g = DYNAMICS(q, dq)
     d = np.zeros(3)
     if 20.0 <= t <= 40.0:
         fac = 1.0 + 0.5 * math.sin(0.25 * math.pi * t)
@@ -316,8 +343,15 @@ def main() -> None:
     ap.add_argument("--substeps", type=int, default=10, help="RK4 sub-steps per 1 ms period (default 10)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--compare", action="store_true", help="compare q(t) with uwml.simulate over the same duration")
+    ap.add_argument("--dynamics", choices=("numpy", "pinocchio"), default="numpy", help="M, C q̇, G in numpy (default) or from Pinocchio's Python bindings")
     args = ap.parse_args()
     self_check()
+    global DYNAMICS
+    if args.dynamics == "pinocchio":
+        DYNAMICS = PinocchioDynamics()
+        q, dq = np.array([0.3, 0.35, -0.25]), np.array([0.4, -0.8, 1.1])
+        for a, b in zip(dynamics(q, dq), DYNAMICS(q, dq)):
+            assert np.allclose(a, b, atol=1e-10), (a, b)
 
     ctrl = AstSmcEso(observer_init="measured")
     rng = np.random.default_rng(7)
@@ -339,7 +373,8 @@ def main() -> None:
     res = paper_sim(args.duration, args.substeps)
     wall = time.perf_counter() - t0
     out = {
-        "library": f"numpy {np.__version__}",
+        "library": f"numpy {np.__version__}" + (" + Pinocchio Python bindings for M, C q̇, G" if args.dynamics == "pinocchio" else ""),
+        "dynamics": args.dynamics,
         "controller_step": step,
         "plant_period": dict(plant, substeps=args.substeps),
         "paper_sim": {

@@ -16,6 +16,7 @@ Sections (each records `uptime`'s load before it runs, because the machine is sh
   pinocchio_cpp  Pinocchio C++ (header-only, -O3) M, C, G
   pinocchio_py   Pinocchio Python bindings M, C, G
   numpy          plain-numpy ASTSMC-ESO step and paper-sim loop (extrapolated to 100 s)
+  numpy_pin      the same with M, C q̇, G from Pinocchio's Python bindings (the stronger baseline)
   mujoco         MuJoCo RK4 plant period
   python         pytest-benchmark of the uwml Python API (bench/python/)
   runtime        uwml rt on the virtual bus + the host's own wake-up lateness (bench/runtime.py)
@@ -45,7 +46,7 @@ BENCH = ROOT / "bench"
 OUT_JSON = BENCH / "results.json"
 OUT_MD = ROOT / "BENCHMARKS.md"
 PY = sys.executable
-SECTIONS = ["rust", "icount", "paired", "paper_sim", "master", "pinocchio_cpp", "pinocchio_py", "numpy", "mujoco", "python", "runtime"]
+SECTIONS = ["rust", "icount", "paired", "paper_sim", "master", "pinocchio_cpp", "pinocchio_py", "numpy", "numpy_pin", "mujoco", "python", "runtime"]
 
 
 def log(msg: str) -> None:
@@ -253,8 +254,8 @@ def run_py_script(script: str, quick: bool, extra: list[str] | None = None) -> d
     return json.loads(p.stdout)
 
 
-def run_numpy(quick: bool) -> dict[str, Any]:
-    extra = ["--json", "--duration", "0.5" if quick else "2"]
+def run_numpy(quick: bool, dynamics: str = "numpy") -> dict[str, Any]:
+    extra = ["--json", "--duration", "0.5" if quick else "2", "--dynamics", dynamics]
     try:
         import uwml
 
@@ -302,6 +303,7 @@ RUNNERS = {
     "pinocchio_cpp": run_pinocchio_cpp,
     "pinocchio_py": lambda q: run_py_script("pinocchio_py.py", q),
     "numpy": run_numpy,
+    "numpy_pin": lambda q: run_numpy(q, "pinocchio"),
     "mujoco": lambda q: run_py_script("mujoco_baseline.py", q),
     "python": run_python,
     "runtime": run_runtime,
@@ -356,8 +358,11 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
 
     acc: list[list[str]] = []
     ast = crit("controller_step/astsmc_eso")
-    np_step = g(npb, "controller_step", "median_ns")
-    acc.append(["ASTSMC-ESO step, Table 3, no underwater terms", fmt_ns(ast), "numpy (same law)", fmt_ns(np_step), ratio(np_step, ast), "≤ 100 ns", verdict(None if ast is None else ast <= 100)])
+    npp = r.get("numpy_pin", {})
+    # The stronger of the two Python baselines (numpy law + Pinocchio dynamics) where it ran.
+    np_step = g(npp, "controller_step", "median_ns") or g(npb, "controller_step", "median_ns")
+    np_label = "numpy + Pinocchio (Python)" if g(npp, "controller_step", "median_ns") else "numpy (same law)"
+    acc.append(["ASTSMC-ESO step, Table 3, no underwater terms", fmt_ns(ast), np_label, fmt_ns(np_step), ratio(np_step, ast), "≤ 100 ns", verdict(None if ast is None else ast <= 100)])
     astuw = crit("controller_step/astsmc_eso_uw")
     acc.append(["ASTSMC-ESO step with underwater compensation", fmt_ns(astuw), "—", "—", "—", "report (aim ≤ 500 ns)", verdict(None if astuw is None else astuw <= 500)])
     pr = g(r, "paired", "mcg")
@@ -374,14 +379,15 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     w10, w1 = g(ps, "wall_s_10_substeps", "median"), g(ps, "wall_s_1_substep", "median")
     diff = ps.get("max_abs_q_diff_1_vs_10_rad")
     sim_s = ps.get("simulated_s", 100.0)
-    np100 = g(npb, "paper_sim", "wall_100s_extrapolated_s")
+    np100 = g(npp, "paper_sim", "wall_100s_extrapolated_s") or g(npb, "paper_sim", "wall_100s_extrapolated_s")
+    np100_from = g(npp, "paper_sim", "extrapolated_from_s") or g(npb, "paper_sim", "extrapolated_from_s")
     scale = 100.0 / sim_s if sim_s else 1.0
-    acc.append([f"paper-sim 100 s, 10 RK4 sub-steps{'' if sim_s == 100 else f' (from {sim_s} s ×{scale:g})'}", fmt_ns(w10 * scale * 1e9) if w10 else "—", f"numpy loop (extrapolated from {g(npb, 'paper_sim', 'extrapolated_from_s')} s)", fmt_ns(np100 * 1e9) if np100 else "—", ratio(np100, w10 * scale if w10 else None), "≤ 0.3 s", verdict(None if w10 is None else w10 * scale <= 0.3)])
+    acc.append([f"paper-sim 100 s, 10 RK4 sub-steps{'' if sim_s == 100 else f' (from {sim_s} s ×{scale:g})'}", fmt_ns(w10 * scale * 1e9) if w10 else "—", f"{np_label} loop (extrapolated from {np100_from} s)", fmt_ns(np100 * 1e9) if np100 else "—", ratio(np100, w10 * scale if w10 else None), "≤ 0.3 s", verdict(None if w10 is None else w10 * scale <= 0.3)])
     acc.append([f"paper-sim 100 s, 1 RK4 sub-step{'' if sim_s == 100 else f' (from {sim_s} s ×{scale:g})'}", fmt_ns(w1 * scale * 1e9) if w1 else "—", "—", "—", "—", "≤ 0.1 s", verdict(None if w1 is None else w1 * scale <= 0.1)])
     acc.append(["max abs q(1 sub-step) − q(10 sub-steps) over paper-sim", f"{diff:.2e} rad" if diff is not None else "—", "—", "—", "—", "≤ 1e-9 rad", verdict(None if diff is None else diff <= 1e-9)])
     pstep = g(py, "test_step_numpy", "median_ns")
     pmin = g(py, "test_step_numpy", "min_ns")
-    acc.append(["Python `step()`, numpy in/out (median; min in brackets)", f"{fmt_ns(pstep)} ({fmt_ns(pmin)})" if pstep else "—", "numpy implementation", fmt_ns(np_step), ratio(np_step, pstep), "≤ 1 µs", verdict(None if pstep is None else pstep <= 1000)])
+    acc.append(["Python `step()`, numpy in/out (median; min in brackets)", f"{fmt_ns(pstep)} ({fmt_ns(pmin)})" if pstep else "—", np_label, fmt_ns(np_step), ratio(np_step, pstep), "≤ 1 µs", verdict(None if pstep is None else pstep <= 1000)])
     plo = g(py, "test_step_low_overhead", "median_ns")
     acc.append(["Python low-overhead step", fmt_ns(plo) if plo else "not provided", "—", "—", "—", "≤ 300 ns", verdict(None if plo is None else plo <= 300)])
     b1, b2 = g(py, "test_simulate_batch_1_thread", "median_ns"), g(py, "test_simulate_batch_2_threads", "median_ns")
@@ -407,8 +413,17 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
 
     for name in ("astsmc_eso", "astsmc_eso_uw", "smc_eso", "smc_eso_uw", "smc", "smc_uw", "afsmc", "afsmc_uw"):
         v = crit(f"controller_step/{name}")
-        base = np_step if name == "astsmc_eso" else None
-        det.append([f"controller step `{name}`", fmt_ns(v), instr(g(ic, "uwml", name)), "numpy" if base else "", fmt_ns(base) if base else "", "", ratio(base, v) if base else ""])
+        det.append([f"controller step `{name}`", fmt_ns(v), instr(g(ic, "uwml", name)), "", "", "", ""])
+        if name == "astsmc_eso":
+            for lab, src in (("numpy", npb), ("numpy + Pinocchio (Python)", npp)):
+                b = g(src, "controller_step", "median_ns")
+                if b:
+                    det.append([f"controller step `{name}`", fmt_ns(v), instr(g(ic, "uwml", name)), lab, fmt_ns(b), "", ratio(b, v)])
+    for lab, src in (("numpy", npb), ("numpy + Pinocchio (Python)", npp)):
+        b = g(src, "paper_sim", "wall_100s_extrapolated_s")
+        w10_ = g(ps, "wall_s_10_substeps", "median")
+        if b and w10_:
+            det.append(["paper-sim 100 s, 10 RK4 sub-steps", fmt_ns(w10_ * scale * 1e9), "", f"{lab} (extrapolated from {g(src, 'paper_sim', 'extrapolated_from_s')} s)", fmt_ns(b * 1e9), "", ratio(b, w10_ * scale)])
     for name, label in (("crba", "M (crba)"), ("coriolis_matrix", "C matrix"), ("gravity", "G"), ("mcg", "M + C + G"), ("m_nle", "M and C q̇ + G (Pinocchio: crba + nonLinearEffects)")):
         ours, base, basepy = crit(f"dynamics/{name}"), g(pc, name, "median_ns"), g(pp, name, "median_ns")
         iu, ip = g(ic, "uwml", name), g(ic, "pinocchio_cpp", name)
@@ -418,8 +433,10 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     p10 = crit("plant/plant_period_10")
     mjp = g(mj, "plant_period_10_substeps", "median_ns")
     det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), "MuJoCo RK4 (Python, mj_step nstep=10)", fmt_ns(mjp), "", ratio(mjp, p10)])
-    np_plant = g(npb, "plant_period", "median_ns")
-    det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), "numpy", fmt_ns(np_plant), "", ratio(np_plant, p10)])
+    for lab, src in (("numpy", npb), ("numpy + Pinocchio (Python)", npp)):
+        np_plant = g(src, "plant_period", "median_ns")
+        if np_plant:
+            det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), lab, fmt_ns(np_plant), "", ratio(np_plant, p10)])
     det.append(["what-if: lean ASTSMC-ESO step (benches/whatif.rs: LDLᵀ with reciprocals, precomputed 1/(aβ0), 1/Tlp, one √ per joint, τ only)", fmt_ns(crit("whatif/astsmc_eso_lean")), instr(g(ic, "uwml", "astsmc_eso_lean")), "uwml today", fmt_ns(ast), instr(g(ic, "uwml", "astsmc_eso")), ratio(ast, crit("whatif/astsmc_eso_lean"))])
     for w, lab in (("astsmc_eso_uw_fused", "one quadrature pass"), ("astsmc_eso_uw_linear", "one pass + linear-Jacobian closed forms")):
         det.append([f"what-if: ASTSMC-ESO step with underwater compensation, {lab}", fmt_ns(crit(f"whatif/{w}")), instr(g(ic, "uwml", w)), "uwml today", fmt_ns(astuw), instr(g(ic, "uwml", "astsmc_eso_uw")), ratio(astuw, crit(f"whatif/{w}"))])
@@ -599,7 +616,10 @@ HOW = """\
 - **Controller steps**: `crates/uwml_core/benches/core.rs` (criterion), inputs cycling through 64
   states near the gait start in ± pairs; the `_uw` variants compensate every underwater term the
   nominal model has (τfn, τsn, τwn = drag + buoyancy by 8-point Gauss–Legendre, added mass in Mn),
-  at 1000 m and 2 °C. The numpy baseline is `bench/numpy_baseline.py` (same law, same gains).
+  at 1000 m and 2 °C. The Python baselines are `bench/numpy_baseline.py` (same law, same gains,
+  same loop): with its own numpy dynamics (`numpy`), and with M, C q̇, G from Pinocchio's Python
+  bindings (`numpy_pin`, the stronger one, used in the acceptance table). Both reproduce
+  `uwml.simulate`'s paper-sim trajectory (see Notes).
 - **M + C + G**: uwml's `mass_matrix` + `coriolis_matrix` + `gravity`, three calls, against
   Pinocchio 4's `crba` + `computeCoriolisMatrix` + `computeGeneralizedGravity` on the same leg
   (`bench/cpp/pinocchio_leg.cpp`, built by `bench/build_pinocchio.sh` against the headers PyPI's
@@ -664,9 +684,10 @@ def notes(r: dict[str, Any]) -> list[str]:
         s = r.get(sec)
         if isinstance(s, dict) and "skipped" in s:
             out.append(f"section `{sec}` not measured: {s['skipped']}")
-    cmp_ = g(r, "numpy", "compare_uwml_max_abs_q_diff_rad")
-    if cmp_ is not None:
-        out.append(f"numpy baseline vs `uwml.simulate` (paper-sim, first {g(r, 'numpy', 'paper_sim', 'simulated_s')} s): max |Δq| = {cmp_:.2e} rad — the two compute the same trajectory.")
+    for sec in ("numpy", "numpy_pin"):
+        cmp_ = g(r, sec, "compare_uwml_max_abs_q_diff_rad")
+        if cmp_ is not None:
+            out.append(f"`{sec}` baseline vs `uwml.simulate` (paper-sim, first {g(r, sec, 'paper_sim', 'simulated_s')} s): max |Δq| = {cmp_:.2e} rad — they compute the same trajectory.")
     if g(r, "mujoco", "check_vs_numpy_rk4_max_abs") is not None:
         out.append(f"MuJoCo RK4 period vs numpy RK4 period: max |Δ| = {g(r, 'mujoco', 'check_vs_numpy_rk4_max_abs'):.1e} (same scheme, same ODE).")
     if r.get("python", {}).get("pytest_tail"):
