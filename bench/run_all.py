@@ -679,7 +679,11 @@ def main() -> None:
 
 
 def notes(r: dict[str, Any]) -> list[str]:
-    out = []
+    out = [
+        "Zero heap allocations per step are checked by tests, not here: "
+        "`crates/uwml_core/tests/alloc_controllers.rs` (every controller, 10^5 steps, and the closed-loop runner), "
+        "`crates/uwml_core/tests/underwater_alloc.rs`, `crates/uwml_canopen/tests/no_alloc.rs` (the master's cycle).",
+    ]
     for sec in SECTIONS:
         s = r.get(sec)
         if isinstance(s, dict) and "skipped" in s:
