@@ -54,6 +54,9 @@ pub struct LoopResult {
     pub report: Report,
 }
 
+/// Lock-step wait for TPDOs after a missed cycle.
+const LOCKSTEP_MISSED_WAIT: Duration = Duration::from_millis(2);
+
 fn is_cyclic(f: &Frame) -> bool {
     // CANOPEN.md's cyclic frames: SYNC, RPDO1 (type 1) and TPDO1 (type 1).
     !f.extended
@@ -77,6 +80,7 @@ pub fn run_loop(
     let t0 = monotonic_ns() + 2 * period_ns;
     let mut last_sync_ns: Option<u64> = None;
     let mut late_send = false;
+    let mut prev_complete = true;
     let mut disconnected = false;
     let mut end_cycle: Option<u64> = None;
     let mut k: u64 = 0;
@@ -138,7 +142,15 @@ pub fn run_loop(
         }
         if !disconnected {
             let deadline = if opts.lockstep {
-                Instant::now() + opts.lockstep_wait
+                // Wait long for the TPDOs of a healthy bus (host load must not make a cycle
+                // miss); once a cycle has missed, the frames are really gone (fault tests), so
+                // later cycles wait only briefly and the run keeps its pace.
+                Instant::now()
+                    + if prev_complete {
+                        opts.lockstep_wait
+                    } else {
+                        LOCKSTEP_MISSED_WAIT
+                    }
             } else {
                 // The deadline is on CLOCK_MONOTONIC; Instant is the same clock on Linux.
                 let now_ns = monotonic_ns();
@@ -151,6 +163,7 @@ pub fn run_loop(
                 Err(LinkError::Other(_)) => {}
             }
         }
+        prev_complete = complete;
         let fb = link.feedback();
         let tpdo_ns = fb.last_tpdo_ns.unwrap_or_else(monotonic_ns);
         let sync_to_tpdo = if complete {
@@ -235,7 +248,7 @@ pub fn run_loop(
                 .map(|f| f.detected_cycle)
                 .or(core.supervisor().stop_cycle())
                 .unwrap_or(k);
-            if k >= since + 2 * opts.post_stop_cycles.max(1000) {
+            if k >= since + opts.post_stop_cycles.max(1000) {
                 end_cycle = Some(k);
             }
         }
