@@ -281,7 +281,7 @@ pub fn run_loop(
         faults.push(FaultEntry {
             record: rec,
             injected_cycle: injected,
-            reaction: if rec.kind == FaultKind::Disconnect {
+            reaction: if sup.bus_gone() {
                 "none_reachable"
             } else {
                 "quick_stop"

@@ -281,6 +281,10 @@ impl Supervisor {
     pub fn stop_cycle(&self) -> Option<u64> {
         self.stop_cycle
     }
+    /// Whether the bus backend reported the connection lost (nothing can be sent).
+    pub fn bus_gone(&self) -> bool {
+        self.bus_gone
+    }
     /// Whether the loop may end: safe, or stopping and every drive braked.
     pub fn is_final(&self) -> bool {
         matches!(self.state, SupervisorState::Safe { .. })
