@@ -73,7 +73,33 @@ def host_wakeup(cycles: int) -> dict[str, Any]:
     return out
 
 
-def chain(gait_s: float, lockstep: bool, tag: str) -> dict[str, Any]:
+def tolerant_config(n: int) -> Path:
+    """configs/demo.toml with missed-cycle tolerance N = `n` on both sides (runtime [safety] and the
+    drives' 0x2F75 via [drives]): on a loaded shared VM without PREEMPT_RT, N = 3 trips the
+    safe stop within seconds, and a 10^5-cycle timing run needs the loop to keep going. The
+    figures are the same loop's; only the fault threshold differs (stated in the results)."""
+    text = (ROOT / "configs" / "demo.toml").read_text()
+    lines = []
+    section = ""
+    for line in text.splitlines():
+        st = line.strip()
+        if st.startswith("[") and st.endswith("]"):
+            section = st
+            lines.append(line)
+            if section == "[drives]":
+                lines.append(f"missed_cycle_tolerance = {n}   # bench: see bench/runtime.py")
+            continue
+        if section in ("[safety]", "[drives]") and st.startswith("missed_cycle_tolerance"):
+            if section == "[safety]":
+                lines.append(f"missed_cycle_tolerance = {n}   # bench: see bench/runtime.py")
+            continue
+        lines.append(line)
+    out = OUT / f"rt_bench_N{n}.toml"
+    out.write_text("\n".join(lines) + "\n")
+    return out
+
+
+def chain(gait_s: float, lockstep: bool, tag: str, config: Path | None = None) -> dict[str, Any]:
     """vcan + plant + rt; returns the rt report plus wall time; every child ended by its pid."""
     port = free_port()
     bus = f"socketcand://127.0.0.1:{port}/vcan0"
@@ -91,7 +117,8 @@ def chain(gait_s: float, lockstep: bool, tag: str) -> dict[str, Any]:
             plant.append("--lockstep")
         procs.append(subprocess.Popen(plant, stdout=logs["plant"], stderr=subprocess.STDOUT))
         time.sleep(0.5)
-        rt = [str(REL / "uwml-rt"), "--config", str(ROOT / "configs" / "demo.toml"), "--bus", bus, "--duration", str(gait_s), "--report", str(report)]
+        cfg = config or (ROOT / "configs" / "demo.toml")
+        rt = [str(REL / "uwml-rt"), "--config", str(cfg), "--bus", bus, "--duration", str(gait_s), "--report", str(report)]
         if lockstep:
             rt.append("--lockstep")
         log(f"{tag}: {' '.join(rt[1:])}")
@@ -109,7 +136,7 @@ def chain(gait_s: float, lockstep: bool, tag: str) -> dict[str, Any]:
                     p.wait()
         for f in logs.values():
             f.close()
-    out: dict[str, Any] = {"rt_exit_code": rc, "wall_s": wall, "load_before": load, "bus": "socketcand over loopback (uwml-vcan)"}
+    out: dict[str, Any] = {"rt_exit_code": rc, "wall_s": wall, "load_before": load, "bus": "socketcand over loopback (uwml-vcan)", "config": str((config or ROOT / "configs" / "demo.toml").relative_to(ROOT))}
     if report.exists():
         rep = json.loads(report.read_text())
         out["report"] = {k: rep.get(k) for k in ("total_cycles", "cycles", "missed_cycles", "max_consecutive_missed", "sync_to_tpdo_us", "period_error_us", "compute_us", "bus_load_pct", "outcome", "host")}
@@ -135,7 +162,10 @@ def main() -> None:
     res["host_wakeup"] = host_wakeup(args.cycles)
     # The gait duration that gives >= `cycles` cyclic-phase cycles after approach (3 s) + settle.
     gait_s = max(1.0, args.cycles / 1000.0)
-    res["realtime"] = chain(gait_s, lockstep=False, tag="realtime")
+    # The shipped configuration first, briefly (does N = 3 hold on this host?), then the timing
+    # run with N = 50 for >= `cycles` cycles.
+    res["realtime_demo_config"] = chain(min(gait_s, 10.0), lockstep=False, tag="realtime_demo")
+    res["realtime"] = chain(gait_s, lockstep=False, tag="realtime", config=tolerant_config(50))
     res["lockstep"] = chain(gait_s, lockstep=True, tag="lockstep")
     rep = res["realtime"].get("report") or {}
     res["runtime"] = {
