@@ -203,8 +203,23 @@ pub fn run_loop(
         late_send = !opts.lockstep
             && sent_ns + u64::from(link.rpdo_wire_us()) * 1000 > target_ns + period_ns;
 
+        // Cyclic frames of this cycle: its SYNC, one RPDO1 and one TPDO1 per node (a TPDO1
+        // of the previous SYNC arriving late is that cycle's, not a second one of this).
+        let mut seen = [0u128; 3];
         link.drain_frames(&mut |t_us, f, _sent| {
-            bus.frame(f.len, f.extended, is_cyclic(f));
+            let cyc = is_cyclic(f) && {
+                // Slot: 0 SYNC, 1 TPDO1 (0x180 + node), 2 RPDO1 (0x200 + node).
+                let (slot, node) = match f.id {
+                    0x080 => (0, 0),
+                    0x181..=0x1FF => (1, f.id - 0x180),
+                    _ => (2, f.id & 0x7F),
+                };
+                let bit = 1u128 << node;
+                let first = seen[slot] & bit == 0;
+                seen[slot] |= bit;
+                first
+            };
+            bus.frame(f.len, f.extended, cyc);
             if log_frames {
                 let t = to_wall(t_us);
                 recorder.frame(t, f);

@@ -229,6 +229,15 @@ pub struct FaultRecord {
 /// EMCY error code of a heartbeat (life guard) event (CiA 301, class 0x8130).
 pub const EMCY_HEARTBEAT: u16 = 0x8130;
 
+/// Whether an EMCY code reports a recoverable communication condition rather than a drive
+/// fault: the 0x81xx class (CAN overrun 0x8110, error passive 0x8120, bus-off recovered 0x8140,
+/// generic communication 0x8100). Those are warnings: the drive keeps operating, and if it does
+/// stop, its statusword (fault, quick stop) triggers the reaction. 0x8130 (heartbeat / life
+/// guard) is not in the class: it means the drive lost the master and stopped.
+pub fn emcy_is_warning(code: u16) -> bool {
+    code & 0xFF00 == 0x8100 && code != EMCY_HEARTBEAT
+}
+
 /// The supervisor: parameters plus its small state. Allocation-free, never fails.
 #[derive(Clone, Debug)]
 pub struct Supervisor {
@@ -356,7 +365,7 @@ impl Supervisor {
         if o.disconnected {
             return self.raise(FaultKind::Disconnect, None, 0, k);
         }
-        if let Some((node, code)) = o.emcy {
+        if let Some((node, code)) = o.emcy.filter(|&(_, c)| !emcy_is_warning(c)) {
             let kind = if code == EMCY_HEARTBEAT {
                 FaultKind::LostMasterHeartbeat
             } else {
@@ -581,6 +590,23 @@ mod tests {
             Command::QuickStop
         );
         assert!(s.is_final());
+    }
+
+    #[test]
+    fn communication_warnings_are_not_faults() {
+        let mut s = Supervisor::new(params());
+        for code in [0x8100u16, 0x8110, 0x8120, 0x8140] {
+            assert_eq!(
+                s.step(&Observation {
+                    emcy: Some((1, code)),
+                    ..nominal(1)
+                }),
+                Command::Control
+            );
+        }
+        assert!(s.fault().is_none());
+        assert!(!emcy_is_warning(0x8130));
+        assert!(!emcy_is_warning(0x2310));
     }
 
     #[test]
