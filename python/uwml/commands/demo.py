@@ -214,7 +214,13 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float) -> in
         print(f"uwml demo: the runtime wrote no report (exit {code})", file=sys.stderr)
         return 1
     report = json.loads(rt_report.read_text())
-    merged = merge_truth(report, telemetry, truth)
+    try:
+        merged = merge_truth(report, telemetry, truth)
+    except RuntimeError as e:
+        # No gait under control (a fault during the approach): keep the runtime's figures.
+        (out_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+        print(f"uwml demo: {e}; the runtime's report is in {out_dir / 'report.json'}; faults: {report['faults']}", file=sys.stderr)
+        return 1
     files = plots(out_dir, merged, telemetry)
     merged.pop("_plot")
     (out_dir / "report.json").write_text(json.dumps(merged, indent=2) + "\n")
@@ -231,6 +237,8 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float) -> in
     print(f"  bus load cyclic_worst {bl['cyclic_worst']:.1f} %, window_worst {bl['window_worst']:.1f} %, mean {bl['mean']:.1f} %")
     print(f"  host: {merged['host']}")
     print(f"  files: {out_dir / 'report.json'}, {bus_log}, " + ", ".join(str(f) for f in files))
+    if code != 0:
+        print(f"uwml demo: the runtime ended with exit code {code} (3 = a fault; see faults above)", file=sys.stderr)
     return 0 if code == 0 else int(code)
 
 
