@@ -227,6 +227,18 @@ class AstSmcEso:
     def step(
         self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
     ) -> _F64: ...
+    def step_into(
+        self,
+        out: _F64,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
+    ) -> None: ...
+    def step_tuple(
+        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+    ) -> tuple[float, float, float]: ...
     def reset(self) -> None: ...
     @property
     def params(self) -> AstSmcEsoParams: ...
@@ -242,6 +254,18 @@ class SmcEso:
     def step(
         self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
     ) -> _F64: ...
+    def step_into(
+        self,
+        out: _F64,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
+    ) -> None: ...
+    def step_tuple(
+        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+    ) -> tuple[float, float, float]: ...
     def reset(self) -> None: ...
     @property
     def params(self) -> SmcEsoParams: ...
@@ -255,6 +279,18 @@ class Smc:
     def step(
         self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
     ) -> _F64: ...
+    def step_into(
+        self,
+        out: _F64,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
+    ) -> None: ...
+    def step_tuple(
+        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+    ) -> tuple[float, float, float]: ...
     def reset(self) -> None: ...
     @property
     def params(self) -> SmcParams: ...
@@ -266,6 +302,18 @@ class Afsmc:
     def step(
         self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
     ) -> _F64: ...
+    def step_into(
+        self,
+        out: _F64,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
+    ) -> None: ...
+    def step_tuple(
+        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+    ) -> tuple[float, float, float]: ...
     def reset(self) -> None: ...
     @property
     def params(self) -> AfsmcParams: ...

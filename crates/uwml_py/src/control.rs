@@ -5,10 +5,10 @@
 //!
 //! Every bad value is a `ValueError` naming the field, its unit and the allowed range (the
 //! core's `ParamError`); an unknown field in `replace` is a `TypeError` listing the fields.
-use numpy::{PyArray1, PyArray2};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList, PyTuple};
 
 use uwml_core::control::{
     self as core_ctl, AnyParams, Controller, ObserverInit, ParamError, Reference,
@@ -278,6 +278,45 @@ params_class!(
     extra_methods {}
 );
 
+/// Read a (3,) argument on the step's hot path without the generic conversion's costs: a 1-D
+/// float64 numpy array of length 3 (any strides) is read element-wise without numpy's borrow
+/// tracking (the GIL is held and the values are copied at once), and a tuple or list of 3
+/// numbers element-wise. Anything else — and any non-finite value, so the error message is the
+/// same — goes through [`vec3`], which converts with `numpy.asarray` and names the argument.
+#[inline]
+fn vec3_fast(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
+    let mut out = [0.0; 3];
+    if let Ok(t) = obj.cast_exact::<PyTuple>() {
+        if t.len() == 3 {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = t.get_borrowed_item(i)?.extract::<f64>().unwrap_or(f64::NAN);
+            }
+            if out.iter().all(|v| v.is_finite()) {
+                return Ok(out);
+            }
+        }
+    } else if let Ok(l) = obj.cast_exact::<PyList>() {
+        if l.len() == 3 {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = l.get_item(i)?.extract::<f64>().unwrap_or(f64::NAN);
+            }
+            if out.iter().all(|v| v.is_finite()) {
+                return Ok(out);
+            }
+        }
+    } else if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
+        if arr.len() == 3 {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = arr.get_owned(i).unwrap_or(f64::NAN);
+            }
+            if out.iter().all(|v| v.is_finite()) {
+                return Ok(out);
+            }
+        }
+    }
+    vec3(name, obj)
+}
+
 /// The reference and measurement of one step from Python arguments.
 fn step_inputs(
     q: &Bound<'_, PyAny>,
@@ -287,12 +326,12 @@ fn step_inputs(
     ddq_ref: &Bound<'_, PyAny>,
 ) -> PyResult<([f64; 3], [f64; 3], Reference)> {
     Ok((
-        vec3("q", q)?,
-        vec3("dq", dq)?,
+        vec3_fast("q", q)?,
+        vec3_fast("dq", dq)?,
         Reference {
-            q: vec3("q_ref", q_ref)?,
-            dq: vec3("dq_ref", dq_ref)?,
-            ddq: vec3("ddq_ref", ddq_ref)?,
+            q: vec3_fast("q_ref", q_ref)?,
+            dq: vec3_fast("dq_ref", dq_ref)?,
+            ddq: vec3_fast("ddq_ref", ddq_ref)?,
         },
     ))
 }
@@ -336,6 +375,55 @@ macro_rules! controller_class {
                 let (q, dq, r) = step_inputs(q, dq, q_ref, dq_ref, ddq_ref)?;
                 let out = self.inner.step(&q, &dq, &r);
                 Ok(vec3_to_py(py, &out.tau))
+            }
+            /// `step` writing the torque [N·m] into `out`, a writeable float64 numpy array of
+            /// shape (3,) (no allocation per call; the low-overhead variant for loops). Inputs
+            /// as for `step`; float64 arrays and tuples of 3 floats are the fast cases. `out`
+            /// is checked before the step, so a bad `out` does not advance the controller.
+            fn step_into(
+                &mut self,
+                out: &Bound<'_, PyAny>,
+                q: &Bound<'_, PyAny>,
+                dq: &Bound<'_, PyAny>,
+                q_ref: &Bound<'_, PyAny>,
+                dq_ref: &Bound<'_, PyAny>,
+                ddq_ref: &Bound<'_, PyAny>,
+            ) -> PyResult<()> {
+                let (q, dq, r) = step_inputs(q, dq, q_ref, dq_ref, ddq_ref)?;
+                let arr = out.cast::<PyArray1<f64>>().map_err(|_| {
+                    PyTypeError::new_err(
+                        "out: expected a float64 numpy array of shape (3,) [N·m]",
+                    )
+                })?;
+                if arr.len() != 3 {
+                    return Err(PyValueError::new_err(format!(
+                        "out: expected shape (3,), got shape ({},)",
+                        arr.len()
+                    )));
+                }
+                let mut w = arr.try_readwrite().map_err(|e| {
+                    PyValueError::new_err(format!("out: not writeable ({e})"))
+                })?;
+                let tau = self.inner.step(&q, &dq, &r).tau;
+                let mut view = w.as_array_mut();
+                for (i, t) in tau.iter().enumerate() {
+                    view[i] = *t;
+                }
+                Ok(())
+            }
+            /// `step` with the torque [N·m] returned as a tuple of 3 floats (no numpy array
+            /// built); pass tuples of 3 floats for the lowest overhead.
+            fn step_tuple(
+                &mut self,
+                q: &Bound<'_, PyAny>,
+                dq: &Bound<'_, PyAny>,
+                q_ref: &Bound<'_, PyAny>,
+                dq_ref: &Bound<'_, PyAny>,
+                ddq_ref: &Bound<'_, PyAny>,
+            ) -> PyResult<(f64, f64, f64)> {
+                let (q, dq, r) = step_inputs(q, dq, q_ref, dq_ref, ddq_ref)?;
+                let tau = self.inner.step(&q, &dq, &r).tau;
+                Ok((tau[0], tau[1], tau[2]))
             }
             /// Back to the initial state (the next step initialises the observer again).
             fn reset(&mut self) {
