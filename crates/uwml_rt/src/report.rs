@@ -64,6 +64,8 @@ pub struct Report {
     pub controller: String,
     /// Bus URI.
     pub bus: String,
+    /// Times the loop woke more than half a period late and re-anchored its schedule.
+    pub schedule_slips: u64,
     /// SYNCs of the boot: report cycles are the drives' count = cyclic-phase cycle + this.
     pub sync_offset: u64,
     /// Telemetry records that could not be written (0 in a healthy run).
@@ -181,6 +183,7 @@ impl Report {
         let _ = writeln!(s, "  \"bus\": \"{}\",", esc(&self.bus));
         let _ = writeln!(s, "  \"host\": \"{}\",", esc(&self.host));
         let _ = writeln!(s, "  \"sync_offset\": {},", self.sync_offset);
+        let _ = writeln!(s, "  \"schedule_slips\": {},", self.schedule_slips);
         let _ = writeln!(s, "  \"telemetry_dropped\": {},", self.telemetry_dropped);
         let _ = writeln!(s, "  \"outcome\": \"{}\"", self.outcome);
         s.push_str("}\n");
@@ -192,7 +195,7 @@ impl Report {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "uwml rt: {} ({}), {} cycles ({} gait), missed {} (max {} consecutive, N = {})",
+            "uwml rt: {} ({}), {} cycles ({} gait), missed {} (max {} consecutive, N = {}), schedule slips {}",
             self.outcome,
             if self.lockstep {
                 "lock-step"
@@ -203,7 +206,8 @@ impl Report {
             self.cycles,
             self.missed_cycles,
             self.max_consecutive_missed,
-            self.missed_cycle_tolerance
+            self.missed_cycle_tolerance,
+            self.schedule_slips
         );
         let p = |name: &str, x: &Percentiles| {
             format!(

@@ -77,7 +77,8 @@ pub fn run_loop(
     let mut period_hist = Histogram::new();
     let mut compute_hist = Histogram::new();
     let mut bus = BusLoad::new(opts.period_us);
-    let t0 = monotonic_ns() + 2 * period_ns;
+    let mut t0 = monotonic_ns() + 2 * period_ns;
+    let mut slips: u64 = 0;
     let mut last_sync_ns: Option<u64> = None;
     let mut late_send = false;
     let mut prev_complete = true;
@@ -121,6 +122,13 @@ pub fn run_loop(
         };
         let hb = stop_hb.map_or(true, |c| k < c);
         let sync_ns = monotonic_ns();
+        // Woken more than half a period late (a host stall): re-anchor the schedule on this
+        // SYNC instead of sending the overdue ones back to back — a burst would give every
+        // following cycle a TPDO deadline already in the past and turn one stall into N misses.
+        if !opts.lockstep && sync_ns > target_ns + period_ns / 2 {
+            t0 = sync_ns - k * period_ns;
+            slips += 1;
+        }
         let period_err = match last_sync_ns {
             Some(p) if !opts.lockstep => {
                 (sync_ns as f64 - p as f64 - period_ns as f64).abs() / 1000.0
@@ -154,7 +162,8 @@ pub fn run_loop(
             } else {
                 // The deadline is on CLOCK_MONOTONIC; Instant is the same clock on Linux.
                 let now_ns = monotonic_ns();
-                let dl_ns = target_ns + u64::from(opts.deadline_us) * 1000;
+                // The TPDO deadline counts from the SYNC actually sent.
+                let dl_ns = sync_ns + u64::from(opts.deadline_us) * 1000;
                 Instant::now() + Duration::from_nanos(dl_ns.saturating_sub(now_ns))
             };
             match link.collect(deadline) {
@@ -201,7 +210,7 @@ pub fn run_loop(
         compute_hist.add(sent_ns.saturating_sub(tpdo_ns) as f64 / 1000.0);
         // The RPDOs must be on the wire before the next SYNC (CANOPEN.md).
         late_send = !opts.lockstep
-            && sent_ns + u64::from(link.rpdo_wire_us()) * 1000 > target_ns + period_ns;
+            && sent_ns + u64::from(link.rpdo_wire_us()) * 1000 > t0 + (k + 1) * period_ns;
 
         // Cyclic frames of this cycle: its SYNC, one RPDO1 and one TPDO1 per node (a TPDO1
         // of the previous SYNC arriving late is that cycle's, not a second one of this).
@@ -326,6 +335,7 @@ pub fn run_loop(
         controller: opts.controller.clone(),
         bus: opts.bus.clone(),
         sync_offset: off,
+        schedule_slips: slips,
         telemetry_dropped: 0,
         outcome: match sup.state() {
             SupervisorState::Safe { fault: Some(_) }

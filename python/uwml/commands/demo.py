@@ -60,6 +60,21 @@ def _stop(p: Optional[subprocess.Popen], name: str) -> None:
         p.wait(timeout=5)
 
 
+def _realtime(p: subprocess.Popen, name: str, prio: int) -> str:
+    """SCHED_FIFO for a child that stands in for hardware (hub = the wire, plant = the drives).
+
+    On a real bench the drives do not share the motion controller's CPUs; here they do, so
+    without priority a compiler running beside the demo delays the simulated drives' answers and
+    the runtime counts missed cycles that no real bus would have. Refused without privileges:
+    then the demo runs anyway and says so.
+    """
+    try:
+        os.sched_setscheduler(p.pid, os.SCHED_FIFO, os.sched_param(prio))
+        return f"{name}: SCHED_FIFO {prio}"
+    except (PermissionError, OSError, AttributeError) as e:
+        return f"{name}: normal scheduling ({e})"
+
+
 def _read_csv(path: Path) -> Dict[str, List[str]]:
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
@@ -186,13 +201,16 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float) -> in
     telemetry = out_dir / "telemetry.csv"
     bus_log = out_dir / "bus.log"
     hub = plant = rt = None
+    sched: List[str] = []
     logs = {n: open(out_dir / f"{n}.log", "w") for n in ("hub", "plant")}
     try:
         hub = subprocess.Popen(_uwml("vcan", "--host", "127.0.0.1", "--port", str(port)), stdout=logs["hub"], stderr=subprocess.STDOUT)
+        sched = [_realtime(hub, "hub", 70)]
         if not _wait_port(port, 10):
             print("uwml demo: the hub did not come up", file=sys.stderr)
             return 1
         plant = subprocess.Popen(_uwml("plant", "--bus", bus, "--truth", str(truth)), stdout=logs["plant"], stderr=subprocess.STDOUT)
+        sched.append(_realtime(plant, "plant", 70))
         time.sleep(0.5)
         print(f"uwml demo: hub on 127.0.0.1:{port}, plant (paper-experiment) and runtime (Table 6 ASTSMC-ESO) starting")
         rt = subprocess.Popen(_uwml(
@@ -223,6 +241,7 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float) -> in
         return 1
     files = plots(out_dir, merged, telemetry)
     merged.pop("_plot")
+    merged["demo_processes"] = sched
     (out_dir / "report.json").write_text(json.dumps(merged, indent=2) + "\n")
     fe = merged["foot_error_mm"]
     bl = merged["bus_load_pct"]
@@ -236,6 +255,7 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float) -> in
         print(f"  {k:<16} p50 {p['p50']:.0f}  p99 {p['p99']:.0f}  p99.9 {p['p999']:.0f}  max {p['max']:.0f}")
     print(f"  bus load cyclic_worst {bl['cyclic_worst']:.1f} %, window_worst {bl['window_worst']:.1f} %, mean {bl['mean']:.1f} %")
     print(f"  host: {merged['host']}")
+    print(f"  simulated side: {'; '.join(sched)}")
     print(f"  files: {out_dir / 'report.json'}, {bus_log}, " + ", ".join(str(f) for f in files))
     if code != 0:
         print(f"uwml demo: the runtime ended with exit code {code} (3 = a fault; see faults above)", file=sys.stderr)
