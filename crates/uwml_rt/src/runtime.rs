@@ -54,6 +54,12 @@ pub struct LoopResult {
     pub report: Report,
 }
 
+thread_local! {
+    /// True on the loop's thread while it runs cycles (after setup, before the report), so a
+    /// counting allocator in a test can check that the cycles allocate nothing.
+    pub static IN_CYCLES: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 /// Lock-step wait for TPDOs after a missed cycle.
 const LOCKSTEP_MISSED_WAIT: Duration = Duration::from_millis(2);
 
@@ -110,6 +116,7 @@ pub fn run_loop(
         }
     });
 
+    IN_CYCLES.with(|c| c.set(true));
     loop {
         let target_ns = t0 + k * period_ns;
         if !opts.lockstep {
@@ -282,6 +289,7 @@ pub fn run_loop(
         k += 1;
     }
 
+    IN_CYCLES.with(|c| c.set(false));
     let sup = core.supervisor();
     let mut faults = Vec::new();
     if let Some(mut rec) = sup.fault() {
