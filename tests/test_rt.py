@@ -133,3 +133,44 @@ def test_merge_truth_maps_sync_rows_to_cycles(tmp_path):
     assert m["gait_cycles_compared"] == 10
     assert abs(m["joint_error_rad_max"][0] - 9e-4) < 1e-12
     assert m["joint_error_rad_max"][1] == 0.0
+
+
+def test_sigint_gives_a_clean_braked_stop(tmp_path):
+    """SIGINT during the gait: quick stop with brakes, the report written, exit 0, outcome stopped."""
+    import signal as sig
+
+    port = _free_port()
+    bus = f"socketcand://127.0.0.1:{port}/vcan0"
+    hub = subprocess.Popen(uwml_cmd("vcan", "--port", str(port)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    plant = rt = None
+    truth = tmp_path / "truth.csv"
+    rep = tmp_path / "r.json"
+    try:
+        assert demo._wait_port(port, 10)
+        plant = subprocess.Popen(uwml_cmd("plant", "--bus", bus, "--lockstep", "--truth", str(truth)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(0.5)
+        rt = subprocess.Popen(uwml_cmd("rt", "--config", str(CONFIG), "--bus", bus, "--lockstep", "--duration", "600", "--report", str(rep),
+                                       "--telemetry", str(tmp_path / "t.csv")), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        # Wait until the gait runs (telemetry rows in phase 2), then interrupt.
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end:
+            time.sleep(0.5)
+            tel = tmp_path / "t.csv"
+            if tel.exists() and tel.stat().st_size > 2_000_000:
+                break
+        rt.send_signal(sig.SIGINT)
+        out, err = rt.communicate(timeout=60)
+        assert rt.returncode == 0, err + out
+    finally:
+        for p in (rt, plant, hub):
+            if p is not None and p.poll() is None:
+                p.terminate()
+                p.wait(timeout=10)
+    j = json.loads(rep.read_text())
+    assert j["outcome"] == "stopped"
+    assert j["faults"] == []
+    rows = demo._read_csv(truth)
+    # At the end every brake is locked and the leg has not moved over the last second.
+    assert all(rows[f"brake{i}"][-1] == "1" for i in (1, 2, 3))
+    q = np.array([[float(rows[f"q{i}_rad"][n]) for i in (1, 2, 3)] for n in range(len(rows["k"]) - 1000, len(rows["k"]))])
+    assert np.abs(q - q[0]).max() < 0.01
