@@ -45,6 +45,7 @@ pub struct CanopenLink {
     /// Frames of the boot (unbounded: the boot may allocate; the cycle does not).
     boot_log: Vec<(u64, Frame, bool)>,
     booting: bool,
+    last_sync_ns: Option<u64>,
 }
 
 fn bus_err(e: BusError) -> LinkError {
@@ -108,6 +109,7 @@ impl CanopenLink {
             sync_at_start: 0,
             boot_log: Vec::new(),
             booting: true,
+            last_sync_ns: None,
         })
     }
 
@@ -423,6 +425,7 @@ impl DriveLink for CanopenLink {
             // controlword travels in RPDO1, its statusword in TPDO2).
             if matches!(phase, BootPhase::Starting | BootPhase::Enabling) {
                 let t = self.wall_us();
+                self.last_sync_ns = Some(monotonic_ns());
                 self.master.on_sync(t, &mut self.actions);
                 self.flush(t)?;
                 let wait = if self.lockstep {
@@ -609,6 +612,10 @@ impl DriveLink for CanopenLink {
             &mut self.actions,
         );
         self.flush(t)
+    }
+
+    fn last_sync_ns(&self) -> Option<u64> {
+        self.last_sync_ns
     }
 
     fn sync_offset(&self) -> u64 {

@@ -100,6 +100,12 @@ pub trait DriveLink {
     /// Leave the drives braked: quick stop / disable, NMT pre-operational. Best effort.
     fn shutdown(&mut self) -> Result<(), LinkError>;
 
+    /// When the last SYNC of the boot was sent [ns, CLOCK_MONOTONIC], so the cyclic phase
+    /// continues the SYNC train without a gap (a gap of 3 periods stops the drives).
+    fn last_sync_ns(&self) -> Option<u64> {
+        None
+    }
+
     /// SYNCs produced during the boot: cycle k of the cyclic phase is the drives' cycle
     /// `k + sync_offset()` (their count of SYNCs, from 0).
     fn sync_offset(&self) -> u64;

@@ -83,7 +83,13 @@ pub fn run_loop(
     let mut period_hist = Histogram::new();
     let mut compute_hist = Histogram::new();
     let mut bus = BusLoad::new(opts.period_us);
-    let mut t0 = monotonic_ns() + 2 * period_ns;
+    // Continue the boot's SYNC train one period after its last SYNC: the drives stop
+    // themselves after 3 periods without SYNC.
+    let now0 = monotonic_ns();
+    let mut t0 = match link.last_sync_ns() {
+        Some(t) if !opts.lockstep => (t + period_ns).max(now0 + 20_000),
+        _ => now0 + period_ns,
+    };
     let mut slips: u64 = 0;
     let mut last_sync_ns: Option<u64> = None;
     let mut late_send = false;
