@@ -41,7 +41,7 @@ test: venv rust-test nostd dev stubtest py-test
 	@echo "make test: all green"
 
 demo: dev
-	uwml info
+	uwml demo --out out/demo
 
 fmt:
 	$(CARGO) fmt --all
