@@ -153,7 +153,7 @@ def plots(out_dir: Path, merged: dict, telemetry: Path) -> List[Path]:
     ax[0].plot(ft[:, 0], ft[:, 2], "C0", lw=1, label="true foot (plant)")
     ax[0].set_xlabel("x [m]")
     ax[0].set_ylabel("z [m]")
-    ax[0].set_title("Foot path over the gait, ASTSMC-ESO over CANopen at 1 kHz")
+    ax[0].set_title("Foot path over the gait, ASTSMC-ESO over CANopen at 1 kHz" + (" (lock-step)" if merged.get("lockstep") else ""))
     ax[0].legend()
     for j, a in enumerate("xyz"):
         ax[1].plot(t, e[:, j], lw=0.8, label=f"|e_{a}|")
@@ -192,7 +192,7 @@ def plots(out_dir: Path, merged: dict, telemetry: Path) -> List[Path]:
     return files
 
 
-def run_demo(out_dir: Path, config: Path, duration: float, timeout: float) -> int:
+def run_demo(out_dir: Path, config: Path, duration: float, timeout: float, lockstep: bool = False) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     port = _free_port()
     bus = f"socketcand://127.0.0.1:{port}/vcan0"
@@ -209,13 +209,14 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float) -> in
         if not _wait_port(port, 10):
             print("uwml demo: the hub did not come up", file=sys.stderr)
             return 1
-        plant = subprocess.Popen(_uwml("plant", "--bus", bus, "--truth", str(truth)), stdout=logs["plant"], stderr=subprocess.STDOUT)
+        ls = ["--lockstep"] if lockstep else []
+        plant = subprocess.Popen(_uwml("plant", "--bus", bus, "--truth", str(truth), *ls), stdout=logs["plant"], stderr=subprocess.STDOUT)
         sched.append(_realtime(plant, "plant", 70))
         time.sleep(0.5)
         print(f"uwml demo: hub on 127.0.0.1:{port}, plant (paper-experiment) and runtime (Table 6 ASTSMC-ESO) starting")
         rt = subprocess.Popen(_uwml(
             "rt", "--config", str(config), "--bus", bus, "--duration", str(duration),
-            "--report", str(rt_report), "--telemetry", str(telemetry), "--bus-log", str(bus_log),
+            "--report", str(rt_report), "--telemetry", str(telemetry), "--bus-log", str(bus_log), *ls,
         ))
         try:
             code = rt.wait(timeout=timeout)
@@ -268,11 +269,14 @@ def configure(parser: argparse.ArgumentParser):
     parser.add_argument("--config", type=Path, default=REPO / "configs" / "demo.toml", help="runtime configuration")
     parser.add_argument("--duration", type=float, default=8.0, help="gait duration [s] (default one gait, 8 s)")
     parser.add_argument("--timeout", type=float, default=120.0, help="give up after this many seconds")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="plant and runtime in lock-step (no wall-clock pacing): results independent of host load; "
+                        "the timing figures are then not real-time figures")
 
     def run(args: argparse.Namespace) -> int:
         if not (0 < args.duration <= 3600):
             print("uwml demo: --duration allowed (0, 3600] s", file=sys.stderr)
             return 2
-        return run_demo(args.out, args.config, args.duration, args.timeout)
+        return run_demo(args.out, args.config, args.duration, args.timeout, args.lockstep)
 
     return run
