@@ -159,6 +159,17 @@ def _remap(node: "canopen.BaseNode402") -> None:
     node.rpdo.save()
 
 
+def _plot(truth: Path, out: Path, title: str) -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("plot_truth", ROOT / "firmware_sim" / "tools" / "plot_truth.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.plot(truth, out, title)
+    assert out.stat().st_size > 10_000
+
+
 def _truth(path: Path) -> List[Dict[str, str]]:
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
@@ -271,3 +282,37 @@ def test_basenode402_enables_every_drive_in_cst_over_the_hub(hub: Proc, tmp_path
     for j in (1, 2, 3):
         assert last[f"brake{j}"] == "1", last
         assert int(last[f"sw{j}"], 16) & 0x6F == 0x07, last  # QUICK STOP ACTIVE
+    _plot(truth, tmp_path / "truth.png", "BaseNode402 over the hub, then the master vanishes")
+
+
+def test_lockstep_cli_disconnect_then_hold(hub: Proc, tmp_path: Path) -> None:
+    """`uwml plant --lockstep --fault kind=disconnect,cycle=50`: 50 SYNC cycles, then the drives'
+    own (virtual) clock for --hold 0.5 s, and a clean exit without any signal."""
+    truth = tmp_path / "truth.csv"
+    port = hub.port  # type: ignore[attr-defined]
+    plant = Proc(
+        plant_command()
+        + ["--bus", f"socketcand://127.0.0.1:{port}/vcan0", "--lockstep", "--truth", str(truth),
+           "--fault", "kind=disconnect,cycle=50", "--hold", "0.5"]
+    )
+    bus = None
+    try:
+        plant.wait_line(r"uwml plant: scenario paper-experiment")
+        bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="vcan0", tcp_tune=True)
+        time.sleep(0.1)
+        for _ in range(80):
+            bus.send(can.Message(arbitration_id=0x080, data=b"", is_extended_id=False))
+            time.sleep(0.002)
+        code = plant.proc.wait(timeout=30)
+    finally:
+        if bus is not None:
+            bus.shutdown()
+        plant.stop()
+    assert code == 0, plant.lines
+    assert any("Disconnected" in line for line in plant.lines), plant.lines
+    rows = _truth(truth)
+    clocks = [r["clock"] for r in rows]
+    assert clocks[:50] == ["sync"] * 50 and clocks[50:] == ["own"] * 500, (clocks.count("sync"), clocks.count("own"))
+    # Never enabled: every brake held the leg the whole time.
+    assert all(r["brake1"] == r["brake2"] == r["brake3"] == "1" for r in rows)
+    assert rows[0]["q2_rad"] == rows[-1]["q2_rad"]
