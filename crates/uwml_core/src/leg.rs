@@ -218,6 +218,266 @@ impl MassAndPartials {
     }
 }
 
+/// The parameter-only products of the closed-form dynamics (`m2·z2`, `m3·L2`, `2 Ixy`, the
+/// constant parts of M11, M22 and M33, `g·m`, …), formed once by [`RigidLeg::new`] instead of at
+/// every evaluation.
+///
+/// Every product here is a left-most sub-expression of the formula it came from (Rust evaluates
+/// `a * b * c` as `(a * b) * c` and sums left to right), so folding it changes no rounding: the
+/// results are bit-identical to forming it at each call. The derivation is in docs/model.md:
+/// each COM in frame {1} coordinates `P = (Px, Py, Pz)`; frame {1} turns about the vertical y1
+/// at q̇1, so `|v|² = (Ṗx + Pz q̇1)² + Ṗy² + Px² q̇1²`; links 2–3 turn about z1 by β with body rate
+/// `ω = (q̇1 sβ, q̇1 cβ, β̇)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LegConsts {
+    l1: f64,
+    l2: f64,
+    /// COM offsets: a = L + cx (along the link), b = cy, z = cz (along the joint axis).
+    a2: f64,
+    b2: f64,
+    a3: f64,
+    b3: f64,
+    z2sq: f64,
+    z3sq: f64,
+    m2: f64,
+    m3: f64,
+    /// `m1 (ex1² + cz1²) + I1yy`: the constant head of M11.
+    m11_0: f64,
+    /// `(−m2) z2`, `(−m3) z3`, `m3 z3`.
+    nm2z2: f64,
+    nm3z3: f64,
+    m3z3: f64,
+    /// `m3 L2`.
+    m3l2: f64,
+    /// `−2 m2`, `2 m3`, `−2 m3`.
+    n2m2: f64,
+    t2m3: f64,
+    n2m3: f64,
+    /// M33 and the constant head of M22.
+    m33: f64,
+    m22_0: f64,
+    /// Per link 2, 3: Ixx, 2 Ixy, Iyy, Ixz, Iyz, 2 (Ixx − Iyy).
+    in2: [f64; 6],
+    in3: [f64; 6],
+    /// `g m2`, `g m3`.
+    gm2: f64,
+    gm3: f64,
+}
+
+impl LegConsts {
+    /// Form the products from `p`.
+    #[inline(always)]
+    pub fn new(p: &LegParams) -> Self {
+        let [l1, l2, l3] = p.lengths;
+        let [k1, k2, k3] = &p.links;
+        let (m1, m2, m3) = (k1.mass, k2.mass, k3.mass);
+        let a2 = l2 + k2.com[0];
+        let b2 = k2.com[1];
+        let z2 = k2.com[2];
+        let a3 = l3 + k3.com[0];
+        let b3 = k3.com[1];
+        let z3 = k3.com[2];
+        let ex1 = l1 + k1.com[0];
+        let m33 = m3 * (a3 * a3 + b3 * b3) + k3.inertia[2][2];
+        let m3l2 = m3 * l2;
+        let inr = |i: &Mat3| {
+            [
+                i[0][0],
+                2.0 * i[0][1],
+                i[1][1],
+                i[0][2],
+                i[1][2],
+                2.0 * (i[0][0] - i[1][1]),
+            ]
+        };
+        LegConsts {
+            l1,
+            l2,
+            a2,
+            b2,
+            a3,
+            b3,
+            z2sq: z2 * z2,
+            z3sq: z3 * z3,
+            m2,
+            m3,
+            m11_0: m1 * (ex1 * ex1 + k1.com[2] * k1.com[2]) + k1.inertia[1][1],
+            nm2z2: -m2 * z2,
+            nm3z3: -m3 * z3,
+            m3z3: m3 * z3,
+            m3l2,
+            n2m2: -2.0 * m2,
+            t2m3: 2.0 * m3,
+            n2m3: -2.0 * m3,
+            m33,
+            m22_0: m2 * (a2 * a2 + b2 * b2) + k2.inertia[2][2] + m3l2 * l2 + m33,
+            in2: inr(&k2.inertia),
+            in3: inr(&k3.inertia),
+            gm2: p.gravity * m2,
+            gm3: p.gravity * m3,
+        }
+    }
+
+    /// `M` and the five distinct non-zero entries of its partial derivatives.
+    #[inline(always)]
+    fn mass_and_partials(&self, t: &Trig23) -> MassAndPartials {
+        let LegConsts {
+            l1,
+            l2,
+            a2,
+            b2,
+            a3,
+            b3,
+            m2,
+            m3,
+            ..
+        } = *self;
+        let Trig23 {
+            s2,
+            c2,
+            s3,
+            c3,
+            s23,
+            c23,
+        } = *t;
+        // Link 3's β3 = q2 + q3 − π/2.
+        let (sb3, cb3) = (-c23, s23);
+        // Planar COM offsets rotated into frame {1}: (u, w) = Rz(β)(a, b).
+        let u2 = a2 * c2 - b2 * s2;
+        let w2 = a2 * s2 + b2 * c2;
+        let u3 = a3 * s23 + b3 * c23;
+        let w3 = -a3 * c23 + b3 * s23;
+        let x2 = l1 + u2; // Px of COM 2
+        let x3 = l1 + l2 * c2 + u3; // Px of COM 3
+                                    // Rotational M11 part of a link turned by β: Ixx s² + 2Ixy s c + Iyy c², and ∂/∂β.
+        let rot11 = |i: &[f64; 6], s: f64, c: f64| i[0] * s * s + i[1] * s * c + i[2] * c * c;
+        let drot11 = |i: &[f64; 6], s: f64, c: f64| i[5] * s * c + i[1] * (c * c - s * s);
+        let rot1j = |i: &[f64; 6], s: f64, c: f64| i[3] * s + i[4] * c;
+        let drot1j = |i: &[f64; 6], s: f64, c: f64| i[3] * c - i[4] * s;
+        let (i2, i3) = (&self.in2, &self.in3);
+
+        let m11 = self.m11_0
+            + m2 * (x2 * x2 + self.z2sq)
+            + m3 * (x3 * x3 + self.z3sq)
+            + rot11(i2, s2, c2)
+            + rot11(i3, sb3, cb3);
+        let r3j = rot1j(i3, sb3, cb3);
+        let m12 = self.nm2z2 * w2 - self.m3z3 * (l2 * s2 + w3) + rot1j(i2, s2, c2) + r3j;
+        let m13 = self.nm3z3 * w3 + r3j;
+        let m33 = self.m33;
+        let coupling = self.m3l2 * (a3 * s3 + b3 * c3);
+        let m23 = m33 + coupling;
+        let m22 = self.m22_0 + 2.0 * coupling;
+
+        let dr3 = drot11(i3, sb3, cb3);
+        let d2m11 =
+            self.n2m2 * x2 * w2 - self.t2m3 * x3 * (l2 * s2 + w3) + drot11(i2, s2, c2) + dr3;
+        let d3m11 = self.n2m3 * x3 * w3 + dr3;
+        let f = self.nm3z3 * u3 + drot1j(i3, sb3, cb3); // ∂3 M12 = ∂2 M13 = ∂3 M13
+        let d2m12 = self.nm2z2 * u2 - self.m3z3 * (l2 * c2 + u3)
+            + drot1j(i2, s2, c2)
+            + drot1j(i3, sb3, cb3);
+        let h = self.m3l2 * (a3 * c3 - b3 * s3); // ∂3 M23; ∂3 M22 = 2h
+        MassAndPartials {
+            m: [[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]],
+            d2m11,
+            d3m11,
+            d2m12,
+            f,
+            h,
+        }
+    }
+
+    /// `G(q) = ∂V/∂q`, V = Σ m g·height of each COM; height of COM 3 = L2 s2 + w3, ∂/∂q3 = u3.
+    #[inline(always)]
+    fn gravity(&self, t: &Trig23) -> Vec3 {
+        let u3 = self.a3 * t.s23 + self.b3 * t.c23;
+        let g3 = self.gm3 * u3;
+        let g2 = self.gm2 * (self.a2 * t.c2 - self.b2 * t.s2) + self.gm3 * (self.l2 * t.c2 + u3);
+        [0.0, g2, g3]
+    }
+}
+
+/// [`LegParams`] with its [`LegConsts`] formed once: the same model (every result bit-identical
+/// to `LegParams`'s), cheaper per evaluation. What the controllers' nominal model and the
+/// simulated plant use on their hot paths; build it once from validated parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigidLeg {
+    params: LegParams,
+    k: LegConsts,
+}
+
+impl From<LegParams> for RigidLeg {
+    fn from(params: LegParams) -> Self {
+        RigidLeg::new(params)
+    }
+}
+
+impl Default for RigidLeg {
+    fn default() -> Self {
+        RigidLeg::new(LegParams::paper())
+    }
+}
+
+impl RigidLeg {
+    /// Precompute the products of `params` (validate `params` first).
+    pub fn new(params: LegParams) -> Self {
+        RigidLeg {
+            params,
+            k: LegConsts::new(&params),
+        }
+    }
+    /// The parameters.
+    pub fn params(&self) -> &LegParams {
+        &self.params
+    }
+    /// `M(q)` [kg·m²], as [`LegParams::mass_matrix`].
+    #[inline]
+    pub fn mass_matrix(&self, q: &Vec3) -> Mat3 {
+        self.k.mass_and_partials(&Trig23::new(q)).m
+    }
+    /// `G(q)` [N·m], as [`LegParams::gravity`].
+    #[inline]
+    pub fn gravity(&self, q: &Vec3) -> Vec3 {
+        self.k.gravity(&Trig23::new(q))
+    }
+    /// `C(q, q̇) q̇` [N·m], as [`LegParams::coriolis_vector`].
+    #[inline]
+    pub fn coriolis_vector(&self, q: &Vec3, dq: &Vec3) -> Vec3 {
+        LegParams::c_dq_from(&self.k.mass_and_partials(&Trig23::new(q)), dq)
+    }
+    /// `M`, `C q̇` and `G` in one pass, as [`LegParams::rigid_body_terms`].
+    #[inline]
+    pub fn rigid_body_terms(&self, q: &Vec3, dq: &Vec3) -> RigidBodyTerms {
+        let t = Trig23::new(q);
+        let mp = self.k.mass_and_partials(&t);
+        RigidBodyTerms {
+            m: mp.m,
+            c_dq: LegParams::c_dq_from(&mp, dq),
+            g: self.k.gravity(&t),
+        }
+    }
+}
+
+impl NominalDynamics for RigidLeg {
+    /// `M(q)` [kg·m²].
+    fn mass_matrix(&self, q: &Vec3) -> Mat3 {
+        RigidLeg::mass_matrix(self, q)
+    }
+    /// `C(q, q̇) q̇ + G(q)` [N·m] (rigid body only).
+    fn bias(&self, q: &Vec3, dq: &Vec3) -> Vec3 {
+        let t = Trig23::new(q);
+        let mp = self.k.mass_and_partials(&t);
+        math::add(&LegParams::c_dq_from(&mp, dq), &self.k.gravity(&t))
+    }
+    /// `(M(q), C(q, q̇) q̇ + G(q))` in one pass.
+    #[inline]
+    fn mass_and_bias(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        let r = self.rigid_body_terms(q, dq);
+        (r.m, math::add(&r.c_dq, &r.g))
+    }
+}
+
 impl Default for LegParams {
     fn default() -> Self {
         Self::paper()
@@ -517,81 +777,11 @@ impl LegParams {
         (p, jv)
     }
 
-    /// Closed-form `M(q)` and its partial derivatives. Derivation (docs/model.md): write each
-    /// COM in frame {1} coordinates `P = (Px, Py, Pz)`; frame {1} turns about the vertical y1
-    /// at q̇1, so `|v|² = (Ṗx + Pz q̇1)² + Ṗy² + Px² q̇1²`; links 2–3 turn about z1 by β with
-    /// body rate `ω = (q̇1 sβ, q̇1 cβ, β̇)`.
+    /// Closed-form `M(q)` and its partial derivatives ([`LegConsts::mass_and_partials`], with
+    /// the parameter-only products formed here at every call).
     #[inline(always)]
     fn mass_and_partials(&self, t: &Trig23) -> MassAndPartials {
-        let [l1, l2, _] = self.lengths;
-        let [k1, k2, k3] = &self.links;
-        let (m1, m2, m3) = (k1.mass, k2.mass, k3.mass);
-        let i1 = &k1.inertia;
-        let i2 = &k2.inertia;
-        let i3 = &k3.inertia;
-        // COM offsets: a = L + cx (along the link), b = cy, z = cz (along the joint axis).
-        let a2 = l2 + k2.com[0];
-        let b2 = k2.com[1];
-        let z2 = k2.com[2];
-        let a3 = self.lengths[2] + k3.com[0];
-        let b3 = k3.com[1];
-        let z3 = k3.com[2];
-        let Trig23 {
-            s2,
-            c2,
-            s3,
-            c3,
-            s23,
-            c23,
-        } = *t;
-        // Link 3's β3 = q2 + q3 − π/2.
-        let (sb3, cb3) = (-c23, s23);
-        // Planar COM offsets rotated into frame {1}: (u, w) = Rz(β)(a, b).
-        let u2 = a2 * c2 - b2 * s2;
-        let w2 = a2 * s2 + b2 * c2;
-        let u3 = a3 * s23 + b3 * c23;
-        let w3 = -a3 * c23 + b3 * s23;
-        let x2 = l1 + u2; // Px of COM 2
-        let x3 = l1 + l2 * c2 + u3; // Px of COM 3
-        let ex1 = l1 + k1.com[0];
-        // Rotational M11 part of a link turned by β: Ixx s² + 2Ixy s c + Iyy c², and ∂/∂β.
-        let rot11 =
-            |i: &Mat3, s: f64, c: f64| i[0][0] * s * s + 2.0 * i[0][1] * s * c + i[1][1] * c * c;
-        let drot11 = |i: &Mat3, s: f64, c: f64| {
-            2.0 * (i[0][0] - i[1][1]) * s * c + 2.0 * i[0][1] * (c * c - s * s)
-        };
-        let rot1j = |i: &Mat3, s: f64, c: f64| i[0][2] * s + i[1][2] * c;
-        let drot1j = |i: &Mat3, s: f64, c: f64| i[0][2] * c - i[1][2] * s;
-
-        let m11 = m1 * (ex1 * ex1 + k1.com[2] * k1.com[2])
-            + i1[1][1]
-            + m2 * (x2 * x2 + z2 * z2)
-            + m3 * (x3 * x3 + z3 * z3)
-            + rot11(i2, s2, c2)
-            + rot11(i3, sb3, cb3);
-        let r3j = rot1j(i3, sb3, cb3);
-        let m12 = -m2 * z2 * w2 - m3 * z3 * (l2 * s2 + w3) + rot1j(i2, s2, c2) + r3j;
-        let m13 = -m3 * z3 * w3 + r3j;
-        let m33 = m3 * (a3 * a3 + b3 * b3) + i3[2][2];
-        let coupling = m3 * l2 * (a3 * s3 + b3 * c3);
-        let m23 = m33 + coupling;
-        let m22 = m2 * (a2 * a2 + b2 * b2) + i2[2][2] + m3 * l2 * l2 + m33 + 2.0 * coupling;
-
-        let dr3 = drot11(i3, sb3, cb3);
-        let d2m11 = -2.0 * m2 * x2 * w2 - 2.0 * m3 * x3 * (l2 * s2 + w3) + drot11(i2, s2, c2) + dr3;
-        let d3m11 = -2.0 * m3 * x3 * w3 + dr3;
-        let f = -m3 * z3 * u3 + drot1j(i3, sb3, cb3); // ∂3 M12 = ∂2 M13 = ∂3 M13
-        let d2m12 =
-            -m2 * z2 * u2 - m3 * z3 * (l2 * c2 + u3) + drot1j(i2, s2, c2) + drot1j(i3, sb3, cb3);
-        let h = m3 * l2 * (a3 * c3 - b3 * s3); // ∂3 M23; ∂3 M22 = 2h
-        MassAndPartials {
-            m: [[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]],
-            d2m11,
-            d3m11,
-            d2m12,
-            f,
-            h,
-        }
+        LegConsts::new(self).mass_and_partials(t)
     }
 
     /// `C(q, q̇) q̇ = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q` from the partials, expanded by hand: with the
@@ -608,21 +798,10 @@ impl LegParams {
         ]
     }
 
-    /// Closed-form `G(q) = ∂V/∂q`, V = Σ m g·height of each COM.
+    /// Closed-form `G(q)` ([`LegConsts::gravity`]).
     #[inline(always)]
     fn gravity_from(&self, t: &Trig23) -> Vec3 {
-        let l2 = self.lengths[1];
-        let [_, k2, k3] = &self.links;
-        let a2 = l2 + k2.com[0];
-        let b2 = k2.com[1];
-        let a3 = self.lengths[2] + k3.com[0];
-        let b3 = k3.com[1];
-        let g = self.gravity;
-        // Height of COM 3 = L2 s2 + w3, ∂/∂q3 = u3.
-        let u3 = a3 * t.s23 + b3 * t.c23;
-        let g3 = g * k3.mass * u3;
-        let g2 = g * k2.mass * (a2 * t.c2 - b2 * t.s2) + g * k3.mass * (l2 * t.c2 + u3);
-        [0.0, g2, g3]
+        LegConsts::new(self).gravity(t)
     }
 
     /// Joint-space inertia `M(q)` of eq. (3) [kg·m²], symmetric positive definite; depends on
@@ -719,6 +898,56 @@ mod tests {
         assert!((m[1][1] - 14.6799).abs() < 1e-4);
         assert!((m[2][2] - 4.5128).abs() < 1e-4);
         assert!((m[1][2] - 4.1834).abs() < 1e-4);
+    }
+
+    #[test]
+    fn rigid_leg_is_bit_identical_to_leg_params() {
+        // The paper's leg and one with every term non-zero (L1, off-diagonal inertias, COM
+        // offsets along every axis), over a spread of states.
+        let mut odd = LegParams::paper();
+        odd.lengths[0] = 0.07;
+        for (i, link) in odd.links.iter_mut().enumerate() {
+            let e = 0.01 * (i as f64 + 1.0);
+            link.com = [link.com[0] + e, link.com[1] - e, link.com[2] + 0.5 * e];
+            link.inertia[0][1] = e;
+            link.inertia[1][0] = e;
+            link.inertia[0][2] = -0.5 * e;
+            link.inertia[2][0] = -0.5 * e;
+            link.inertia[1][2] = 0.3 * e;
+            link.inertia[2][1] = 0.3 * e;
+        }
+        odd.validate().unwrap();
+        for leg in [LegParams::paper(), odd] {
+            let fast = RigidLeg::new(leg);
+            for k in 0..200 {
+                let x = k as f64;
+                let q = [
+                    (0.37 * x).sin(),
+                    1.5 * (0.23 * x).cos(),
+                    -1.2 * (0.41 * x).sin(),
+                ];
+                let dq = [
+                    3.0 * (0.11 * x).cos(),
+                    -2.0 * (0.29 * x).sin(),
+                    4.0 * (0.17 * x).cos(),
+                ];
+                assert_eq!(
+                    fast.rigid_body_terms(&q, &dq),
+                    leg.rigid_body_terms(&q, &dq)
+                );
+                assert_eq!(fast.mass_matrix(&q), leg.mass_matrix(&q));
+                assert_eq!(fast.gravity(&q), leg.gravity(&q));
+                assert_eq!(fast.coriolis_vector(&q, &dq), leg.coriolis_vector(&q, &dq));
+                assert_eq!(
+                    NominalDynamics::mass_and_bias(&fast, &q, &dq),
+                    NominalDynamics::mass_and_bias(&leg, &q, &dq)
+                );
+                assert_eq!(
+                    NominalDynamics::bias(&fast, &q, &dq),
+                    NominalDynamics::bias(&leg, &q, &dq)
+                );
+            }
+        }
     }
 
     #[test]

@@ -9,7 +9,7 @@
 //! [`PlantDynamics`](crate::dynamics::PlantDynamics) and uses the same integrator.
 
 use crate::dynamics::PlantDynamics;
-use crate::leg::LegParams;
+use crate::leg::{LegParams, RigidLeg};
 use crate::math::{add, axpy, mat_scale, scale, sin, solve_spd_adj, sub, Mat3, Vec3};
 use core::f64::consts::PI;
 
@@ -130,6 +130,63 @@ impl PlantDynamics for RigidPlant {
     }
 }
 
+impl RigidPlant {
+    /// The same plant with the leg's parameter-only products formed once
+    /// ([`RigidLeg`]): bit-identical results, cheaper RK4 stages.
+    pub fn prepared(&self) -> PreparedRigidPlant {
+        PreparedRigidPlant {
+            leg: RigidLeg::new(self.leg),
+            conditions: self.conditions,
+        }
+    }
+}
+
+/// [`RigidPlant`] with a [`RigidLeg`] (build it with [`RigidPlant::prepared`]): what
+/// `paper-sim` integrates. Every method equals `RigidPlant`'s bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedRigidPlant {
+    leg: RigidLeg,
+    conditions: PaperConditions,
+}
+
+impl PreparedRigidPlant {
+    /// The leg.
+    pub fn leg(&self) -> &RigidLeg {
+        &self.leg
+    }
+    /// The disturbance schedule.
+    pub fn conditions(&self) -> &PaperConditions {
+        &self.conditions
+    }
+}
+
+impl PlantDynamics for PreparedRigidPlant {
+    /// As [`RigidPlant`]'s.
+    fn mass_matrix(&self, t: f64, q: &Vec3) -> Mat3 {
+        mat_scale(
+            self.conditions.parametric_factor(t),
+            &self.leg.mass_matrix(q),
+        )
+    }
+    /// As [`RigidPlant`]'s.
+    fn bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> Vec3 {
+        let rb = self.leg.rigid_body_terms(q, dq);
+        let k = self.conditions.parametric_factor(t);
+        let d = self.conditions.external_torque(t);
+        let b = scale(k, &add(&rb.c_dq, &rb.g));
+        [b[0] + d, b[1] + d, b[2] + d]
+    }
+    /// As [`RigidPlant`]'s.
+    #[inline]
+    fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        let rb = self.leg.rigid_body_terms(q, dq);
+        let k = self.conditions.parametric_factor(t);
+        let d = self.conditions.external_torque(t);
+        let b = scale(k, &add(&rb.c_dq, &rb.g));
+        (mat_scale(k, &rb.m), [b[0] + d, b[1] + d, b[2] + d])
+    }
+}
+
 /// Joint-space state of the plant: `q` [rad], `q̇` [rad/s].
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct PlantState {
@@ -225,6 +282,31 @@ mod tests {
             energy(&x),
             e0
         );
+    }
+
+    #[test]
+    fn prepared_plant_is_bit_identical() {
+        let plant = RigidPlant::paper();
+        let fast = plant.prepared();
+        let mut a = PlantState {
+            q: [0.294, 0.158, -0.105],
+            dq: [0.2, -0.1, 0.3],
+        };
+        let mut b = a;
+        // through both disturbance windows of (38) and (39)
+        for k in 0..1000 {
+            let t = 15.0 + 0.06 * k as f64;
+            let tau = [sin(t), 150.0 + 10.0 * sin(2.0 * t), 5.0];
+            assert_eq!(
+                fast.mass_and_bias(t, &b.q, &b.dq),
+                plant.mass_and_bias(t, &a.q, &a.dq)
+            );
+            assert_eq!(fast.mass_matrix(t, &b.q), plant.mass_matrix(t, &a.q));
+            assert_eq!(fast.bias(t, &b.q, &b.dq), plant.bias(t, &a.q, &a.dq));
+            a = integrate(&plant, t, &a, &tau, 1e-3, 2);
+            b = integrate(&fast, t, &b, &tau, 1e-3, 2);
+            assert_eq!(a, b);
+        }
     }
 
     #[test]

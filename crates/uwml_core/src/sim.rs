@@ -30,7 +30,7 @@
 
 use crate::control::{AnyParams, ControlOutput, Controller, ParamError, Reference};
 use crate::dynamics::PlantDynamics;
-use crate::leg::{IkError, LegParams};
+use crate::leg::{IkError, LegParams, RigidLeg};
 use crate::math::{is_finite3, sub, Vec3};
 use crate::metrics::ScenarioMetrics;
 use crate::plant::{integrate, PlantState, RigidPlant};
@@ -323,8 +323,10 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
     match (scenario.plant, scenario.bench) {
         (PlantModel::Rigid(conditions), BenchModel::Ideal) => {
             let leg = LegParams::paper();
-            let plant = RigidPlant { leg, conditions };
-            let mut ctrl = p.build(leg).map_err(SimError::Params)?;
+            // Prepared once: the leg's parameter-only products are not re-formed at each of the
+            // 4 × sub-steps plant evaluations and the controller's step (bit-identical).
+            let plant = RigidPlant { leg, conditions }.prepared();
+            let mut ctrl = p.build(RigidLeg::new(leg)).map_err(SimError::Params)?;
             let mut actuator = IdealActuator::new(scenario.run_options.delay_periods);
             run_closed_loop(
                 &mut ctrl,

@@ -13,7 +13,7 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 use uwml_core::control::{
     self as core_ctl, AnyParams, Controller, ObserverInit, ParamError, Reference,
 };
-use uwml_core::leg::LegParams;
+use uwml_core::leg::{LegParams, RigidLeg};
 
 use crate::errors::{mat3_to_py, scalar, vec3, vec3_to_py};
 
@@ -342,7 +342,7 @@ macro_rules! controller_class {
         #[doc = $doc]
         #[pyclass(module = "uwml._uwml", name = $pyname)]
         pub struct $py {
-            pub inner: core_ctl::$core<LegParams>,
+            pub inner: core_ctl::$core<RigidLeg>,
         }
 
         impl $py {
@@ -357,7 +357,7 @@ macro_rules! controller_class {
             #[pyo3(signature = (params=None))]
             fn py_new(params: Option<PyRef<'_, $params>>) -> PyResult<Self> {
                 let p = params.map(|p| p.inner).unwrap_or_default();
-                let inner = core_ctl::$core::new(p, LegParams::paper())
+                let inner = core_ctl::$core::new(p, RigidLeg::new(LegParams::paper()))
                     .map_err(|e| param_error($pyname, e))?;
                 Ok($py { inner })
             }
