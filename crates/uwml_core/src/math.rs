@@ -72,13 +72,9 @@ pub fn powf(x: f64, y: f64) -> f64 {
 /// `sign(x)` with `sign(0) = 0` (SPEC §4), and `sign(NaN) = 0`.
 #[inline]
 pub fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    // Branch-free: s(t) of a sliding-mode loop chatters around 0, so a branch on its sign is
+    // mispredicted about every other step. Same values as the if/else chain (±0 and NaN → 0).
+    ((x > 0.0) as i8 - (x < 0.0) as i8) as f64
 }
 
 /// `a + b`.
