@@ -235,3 +235,18 @@ fn missed_setpoints_beyond_0x2f75_quick_stop() {
     assert_eq!(e[0].payload(), &[0x50, 0x82, 0x11, 0, 0, 0, 0, 0]);
     assert_eq!(r.sim.drives[0].state(), State402::QuickStopActive);
 }
+
+#[test]
+fn cost_of_one_plant_cycle_is_reported() {
+    // Informational (no timing assert): wall time of one SYNC through three drives and the
+    // physics (RK4, 10 sub-steps, underwater terms), the plant's share of the 1 ms budget.
+    let (mut r, _) = Rig::new("fw-cost", &opts(&[1, 2, 3], "paper-experiment"));
+    r.enable_all_via_sdo();
+    let n = 2000;
+    let t = std::time::Instant::now();
+    for _ in 0..n {
+        r.sync();
+    }
+    let per = t.elapsed().as_secs_f64() / n as f64 * 1e6;
+    println!("plant cycle (3 drives + physics + mem:// round trip): {per:.1} µs per SYNC");
+}
