@@ -296,24 +296,35 @@ impl DriveLink for CanopenLink {
             let node = d.node.get();
             let mut lines = Vec::new();
             let mut ok = true;
+            let mut silent = false;
             let mut read =
-                |link: &mut Self, what: &str, index: u16, sub: u8, expect: Option<u64>| match link
-                    .one_sdo_read(i, index, sub)
-                {
-                    Ok(v) => {
-                        let verdict = match expect {
-                            Some(e) if e != v => {
-                                ok = false;
-                                format!("MISMATCH (expected 0x{e:X})")
-                            }
-                            Some(_) => "ok".to_string(),
-                            None => "read".to_string(),
-                        };
-                        lines.push(format!("{what} 0x{index:04X}:{sub} = 0x{v:X} {verdict}"));
+                |link: &mut Self, what: &str, index: u16, sub: u8, expect: Option<u64>| {
+                    if silent {
+                        return;
                     }
-                    Err(e) => {
-                        ok = false;
-                        lines.push(format!("{what} 0x{index:04X}:{sub}: {e}"));
+                    match link.one_sdo_read(i, index, sub) {
+                        Ok(v) => {
+                            let verdict = match expect {
+                                Some(e) if e != v => {
+                                    ok = false;
+                                    format!("MISMATCH (expected 0x{e:X})")
+                                }
+                                Some(_) => "ok".to_string(),
+                                None => "read".to_string(),
+                            };
+                            lines.push(format!("{what} 0x{index:04X}:{sub} = 0x{v:X} {verdict}"));
+                        }
+                        Err(e) => {
+                            ok = false;
+                            // A drive that does not answer at all: say so once, not per object.
+                            silent = e.contains("no answer");
+                            let tail = if silent {
+                                " — drive not answering, remaining reads skipped"
+                            } else {
+                                ""
+                            };
+                            lines.push(format!("{what} 0x{index:04X}:{sub}: {e}{tail}"));
+                        }
                     }
                 };
             read(self, "vendor id", 0x1018, 1, None);

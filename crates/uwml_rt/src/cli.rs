@@ -325,7 +325,7 @@ fn run(a: &Args) -> Result<i32, String> {
         let checks = link.check().map_err(|e| e.to_string())?;
         let mut ok = true;
         for c in &checks {
-            println!("node {}: {}", c.node, if c.ok { "ok" } else { "MISMATCH" });
+            println!("node {}: {}", c.node, if c.ok { "ok" } else { "FAILED" });
             for l in &c.lines {
                 println!("  {l}");
             }
