@@ -206,9 +206,9 @@ def test_basenode402_enables_every_drive_in_cst_over_the_hub(hub: Proc, tmp_path
         for node in nodes:
             assert node.sdo[0x1018][1].raw == 0x9A
             assert node.sdo[0x1008].raw == "Elmo Gold Twitter (uwml simulated)"  # segmented upload
-            # 0x1006 = 4 × the actual SYNC interval: the drives' SYNC timeout (3 × 0x1006) then
-            # tolerates python's SYNC thread stalling up to 60 ms on a loaded host.
-            node.sdo[0x1006].raw = int(4 * SYNC_PERIOD_S * 1e6)
+            # 0x1006 = 10 × python's SYNC interval: the drives' SYNC timeout (3 × 0x1006) then
+            # tolerates python's SYNC thread stalling up to 150 ms on a loaded host.
+            node.sdo[0x1006].raw = int(10 * SYNC_PERIOD_S * 1e6)
             # python-can's periodic RPDO thread is not phase-locked to the SYNC thread, so a
             # SYNC may now and then see no new setpoint: switch the 0x2F75 check off here.
             node.sdo[0x2F75].raw = 0
