@@ -21,10 +21,17 @@ const RX_CAP: usize = 64;
 /// EMCY error code 0x0000 is "error reset / no error" (CiA 301).
 const EMCY_RESET: u16 = 0x0000;
 
+/// The bus handle: any backend, or on a lock-step `mem://` bus the concrete handle, so the
+/// link can move the bus's virtual clock with the cycles.
+enum Bus {
+    Boxed(Box<dyn CanBus + Send>),
+    Mem(uwml_can::mem::MemBus),
+}
+
 /// The CANopen link.
 pub struct CanopenLink {
-    /// The bus, unless it is a lock-step `mem://` bus (then `mem` is the bus).
-    bus: Option<Box<dyn CanBus + Send>>,
+    /// The bus.
+    bus: Bus,
     master: Master,
     actions: Actions,
     n: usize,
@@ -38,7 +45,6 @@ pub struct CanopenLink {
     emcy: Option<(u8, u16)>,
     hb_lost: Option<u8>,
     last_tpdo_ns: Option<u64>,
-    mem: Option<uwml_can::mem::MemBus>,
     hb_enabled: bool,
     vel: crate::drives::VelocityScale,
     sync_at_start: u64,
@@ -78,15 +84,13 @@ impl CanopenLink {
     ) -> Result<CanopenLink, LinkError> {
         // On a lock-step mem:// bus the link keeps the concrete handle, to move the bus's
         // virtual clock with the cycles.
-        let mem = match uwml_can::BusUri::parse(uri) {
+        let bus = match uwml_can::BusUri::parse(uri) {
             Ok(uwml_can::BusUri::Mem { name }) if lockstep => {
-                Some(uwml_can::mem::MemBus::open(&name))
+                Bus::Mem(uwml_can::mem::MemBus::open(&name))
             }
-            _ => None,
-        };
-        let bus = match mem {
-            Some(_) => None,
-            None => Some(uwml_can::open(uri).map_err(|e| LinkError::Other(format!("{uri}: {e}")))?),
+            _ => Bus::Boxed(
+                uwml_can::open(uri).map_err(|e| LinkError::Other(format!("{uri}: {e}")))?,
+            ),
         };
         let n = cfg.n_drives();
         Ok(CanopenLink {
@@ -103,7 +107,6 @@ impl CanopenLink {
             emcy: None,
             hb_lost: None,
             last_tpdo_ns: None,
-            mem,
             hb_enabled: true,
             vel,
             sync_at_start: 0,
@@ -119,11 +122,9 @@ impl CanopenLink {
     }
 
     fn bus(&mut self) -> &mut dyn CanBus {
-        match (&mut self.bus, &mut self.mem) {
-            (Some(b), _) => b.as_mut(),
-            (None, Some(m)) => m,
-            // open() sets one of the two.
-            (None, None) => unreachable!("CanopenLink without a bus"),
+        match &mut self.bus {
+            Bus::Boxed(b) => b.as_mut(),
+            Bus::Mem(m) => m,
         }
     }
 
@@ -508,7 +509,7 @@ impl DriveLink for CanopenLink {
         } else {
             now_us
         };
-        if let Some(m) = &self.mem {
+        if let Bus::Mem(m) = &self.bus {
             m.set_time_us(now_us);
         }
         self.hb_enabled = heartbeat_enabled;
