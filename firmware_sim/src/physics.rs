@@ -41,6 +41,13 @@ impl PlantDynamics for TrueDynamics {
             TrueDynamics::Underwater(p) => p.bias(t, q, dq),
         }
     }
+    // The models' shared-work path, so the RK4 stages evaluate exactly what the pure run does.
+    fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        match self {
+            TrueDynamics::Rigid(p) => p.mass_and_bias(t, q, dq),
+            TrueDynamics::Underwater(p) => p.mass_and_bias(t, q, dq),
+        }
+    }
 }
 
 /// `inner` with the joints of `locked` held by their brakes: `q̈_l = 0` exactly (the torque
@@ -65,13 +72,21 @@ impl<P: PlantDynamics> PlantDynamics for Locked<'_, P> {
         m
     }
     fn bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> Vec3 {
-        let mut b = self.inner.bias(t, q, dq);
+        self.mass_and_bias(t, q, dq).1
+    }
+    fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        let (mut m, mut b) = self.inner.mass_and_bias(t, q, dq);
         for l in 0..3 {
             if self.locked[l] {
+                for j in 0..3 {
+                    m[l][j] = 0.0;
+                    m[j][l] = 0.0;
+                }
+                m[l][l] = 1.0;
                 b[l] = 0.0;
             }
         }
-        b
+        (m, b)
     }
 }
 
