@@ -344,7 +344,16 @@ fn run(a: &Args) -> Result<i32, String> {
         "lock-step (no real-time scheduling requested)".to_string()
     } else {
         let s = crate::rtos::enter_realtime(cfg.run.realtime_priority);
-        let d = s.describe();
+        let mut d = s.describe();
+        if let Some(cpu) = cfg.run.cpu {
+            match crate::rtos::pin_to_cpu(cpu) {
+                Ok(()) => d.push_str(&format!(", pinned to CPU {cpu}")),
+                Err(e) => {
+                    eprintln!("uwml rt: {e}");
+                    d.push_str(&format!(", not pinned ({e})"));
+                }
+            }
+        }
         if s.fifo_priority.is_none() || !s.memory_locked {
             eprintln!("uwml rt: not fully real-time: {d}");
         }

@@ -119,6 +119,8 @@ pub struct RunConfig {
     pub deadline_us: Option<u32>,
     /// SCHED_FIFO priority requested (1–99).
     pub realtime_priority: i32,
+    /// CPU the loop's thread is pinned to (an isolated core on the target); `None` = not pinned.
+    pub cpu: Option<usize>,
     /// Seconds the loop keeps producing SYNC after the safe state or a requested stop [s], so
     /// the drives' state and the held leg stay observed (and lock-step plants keep stepping).
     pub post_stop_s: f64,
@@ -328,6 +330,7 @@ const RUN_KEYS: &[&str] = &[
     "period_us",
     "deadline_us",
     "realtime_priority",
+    "cpu",
     "post_stop_s",
     "boot_timeout_s",
 ];
@@ -389,6 +392,18 @@ impl RtConfig {
             period_us,
             deadline_us: (deadline > 0).then_some(deadline),
             realtime_priority: c.int(t, "run", "realtime_priority", "", 1, 99, Some(80))? as i32,
+            cpu: match c.int(
+                t,
+                "run",
+                "cpu",
+                "(CPU index; -1 = not pinned)",
+                -1,
+                1023,
+                Some(-1),
+            )? {
+                -1 => None,
+                n => Some(n as usize),
+            },
             post_stop_s: c.float(t, "run", "post_stop_s", "s", 0.0, 60.0, false, Some(2.0))?,
             boot_timeout_s: c.float(
                 t,

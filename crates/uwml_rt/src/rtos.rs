@@ -113,6 +113,25 @@ pub fn enter_realtime(priority: i32) -> RealtimeStatus {
     }
 }
 
+/// Pin the calling thread to `cpu`. Refused (no such CPU, cpuset) → the reason, not fatal.
+pub fn pin_to_cpu(cpu: usize) -> Result<(), String> {
+    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it for cpu < CPU_SETSIZE.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if cpu >= libc::CPU_SETSIZE as usize {
+            return Err(format!("CPU {cpu}: beyond CPU_SETSIZE"));
+        }
+        libc::CPU_SET(cpu, &mut set);
+        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+            return Err(format!(
+                "pinning to CPU {cpu} refused: {}",
+                std::io::Error::last_os_error()
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Undo [`enter_realtime`]'s scheduling for the calling thread (after the cyclic phase), so
 /// report writing does not run at real-time priority.
 pub fn leave_realtime() {

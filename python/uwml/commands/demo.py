@@ -68,9 +68,18 @@ def _realtime(p: subprocess.Popen, name: str, prio: int) -> str:
     the runtime counts missed cycles that no real bus would have. Refused without privileges:
     then the demo runs anyway and says so.
     """
+    pinned = ""
+    try:
+        # The runtime pins itself to CPU 1 (configs/demo.toml run.cpu); the stand-ins for the
+        # hardware stay on CPU 0.
+        if (os.cpu_count() or 1) >= 2:
+            os.sched_setaffinity(p.pid, {0})
+            pinned = ", CPU 0"
+    except OSError:
+        pass
     try:
         os.sched_setscheduler(p.pid, os.SCHED_FIFO, os.sched_param(prio))
-        return f"{name}: SCHED_FIFO {prio}"
+        return f"{name}: SCHED_FIFO {prio}{pinned}"
     except (PermissionError, OSError, AttributeError) as e:
         return f"{name}: normal scheduling ({e})"
 
@@ -200,6 +209,10 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float, locks
     rt_report = out_dir / "rt_report.json"
     telemetry = out_dir / "telemetry.csv"
     bus_log = out_dir / "bus.log"
+    # Never report a previous run's files as this one's.
+    for f in (truth, rt_report, telemetry, bus_log, out_dir / "report.json"):
+        f.unlink(missing_ok=True)
+    code = 1
     hub = plant = rt = None
     sched: List[str] = []
     logs = {n: open(out_dir / f"{n}.log", "w") for n in ("hub", "plant")}
