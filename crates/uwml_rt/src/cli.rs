@@ -253,9 +253,9 @@ fn host_conditions(rt: &str) -> String {
     let preempt = std::fs::read_to_string("/sys/kernel/realtime")
         .map(|s| s.trim() == "1")
         .unwrap_or(false);
-    let cpus = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1);
+    // Online CPUs of the machine (not of this thread's affinity, which may be one core).
+    // SAFETY: sysconf has no preconditions.
+    let cpus = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1);
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     format!(
         "{rt}; kernel {} ({}); {cpus} CPUs; loadavg {}",
