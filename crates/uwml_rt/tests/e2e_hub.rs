@@ -48,10 +48,20 @@ fn hub_lockstep_gait() {
 fn hub_disconnect_is_detected_and_nothing_is_sent() {
     let (uri, mut stop, j) = hub();
     let dir = tmpdir("hub_disc");
-    // Stop the hub 1.5 s into the cyclic phase (wall clock: lock-step runs fast, so the gait is
-    // under way): the runtime's own connection breaks.
+    // Stop the hub during the cyclic phase: the runtime's own connection breaks.
+    let tel = dir.join("telemetry.csv");
     let stopper = std::thread::spawn(move || {
-        std::thread::sleep(std::time::Duration::from_millis(2500));
+        // Once the cyclic phase is well under way (telemetry rows written), whatever the load.
+        let t_end = std::time::Instant::now() + std::time::Duration::from_secs(120);
+        while std::time::Instant::now() < t_end {
+            if std::fs::metadata(&tel)
+                .map(|m| m.len() > 500_000)
+                .unwrap_or(false)
+            {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
         let _ = stop.write_all(b"x");
     });
     let (code, rep, _truth) = run_pair(&uri, &dir, &[], &["--duration", "60"]);
