@@ -128,6 +128,13 @@ impl CanopenLink {
         }
     }
 
+    /// The master's clock in lock-step during cycle k of the cyclic phase: the boot's end plus
+    /// k periods — the same instant for its SYNC, its receptions and its RPDOs.
+    fn lockstep_time_us(&self) -> u64 {
+        let k = self.master.cycle().saturating_sub(self.sync_at_start + 1);
+        self.now_us + k * u64::from(self.master.config().sync_period_us)
+    }
+
     fn wall_us(&self) -> u64 {
         monotonic_ns() / 1000
     }
@@ -527,14 +534,12 @@ impl DriveLink for CanopenLink {
             return Ok(true);
         }
         let lockstep = self.lockstep;
-        let base = self.now_us;
-        let cyc = self.master.cycle();
-        let period = u64::from(self.master.config().sync_period_us);
+        let t_lock = self.lockstep_time_us();
         self.pump(
             deadline,
             &move |l: &Self| {
                 if lockstep {
-                    base + cyc * period
+                    t_lock
                 } else {
                     l.wall_us()
                 }
@@ -581,7 +586,7 @@ impl DriveLink for CanopenLink {
         let mut t4 = [0.0; 4];
         t4[..3].copy_from_slice(tau);
         let t = if self.lockstep {
-            self.now_us + self.master.cycle() * u64::from(self.master.config().sync_period_us)
+            self.lockstep_time_us()
         } else {
             self.wall_us()
         };
