@@ -169,3 +169,30 @@ fn disconnect_of_the_drives() {
     );
     check(&o, "disconnect");
 }
+
+#[test]
+fn joint_limit() {
+    // A joint range the gait leaves: q2's upper limit just above the gait start (q2(0) ≈ 0.367).
+    let dir = tmpdir("limit");
+    let text = std::fs::read_to_string(repo().join("configs/demo.toml")).unwrap();
+    let text = text.replace(
+        "q_max_rad = [1.2, 1.2, 0.6]",
+        "q_max_rad = [1.2, 0.40, 0.6]",
+    );
+    assert!(text.contains("0.40, 0.6]"));
+    let cfg = dir.join("limit.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let (code, rep, truth) =
+        run_pair_cfg("mem://fault_limit", &dir, &cfg, &[], &["--duration", "8"]);
+    eprintln!("{rep}");
+    assert_eq!(code, 3);
+    assert_eq!(field(&rep, "kind").as_deref(), Some("limit"));
+    assert_eq!(json_num(&rep, "detail"), Some(2.0), "joint 2");
+    // The measured q2 crossed the limit in the detection cycle: the reaction is that cycle's.
+    let detected = json_num(&rep, "detected_cycle").unwrap() as u64;
+    let safe = json_num(&rep, "safe_cycle").unwrap() as u64;
+    assert!(safe - detected <= 2, "safe {safe} detected {detected}");
+    let (dev, locked) = hold(&truth, safe);
+    eprintln!("limit: detected at {detected}, safe at {safe}, hold over 2 s {dev:.2e} rad");
+    assert!(dev <= 0.01 && locked);
+}

@@ -27,6 +27,23 @@ pub fn run_pair(
     plant_extra: &[&str],
     rt_extra: &[&str],
 ) -> (i32, String, String) {
+    run_pair_cfg(
+        bus,
+        dir,
+        &repo().join("configs/demo.toml"),
+        plant_extra,
+        rt_extra,
+    )
+}
+
+/// [`run_pair`] with another runtime configuration file.
+pub fn run_pair_cfg(
+    bus: &str,
+    dir: &Path,
+    cfg: &Path,
+    plant_extra: &[&str],
+    rt_extra: &[&str],
+) -> (i32, String, String) {
     let truth = dir.join("truth.csv");
     let report = dir.join("report.json");
     // The plant as a library with its own stop flag: on mem:// it cannot see the master leave,
@@ -51,7 +68,6 @@ pub fn run_pair(
     });
     // Let the plant join the bus before the master resets the nodes.
     std::thread::sleep(std::time::Duration::from_millis(200));
-    let cfg = repo().join("configs/demo.toml");
     let mut rargs = s(&[
         "--config",
         cfg.to_str().unwrap(),
