@@ -7,7 +7,8 @@ PY := $(VENV)/bin/python
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 CARGO ?= cargo
-PYTEST_ARGS ?=
+# Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
+PYTEST_ARGS ?= --timeout=600
 
 .PHONY: all venv dev test rust-test py-test stubtest nostd demo bench fmt clean
 
