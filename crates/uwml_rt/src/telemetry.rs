@@ -294,7 +294,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("uwml_rt_rec_{}", std::process::id()));
         let t = dir.join("t.csv");
         let b = dir.join("b.log");
-        let rec = Recorder::new(Some(&t), Some(&b), "vcan0", 16).unwrap();
+        let rec = Recorder::new(Some(&t), Some(&b), "vcan0", 1024).unwrap();
         for k in 0..100 {
             rec.row(&Row {
                 cycle: k,
@@ -302,14 +302,13 @@ mod tests {
                 ..Row::default()
             });
             rec.frame(k, &Frame::new(0x80, &[]).unwrap());
-            // The channel is small: give the writer time so nothing is dropped.
-            std::thread::sleep(std::time::Duration::from_micros(200));
         }
         let s = rec.finish();
         assert!(s.error.is_none());
         let csv = std::fs::read_to_string(&t).unwrap();
         let lines: Vec<&str> = csv.lines().collect();
-        assert_eq!(lines.len() as u64, 101 - s.dropped.min(100));
+        assert_eq!(s.dropped, 0);
+        assert_eq!(lines.len(), 101);
         assert_eq!(lines[0], CSV_HEADER);
         assert_eq!(lines[0].split(',').count(), lines[1].split(',').count());
         let log = std::fs::read_to_string(&b).unwrap();
