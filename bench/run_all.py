@@ -97,16 +97,21 @@ def machine() -> dict[str, Any]:
 
 # ---- Rust ----------------------------------------------------------------------------------------
 def cargo_bench_executables() -> dict[str, str]:
-    """Build the uwml_core benches (release/bench profile) and return {target name: executable}."""
-    p = sh(["cargo", "bench", "-p", "uwml_core", "--no-run", "--message-format=json"])
+    """Build each uwml_core bench target (release/bench profile) on its own, so one target that
+    does not compile (another helper mid-edit) costs only its own figures; {name: executable}."""
     exes: dict[str, str] = {}
-    for line in p.stdout.splitlines():
-        try:
-            msg = json.loads(line)
-        except json.JSONDecodeError:
+    for target in ("core", "icount", "paper_sim", "whatif"):
+        p = sh(["cargo", "bench", "-p", "uwml_core", "--bench", target, "--no-run", "--message-format=json"], check=False)
+        if p.returncode != 0:
+            log(f"bench target {target} did not build: {p.stderr.strip().splitlines()[-1:] }")
             continue
-        if msg.get("reason") == "compiler-artifact" and msg.get("executable") and "bench" in msg["target"]["kind"]:
-            exes[msg["target"]["name"]] = msg["executable"]
+        for line in p.stdout.splitlines():
+            try:
+                msg = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if msg.get("reason") == "compiler-artifact" and msg.get("executable") and "bench" in msg["target"]["kind"]:
+                exes[msg["target"]["name"]] = msg["executable"]
     return exes
 
 
@@ -127,7 +132,7 @@ def run_rust(quick: bool) -> dict[str, Any]:
         loads.append(load_avg())
         started = time.time()
         sh(args, timeout=3600)
-        sh([*args[:5], "whatif", *args[6:]], timeout=3600)
+        sh([*args[:5], "whatif", *args[6:]], timeout=3600, check=False)
         for est in crit.glob("*/*/new/estimates.json"):
             if est.stat().st_mtime < started - 1:
                 continue  # a stale figure from an earlier run must not pass as this run's
@@ -167,11 +172,8 @@ def run_icount(quick: bool) -> dict[str, Any]:
         out["uwml"][name] = per_call_ir([ic, name], a, b)
         log(f"icount uwml {name}: {out['uwml'][name]:.0f} instructions/call")
     if "whatif" in exes:
-        out["uwml"]["plant_period_10_fused"] = per_call_ir([exes["whatif"], "--count", "plant_period_10_fused"], n1 // 10, n2 // 10)
-        out["uwml"]["plant_period_10_consts"] = per_call_ir([exes["whatif"], "--count", "plant_period_10_consts"], n1 // 10, n2 // 10)
         out["uwml"]["astsmc_eso_lean"] = per_call_ir([exes["whatif"], "--count", "astsmc_eso_lean"], n1, n2)
-        for w in ("astsmc_eso_uw_fused", "astsmc_eso_uw_linear"):
-            out["uwml"][w] = per_call_ir([exes["whatif"], "--count", w], n1 // 2, n2 // 2)
+        out["uwml"]["astsmc_eso_uw_linear"] = per_call_ir([exes["whatif"], "--count", "astsmc_eso_uw_linear"], n1 // 2, n2 // 2)
     pin = pinocchio_binary()
     if pin:
         for name in ("crba", "coriolis_matrix", "gravity", "mcg", "m_nle"):
@@ -388,8 +390,10 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     pstep = g(py, "test_step_numpy", "median_ns")
     pmin = g(py, "test_step_numpy", "min_ns")
     acc.append(["Python `step()`, numpy in/out (median; min in brackets)", f"{fmt_ns(pstep)} ({fmt_ns(pmin)})" if pstep else "—", np_label, fmt_ns(np_step), ratio(np_step, pstep), "≤ 1 µs", verdict(None if pstep is None else pstep <= 1000)])
-    plo = g(py, "test_step_low_overhead", "median_ns")
-    acc.append(["Python low-overhead step", fmt_ns(plo) if plo else "not provided", "—", "—", "—", "≤ 300 ns", verdict(None if plo is None else plo <= 300)])
+    lo = {k: g(py, f"test_{k}", "median_ns") for k in ("step_into", "step_tuple")}
+    lo = {k: v for k, v in lo.items() if v}
+    best = min(lo, key=lambda k: lo[k]) if lo else None
+    acc.append([f"Python low-overhead step (best of {', '.join(f'`{k}`' for k in lo) or 'none'})", f"{fmt_ns(lo[best])} (`{best}`)" if best else "not provided", "—", "—", "; ".join(f"{k} {fmt_ns(v)}" for k, v in lo.items()) or "—", "≤ 300 ns", verdict(None if best is None else lo[best] <= 300)])
     b1, b2 = g(py, "test_simulate_batch_1_thread", "median_ns"), g(py, "test_simulate_batch_2_threads", "median_ns")
     cpw = g(py, "test_simulate_batch_2_threads", "extra", "cpu_per_wall")
     lb = g(py, "test_simulate_batch_2_threads", "extra", "load_before")
@@ -438,10 +442,8 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
         if np_plant:
             det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), lab, fmt_ns(np_plant), "", ratio(np_plant, p10)])
     det.append(["what-if: lean ASTSMC-ESO step (benches/whatif.rs: LDLᵀ with reciprocals, precomputed 1/(aβ0), 1/Tlp, one √ per joint, τ only)", fmt_ns(crit("whatif/astsmc_eso_lean")), instr(g(ic, "uwml", "astsmc_eso_lean")), "uwml today", fmt_ns(ast), instr(g(ic, "uwml", "astsmc_eso")), ratio(ast, crit("whatif/astsmc_eso_lean"))])
-    for w, lab in (("astsmc_eso_uw_fused", "one quadrature pass"), ("astsmc_eso_uw_linear", "one pass + linear-Jacobian closed forms")):
+    for w, lab in (("astsmc_eso_uw_linear", "linear-Jacobian closed-form Morison integrals"),):
         det.append([f"what-if: ASTSMC-ESO step with underwater compensation, {lab}", fmt_ns(crit(f"whatif/{w}")), instr(g(ic, "uwml", w)), "uwml today", fmt_ns(astuw), instr(g(ic, "uwml", "astsmc_eso_uw")), ratio(astuw, crit(f"whatif/{w}"))])
-    det.append(["what-if: plant period, 10 sub-steps, one rigid_body_terms per evaluation (benches/whatif.rs)", fmt_ns(crit("whatif/plant_period_10_fused")), instr(g(ic, "uwml", "plant_period_10_fused")), "uwml today", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), ratio(p10, crit("whatif/plant_period_10_fused"))])
-    det.append(["what-if: plant period, 10 sub-steps, fused + parameter-only products precomputed (LegConsts)", fmt_ns(crit("whatif/plant_period_10_consts")), instr(g(ic, "uwml", "plant_period_10_consts")), "uwml today", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), ratio(p10, crit("whatif/plant_period_10_consts"))])
     det.append(["plant, one 1 ms period, 1 RK4 sub-step", fmt_ns(crit("plant/plant_period_1")), instr(g(ic, "uwml", "plant_period_1")), "", "", "", ""])
     mc = r.get("master", {})
     if g(mc, "master_cycle", "median_ns") is not None:
@@ -462,7 +464,7 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
             pc_ = hw.get(key)
             if pc_:
                 det.append([f"host alone ({tag}): wake-up {key[:-3].replace('_', ' ')} [µs] p50 / p99 / p99.9 / max", " / ".join(f"{pc_[q]:.0f}" for q in ("p50", "p99", "p999", "max")), "", "", "", "", f"{hw.get('cycles')} cycles, load {hw.get('load_before')}"])
-    for key, label in (("test_simulate_paper_sim", "Python `uwml.simulate` paper-sim"), ("test_simulate_batch_1_thread", "`simulate_batch`, 1 thread"), ("test_simulate_batch_2_threads", "`simulate_batch`, 2 threads"), ("test_step_numpy", "Python `step()` numpy in/out"), ("test_step_low_overhead", "Python low-overhead step")):
+    for key, label in (("test_simulate_paper_sim", "Python `uwml.simulate` paper-sim"), ("test_simulate_batch_1_thread", "`simulate_batch`, 1 thread"), ("test_simulate_batch_2_threads", "`simulate_batch`, 2 threads"), ("test_step_numpy", "Python `step()` numpy in/out"), ("test_step_into", "Python `step_into(out, ...)`"), ("test_step_tuple", "Python `step_tuple(...)`")):
         v = g(py, key, "median_ns")
         if v is not None:
             extra = g(py, key, "extra")
@@ -538,40 +540,39 @@ def plot(r: dict[str, Any], path: Path) -> bool:
 
 
 def hotspots(r: dict[str, Any]) -> list[str]:
-    """What callgrind shows and what each what-if (same equations, checked) saves, from results."""
+    """What callgrind shows and what each remaining what-if (same equations, checked) saves."""
     ic = g(r, "icount", "uwml") or {}
 
     def pair(now: str, new: str) -> str:
         a, b = ic.get(now), ic.get(new)
         return f"{a:.0f} → {b:.0f} instructions per call ({(1 - b / a) * 100:.0f} % fewer)" if a and b else "not measured"
 
+    p10 = ic.get("plant_period_10")
     return [
-        f"- **ASTSMC-ESO step** (`control/astsmc.rs`): {pair('astsmc_eso', 'astsmc_eso_lean')} with (1) Mn⁻¹ by LDLᵀ"
-        " with reciprocals instead of `solve_spd` (3 √ and 9 ÷ on one dependency chain → 0 √, 3 ÷);"
-        " (2) `1/(a β0)` and `1/Tlp` precomputed in `new`/`set_params`; (3) `α |s|^½ = α0 √(L|s|)`,"
-        " one √ per joint; (4) the step returning τ with diagnostics read from the state. What remains"
-        " is `rigid_body_terms` (≈ 500 instructions, 2 of them `sincos`): precomputing the"
-        " parameter-only products of `mass_and_partials` once per `LegParams` is the next step.",
-        f"- **Underwater nominal model** (`underwater.rs`): {pair('astsmc_eso_uw', 'astsmc_eso_uw_fused')} for the step"
-        " by overriding `NominalDynamics::mass_and_bias` in `UnderwaterNominal` with ONE `hydro_terms` pass"
-        " (today `mass_matrix` and `bias` each run `link_frames` and 16 quadrature points);"
-        f" {pair('astsmc_eso_uw', 'astsmc_eso_uw_linear')} with, in addition, Jv(x) = J0 + x J1 along a link:"
-        " buoyancy and added mass in closed form from Σw, Σwx, Σwx² (exact for GL8), drag on"
-        " v(x) = v0 + x v1. Then `joint_resistance` dominates: 24 `exp` and 8 `tanh` per step, of which"
-        " the pressure factors exp(αp p) (seal bf(p), oil μ(p, T)) depend on the environment only and"
-        " can be computed in `set_environment`.",
-        f"- **Plant** (`plant.rs`): {pair('plant_period_10', 'plant_period_10_fused')} per 1 ms period by one"
-        " `rigid_body_terms` per RK4 evaluation instead of `mass_matrix` + `bias` (trigonometry and M twice);"
-        " `PlantDynamics::mass_and_bias` is the hook for it (now used by `plant.rs`);"
-        f" {pair('plant_period_10', 'plant_period_10_consts')} with, in addition, the parameter-only products of"
-        " `mass_and_partials` / `gravity_from` (m2·z2, m3·l2·a3, 2(Ixx − Iyy), the constant parts of M11 and"
-        " M22, g·m) computed once per `LegParams` (a `LegConsts` built in `validate`/`new`) — this is what"
-        " `paper-sim` at 10 sub-steps needs to approach 0.3 s: 10⁵ periods × the plant's instructions dominate.",
-        "- **Python `step()`** (`crates/uwml_py/src/errors.rs`): `vec3` formats the element index for the"
-        " error message of every element before checking it (`check_finite(name, &format!(\"[{i}]\"), v)`):"
-        " 15 `String` allocations and formats per step. Format only when the value is not finite. Each of"
-        " the 5 inputs also takes a numpy readonly borrow; a `step_into(out, ...)` or one (5, 3) input"
-        " array variant cuts the output allocation and 4 of the 5 borrows.",
+        "Already adopted (issue-9 work, see CHANGELOG): one `mass_and_bias` per"
+        " controller step and per RK4 stage, `RigidLeg` / `RigidPlant::prepared()` (the leg's"
+        " parameter-only products folded once), one quadrature pass in `UnderwaterNominal`, the"
+        " adjugate solve, branch-free `sign`, Python argument parsing without `numpy.asarray`.",
+        f"- **ASTSMC-ESO step** (`control/astsmc.rs`): {pair('astsmc_eso', 'astsmc_eso_lean')} in"
+        " `benches/whatif.rs` with (1) `1/(a β0)` and `1/Tlp` precomputed when the parameters are set"
+        " (two divisions per joint on the dependency chain), (2) `α |s|^½ = α0 √(L|s|)` (one √ per"
+        " joint instead of two), (3) the step returning τ with the diagnostics read from the state"
+        " (`ControlOutput` moves ~27 f64 per step), (4) an LDLᵀ solve. The rest is the nominal model"
+        " (`RigidLeg::mass_and_bias`, two libm `sincos` of ≈ 70 instructions each).",
+        f"- **Underwater compensation** (`underwater.rs`): {pair('astsmc_eso_uw', 'astsmc_eso_uw_linear')}"
+        " for the step with Jv(x) = J0 + x J1 along a link (two point Jacobians per link instead of"
+        " 8; buoyancy and added mass in closed form from Σw, Σwx, Σwx², exact for GL8; drag on"
+        " v(x) = v0 + x v1). After that `joint_resistance` dominates: 24 `exp` and 8 `tanh` per step,"
+        " of which the pressure factors exp(αp p) (seal bf(p), oil μ(p, T)) depend on the operating"
+        " point only and belong in `set_environment`.",
+        f"- **paper-sim at 10 sub-steps** (`plant.rs`, `sim.rs`): {p10:.0f} instructions per 1 ms period"
+        " (40 RK4 evaluations) × 10⁵ periods dominate; each evaluation pays two `sincos` (≈ 140"
+        " instructions) and M, ∂M/∂q. 1 sub-step agrees with 10 to 6e-12 rad on paper-sim, which"
+        " SPEC §6 admits." if p10 else "- **paper-sim**: not measured",
+        "- **Python step**: a pyo3 call with 5 array arguments and a new array costs ≈ 200 ns around"
+        " the core step; `step_into` / `step_tuple` save the output array only, so they are no faster"
+        " than `step` here. Under 300 ns needs the core step under ≈ 100 ns (above) or fewer"
+        " arguments per call (one (5, 3) array, or a batch call stepping many samples).",
     ]
 
 
@@ -607,7 +608,7 @@ def render(r: dict[str, Any]) -> str:
     notes = r.get("notes", [])
     if notes:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
-    lines += ["", "## Hot spots and the fixes measured in benches/whatif.rs", ""] + hotspots(r)
+    lines += ["", "## Hot spots, and the fixes measured in benches/whatif.rs", ""] + hotspots(r)
     lines += ["", "## How each figure is measured", "", HOW, ""]
     return "\n".join(lines)
 

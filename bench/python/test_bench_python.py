@@ -23,8 +23,6 @@ Q_REF = Q + 1e-4
 DQ_REF = DQ + 1e-3
 DDQ_REF = np.array([0.3, -0.2, 0.4])
 
-# Names a low-overhead step could have (e.g. writing into a caller's array, or plain floats).
-LOW_OVERHEAD = ("step_into", "step_tuple", "step_floats", "step_fast")
 QUICK = os.environ.get("UWML_BENCH_QUICK", "") not in ("", "0")
 
 
@@ -42,22 +40,28 @@ def test_step_numpy(benchmark):
     benchmark(ctrl.step, Q, DQ, Q_REF, DQ_REF, DDQ_REF)
 
 
-def test_step_low_overhead(benchmark):
+def test_step_into(benchmark):
+    """Low-overhead variant 1: the torque written into a caller's array (no allocation)."""
     ctrl = _controller()
-    name = next((n for n in LOW_OVERHEAD if hasattr(ctrl, n)), None)
-    if name is None:
-        pytest.skip(f"no low-overhead step variant ({', '.join(LOW_OVERHEAD)}) in this build")
-    fn = getattr(ctrl, name)
-    benchmark.extra_info["call"] = name
-    if name == "step_into":
-        out = np.empty(3)
-        fn(out, Q, DQ, Q_REF, DQ_REF, DDQ_REF)
-        assert np.all(np.isfinite(out))
-        benchmark(fn, out, Q, DQ, Q_REF, DQ_REF, DDQ_REF)
-    else:
-        args = tuple(tuple(float(x) for x in v) for v in (Q, DQ, Q_REF, DQ_REF, DDQ_REF))
-        fn(*args)
-        benchmark(fn, *args)
+    if not hasattr(ctrl, "step_into"):
+        pytest.skip("no step_into in this build")
+    out = np.empty(3)
+    ctrl.step_into(out, Q, DQ, Q_REF, DQ_REF, DDQ_REF)
+    assert np.all(np.isfinite(out))
+    benchmark.extra_info["call"] = "step_into(out, q, dq, q_ref, dq_ref, ddq_ref), float64 arrays"
+    benchmark(ctrl.step_into, out, Q, DQ, Q_REF, DQ_REF, DDQ_REF)
+
+
+def test_step_tuple(benchmark):
+    """Low-overhead variant 2: tuples of floats in, a tuple out (no numpy at all)."""
+    ctrl = _controller()
+    if not hasattr(ctrl, "step_tuple"):
+        pytest.skip("no step_tuple in this build")
+    args = tuple(tuple(float(x) for x in v) for v in (Q, DQ, Q_REF, DQ_REF, DDQ_REF))
+    tau = ctrl.step_tuple(*args)
+    assert len(tau) == 3 and all(np.isfinite(tau))
+    benchmark.extra_info["call"] = "step_tuple(q, dq, q_ref, dq_ref, ddq_ref), tuples of 3 floats"
+    benchmark(ctrl.step_tuple, *args)
 
 
 def test_simulate_paper_sim(benchmark):

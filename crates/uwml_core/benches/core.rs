@@ -15,7 +15,6 @@ use common::{
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use std::time::Duration;
-use uwml_core::leg::LegParams;
 
 fn controllers(c: &mut Criterion) {
     let xs = inputs();
@@ -35,7 +34,7 @@ fn controllers(c: &mut Criterion) {
 
 fn rigid_body(c: &mut Criterion) {
     let xs = inputs();
-    let leg = LegParams::paper();
+    let leg = common::Models::paper();
     let mut g = c.benchmark_group("dynamics");
     for name in DYNAMICS {
         let mut k = 0usize;

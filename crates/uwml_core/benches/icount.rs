@@ -13,7 +13,6 @@ use common::{
 };
 use std::hint::black_box;
 use std::process::ExitCode;
-use uwml_core::leg::LegParams;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -49,7 +48,7 @@ fn main() -> ExitCode {
             sum += black_box(c.step(black_box(&xs[k & (N_INPUTS - 1)]))).tau[1];
         }
     } else if DYNAMICS.contains(&name) {
-        let leg = LegParams::paper();
+        let leg = common::Models::paper();
         for k in 0..n {
             sum += dynamics(name, black_box(&leg), black_box(&xs[k & (N_INPUTS - 1)]));
         }
@@ -94,7 +93,7 @@ fn time_mode(args: &[String]) -> ExitCode {
         .unwrap_or(2000)
         .max(1);
     let xs = inputs();
-    let leg = LegParams::paper();
+    let leg = common::Models::paper();
     let mut sink = 0.0;
     for k in 0..batch {
         sink += dynamics(name, black_box(&leg), black_box(&xs[k & (N_INPUTS - 1)]));

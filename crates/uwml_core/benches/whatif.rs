@@ -1,45 +1,35 @@
 //! "What if" figures for the hot spots BENCHMARKS.md reports (issue 9): the same computation as
-//! a uwml figure, restructured as its owner could restructure it, so the proposed fix comes with a
-//! measured gain and a checked result. Nothing here is used by uwml itself.
-//!
-//! - `plant_period_10_fused`: `plant::integrate`'s RK4 with one `rigid_body_terms` call per
-//!   evaluation (M, C q̇ and G share the trigonometry and ∂M/∂q) instead of
-//!   `PlantDynamics::mass_matrix` + `PlantDynamics::bias`, which evaluate the trigonometry and
-//!   the mass matrix twice. Checked bit-for-bit close (≤ 1e-12) against `plant::integrate`.
+//! a uwml figure, restructured as its owner could restructure it, so each proposed fix comes with
+//! a measured gain and a checked result. Nothing here is used by uwml itself. (Earlier what-ifs —
+//! one `rigid_body_terms` per RK4 stage, the leg's parameter-only products folded once, one
+//! quadrature pass for the underwater nominal model — were adopted upstream as
+//! `mass_and_bias`, `RigidLeg`/`RigidPlant::prepared()` and `UnderwaterNominal::mass_and_bias`.)
 //!
 //! - `astsmc_eso_lean`: ASTSMC-ESO's step (control/astsmc.rs, same equations, same order of
-//!   state updates, Table 3, no torque limit) with four local changes: (1) Mn⁻¹ by LDLᵀ with
-//!   reciprocals (0 square roots and 3 divisions instead of `solve_spd`'s 3 and 9);
-//!   (2) reciprocals `1/(a β0)` and `1/Tlp` precomputed when the parameters are set;
-//!   (3) `α |s|^½ = α0 √(L |s|)`: one square root per joint instead of two; (4) only τ returned
-//!   (the diagnostics stay readable from the state). Checked against `AstSmcEso::step` over 20 000
-//!   steps (relative torque difference ≤ 1e-9).
-//! - `astsmc_eso_uw_fused`: the real `AstSmcEso` with the underwater nominal model of the
-//!   `astsmc_eso_uw` figure, whose `mass_and_bias` makes ONE `hydro_terms` pass (added mass,
-//!   drag and buoyancy from the same 16 quadrature points and one `link_frames`) instead of the
-//!   default `mass_matrix` + `bias`, which make two. Checked against the real one (≤ 1e-12).
-//! - `astsmc_eso_uw_linear`: as `_uw_fused`, and the Morison integrals use that the point
-//!   Jacobian is linear along a link, `Jv(x) = J0 + x J1`: two Jacobians per link instead of 8;
-//!   buoyancy and added mass in closed form from the moments Σw, Σwx, Σwx² (exact for the
-//!   8-point Gauss–Legendre rule, which integrates them exactly); only drag keeps the 8-point
-//!   loop, on v(x) = v0 + x v1. Checked against `hydro_terms` (≤ 1e-10 relative) before timing.
-//! - `plant_period_10_consts`: as `plant_period_10_fused`, with `rigid_body_terms` rewritten
-//!   with the parameter-only products (m2·z2, m3·l2·a3, 2(Ixx − Iyy), the constant parts of M11
-//!   and M22, …) computed once per `LegParams` (`LegConsts`) instead of at every call — the
-//!   same closed form as leg.rs, checked against `rigid_body_terms` (≤ 1e-12 relative).
+//!   state updates, Table 3, no torque limit) on the same `RigidLeg`, with four local changes:
+//!   (1) Mn⁻¹ by LDLᵀ with reciprocals; (2) `1/(a β0)` and `1/Tlp` precomputed when the
+//!   parameters are set; (3) `α |s|^½ = α0 √(L |s|)`: one square root per joint instead of two;
+//!   (4) only τ returned (diagnostics stay readable from the state). Checked against
+//!   `AstSmcEso::step` over 20 000 steps (relative torque difference ≤ 1e-9).
+//! - `astsmc_eso_uw_linear`: the real `AstSmcEso` with the underwater nominal model of the
+//!   `astsmc_eso_uw` figure whose Morison integrals use that the point Jacobian is linear along
+//!   a link, `Jv(x) = J0 + x J1`: two Jacobians per link instead of 8; buoyancy and added mass in
+//!   closed form from the moments Σw, Σwx, Σwx² (exact for the 8-point Gauss–Legendre rule); only
+//!   drag keeps the 8-point loop, on v(x) = v0 + x v1. Checked against `hydro_terms`
+//!   (≤ 1e-10 relative) and the real controller (≤ 1e-9) before timing.
 //!
 //! `cargo bench -p uwml_core --bench whatif` (criterion), or `whatif --count NAME N` for callgrind.
 
 mod common;
 
-use common::{inputs, plant_period, rigid_plant, Input, N_INPUTS};
+use common::{inputs, N_INPUTS};
 use criterion::{criterion_group, Criterion};
 use std::hint::black_box;
 use std::time::Duration;
 use uwml_core::control::{AstSmcEso, AstSmcEsoParams, Controller, Reference};
 use uwml_core::dynamics::NominalDynamics;
-use uwml_core::leg::LegParams;
-use uwml_core::math::{axpy, solve_spd, sub, Mat3, Vec3};
+use uwml_core::leg::{LegParams, RigidLeg};
+use uwml_core::math::{sub, Mat3, Vec3};
 use uwml_core::underwater::{
     hydro_terms, joint_resistance, link_frames, point_on_link, HydroParams, HydroTerms, Quadrature,
     Terms, UnderwaterNominal,
@@ -158,7 +148,7 @@ fn hydro_linear(hp: &HydroParams, q: &Vec3, dq: &Vec3, terms: Terms) -> HydroTer
 }
 
 /// The underwater nominal model with one pass and the linear-Jacobian integrals.
-struct LinearUw(UnderwaterNominal<LegParams>);
+struct LinearUw(UnderwaterNominal<RigidLeg>);
 
 impl NominalDynamics for LinearUw {
     fn mass_matrix(&self, q: &Vec3) -> Mat3 {
@@ -223,321 +213,12 @@ fn check_hydro_linear() {
     );
 }
 
-/// The underwater nominal model with a fused `mass_and_bias` (one quadrature pass).
-struct FusedUw(UnderwaterNominal<LegParams>);
-
-impl NominalDynamics for FusedUw {
-    fn mass_matrix(&self, q: &Vec3) -> Mat3 {
-        self.0.mass_matrix(q)
-    }
-    fn bias(&self, q: &Vec3, dq: &Vec3) -> Vec3 {
-        self.0.bias(q, dq)
-    }
-    fn mass_and_bias(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
-        let n = &self.0;
-        let (mut m, mut b) = n.rigid.mass_and_bias(q, dq);
-        let t = n.terms;
-        if t.drag || t.buoyancy || t.added_mass {
-            let h = hydro_terms(
-                &n.params.hydro,
-                q,
-                dq,
-                n.quadrature,
-                Terms {
-                    seal: false,
-                    oil: false,
-                    ..t
-                },
-            );
-            if t.added_mass {
-                for (mr, hr) in m.iter_mut().zip(h.added_mass.iter()) {
-                    for (x, y) in mr.iter_mut().zip(hr.iter()) {
-                        *x += y;
-                    }
-                }
-            }
-            for j in 0..3 {
-                b[j] -= n.split.hydro_factor * (h.drag[j] + h.buoyancy[j]);
-            }
-        }
-        if t.seal || t.oil {
-            let (tf, ts) = joint_resistance(&n.params, dq, &n.env);
-            for j in 0..3 {
-                if t.seal {
-                    b[j] += n.split.seal_factor * tf[j];
-                }
-                if t.oil {
-                    b[j] += n.split.oil_factor * ts[j];
-                }
-            }
-        }
-        (m, b)
-    }
-}
-
-fn uw_pair() -> (AstSmcEso<UnderwaterNominal<LegParams>>, AstSmcEso<FusedUw>) {
-    let a = AstSmcEso::new(AstSmcEsoParams::table3(), common::uw_nominal()).expect("table 3");
-    let b =
-        AstSmcEso::new(AstSmcEsoParams::table3(), FusedUw(common::uw_nominal())).expect("table 3");
-    (a, b)
-}
-
-fn check_uw() {
-    let xs = inputs();
-    let (mut a, mut b) = uw_pair();
-    let mut worst = 0.0f64;
-    for k in 0..5_000 {
-        let x = &xs[k & (N_INPUTS - 1)];
-        let ta = a.step(&x.q, &x.dq, &x.r).tau;
-        let tb = b.step(&x.q, &x.dq, &x.r).tau;
-        for j in 0..3 {
-            worst = worst.max((ta[j] - tb[j]).abs() / ta[j].abs().max(1.0));
-        }
-    }
-    assert!(
-        worst <= 1e-12,
-        "fused underwater nominal differs by {worst:e}"
-    );
-}
-use uwml_core::plant::{PlantState, RigidPlant};
-
-/// One fused evaluation of q̈ = M⁻¹(τ − C q̇ − G) for the rigid plant without a schedule.
-#[inline(always)]
-fn accel_fused(p: &RigidPlant, q: &Vec3, dq: &Vec3, tau: &Vec3) -> Vec3 {
-    let t = p.leg.rigid_body_terms(q, dq);
-    let b = [t.c_dq[0] + t.g[0], t.c_dq[1] + t.g[1], t.c_dq[2] + t.g[2]];
-    solve_spd(&t.m, &sub(tau, &b)).unwrap_or([f64::NAN; 3])
-}
-
-/// `plant::integrate` with the fused evaluation (same RK4 arithmetic, same order).
-fn integrate_fused(p: &RigidPlant, x: &PlantState, tau: &Vec3, h: f64, n: usize) -> PlantState {
-    let dt = h / n as f64;
-    let (mut q, mut dq) = (x.q, x.dq);
-    for _ in 0..n {
-        let k1q = dq;
-        let k1v = accel_fused(p, &q, &dq, tau);
-        let q2 = axpy(&q, 0.5 * dt, &k1q);
-        let v2 = axpy(&dq, 0.5 * dt, &k1v);
-        let k2v = accel_fused(p, &q2, &v2, tau);
-        let q3 = axpy(&q, 0.5 * dt, &v2);
-        let v3 = axpy(&dq, 0.5 * dt, &k2v);
-        let k3v = accel_fused(p, &q3, &v3, tau);
-        let q4 = axpy(&q, dt, &v3);
-        let v4 = axpy(&dq, dt, &k3v);
-        let k4v = accel_fused(p, &q4, &v4, tau);
-        for j in 0..3 {
-            q[j] += dt / 6.0 * (k1q[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]);
-            dq[j] += dt / 6.0 * (k1v[j] + 2.0 * k2v[j] + 2.0 * k3v[j] + k4v[j]);
-        }
-    }
-    PlantState { q, dq }
-}
-
-#[inline(always)]
-fn fused_period(p: &RigidPlant, x: &Input) -> f64 {
-    let s = PlantState { q: x.q, dq: x.dq };
-    let y = integrate_fused(p, &s, &[5.0, 180.0, 10.0], 1e-3, 10);
-    y.q[1] + y.dq[2]
-}
-
-/// Parameter-only products of leg.rs's closed form, computed once.
-#[derive(Clone, Copy)]
-struct LegConsts {
-    l1: f64,
-    l2: f64,
-    a2: f64,
-    b2: f64,
-    a3: f64,
-    b3: f64,
-    k0: f64,
-    m2: f64,
-    m3: f64,
-    m2z2: f64,
-    m3z3: f64,
-    i2: [f64; 7], // Ixx, 2Ixy, Iyy, Ixz, Iyz, 2(Ixx−Iyy), 2Ixy (for ∂)
-    i3: [f64; 7],
-    m33: f64,
-    k22: f64,
-    cpa: f64, // m3 l2 a3
-    cpb: f64, // m3 l2 b3
-    gm2: f64,
-    gm3: f64,
-}
-
-impl LegConsts {
-    fn new(p: &LegParams) -> Self {
-        let [l1, l2, l3] = p.lengths;
-        let [k1, k2, k3] = &p.links;
-        let (m1, m2, m3) = (k1.mass, k2.mass, k3.mass);
-        let a2 = l2 + k2.com[0];
-        let (b2, z2) = (k2.com[1], k2.com[2]);
-        let a3 = l3 + k3.com[0];
-        let (b3, z3) = (k3.com[1], k3.com[2]);
-        let ex1 = l1 + k1.com[0];
-        let inr = |i: &Mat3| {
-            [
-                i[0][0],
-                2.0 * i[0][1],
-                i[1][1],
-                i[0][2],
-                i[1][2],
-                2.0 * (i[0][0] - i[1][1]),
-                2.0 * i[0][1],
-            ]
-        };
-        let m33 = m3 * (a3 * a3 + b3 * b3) + k3.inertia[2][2];
-        LegConsts {
-            l1,
-            l2,
-            a2,
-            b2,
-            a3,
-            b3,
-            k0: m1 * (ex1 * ex1 + k1.com[2] * k1.com[2])
-                + k1.inertia[1][1]
-                + m2 * z2 * z2
-                + m3 * z3 * z3,
-            m2,
-            m3,
-            m2z2: m2 * z2,
-            m3z3: m3 * z3,
-            i2: inr(&k2.inertia),
-            i3: inr(&k3.inertia),
-            m33,
-            k22: m2 * (a2 * a2 + b2 * b2) + k2.inertia[2][2] + m3 * l2 * l2 + m33,
-            cpa: m3 * l2 * a3,
-            cpb: m3 * l2 * b3,
-            gm2: p.gravity * m2,
-            gm3: p.gravity * m3,
-        }
-    }
-
-    /// (M, C q̇, G) as `LegParams::rigid_body_terms`.
-    #[inline(always)]
-    fn terms(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3, Vec3) {
-        let k = self;
-        let (s2, c2) = libm::sincos(q[1]);
-        let (s3, c3) = libm::sincos(q[2]);
-        let s23 = s2 * c3 + c2 * s3;
-        let c23 = c2 * c3 - s2 * s3;
-        let (sb3, cb3) = (-c23, s23);
-        let u2 = k.a2 * c2 - k.b2 * s2;
-        let w2 = k.a2 * s2 + k.b2 * c2;
-        let u3 = k.a3 * s23 + k.b3 * c23;
-        let w3 = -k.a3 * c23 + k.b3 * s23;
-        let x2 = k.l1 + u2;
-        let x3 = k.l1 + k.l2 * c2 + u3;
-        let rot11 = |i: &[f64; 7], s: f64, c: f64| i[0] * s * s + i[1] * s * c + i[2] * c * c;
-        let drot11 = |i: &[f64; 7], s: f64, c: f64| i[5] * s * c + i[6] * (c * c - s * s);
-        let rot1j = |i: &[f64; 7], s: f64, c: f64| i[3] * s + i[4] * c;
-        let drot1j = |i: &[f64; 7], s: f64, c: f64| i[3] * c - i[4] * s;
-        let m11 =
-            k.k0 + k.m2 * x2 * x2 + k.m3 * x3 * x3 + rot11(&k.i2, s2, c2) + rot11(&k.i3, sb3, cb3);
-        let r3j = rot1j(&k.i3, sb3, cb3);
-        let l2s2w3 = k.l2 * s2 + w3;
-        let m12 = -k.m2z2 * w2 - k.m3z3 * l2s2w3 + rot1j(&k.i2, s2, c2) + r3j;
-        let m13 = -k.m3z3 * w3 + r3j;
-        let coupling = k.cpa * s3 + k.cpb * c3;
-        let m23 = k.m33 + coupling;
-        let m22 = k.k22 + 2.0 * coupling;
-        let dr3 = drot11(&k.i3, sb3, cb3);
-        let d2m11 = -2.0 * k.m2 * x2 * w2 - 2.0 * k.m3 * x3 * l2s2w3 + drot11(&k.i2, s2, c2) + dr3;
-        let d3m11 = -2.0 * k.m3 * x3 * w3 + dr3;
-        let dj3 = drot1j(&k.i3, sb3, cb3);
-        let f = -k.m3z3 * u3 + dj3;
-        let d2m12 = -k.m2z2 * u2 - k.m3z3 * (k.l2 * c2 + u3) + drot1j(&k.i2, s2, c2) + dj3;
-        let h = k.cpa * c3 - k.cpb * s3;
-        let [v1, v2, v3] = *dq;
-        let v23 = v2 + v3;
-        let c_dq = [
-            (d2m11 * v2 + d3m11 * v3) * v1 + (d2m12 * v2 + f * v3) * v2 + f * v23 * v3,
-            h * (2.0 * v2 + v3) * v3 - 0.5 * d2m11 * v1 * v1,
-            -h * v2 * v2 - 0.5 * d3m11 * v1 * v1,
-        ];
-        let g = [0.0, k.gm2 * u2 + k.gm3 * (k.l2 * c2 + u3), k.gm3 * u3];
-        (
-            [[m11, m12, m13], [m12, m22, m23], [m13, m23, k.m33]],
-            c_dq,
-            g,
-        )
-    }
-}
-
-fn check_consts() {
-    let leg = LegParams::paper();
-    let k = LegConsts::new(&leg);
-    let mut worst = 0.0f64;
-    for x in inputs().iter() {
-        let dq = [x.dq[0] * 50.0, x.dq[1] * 20.0 - 0.3, 0.7 - x.dq[2] * 30.0];
-        let r = leg.rigid_body_terms(&x.q, &dq);
-        let (m, c, g) = k.terms(&x.q, &dq);
-        let rel = |a: f64, b: f64| (a - b).abs() / a.abs().max(1e-3);
-        for i in 0..3 {
-            worst = worst.max(rel(r.c_dq[i], c[i])).max(rel(r.g[i], g[i]));
-            for j in 0..3 {
-                worst = worst.max(rel(r.m[i][j], m[i][j]));
-            }
-        }
-    }
-    assert!(
-        worst <= 1e-12,
-        "LegConsts::terms differs from rigid_body_terms by {worst:e}"
-    );
-}
-
-fn integrate_consts(k: &LegConsts, x: &PlantState, tau: &Vec3, h: f64, n: usize) -> PlantState {
-    let acc = |q: &Vec3, dq: &Vec3| {
-        let (m, c, g) = k.terms(q, dq);
-        solve_spd(
-            &m,
-            &[
-                tau[0] - c[0] - g[0],
-                tau[1] - c[1] - g[1],
-                tau[2] - c[2] - g[2],
-            ],
-        )
-        .unwrap_or([f64::NAN; 3])
-    };
-    let dt = h / n as f64;
-    let (mut q, mut dq) = (x.q, x.dq);
-    for _ in 0..n {
-        let k1q = dq;
-        let k1v = acc(&q, &dq);
-        let q2 = axpy(&q, 0.5 * dt, &k1q);
-        let v2 = axpy(&dq, 0.5 * dt, &k1v);
-        let k2v = acc(&q2, &v2);
-        let q3 = axpy(&q, 0.5 * dt, &v2);
-        let v3 = axpy(&dq, 0.5 * dt, &k2v);
-        let k3v = acc(&q3, &v3);
-        let q4 = axpy(&q, dt, &v3);
-        let v4 = axpy(&dq, dt, &k3v);
-        let k4v = acc(&q4, &v4);
-        for j in 0..3 {
-            q[j] += dt / 6.0 * (k1q[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]);
-            dq[j] += dt / 6.0 * (k1v[j] + 2.0 * k2v[j] + 2.0 * k3v[j] + k4v[j]);
-        }
-    }
-    PlantState { q, dq }
-}
-
-#[inline(always)]
-fn consts_period(k: &LegConsts, x: &Input) -> f64 {
-    let y = integrate_consts(
-        k,
-        &PlantState { q: x.q, dq: x.dq },
-        &[5.0, 180.0, 10.0],
-        1e-3,
-        10,
-    );
-    y.q[1] + y.dq[2]
-}
-
 /// The lean ASTSMC-ESO (see the module doc); rigid nominal model, no delay, no torque limit.
 struct LeanAst {
     p: AstSmcEsoParams,
     inv_abeta0: Vec3,
     inv_tlp: Vec3,
-    leg: LegParams,
+    leg: RigidLeg,
     x: [Vec3; 3],
     init: bool,
     xi: Vec3,
@@ -553,7 +234,7 @@ impl LeanAst {
             p,
             inv_abeta0: core::array::from_fn(|i| 1.0 / (p.a[i] * p.beta0[i])),
             inv_tlp: core::array::from_fn(|i| 1.0 / p.t_lp[i]),
-            leg: LegParams::paper(),
+            leg: RigidLeg::new(LegParams::paper()),
             x: [[0.0; 3]; 3],
             init: false,
             xi: [0.0; 3],
@@ -672,7 +353,8 @@ impl LeanAst {
 
 fn check_lean() {
     let xs = inputs();
-    let mut a = AstSmcEso::new(AstSmcEsoParams::table3(), LegParams::paper()).expect("table 3");
+    let mut a = AstSmcEso::new(AstSmcEsoParams::table3(), RigidLeg::new(LegParams::paper()))
+        .expect("table 3");
     let mut b = LeanAst::new(AstSmcEsoParams::table3());
     let mut worst = 0.0f64;
     for k in 0..20_000 {
@@ -689,26 +371,38 @@ fn check_lean() {
     );
 }
 
-fn check() {
-    check_consts();
-    check_lean();
-    check_uw();
-    check_hydro_linear();
-    let p = rigid_plant();
-    for x in inputs().iter() {
-        let a = fused_period(&p, x);
-        let b = plant_period(&p, 10, x);
-        assert!(
-            (a - b).abs() <= 1e-12 * b.abs().max(1.0),
-            "fused {a} vs integrate {b}"
-        );
+fn uw_linear() -> AstSmcEso<LinearUw> {
+    AstSmcEso::new(AstSmcEsoParams::table3(), LinearUw(common::uw_nominal())).expect("table 3")
+}
+
+fn check_uw_linear() {
+    let xs = inputs();
+    let mut a = AstSmcEso::new(AstSmcEsoParams::table3(), common::uw_nominal()).expect("table 3");
+    let mut b = uw_linear();
+    let mut worst = 0.0f64;
+    for k in 0..5_000 {
+        let x = &xs[k & (N_INPUTS - 1)];
+        let ta = a.step(&x.q, &x.dq, &x.r).tau;
+        let tb = b.step(&x.q, &x.dq, &x.r).tau;
+        for j in 0..3 {
+            worst = worst.max((ta[j] - tb[j]).abs() / ta[j].abs().max(1.0));
+        }
     }
+    assert!(
+        worst <= 1e-9,
+        "linear-Jacobian underwater controller differs by {worst:e}"
+    );
+}
+
+fn check() {
+    check_lean();
+    check_hydro_linear();
+    check_uw_linear();
 }
 
 fn bench(c: &mut Criterion) {
     check();
     let xs = inputs();
-    let p = rigid_plant();
     let mut g = c.benchmark_group("whatif");
     let mut lean = LeanAst::new(AstSmcEsoParams::table3());
     let mut k = 0usize;
@@ -719,38 +413,13 @@ fn bench(c: &mut Criterion) {
             black_box(lean.step(&x.q, &x.dq, &x.r))
         })
     });
-    let (_, mut uwf) = uw_pair();
-    let mut k = 0usize;
-    g.bench_function("astsmc_eso_uw_fused", |b| {
-        b.iter(|| {
-            k = (k + 1) & (N_INPUTS - 1);
-            let x = black_box(&xs[k]);
-            black_box(uwf.step(&x.q, &x.dq, &x.r))
-        })
-    });
-    let mut uwl =
-        AstSmcEso::new(AstSmcEsoParams::table3(), LinearUw(common::uw_nominal())).expect("table 3");
+    let mut uwl = uw_linear();
     let mut k = 0usize;
     g.bench_function("astsmc_eso_uw_linear", |b| {
         b.iter(|| {
             k = (k + 1) & (N_INPUTS - 1);
             let x = black_box(&xs[k]);
             black_box(uwl.step(&x.q, &x.dq, &x.r))
-        })
-    });
-    let lc = LegConsts::new(&LegParams::paper());
-    let mut k = 0usize;
-    g.bench_function("plant_period_10_consts", |b| {
-        b.iter(|| {
-            k = (k + 1) & (N_INPUTS - 1);
-            black_box(consts_period(black_box(&lc), black_box(&xs[k])))
-        })
-    });
-    let mut k = 0usize;
-    g.bench_function("plant_period_10_fused", |b| {
-        b.iter(|| {
-            k = (k + 1) & (N_INPUTS - 1);
-            black_box(fused_period(black_box(&p), black_box(&xs[k])))
         })
     });
     g.finish();
@@ -771,41 +440,28 @@ fn main() {
         let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0);
         check();
         let xs = inputs();
-        let p = rigid_plant();
         let mut sum = 0.0;
-        if args.get(1).map(String::as_str) == Some("astsmc_eso_lean") {
-            let mut lean = LeanAst::new(AstSmcEsoParams::table3());
-            for k in 0..n {
-                let x = black_box(&xs[k & (N_INPUTS - 1)]);
-                sum += lean.step(&x.q, &x.dq, &x.r)[1];
+        match args.get(1).map(String::as_str) {
+            Some("astsmc_eso_lean") => {
+                let mut lean = LeanAst::new(AstSmcEsoParams::table3());
+                for k in 0..n {
+                    let x = black_box(&xs[k & (N_INPUTS - 1)]);
+                    sum += lean.step(&x.q, &x.dq, &x.r)[1];
+                }
             }
-        } else if args.get(1).map(String::as_str) == Some("plant_period_10_consts") {
-            let lc = LegConsts::new(&LegParams::paper());
-            for k in 0..n {
-                sum += consts_period(black_box(&lc), black_box(&xs[k & (N_INPUTS - 1)]));
+            Some("astsmc_eso_uw_linear") => {
+                let mut uwl = uw_linear();
+                for k in 0..n {
+                    let x = black_box(&xs[k & (N_INPUTS - 1)]);
+                    sum += uwl.step(&x.q, &x.dq, &x.r).tau[1];
+                }
             }
-        } else if args.get(1).map(String::as_str) == Some("astsmc_eso_uw_linear") {
-            let mut uwl = AstSmcEso::new(AstSmcEsoParams::table3(), LinearUw(common::uw_nominal()))
-                .expect("table 3");
-            for k in 0..n {
-                let x = black_box(&xs[k & (N_INPUTS - 1)]);
-                sum += uwl.step(&x.q, &x.dq, &x.r).tau[1];
-            }
-        } else if args.get(1).map(String::as_str) == Some("astsmc_eso_uw_fused") {
-            let (_, mut uwf) = uw_pair();
-            for k in 0..n {
-                let x = black_box(&xs[k & (N_INPUTS - 1)]);
-                sum += uwf.step(&x.q, &x.dq, &x.r).tau[1];
-            }
-        } else {
-            for k in 0..n {
-                sum += fused_period(black_box(&p), black_box(&xs[k & (N_INPUTS - 1)]));
+            other => {
+                eprintln!("whatif --count: unknown figure {other:?} (astsmc_eso_lean, astsmc_eso_uw_linear)");
+                std::process::exit(2);
             }
         }
-        println!(
-            "{} {n} checksum {sum:e}",
-            args.get(1).map(String::as_str).unwrap_or("?")
-        );
+        println!("{} {n} checksum {sum:e}", args[1]);
         return;
     }
     benches();

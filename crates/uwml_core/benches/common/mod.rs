@@ -11,7 +11,7 @@ use uwml_core::control::{
     SmcEso, SmcEsoParams, SmcParams,
 };
 use uwml_core::dynamics::NominalDynamics;
-use uwml_core::leg::LegParams;
+use uwml_core::leg::{LegParams, RigidLeg};
 use uwml_core::math::Vec3;
 use uwml_core::underwater::{
     Environment, NominalSplit, Terms, UnderwaterNominal, UnderwaterParams,
@@ -69,10 +69,11 @@ pub fn inputs() -> [Input; N_INPUTS] {
 }
 
 /// The controller's nominal model with every underwater term DISTURBANCES.md lets it compensate
-/// (τfn, τsn, τwn = drag + buoyancy, added mass in Mn: the `paper-sim-uw` choice), at 1000 m.
-pub fn uw_nominal() -> UnderwaterNominal<LegParams> {
+/// (τfn, τsn, τwn = drag + buoyancy, added mass in Mn: the `paper-sim-uw` choice), at 1000 m,
+/// over the rigid leg with its products precomputed (`RigidLeg`, what uwml's hot paths use).
+pub fn uw_nominal() -> UnderwaterNominal<RigidLeg> {
     UnderwaterNominal::new(
-        LegParams::paper(),
+        RigidLeg::new(LegParams::paper()),
         UnderwaterParams::DEFAULT,
         NominalSplit::DEFAULT,
         Terms::ALL,
@@ -81,16 +82,17 @@ pub fn uw_nominal() -> UnderwaterNominal<LegParams> {
     .expect("default underwater parameters are valid")
 }
 
-/// Every controller of the benches, rigid (`false`) or with underwater compensation (`true`).
+/// Every controller of the benches, on the rigid nominal model (`RigidLeg`, as `uwml.AstSmcEso`
+/// and `simulate` build them) or with underwater compensation (`_uw`).
 pub enum AnyCtrl {
-    Ast(AstSmcEso<LegParams>),
-    AstUw(AstSmcEso<UnderwaterNominal<LegParams>>),
-    SmcEso(SmcEso<LegParams>),
-    SmcEsoUw(SmcEso<UnderwaterNominal<LegParams>>),
-    Smc(Smc<LegParams>),
-    SmcUw(Smc<UnderwaterNominal<LegParams>>),
-    Afsmc(Afsmc<LegParams>),
-    AfsmcUw(Afsmc<UnderwaterNominal<LegParams>>),
+    Ast(AstSmcEso<RigidLeg>),
+    AstUw(AstSmcEso<UnderwaterNominal<RigidLeg>>),
+    SmcEso(SmcEso<RigidLeg>),
+    SmcEsoUw(SmcEso<UnderwaterNominal<RigidLeg>>),
+    Smc(Smc<RigidLeg>),
+    SmcUw(Smc<UnderwaterNominal<RigidLeg>>),
+    Afsmc(Afsmc<RigidLeg>),
+    AfsmcUw(Afsmc<UnderwaterNominal<RigidLeg>>),
 }
 
 /// Names of the controller figures, in table order.
@@ -107,7 +109,7 @@ pub const CONTROLLERS: [&str; 8] = [
 
 /// Build a controller figure by name (Table 3 for ASTSMC-ESO, Table 6 for the others).
 pub fn controller(name: &str) -> Option<AnyCtrl> {
-    let leg = LegParams::paper();
+    let leg = RigidLeg::new(LegParams::paper());
     Some(match name {
         "astsmc_eso" => AnyCtrl::Ast(AstSmcEso::new(AstSmcEsoParams::table3(), leg).ok()?),
         "astsmc_eso_uw" => {
@@ -143,9 +145,26 @@ impl AnyCtrl {
 /// The dynamics figures compared with Pinocchio (same names as bench/cpp/pinocchio_leg.cpp).
 pub const DYNAMICS: [&str; 5] = ["crba", "coriolis_matrix", "gravity", "mcg", "m_nle"];
 
+/// The leg as the dynamics figures use it: `LegParams` (M, the matrix C and G are its methods)
+/// and `RigidLeg` (its products precomputed; the hot path of controllers and plant).
+pub struct Models {
+    pub leg: LegParams,
+    pub rigid: RigidLeg,
+}
+
+impl Models {
+    pub fn paper() -> Self {
+        Models {
+            leg: LegParams::paper(),
+            rigid: RigidLeg::new(LegParams::paper()),
+        }
+    }
+}
+
 /// One dynamics figure; returns a scalar that depends on every output so nothing is elided.
 #[inline(always)]
-pub fn dynamics(name: &str, leg: &LegParams, x: &Input) -> f64 {
+pub fn dynamics(name: &str, models: &Models, x: &Input) -> f64 {
+    let leg = &models.leg;
     match name {
         "crba" => {
             let m = leg.mass_matrix(&x.q);
@@ -163,9 +182,10 @@ pub fn dynamics(name: &str, leg: &LegParams, x: &Input) -> f64 {
             let g = leg.gravity(&x.q);
             m[0][0] + c[0][1] + g[1]
         }
-        // What a controller needs: M and C q̇ + G (Pinocchio: crba + nonLinearEffects).
+        // What a controller needs: M and C q̇ + G (Pinocchio: crba + nonLinearEffects), on the
+        // leg with its products precomputed (`RigidLeg`, bit-identical to `LegParams`).
         "m_nle" => {
-            let t = leg.rigid_body_terms(&x.q, &x.dq);
+            let t = models.rigid.rigid_body_terms(&x.q, &x.dq);
             t.m[0][0] + t.c_dq[1] + t.g[1]
         }
         _ => f64::NAN,
@@ -174,9 +194,8 @@ pub fn dynamics(name: &str, leg: &LegParams, x: &Input) -> f64 {
 
 /// `Mn(q)` and the bias of the underwater nominal model (the compensation's own cost).
 #[inline(always)]
-pub fn uw_nominal_terms(n: &UnderwaterNominal<LegParams>, x: &Input) -> f64 {
-    let m = n.mass_matrix(&x.q);
-    let b = n.bias(&x.q, &x.dq);
+pub fn uw_nominal_terms(n: &UnderwaterNominal<RigidLeg>, x: &Input) -> f64 {
+    let (m, b) = n.mass_and_bias(&x.q, &x.dq);
     m[0][0] + b[1]
 }
 
@@ -184,17 +203,22 @@ pub fn uw_nominal_terms(n: &UnderwaterNominal<LegParams>, x: &Input) -> f64 {
 /// 1 ms period with the torque held): name → RK4 sub-steps.
 pub const PLANT: [(&str, usize); 2] = [("plant_period_10", 10), ("plant_period_1", 1)];
 
-/// The rigid plant of the plant figures.
-pub fn rigid_plant() -> uwml_core::plant::RigidPlant {
+/// The rigid plant of the plant figures, prepared as `paper-sim` integrates it.
+pub fn rigid_plant() -> uwml_core::plant::PreparedRigidPlant {
     uwml_core::plant::RigidPlant {
         leg: LegParams::paper(),
         conditions: uwml_core::plant::PaperConditions::none(),
     }
+    .prepared()
 }
 
 /// One control period of the plant from input `x` with a torque near gravity compensation.
 #[inline(always)]
-pub fn plant_period(plant: &uwml_core::plant::RigidPlant, substeps: usize, x: &Input) -> f64 {
+pub fn plant_period<P: uwml_core::dynamics::PlantDynamics>(
+    plant: &P,
+    substeps: usize,
+    x: &Input,
+) -> f64 {
     let s = uwml_core::plant::PlantState { q: x.q, dq: x.dq };
     let tau = [5.0, 180.0, 10.0];
     let y = uwml_core::plant::integrate(plant, 1.0, &s, &tau, 1e-3, substeps);
