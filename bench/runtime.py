@@ -120,7 +120,9 @@ def chain(gait_s: float, lockstep: bool, tag: str, config: Path | None = None) -
         cfg = config or (ROOT / "configs" / "demo.toml")
         rt = [str(REL / "uwml-rt"), "--config", str(cfg), "--bus", bus, "--duration", str(gait_s), "--report", str(report)]
         if lockstep:
-            rt.append("--lockstep")
+            # A host stall of a few hundred ms (seen at load 5-6 on this 2-core VM) is not a lost
+            # bus in lock-step: wait up to 2 s for a cycle's TPDOs before counting it missed.
+            rt += ["--lockstep", "--lockstep-wait-ms", "2000"]
         log(f"{tag}: {' '.join(rt[1:])}")
         t0 = time.perf_counter()
         rc = subprocess.run(rt, stdout=logs["rt"], stderr=subprocess.STDOUT, timeout=gait_s * 20 + 120).returncode
@@ -166,7 +168,7 @@ def main() -> None:
     # run with N = 50 for >= `cycles` cycles.
     res["realtime_demo_config"] = chain(min(gait_s, 10.0), lockstep=False, tag="realtime_demo")
     res["realtime"] = chain(gait_s, lockstep=False, tag="realtime", config=tolerant_config(50))
-    res["lockstep"] = chain(gait_s, lockstep=True, tag="lockstep")
+    res["lockstep"] = chain(gait_s, lockstep=True, tag="lockstep", config=tolerant_config(50))
     rep = res["realtime"].get("report") or {}
     res["runtime"] = {
         "work_us": rep.get("compute_us"),
