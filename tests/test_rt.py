@@ -175,3 +175,27 @@ def test_sigint_gives_a_clean_braked_stop(tmp_path):
     assert all(rows[f"brake{i}"][-1] == "1" for i in (1, 2, 3))
     q = np.array([[float(rows[f"q{i}_rad"][n]) for i in (1, 2, 3)] for n in range(len(rows["k"]) - 1000, len(rows["k"]))])
     assert np.abs(q - q[0]).max() < 0.01
+
+
+def test_merge_truth_aligns_on_the_reported_positions(tmp_path):
+    """A plant whose SYNC rows are shifted by one (an extra row labelled sync at the boot):
+    the alignment finds the shift from the positions the drives reported."""
+    leg = uwml.LegModel()
+    off = 3
+    n = 400
+    qs = [np.array([0.29 + 1e-3 * k, 0.37, -0.28]) for k in range(n + 20)]
+    tel = ["cycle,t,phase,state,q1,q2,q3,q_ref1,q_ref2,q_ref3"]
+    for k in range(n):
+        q = qs[k + 5]
+        tel.append(f"{k},{k * 1e-3},2,0,{q[0]},{q[1]},{q[2]},{q[0]},{q[1]},{q[2]}")
+    (tmp_path / "t.csv").write_text("\n".join(tel) + "\n")
+    tr = ["k,t_s,q1_rad,q2_rad,q3_rad,foot_x_m,foot_y_m,foot_z_m,clock"]
+    # Row r holds qs[r - off + 5 - 1]: one row later than the plain count says.
+    for r in range(n + off + 10):
+        q = qs[max(r - off + 5 - 1, 0)]
+        f = leg.fk(q)
+        tr.append(f"{r},{r * 1e-3},{q[0]},{q[1]},{q[2]},{f[0]},{f[1]},{f[2]},sync")
+    (tmp_path / "tr.csv").write_text("\n".join(tr) + "\n")
+    m = demo.merge_truth({"sync_offset": off, "foot_error_mm": None, "joint_error_rad_max": None}, tmp_path / "t.csv", tmp_path / "tr.csv")
+    assert {a["shift_rows"] for a in m["truth_alignment"]} == {1}
+    assert max(m["foot_error_mm"]["max"]) < 1e-9

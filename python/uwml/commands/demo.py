@@ -100,9 +100,13 @@ def _read_csv(path: Path) -> Dict[str, List[str]]:
 def merge_truth(report: dict, telemetry: Path, truth: Path) -> dict:
     """Foot and joint errors of the TRUE plant state over the gait (SPEC §10).
 
-    The plant steps its physics once per SYNC (rows with ``clock == "sync"``); its n-th SYNC
-    row (from 0) is SYNC n+1 on the bus, i.e. the runtime's cycle ``n − sync_offset``. The
-    reference of cycle k is the runtime's ``q_ref`` (telemetry), its foot ``FK(q_ref)``.
+    Which row of the plant's true trajectory belongs to the runtime's cycle k: the plant writes
+    one row per physics step — per SYNC (``clock == "sync"``), or on the drives' own clock when
+    SYNC is late — so counting SYNC rows (row ``k + sync_offset``) is right up to a small shift
+    that depends on how the first SYNCs of the boot were labelled and on own-clock steps during
+    host stalls. The shift is found per block of 200 cycles as the one (within ±10 rows) whose
+    true joint positions match what the drives reported in that cycle's TPDO (the true position
+    quantised to the sensor's counts), and reported as ``truth_alignment``.
     """
     import numpy as np
 
@@ -119,9 +123,27 @@ def merge_truth(report: dict, telemetry: Path, truth: Path) -> dict:
     phase = np.array([int(p) for p in tel["phase"]])
     state = np.array([int(s) for s in tel["state"]])
     qref = np.array([[float(tel[f"q_ref{j}"][i]) for j in (1, 2, 3)] for i in range(len(cyc))])
+    qmeas = np.array([[float(tel[f"q{j}"][i]) for j in (1, 2, 3)] for i in range(len(cyc))]) if "q1" in tel else None
     gait = (phase == 2) & (state == 0)
-    idx = cyc[gait] + off  # index into the SYNC rows
-    ok = idx < len(sync_rows)
+    rows = cyc[gait] + off  # index into the SYNC rows, before alignment
+    shifts = np.zeros(len(rows), dtype=int)
+    alignment = []
+    if qmeas is not None and len(rows) > 0:
+        qm = qmeas[gait]
+        for b0 in range(0, len(rows), 200):
+            sl = slice(b0, min(b0 + 200, len(rows)))
+            best, best_err = 0, np.inf
+            for d in range(-10, 11):
+                ix = rows[sl] + d
+                if ix.min() < 0 or ix.max() >= len(q_true):
+                    continue
+                err = np.abs(qm[sl] - q_true[ix]).mean()
+                if err < best_err - 1e-12:
+                    best, best_err = d, err
+            shifts[sl] = best
+            alignment.append({"from_cycle": int(cyc[gait][b0]), "shift_rows": int(best), "mean_abs_q_diff_rad": float(best_err)})
+    idx = rows + shifts
+    ok = (idx >= 0) & (idx < len(sync_rows))
     idx = idx[ok]
     qr = qref[gait][ok]
     if len(idx) == 0:
@@ -140,6 +162,7 @@ def merge_truth(report: dict, telemetry: Path, truth: Path) -> dict:
     out["joint_error_rad_max"] = e_q.max(axis=0).tolist()
     out["joint_error_rad_max_measured"] = report.get("joint_error_rad_max")
     out["gait_cycles_compared"] = int(len(idx))
+    out["truth_alignment"] = alignment
     out["_plot"] = {"t": (cyc[gait][ok] * 1e-3).tolist(), "e_mm": e_mm.tolist(), "foot_true": foot_true[idx].tolist(), "foot_ref": foot_ref.tolist()}
     return out
 
