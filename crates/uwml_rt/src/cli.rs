@@ -250,21 +250,36 @@ pub fn master_config(cfg: &RtConfig) -> Result<MasterConfig, String> {
 
 fn host_conditions(rt: &str) -> String {
     let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default();
-    let preempt = std::fs::read_to_string("/sys/kernel/realtime")
+    let rt_kernel = std::fs::read_to_string("/sys/kernel/realtime")
         .map(|s| s.trim() == "1")
         .unwrap_or(false);
+    // The preemption model: PREEMPT_RT, or the dynamic model's current mode where debugfs shows
+    // it (e.g. "none (voluntary) full" with the active one in parentheses), else the build tag.
+    let version = std::fs::read_to_string("/proc/sys/kernel/version").unwrap_or_default();
+    let dynamic = std::fs::read_to_string("/sys/kernel/debug/sched/preempt").ok();
+    let cmdline = std::fs::read_to_string("/proc/cmdline").unwrap_or_default();
+    let preempt_arg = cmdline
+        .split_whitespace()
+        .find(|a| a.starts_with("preempt="));
+    let model = if rt_kernel {
+        "PREEMPT_RT".to_string()
+    } else if let Some(d) = dynamic {
+        format!("not PREEMPT_RT, preemption {}", d.trim())
+    } else if version.contains("PREEMPT_DYNAMIC") {
+        format!(
+            "not PREEMPT_RT, PREEMPT_DYNAMIC ({})",
+            preempt_arg.unwrap_or("boot default")
+        )
+    } else {
+        format!("not PREEMPT_RT, {}", version.trim())
+    };
     // Online CPUs of the machine (not of this thread's affinity, which may be one core).
     // SAFETY: sysconf has no preconditions.
     let cpus = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1);
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     format!(
-        "{rt}; kernel {} ({}); {cpus} CPUs; loadavg {}",
+        "{rt}; kernel {} ({model}); {cpus} CPUs; loadavg {}",
         kernel.trim(),
-        if preempt {
-            "PREEMPT_RT"
-        } else {
-            "not PREEMPT_RT"
-        },
         load.split_whitespace()
             .take(3)
             .collect::<Vec<_>>()
