@@ -286,13 +286,11 @@ params_class!(
 #[inline]
 fn vec3_fast(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
     let mut out = [0.0; 3];
-    if let Ok(t) = obj.cast_exact::<PyTuple>() {
-        if t.len() == 3 {
-            for (i, o) in out.iter_mut().enumerate() {
-                *o = t.get_borrowed_item(i)?.extract::<f64>().unwrap_or(f64::NAN);
-            }
-            if out.iter().all(|v| v.is_finite()) {
-                return Ok(out);
+    if obj.is_exact_instance_of::<PyTuple>() {
+        // pyo3's tuple extraction: one length check, borrowed items, f64 from each.
+        if let Ok((a, b, c)) = obj.extract::<(f64, f64, f64)>() {
+            if a.is_finite() && b.is_finite() && c.is_finite() {
+                return Ok([a, b, c]);
             }
         }
     } else if let Ok(l) = obj.cast_exact::<PyList>() {
