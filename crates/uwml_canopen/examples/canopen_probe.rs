@@ -193,13 +193,17 @@ fn main() {
 
     // 1. Boot.
     let now = p.now_us();
-    p.master.start_boot(
+    // With the bus clock: a boot-up the node sent before our reset (still queued) is not taken
+    // as the reset's answer.
+    let bus_now = p.bus.now_us();
+    p.master.start_boot_stamped(
         BootOptions {
             reset: true,
             enable: false,
             fault_reset: false,
         },
         now,
+        bus_now,
         &mut p.out,
     );
     let mut boot_up = false;

@@ -12,8 +12,10 @@
 //! let mut m = Master::new(cfg);
 //! let mut out = Actions::new();
 //!
-//! // Boot: an explicit state machine, advanced by poll().
-//! m.start_boot(BootOptions { reset: true, enable: true, fault_reset: false }, now_us, &mut out);
+//! // Boot: an explicit state machine, advanced by poll(). With the bus clock (the clock of the
+//! // received frames' timestamp_us), boot-ups received before the reset are not its answer.
+//! m.start_boot_stamped(BootOptions { reset: true, enable: true, fault_reset: false },
+//!                      now_us, bus.now_us(), &mut out);   // or start_boot(opts, now_us, &mut out)
 //! loop {
 //!     bus.send_batch(out.frames.as_slice()); handle(out.events.as_slice()); out.clear();
 //!     let rx = /* frames received since the last call */;

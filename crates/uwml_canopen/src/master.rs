@@ -405,6 +405,11 @@ struct Drive {
     owner: SdoOwner,
     nmt: Option<NmtState>,
     boot_seen: bool,
+    /// Bus-clock time of the last NMT reset sent by the boot ([`Master::start_boot_stamped`]);
+    /// heartbeats received before it predate the reset. `None` = unknown: all accepted.
+    reset_bus_us: Option<u64>,
+    /// Boot-up messages received before the reset they would otherwise answer.
+    ignored_boot_ups: u32,
     hb_last_us: Option<u64>,
     hb_lost: bool,
     started: bool,
@@ -471,6 +476,8 @@ impl Master {
                 owner: SdoOwner::None,
                 nmt: None,
                 boot_seen: false,
+                reset_bus_us: None,
+                ignored_boot_ups: 0,
                 hb_last_us: None,
                 hb_lost: false,
                 started: false,
@@ -519,6 +526,12 @@ impl Master {
     /// Last NMT state of drive `i` reported by its heartbeat.
     pub fn nmt_state(&self, i: usize) -> Option<NmtState> {
         self.drive(i).and_then(|d| d.nmt)
+    }
+
+    /// Boot-up messages of drive `i` ignored because they were received before the boot's NMT
+    /// reset was sent ([`Master::start_boot_stamped`]).
+    pub fn ignored_boot_ups(&self, i: usize) -> u32 {
+        self.drive(i).map_or(0, |d| d.ignored_boot_ups)
     }
 
     /// Whether drive `i`'s heartbeat is currently lost.
@@ -576,6 +589,8 @@ impl Master {
                     d.hb_last_us = None;
                     d.hb_lost = false;
                     d.nmt = None;
+                    // Sent without a bus time: later boot-ups cannot be dated against it.
+                    d.reset_bus_us = None;
                 }
             }
         }
@@ -658,7 +673,40 @@ impl Master {
 
     /// Start the boot sequence: NMT reset → SDO configuration → PDO remap and read-back →
     /// mode CST and read-back → NMT start → (optionally) CiA 402 enable.
+    ///
+    /// Every boot-up polled after this call is taken as the answer to the reset, including one
+    /// the drive sent *before* the reset that was still queued in the caller's receive path (a
+    /// drive powered on just before the boot): its real answer then arrives during
+    /// configuration and fails the boot with [`BootError::UnexpectedReset`]. Callers that can
+    /// read the bus clock use [`Master::start_boot_stamped`], which ignores such boot-ups.
     pub fn start_boot(&mut self, opts: BootOptions, now_us: u64, out: &mut Actions) {
+        self.start_boot_inner(opts, now_us, None, out);
+    }
+
+    /// [`Master::start_boot`] with the bus clock's reading when the NMT reset is handed to the
+    /// bus (`bus_now_us` [µs], the clock of received frames' `timestamp_us`, e.g.
+    /// `uwml_can::CanBus::now_us()` read just before sending `out.frames`). A boot-up whose
+    /// `timestamp_us` is earlier predates this boot's reset: it is not counted as the reset's
+    /// answer, nor as an unexpected reset later; it still reports [`Event::BootUp`] and, if
+    /// nothing newer is known, the node's NMT state ([`Master::ignored_boot_ups`] counts them).
+    /// Frames with `timestamp_us` = 0 (no time stamp) are accepted as before.
+    pub fn start_boot_stamped(
+        &mut self,
+        opts: BootOptions,
+        now_us: u64,
+        bus_now_us: u64,
+        out: &mut Actions,
+    ) {
+        self.start_boot_inner(opts, now_us, Some(bus_now_us), out);
+    }
+
+    fn start_boot_inner(
+        &mut self,
+        opts: BootOptions,
+        now_us: u64,
+        bus_now_us: Option<u64>,
+        out: &mut Actions,
+    ) {
         self.opts = opts;
         // A boot restarted mid-way must not take a late response for the new script.
         for d in self.drives.iter_mut().flatten() {
@@ -674,6 +722,9 @@ impl Master {
             for i in 0..MAX_DRIVES {
                 if self.drive(i).is_some() {
                     self.nmt(reset, Some(i), out);
+                }
+                if let Some(d) = self.drives[i].as_mut() {
+                    d.reset_bus_us = bus_now_us;
                 }
             }
             self.enter(BootPhase::Resetting, now_us, out);
@@ -909,6 +960,25 @@ impl Master {
                 boot_err = sdo_step(d, step, out);
             }
             Cob::Heartbeat(_) => match Heartbeat::decode(f) {
+                // Received before this boot's reset went out (queued in the caller's receive
+                // path, e.g. the power-on boot-up): it describes the node before the reset, so
+                // it neither answers the reset nor arms the heartbeat consumer (the node is
+                // silent while it resets); the state is kept only if nothing newer is known.
+                Some(hb)
+                    if d.reset_bus_us
+                        .is_some_and(|t| f.timestamp_us != 0 && f.timestamp_us < t) =>
+                {
+                    if d.nmt.is_none() {
+                        d.nmt = Some(match hb.state {
+                            NmtState::BootUp => NmtState::PreOperational,
+                            s => s,
+                        });
+                    }
+                    if hb.state == NmtState::BootUp {
+                        d.ignored_boot_ups = d.ignored_boot_ups.saturating_add(1);
+                        emit(out, Event::BootUp { node });
+                    }
+                }
                 Some(hb) if hb.state == NmtState::BootUp => {
                     d.boot_seen = true;
                     d.started = false;

@@ -550,3 +550,100 @@ fn restarting_the_boot_aborts_its_outstanding_sdo() {
         &[0x80, 0x17, 0x10, 0x00, 0x00, 0x00, 0x00, 0x08]
     );
 }
+
+/// A drive that powered on just before the boot: its boot-up (received at 2 ms, unread) is
+/// still queued when the boot sends its NMT reset at 10 ms; the drive's answer to the reset
+/// comes 5 ms later (a real drive takes a while to reset). Returns the bench with the answer
+/// held back and the answer itself.
+fn queued_power_on_boot_up(stamped: bool) -> (Bench, Frame) {
+    let mut b = Bench::new(&[1]);
+    b.now_us = 10_000;
+    b.drives[0].nmt = NmtState::PreOperational; // it booted at power-on
+    let mut power_on = Frame::new(0x701, &[0x00]).unwrap();
+    power_on.timestamp_us = 2_000;
+    b.rx.push(power_on);
+    if stamped {
+        b.master
+            .start_boot_stamped(NO_ENABLE, b.now_us, b.now_us, &mut b.out);
+    } else {
+        b.master.start_boot(NO_ENABLE, b.now_us, &mut b.out);
+    }
+    b.flush(); // the NMT reset reaches the drive, which answers with its boot-up at once ...
+    let i = b.rx.iter().rposition(|f| f.id == 0x701).unwrap();
+    let answer = b.rx.remove(i); // ... held back: it arrives later
+    assert_eq!(answer.payload(), &[0x00]);
+    let hb = b.drives[0].hb_next_us;
+    b.drives[0].hb_next_us = u64::MAX; // and nothing else from it before that boot-up
+    for _ in 0..5 {
+        b.step();
+    }
+    b.drives[0].hb_next_us = hb.max(b.now_us);
+    (b, answer)
+}
+
+#[test]
+fn boot_up_received_before_the_boots_reset_is_not_its_answer() {
+    let (mut b, mut answer) = queued_power_on_boot_up(true);
+    // The queued power-on boot-up was seen and recorded, but not as the reset's answer: the
+    // master still waits, and has sent nothing but the NMT reset (and its own heartbeat).
+    assert_eq!(
+        (b.log[0].id, b.log[0].payload()),
+        (0x000, &[0x81, 0x01][..])
+    );
+    assert_eq!(b.master.boot_phase(), BootPhase::Resetting);
+    assert_eq!(b.master.ignored_boot_ups(0), 1);
+    assert!(b.events.contains(&Event::BootUp { node: n(1) }));
+    assert_eq!(b.master.nmt_state(0), Some(NmtState::PreOperational));
+    assert!(
+        b.log.iter().all(|f| f.id == 0x000 || f.id == 0x77F),
+        "{:?}",
+        b.log
+    );
+    // The real answer (received after the reset was sent) starts the configuration.
+    answer.timestamp_us = b.now_us;
+    let sent_before = b.log.len();
+    b.rx.push(answer);
+    b.step();
+    assert_eq!(b.master.boot_phase(), BootPhase::Configuring);
+    b.step(); // the script's first request goes out on the next pass
+    let first_sdo = b.log[sent_before..]
+        .iter()
+        .find(|f| f.id == 0x601)
+        .unwrap_or_else(|| panic!("{:?} {:?}", &b.log[sent_before..], b.events));
+    assert_eq!(
+        first_sdo.payload(),
+        &[0x2B, 0x17, 0x10, 0x00, 0x64, 0x00, 0x00, 0x00]
+    );
+    let ok = b.run_until(5000, |b| {
+        matches!(b.master.boot_phase(), BootPhase::Done | BootPhase::Failed)
+    });
+    assert!(ok);
+    assert_eq!(b.master.boot_phase(), BootPhase::Done, "{:?}", b.events);
+    assert!(!b
+        .events
+        .iter()
+        .any(|e| matches!(e, Event::BootFailed(_) | Event::UnexpectedBootUp { .. })));
+    assert_eq!(b.master.ignored_boot_ups(0), 1);
+    // Boot-ups received after the reset are answers (or, after the boot, unexpected resets).
+    let mut again = Frame::new(0x701, &[0x00]).unwrap();
+    again.timestamp_us = b.now_us;
+    b.rx.push(again);
+    b.step();
+    assert!(b.events.contains(&Event::UnexpectedBootUp { node: n(1) }));
+}
+
+#[test]
+fn without_the_bus_time_a_queued_boot_up_is_taken_for_the_answer() {
+    // The race start_boot_stamped closes: with start_boot the stale boot-up counts, the
+    // configuration starts against a resetting drive, and the real answer fails the boot.
+    let (mut b, answer) = queued_power_on_boot_up(false);
+    assert_eq!(b.master.boot_phase(), BootPhase::Configuring);
+    assert_eq!(b.master.ignored_boot_ups(0), 0);
+    b.rx.push(answer);
+    b.step();
+    assert!(b
+        .events
+        .contains(&Event::BootFailed(BootError::UnexpectedReset {
+            node: n(1)
+        })));
+}

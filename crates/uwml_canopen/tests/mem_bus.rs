@@ -107,3 +107,115 @@ fn boot_and_cycle_over_mem_bus() {
     // + 14 mapping reads + 0x6502, 0x6060, 0x6061, 0x6041.
     assert_eq!(sdo(&sent_by_master).len(), 57);
 }
+
+/// Drives that powered on (boot-up on the bus at 0 ms) before the master read anything; the
+/// master starts its boot at 5 ms; each drive answers the NMT reset 3 ms later. Returns the
+/// master's events once the boot ended (or after 5 s of virtual time).
+fn boot_after_power_on(stamped: bool) -> (Vec<uwml_canopen::master::Event>, Master) {
+    let mut a = MemBus::open(if stamped {
+        "canopen-power-on-stamped"
+    } else {
+        "canopen-power-on-plain"
+    });
+    let mut b = MemBus::open(if stamped {
+        "canopen-power-on-stamped"
+    } else {
+        "canopen-power-on-plain"
+    });
+    let mut master = Master::new(common::config(&[1, 2, 3]));
+    let mut sims: Vec<SimDrive> = [1, 2, 3].iter().map(|&n| SimDrive::new(n)).collect();
+    let power_on: Vec<Frame> = (1..=3u32)
+        .map(|n| Frame::new(0x700 + n, &[0x00]).unwrap())
+        .collect();
+    for s in &mut sims {
+        s.nmt = uwml_canopen::nmt::NmtState::PreOperational;
+    }
+    b.send_batch(&power_on).unwrap();
+    a.advance_us(5000);
+    let mut out = Actions::new();
+    let mut events = Vec::new();
+    if stamped {
+        master.start_boot_stamped(BootOptions::default(), a.now_us(), a.now_us(), &mut out);
+    } else {
+        master.start_boot(BootOptions::default(), a.now_us(), &mut out);
+    }
+    let mut held: Vec<(u64, Frame)> = Vec::new();
+    for _ms in 0..5000 {
+        let phase = master.boot_phase();
+        if matches!(phase, BootPhase::Done | BootPhase::Failed) {
+            break;
+        }
+        let now = a.now_us();
+        let cyclic = matches!(phase, BootPhase::Starting | BootPhase::Enabling);
+        if cyclic {
+            master.on_sync(now, &mut out);
+        }
+        for _ in 0..16 {
+            events.extend_from_slice(out.events.as_slice());
+            a.send_batch(out.frames.as_slice()).unwrap();
+            out.clear();
+            let mut replies = Vec::new();
+            for f in drain(&mut b) {
+                for s in &mut sims {
+                    for r in s.handle(&f, now) {
+                        if f.id == 0x000 && r.id >= 0x701 {
+                            held.push((now + 3000, r)); // resetting takes 3 ms
+                        } else {
+                            replies.push(r);
+                        }
+                    }
+                }
+            }
+            held.retain(|(t, r)| {
+                if *t <= now {
+                    replies.push(*r);
+                }
+                *t > now
+            });
+            for s in &mut sims {
+                if held.is_empty() {
+                    replies.extend(s.tick(now));
+                }
+            }
+            b.send_batch(&replies).unwrap();
+            let rx = drain(&mut a);
+            master.poll(a.now_us(), &rx, &mut out);
+            if out.frames.is_empty() {
+                break;
+            }
+        }
+        if cyclic {
+            master.finish_cycle(&[0.0; 3], &mut out);
+        }
+        a.advance_us(1000);
+    }
+    events.extend_from_slice(out.events.as_slice());
+    (events, master)
+}
+
+#[test]
+fn power_on_boot_ups_queued_before_the_reset_do_not_fail_the_boot() {
+    use uwml_canopen::master::{BootError, Event};
+    let (events, master) = boot_after_power_on(true);
+    assert_eq!(master.boot_phase(), BootPhase::Done, "{events:?}");
+    for i in 0..3 {
+        assert_eq!(master.ignored_boot_ups(i), 1);
+    }
+    // Each drive's boot-up reported twice (power-on, answer), none taken as a reset.
+    assert_eq!(
+        events
+            .iter()
+            .filter(|e| matches!(e, Event::BootUp { .. }))
+            .count(),
+        6
+    );
+    assert!(!events
+        .iter()
+        .any(|e| matches!(e, Event::UnexpectedBootUp { .. } | Event::BootFailed(_))));
+    // The same bus without the bus time: the race, as reported.
+    let (events, master) = boot_after_power_on(false);
+    assert_eq!(master.boot_phase(), BootPhase::Failed);
+    assert!(events
+        .iter()
+        .any(|e| matches!(e, Event::BootFailed(BootError::UnexpectedReset { .. }))));
+}
