@@ -391,11 +391,13 @@ pub struct Feedback {
     pub velocity_rad_s: f64,
     /// Joint torque actual [N·m].
     pub torque_actual_nm: f64,
-    /// Cycle (SYNC count) of the last synchronous TPDO received; 0 = none yet.
+    /// Cycle (SYNC count) the last synchronous TPDO received was sampled at; 0 = none yet. A
+    /// late TPDO keeps the number of the SYNC it belongs to, not the current one.
     pub sync_cycle: u64,
     /// Receive time of the last synchronous TPDO [µs].
     pub rx_us: u64,
-    /// Synchronous TPDOs received in the current cycle (bit k−1 = TPDO k).
+    /// Synchronous TPDOs of the current SYNC received in time, i.e. before
+    /// [`Master::finish_cycle`] (bit k−1 = TPDO k). Late ones of earlier SYNCs never count here.
     pub sync_tpdos_this_cycle: u8,
 }
 
@@ -420,6 +422,10 @@ struct Drive {
     lost_reported: bool,
     torque: TorqueCommand,
     sync_tpdo_mask: u8,
+    /// `finish_cycle` ran for the current SYNC: synchronous TPDOs arriving now are late.
+    cycle_closed: bool,
+    /// Synchronous TPDOs that arrived after their cycle ended (see [`Master::late_tpdos`]).
+    late_tpdos: u32,
 }
 
 /// Options of the boot sequence.
@@ -455,6 +461,8 @@ pub struct Master {
     hb_next_us: u64,
     cycle: u64,
     sync_us: u64,
+    /// Bus-clock time of the current SYNC ([`Master::on_sync_stamped`]); `None` = unknown.
+    sync_bus_us: Option<u64>,
 }
 
 fn emit(out: &mut Actions, e: Event) {
@@ -488,6 +496,8 @@ impl Master {
                 lost_reported: false,
                 torque: TorqueCommand::default(),
                 sync_tpdo_mask: sync_mask(&c),
+                cycle_closed: false,
+                late_tpdos: 0,
             });
         }
         Master {
@@ -499,6 +509,7 @@ impl Master {
             hb_next_us: 0,
             cycle: 0,
             sync_us: 0,
+            sync_bus_us: None,
         }
     }
 
@@ -557,6 +568,16 @@ impl Master {
     /// Consecutive cycles drive `i`'s synchronous TPDOs were missing at [`Master::finish_cycle`].
     pub fn missed_cycles(&self, i: usize) -> u16 {
         self.drive(i).map_or(0, |d| d.missed)
+    }
+
+    /// Synchronous TPDO frames of drive `i` that arrived after their cycle ended — after
+    /// [`Master::finish_cycle`] of the SYNC they were sampled at, or (with
+    /// [`Master::on_sync_stamped`]) received before the current SYNC was sent. They update the
+    /// measurement with the number of their own SYNC ([`Feedback::sync_cycle`]) but never count
+    /// as the current cycle's feedback; the cycle they missed is counted by
+    /// [`Master::missed_cycles`].
+    pub fn late_tpdos(&self, i: usize) -> u32 {
+        self.drive(i).map_or(0, |d| d.late_tpdos)
     }
 
     /// The current cycle k (number of SYNCs produced).
@@ -686,7 +707,8 @@ impl Master {
     /// [`Master::start_boot`] with the bus clock's reading when the NMT reset is handed to the
     /// bus (`bus_now_us` [µs], the clock of received frames' `timestamp_us`, e.g.
     /// `uwml_can::CanBus::now_us()` read just before sending `out.frames`). A boot-up whose
-    /// `timestamp_us` is earlier predates this boot's reset: it is not counted as the reset's
+    /// `timestamp_us` is not later (an answer needs at least the reset's own frame time)
+    /// predates this boot's reset: it is not counted as the reset's
     /// answer, nor as an unexpected reset later; it still reports [`Event::BootUp`] and, if
     /// nothing newer is known, the node's NMT state ([`Master::ignored_boot_ups`] counts them).
     /// Frames with `timestamp_us` = 0 (no time stamp) are accepted as before.
@@ -934,7 +956,7 @@ impl Master {
         for d in self.drives.iter_mut().flatten() {
             for (k, spec) in d.cfg.layout.tpdo.iter().enumerate() {
                 if spec.enabled && spec.cob_id_for(PdoDir::Tpdo, k as u8 + 1, d.cfg.node) == f.id {
-                    decode_tpdo(d, k, f, now_us, self.cycle, out);
+                    decode_tpdo(d, k, f, now_us, self.cycle, self.sync_bus_us, out);
                     return;
                 }
             }
@@ -966,7 +988,7 @@ impl Master {
                 // silent while it resets); the state is kept only if nothing newer is known.
                 Some(hb)
                     if d.reset_bus_us
-                        .is_some_and(|t| f.timestamp_us != 0 && f.timestamp_us < t) =>
+                        .is_some_and(|t| f.timestamp_us != 0 && f.timestamp_us <= t) =>
                 {
                     if d.nmt.is_none() {
                         d.nmt = Some(match hb.state {
@@ -1066,17 +1088,42 @@ impl Master {
 
     /// Start cycle k+1: the SYNC frame goes out now (the runtime calls this on its absolute
     /// deadline). Returns the new cycle number.
+    ///
+    /// Synchronous TPDOs polled after [`Master::finish_cycle`] of cycle k and before this call
+    /// are late for k. Without the bus time the master cannot tell a TPDO of SYNC k that
+    /// was received before SYNC k+1 but is polled only after this call (still queued in the
+    /// caller's receive path) from one of SYNC k+1: use [`Master::on_sync_stamped`] for that.
     pub fn on_sync(&mut self, now_us: u64, out: &mut Actions) -> u64 {
+        self.sync_inner(now_us, None, out)
+    }
+
+    /// [`Master::on_sync`] with the bus clock's reading when the SYNC is handed to the bus
+    /// (`bus_now_us` [µs], the clock of received frames' `timestamp_us`, e.g.
+    /// `uwml_can::CanBus::now_us()` read just before sending `out.frames`; on a bus that models
+    /// the wire, when the SYNC starts on it). A synchronous TPDO whose `timestamp_us` is not
+    /// later (an answer needs at least the SYNC's and its own frame time) was sampled at an
+    /// earlier SYNC: it is late for that
+    /// cycle ([`Master::late_tpdos`]) and never completes this one, so
+    /// [`Master::feedback_complete`] needs frames received after this SYNC was sent. Frames with
+    /// `timestamp_us` = 0 (no time stamp) count by arrival as with [`Master::on_sync`].
+    pub fn on_sync_stamped(&mut self, now_us: u64, bus_now_us: u64, out: &mut Actions) -> u64 {
+        self.sync_inner(now_us, Some(bus_now_us), out)
+    }
+
+    fn sync_inner(&mut self, now_us: u64, bus_now_us: Option<u64>, out: &mut Actions) -> u64 {
         self.cycle += 1;
         self.sync_us = now_us;
+        self.sync_bus_us = bus_now_us;
         for d in self.drives.iter_mut().flatten() {
             d.fb.sync_tpdos_this_cycle = 0;
+            d.cycle_closed = false;
         }
         send(out, frame_of(cob::SYNC, &[]));
         self.cycle
     }
 
-    /// Whether every drive's synchronous TPDOs of the current cycle have arrived.
+    /// Whether every drive's synchronous TPDOs of the current SYNC arrived in time (late ones of
+    /// earlier SYNCs never count, see [`Master::on_sync_stamped`]).
     pub fn feedback_complete(&self) -> bool {
         self.drives
             .iter()
@@ -1084,7 +1131,8 @@ impl Master {
             .all(|d| d.fb.sync_tpdos_this_cycle & d.sync_tpdo_mask == d.sync_tpdo_mask)
     }
 
-    /// End the cycle: count missed feedback (against the tolerance N) and encode RPDOs —
+    /// End the cycle (its deadline): count missed feedback (against the tolerance N; once per
+    /// SYNC) and encode RPDOs —
     /// controlword from each drive's 402 controller and the target torque from `torque_nm[i]`
     /// (joint N·m; 0 is sent unless the drive is operation enabled). Drives that were not sent
     /// NMT start get no RPDO.
@@ -1093,7 +1141,10 @@ impl Master {
         for (i, d) in self.drives.iter_mut().enumerate() {
             let Some(d) = d.as_mut() else { continue };
             let node = d.cfg.node;
-            if d.started && d.sync_tpdo_mask != 0 {
+            // A second call for the same SYNC (e.g. a shutdown's last RPDO) is no new cycle.
+            let closing = !d.cycle_closed;
+            d.cycle_closed = true;
+            if closing && d.started && d.sync_tpdo_mask != 0 {
                 if d.fb.sync_tpdos_this_cycle & d.sync_tpdo_mask == d.sync_tpdo_mask {
                     d.missed = 0;
                     d.lost_reported = false;
@@ -1199,7 +1250,15 @@ fn sync_mask(c: &DriveConfig) -> u8 {
     m
 }
 
-fn decode_tpdo(d: &mut Drive, k: usize, f: &Frame, now_us: u64, cycle: u64, out: &mut Actions) {
+fn decode_tpdo(
+    d: &mut Drive,
+    k: usize,
+    f: &Frame,
+    now_us: u64,
+    cycle: u64,
+    sync_bus_us: Option<u64>,
+    out: &mut Actions,
+) {
     let spec = &d.cfg.layout.tpdo[k];
     let mut values = [0u64; pdo::MAX_ENTRIES];
     if spec.mapping.unpack(f.payload(), &mut values).is_err() {
@@ -1231,9 +1290,20 @@ fn decode_tpdo(d: &mut Drive, k: usize, f: &Frame, now_us: u64, cycle: u64, out:
         }
     }
     if d.sync_tpdo_mask & (1 << k) != 0 {
-        d.fb.sync_cycle = cycle;
+        // A synchronous TPDO belongs to the SYNC it was sampled at: received before the current
+        // SYNC went out → the previous one; polled after this cycle's deadline → this one, late.
+        let before_sync = sync_bus_us.is_some_and(|t| f.timestamp_us != 0 && f.timestamp_us <= t);
+        d.fb.sync_cycle = if before_sync {
+            cycle.saturating_sub(1)
+        } else {
+            cycle
+        };
         d.fb.rx_us = now_us;
-        d.fb.sync_tpdos_this_cycle |= 1 << k;
+        if before_sync || d.cycle_closed {
+            d.late_tpdos = d.late_tpdos.saturating_add(1);
+        } else {
+            d.fb.sync_tpdos_this_cycle |= 1 << k;
+        }
     }
 }
 

@@ -647,3 +647,140 @@ fn without_the_bus_time_a_queued_boot_up_is_taken_for_the_answer() {
             node: n(1)
         })));
 }
+
+/// SYNC k with drive 1's TPDO1 held back past the cycle's deadline: returns the held frame
+/// (byte-checked) and the cycle number k.
+fn cycle_with_late_tpdo1(b: &mut Bench) -> (Frame, u64) {
+    let sent = b.log.len();
+    let k = b.master.on_sync_stamped(b.now_us, b.now_us, &mut b.out);
+    b.flush();
+    assert_eq!(
+        (b.log[sent].id, b.log[sent].payload()),
+        (0x080, &[][..]),
+        "SYNC"
+    );
+    let i = b.rx.iter().position(|f| f.id == 0x181).unwrap();
+    let late = b.rx.remove(i);
+    // position actual 1000, velocity actual −20 [counts, counts/s], little-endian.
+    assert_eq!(
+        late.payload(),
+        &[0xE8, 0x03, 0x00, 0x00, 0xEC, 0xFF, 0xFF, 0xFF]
+    );
+    let rx = std::mem::take(&mut b.rx);
+    b.master.poll(b.now_us, &rx, &mut b.out);
+    assert!(!b.master.feedback_complete());
+    b.master.finish_cycle(&[0.0], &mut b.out);
+    let rpdo = b.out.frames.as_slice().last().copied().unwrap();
+    assert_eq!(
+        (rpdo.id, rpdo.payload()),
+        (0x201, &[0x0F, 0x00, 0x00, 0x00][..])
+    );
+    b.flush();
+    assert_eq!(b.master.missed_cycles(0), 1);
+    (late, k)
+}
+
+#[test]
+fn late_tpdo1_counts_for_its_own_sync_never_for_the_next() {
+    let mut b = Bench::new(&[1]);
+    boot_cyclic(&mut b, ENABLE);
+    assert_eq!(b.master.boot_phase(), BootPhase::Done);
+    b.cyclic = true;
+    for _ in 0..10 {
+        b.step();
+    }
+    assert_eq!((b.master.missed_cycles(0), b.master.late_tpdos(0)), (0, 0));
+
+    // (a) The late frame was received 800 µs after SYNC k (past the deadline), before SYNC
+    // k+1 was sent, and is polled only after it (still queued): it belongs to k.
+    let (mut late, k) = cycle_with_late_tpdo1(&mut b);
+    b.drives[0].position = 2000; // what the drive samples from SYNC k+1 on
+    late.timestamp_us = b.now_us + 800;
+    b.now_us += 1000;
+    b.drives[0].silent = true; // and the drive misses SYNC k+1 too
+    assert_eq!(
+        b.master.on_sync_stamped(b.now_us, b.now_us, &mut b.out),
+        k + 1
+    );
+    b.flush();
+    b.master.poll(b.now_us, &[late], &mut b.out);
+    assert!(
+        !b.master.feedback_complete(),
+        "a TPDO of SYNC k is no feedback of k+1"
+    );
+    let fb = *b.master.feedback(0).unwrap();
+    assert_eq!((fb.position_counts, fb.sync_cycle), (1000, k));
+    assert_eq!(fb.sync_tpdos_this_cycle, 0);
+    assert_eq!(b.master.late_tpdos(0), 1);
+    b.master.finish_cycle(&[0.0], &mut b.out);
+    b.flush();
+    assert_eq!(b.master.missed_cycles(0), 2, "k and k+1 both missed");
+    // SYNC k+2 answered in time: fresh feedback, the counter restarts.
+    b.drives[0].silent = false;
+    b.now_us += 1000;
+    b.step();
+    let fb = *b.master.feedback(0).unwrap();
+    assert_eq!((fb.position_counts, fb.sync_cycle), (2000, k + 2));
+    assert_eq!((b.master.missed_cycles(0), b.master.late_tpdos(0)), (0, 1));
+
+    // (b) Polled between the deadline of k and SYNC k+1 (no time stamp needed): late for k.
+    b.drives[0].position = 1000;
+    let (late, k) = cycle_with_late_tpdo1(&mut b);
+    b.drives[0].position = 2000;
+    b.master.poll(b.now_us + 900, &[late], &mut b.out);
+    assert_eq!(b.master.late_tpdos(0), 2);
+    assert_eq!(b.master.feedback(0).unwrap().sync_cycle, k);
+    b.now_us += 1000;
+    b.drives[0].silent = true;
+    b.master.on_sync_stamped(b.now_us, b.now_us, &mut b.out);
+    b.flush();
+    b.master.poll(b.now_us, &[], &mut b.out);
+    b.master.finish_cycle(&[0.0], &mut b.out);
+    b.flush();
+    assert_eq!(b.master.missed_cycles(0), 2);
+
+    // (c) Frames received after SYNC k+1 was sent are its feedback.
+    b.drives[0].silent = false;
+    b.now_us += 1000;
+    let k2 = b.master.on_sync_stamped(b.now_us, b.now_us, &mut b.out);
+    b.flush();
+    let mut rx = std::mem::take(&mut b.rx);
+    for f in &mut rx {
+        f.timestamp_us = b.now_us + 300;
+    }
+    b.master.poll(b.now_us + 300, &rx, &mut b.out);
+    assert!(b.master.feedback_complete());
+    assert_eq!(b.master.feedback(0).unwrap().sync_cycle, k2);
+    b.master.finish_cycle(&[0.0], &mut b.out);
+    assert_eq!(b.master.missed_cycles(0), 0);
+}
+
+#[test]
+fn without_the_bus_time_a_queued_late_tpdo_passes_for_the_next_cycles() {
+    // What on_sync_stamped closes: with on_sync the stale frame completes cycle k+1.
+    let mut b = Bench::new(&[1]);
+    boot_cyclic(&mut b, ENABLE);
+    b.cyclic = true;
+    for _ in 0..10 {
+        b.step();
+    }
+    let (mut late, _) = cycle_with_late_tpdo1(&mut b);
+    late.timestamp_us = b.now_us + 800;
+    b.now_us += 1000;
+    b.master.on_sync(b.now_us, &mut b.out);
+    b.master.poll(b.now_us, &[late], &mut b.out);
+    assert!(b.master.feedback_complete());
+}
+
+#[test]
+fn finish_cycle_twice_counts_one_missed_cycle() {
+    let mut b = Bench::new(&[1]);
+    boot_cyclic(&mut b, ENABLE);
+    b.cyclic = true;
+    b.step();
+    b.drives[0].silent = true;
+    b.step();
+    assert_eq!(b.master.missed_cycles(0), 1);
+    b.master.finish_cycle(&[0.0], &mut b.out); // e.g. a shutdown's last RPDO, no new SYNC
+    assert_eq!(b.master.missed_cycles(0), 1);
+}

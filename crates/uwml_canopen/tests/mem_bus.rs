@@ -219,3 +219,107 @@ fn power_on_boot_ups_queued_before_the_reset_do_not_fail_the_boot() {
         .iter()
         .any(|e| matches!(e, Event::BootFailed(BootError::UnexpectedReset { .. }))));
 }
+
+#[test]
+fn late_tpdo1_over_mem_bus_counts_for_its_own_sync() {
+    // The runtime's pattern: SYNC with the bus time, wait for TPDO1s until the deadline, RPDOs;
+    // nothing is read between the deadline and the next SYNC, so a late TPDO1 is still queued
+    // when SYNC k+1 goes out. Its mem:// time stamp dates it before that SYNC.
+    let mut a = MemBus::open("canopen-late-tpdo");
+    let mut b = MemBus::open("canopen-late-tpdo");
+    let mut master = Master::new(common::config(&[1, 2, 3]));
+    let mut sims: Vec<SimDrive> = [1, 2, 3].iter().map(|&n| SimDrive::new(n)).collect();
+    let mut out = Actions::new();
+    master.start_boot_stamped(BootOptions::default(), a.now_us(), a.now_us(), &mut out);
+    let mut done_cycles = 0u64;
+    let mut held: Option<Frame> = None;
+    let mut k_late = 0;
+    let mut seen = Vec::new();
+    for _ms in 0..10_000 {
+        let phase = master.boot_phase();
+        assert_ne!(phase, BootPhase::Failed, "{:?}", out.events.as_slice());
+        let cyclic = matches!(
+            phase,
+            BootPhase::Starting | BootPhase::Enabling | BootPhase::Done
+        );
+        let now = a.now_us();
+        if phase == BootPhase::Done {
+            done_cycles += 1;
+        }
+        // Cycle 20 after the boot: drive 1's TPDO1 is late; cycle 21: drive 1 misses SYNC.
+        let hold_tpdo = done_cycles == 20;
+        sims[0].silent = done_cycles == 21;
+        if cyclic {
+            // The SYNC's bus time: when it goes on the wire — after the boot's SDO burst, the
+            // modelled wire is still busy well past the virtual clock.
+            let bus_us = a.now_us().max(a.wire_free_us());
+            let k = master.on_sync_stamped(now, bus_us, &mut out);
+            if hold_tpdo {
+                k_late = k;
+            }
+        }
+        for _ in 0..16 {
+            a.send_batch(out.frames.as_slice()).unwrap();
+            out.clear();
+            let mut replies = Vec::new();
+            for f in drain(&mut b) {
+                for s in &mut sims {
+                    for r in s.handle(&f, now) {
+                        if hold_tpdo && r.id == 0x181 {
+                            held = Some(r);
+                        } else {
+                            replies.push(r);
+                        }
+                    }
+                }
+            }
+            for s in &mut sims {
+                replies.extend(s.tick(now));
+            }
+            b.send_batch(&replies).unwrap();
+            let rx = drain(&mut a);
+            master.poll(a.now_us(), &rx, &mut out);
+            if out.frames.is_empty() {
+                break;
+            }
+        }
+        if cyclic {
+            if phase == BootPhase::Done {
+                seen.push((
+                    done_cycles,
+                    master.feedback_complete(),
+                    master.feedback(0).unwrap().sync_cycle,
+                ));
+            }
+            master.finish_cycle(&[0.0; 3], &mut out);
+            if phase == BootPhase::Done {
+                seen.last_mut().unwrap().2 = master.missed_cycles(0).into();
+            }
+        }
+        // The late TPDO1 goes out after the RPDOs, ≈ 0.5 ms after SYNC k, before SYNC k+1.
+        if let Some(f) = held.take() {
+            a.send_batch(out.frames.as_slice()).unwrap();
+            out.clear();
+            b.send_batch(&[f]).unwrap();
+        }
+        a.advance_us(1000);
+        if done_cycles == 30 {
+            break;
+        }
+    }
+    assert!(k_late > 0);
+    // (cycle, feedback complete, missed count after finish_cycle) for cycles 19–23.
+    let w: Vec<(u64, bool, u64)> = seen[18..23].to_vec();
+    assert_eq!(
+        w,
+        vec![
+            (19, true, 0),
+            (20, false, 1),
+            (21, false, 2), // the late frame of cycle 20 arrived here: not taken
+            (22, true, 0),
+            (23, true, 0),
+        ]
+    );
+    assert_eq!(master.late_tpdos(0), 1);
+    assert_eq!((master.late_tpdos(1), master.late_tpdos(2)), (0, 0));
+}

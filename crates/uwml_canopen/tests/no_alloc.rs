@@ -87,7 +87,11 @@ fn no_heap_allocation_per_cycle() {
         }
         ARMED.store(true, Ordering::SeqCst);
         b.out.clear();
-        b.master.on_sync(t, &mut b.out);
+        if k % 2 == 0 {
+            b.master.on_sync(t, &mut b.out);
+        } else {
+            b.master.on_sync_stamped(t, t, &mut b.out);
+        }
         b.master.poll(t + 300, &rx[..n], &mut b.out);
         let complete = b.master.feedback_complete();
         b.master.finish_cycle(&torque, &mut b.out);
