@@ -27,6 +27,8 @@
 //! torque_basis = "rated_current"      # or "rated_torque"
 //! encoder_counts_per_rev = 4096       # [count per revolution of the shaft the encoder is on]
 //! encoder_on = "motor"                # "motor" (× gear for the joint) or "joint"
+//! velocity_counts_per_rev = 16384     # velocity 0x606C sensor, if not the position's [count/rev]
+//! velocity_encoder_on = "motor"       # its shaft (default: encoder_on)
 //! max_torque_permille = 1000          # 0x6072 and the command clamp [‰]
 //!
 //! [[drive]]
@@ -136,6 +138,10 @@ pub struct DriveToml {
     pub encoder_counts_per_rev: Option<f64>,
     /// "motor" or "joint".
     pub encoder_on: Option<String>,
+    /// Counts per revolution of the velocity sensor (0x606C) when it is not the position's.
+    pub velocity_counts_per_rev: Option<f64>,
+    /// "motor" or "joint": the shaft of the velocity sensor (default: `encoder_on`).
+    pub velocity_encoder_on: Option<String>,
     /// ±1.
     pub direction: Option<f64>,
     /// [rad].
@@ -503,20 +509,50 @@ fn validate_drive(
         true,
         "count/rev",
     )?;
-    let counts_joint = match d
+    let on = d
         .encoder_on
         .as_deref()
         .or(def.encoder_on.as_deref())
-        .unwrap_or("motor")
-    {
-        "motor" => counts * gear,
-        "joint" => counts,
-        o => {
+        .unwrap_or("motor");
+    let to_joint = |key: &str, on: &str, counts: f64| match on {
+        "motor" => Ok(counts * gear),
+        "joint" => Ok(counts),
+        o => Err(err(
+            k(key),
+            format!("\"{o}\": allowed \"motor\", \"joint\""),
+        )),
+    };
+    let counts_joint = to_joint("encoder_on", on, counts)?;
+    // A separate velocity sensor (the bench: motor resolver for 0x606C, joint resolver for
+    // 0x6064); each key defaults to the position sensor's, and none given = the same sensor.
+    let v_counts = d.velocity_counts_per_rev.or(def.velocity_counts_per_rev);
+    let v_on = d
+        .velocity_encoder_on
+        .as_deref()
+        .or(def.velocity_encoder_on.as_deref());
+    let velocity_counts_joint = if v_counts.is_none() && v_on.is_none() {
+        None
+    } else {
+        let c = range_f(
+            &k("velocity_counts_per_rev"),
+            v_counts,
+            Some(counts),
+            0.0,
+            2_147_483_647.0,
+            true,
+            "count/rev",
+        )?;
+        let vc = to_joint("velocity_encoder_on", v_on.unwrap_or(on), c)?;
+        if vc > crate::drive::MAX_COUNTS_PER_REV {
             return Err(err(
-                k("encoder_on"),
-                format!("\"{o}\": allowed \"motor\", \"joint\""),
-            ))
+                k("velocity_counts_per_rev"),
+                format!(
+                    "{vc} count per joint revolution: allowed (0, {}] count/rev",
+                    crate::drive::MAX_COUNTS_PER_REV
+                ),
+            ));
         }
+        Some(vc)
     };
     let direction = d.direction.or(def.direction).unwrap_or(1.0);
     if direction != 1.0 && direction != -1.0 {
@@ -554,6 +590,7 @@ fn validate_drive(
             offset_rad: offset,
             max_torque_permille: max_t,
         },
+        velocity_counts_per_joint_rev: velocity_counts_joint,
         heartbeat_producer_ms: hb_p as u16,
         heartbeat_consumer_ms: hb_c as u16,
         master_heartbeat_consumer_ms: mhb_c as u16,
@@ -762,8 +799,66 @@ node = 3
         assert_eq!(d.layout, PdoLayout::default());
         assert_eq!(d.scaling.direction, -1.0);
         assert_eq!(d.scaling.counts_per_joint_rev, 4096.0 * 160.0);
+        assert_eq!(d.velocity_counts_per_joint_rev, None);
+        assert_eq!(d.velocity_counts_per_rev(), 4096.0 * 160.0);
         assert_eq!(l.master.missed_cycle_tolerance, 3);
         assert_eq!(l.master.sync_period_us, 1000);
+    }
+
+    #[test]
+    fn separate_velocity_sensor_of_the_bench() {
+        // scenarios/paper-experiment.bench.toml: 0x6064 from a 16-bit joint resolver, 0x606C
+        // from a 14-bit motor resolver through the 160:1 gear.
+        let text = BASE.replace(
+            "encoder_counts_per_rev = 4096",
+            "encoder_counts_per_rev = 65536\nencoder_on = \"joint\"\nvelocity_counts_per_rev = 16384\nvelocity_encoder_on = \"motor\"",
+        );
+        let l = parse_str(&text).unwrap();
+        for d in l.master.drives() {
+            assert_eq!(d.scaling.counts_per_joint_rev, 65_536.0);
+            assert_eq!(d.velocity_counts_per_joint_rev, Some(16_384.0 * 160.0));
+        }
+        let d = l.master.drives[1].unwrap(); // direction −1
+        let tau = core::f64::consts::TAU;
+        assert!((d.velocity_rad_s(16_384 * 160) + tau).abs() < 1e-12);
+        assert!((d.scaling.position_rad(65_536) + tau).abs() < 1e-12);
+        // The shaft defaults to encoder_on; a drive overrides the count alone.
+        let text = format!("{BASE}\n[[drive]]\nnode = 4\nvelocity_counts_per_rev = 1024");
+        let l = parse_str(&text).unwrap();
+        assert_eq!(
+            l.master.drives[3].unwrap().velocity_counts_per_joint_rev,
+            Some(1024.0 * 160.0)
+        );
+        assert_eq!(
+            l.master.drives[0].unwrap().velocity_counts_per_joint_rev,
+            None
+        );
+        for (extra, key, text) in [
+            (
+                "velocity_counts_per_rev = 0",
+                "drive[3].velocity_counts_per_rev",
+                "(0, 2147483647] count/rev",
+            ),
+            (
+                "velocity_counts_per_rev = -5.0",
+                "drive[3].velocity_counts_per_rev",
+                "count/rev",
+            ),
+            (
+                "velocity_encoder_on = \"wheel\"",
+                "drive[3].velocity_encoder_on",
+                "\"motor\", \"joint\"",
+            ),
+            (
+                "velocity_counts_per_rev = 2e9\nvelocity_encoder_on = \"motor\"",
+                "drive[3].velocity_counts_per_rev",
+                "per joint revolution",
+            ),
+        ] {
+            let e = parse_str(&format!("{BASE}\n[[drive]]\nnode = 4\n{extra}")).unwrap_err();
+            assert_eq!(e.key, key, "{extra}: {e}");
+            assert!(e.to_string().contains(text), "{extra}: {e}");
+        }
     }
 
     #[test]

@@ -128,7 +128,9 @@ pub enum TorqueBasis {
 /// Conversion between joint units (rad, rad/s, N·m) and drive units (counts, counts/s, ‰).
 ///
 /// Joint torque = gear × η × Kt × I (CANOPEN.md); joint angle = direction × counts × 2π /
-/// counts_per_joint_rev + offset.
+/// counts_per_joint_rev + offset. The velocity methods here use the same count; a velocity
+/// measured by another sensor (the bench: motor-side resolver through the gear) is scaled by
+/// [`DriveConfig::velocity_counts_per_joint_rev`] / [`DriveConfig::velocity_rad_s`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Scaling {
     /// Reducer ratio (Benrun BHS32-160: 160) [–], > 0.
@@ -208,7 +210,8 @@ impl Scaling {
             + self.offset_rad
     }
 
-    /// Velocity actual [count/s] → joint velocity [rad/s].
+    /// Velocity actual [count/s] → joint velocity [rad/s], with the position's counts per joint
+    /// revolution (see [`DriveConfig::velocity_rad_s`] for a separate velocity sensor).
     pub fn velocity_rad_s(&self, counts_per_s: i32) -> f64 {
         self.direction * f64::from(counts_per_s) * core::f64::consts::TAU
             / self.counts_per_joint_rev
@@ -224,6 +227,11 @@ pub struct DriveConfig {
     pub layout: PdoLayout,
     /// Unit conversion.
     pub scaling: Scaling,
+    /// Counts per joint revolution of velocity actual 0x606C when it comes from another sensor
+    /// than position actual 0x6064 (the bench: a 14-bit motor resolver through the 160:1 gear,
+    /// 16384 × 160, against a 16-bit joint resolver, 65536) [count], finite and > 0; `None` =
+    /// the position's, `scaling.counts_per_joint_rev`. Direction as `scaling.direction`.
+    pub velocity_counts_per_joint_rev: Option<f64>,
     /// The drive's heartbeat producer time 0x1017 [ms].
     pub heartbeat_producer_ms: u16,
     /// How long the master waits for the drive's heartbeat before "lost drive heartbeat" [ms].
@@ -238,6 +246,64 @@ pub struct DriveConfig {
     pub extrapolation_cycles: Option<u16>,
     /// Check 0x6502 bit 9 (CST supported) during boot.
     pub check_supported_modes: bool,
+}
+
+/// A scaling value outside its range: the field, the value, its unit and the allowed range.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScalingError {
+    /// The field (`velocity_counts_per_joint_rev`).
+    pub field: &'static str,
+    /// The value given.
+    pub value: f64,
+}
+
+impl core::fmt::Display for ScalingError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "{}: {} count/rev: allowed (0, {MAX_COUNTS_PER_REV}] count/rev",
+            self.field, self.value
+        )
+    }
+}
+
+impl std::error::Error for ScalingError {}
+
+/// Largest counts per revolution accepted (what an i32 position can count) [count].
+pub const MAX_COUNTS_PER_REV: f64 = 2_147_483_647.0;
+
+impl DriveConfig {
+    /// The same drive with velocity actual 0x606C scaled by `counts` per joint revolution
+    /// [count] (finite, in (0, [`MAX_COUNTS_PER_REV`]]) instead of the position's.
+    pub fn with_velocity_counts_per_joint_rev(
+        self,
+        counts: f64,
+    ) -> Result<DriveConfig, ScalingError> {
+        if !(counts.is_finite() && counts > 0.0 && counts <= MAX_COUNTS_PER_REV) {
+            return Err(ScalingError {
+                field: "velocity_counts_per_joint_rev",
+                value: counts,
+            });
+        }
+        Ok(DriveConfig {
+            velocity_counts_per_joint_rev: Some(counts),
+            ..self
+        })
+    }
+
+    /// Counts per joint revolution of velocity actual 0x606C in use [count]: the separate
+    /// velocity sensor's, or the position's when none is configured.
+    pub fn velocity_counts_per_rev(&self) -> f64 {
+        self.velocity_counts_per_joint_rev
+            .unwrap_or(self.scaling.counts_per_joint_rev)
+    }
+
+    /// Velocity actual [count/s] → joint velocity [rad/s]: direction × counts/s × 2π /
+    /// [`DriveConfig::velocity_counts_per_rev`].
+    pub fn velocity_rad_s(&self, counts_per_s: i32) -> f64 {
+        self.scaling.direction * f64::from(counts_per_s) * core::f64::consts::TAU
+            / self.velocity_counts_per_rev()
+    }
 }
 
 /// The whole master.
@@ -303,6 +369,7 @@ impl DriveConfig {
             node,
             layout: PdoLayout::default(),
             scaling,
+            velocity_counts_per_joint_rev: None,
             heartbeat_producer_ms: 100,
             heartbeat_consumer_ms: 300,
             master_heartbeat_consumer_ms: 300,

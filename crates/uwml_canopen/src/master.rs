@@ -1274,7 +1274,8 @@ fn decode_tpdo(
             }
             obj::VELOCITY_ACTUAL => {
                 d.fb.velocity_counts_s = s as i32;
-                d.fb.velocity_rad_s = d.cfg.scaling.velocity_rad_s(s as i32);
+                // The velocity sensor may differ from the position's (DriveConfig).
+                d.fb.velocity_rad_s = d.cfg.velocity_rad_s(s as i32);
             }
             obj::TORQUE_ACTUAL => {
                 d.fb.torque_actual_permille = s as i16;

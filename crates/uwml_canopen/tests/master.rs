@@ -784,3 +784,39 @@ fn finish_cycle_twice_counts_one_missed_cycle() {
     b.master.finish_cycle(&[0.0], &mut b.out); // e.g. a shutdown's last RPDO, no new SYNC
     assert_eq!(b.master.missed_cycles(0), 1);
 }
+
+#[test]
+fn velocity_uses_its_own_sensor_scaling() {
+    use uwml_canopen::drive::{DriveConfig, MasterConfig};
+    use uwml_canopen::master::Master;
+    let tau = std::f64::consts::TAU;
+    // Position counts as the common scaling (4096 × 160 per joint revolution), velocity from a
+    // sensor with 16384 × 160; a drive without a separate one keeps the position's count.
+    let d1 = DriveConfig::new(n(1), common::scaling())
+        .with_velocity_counts_per_joint_rev(16_384.0 * 160.0)
+        .unwrap();
+    let d2 = DriveConfig::new(n(2), common::scaling());
+    let mut b = Bench::new(&[1, 2]);
+    b.master = Master::new(MasterConfig::new(&[d1, d2]));
+    boot_cyclic(&mut b, ENABLE);
+    assert_eq!(b.master.boot_phase(), BootPhase::Done);
+    b.cyclic = true;
+    b.step();
+    let f1 = *b.master.feedback(0).unwrap();
+    let f2 = *b.master.feedback(1).unwrap();
+    assert_eq!((f1.position_counts, f1.velocity_counts_s), (1000, -20));
+    assert_eq!(f1.position_rad, 1000.0 * tau / (4096.0 * 160.0));
+    assert_eq!(f1.velocity_rad_s, -20.0 * tau / (16_384.0 * 160.0));
+    assert_eq!(f2.position_rad, f1.position_rad);
+    assert_eq!(f2.velocity_rad_s, -20.0 * tau / (4096.0 * 160.0));
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 3e9] {
+        let e = DriveConfig::new(n(1), common::scaling())
+            .with_velocity_counts_per_joint_rev(bad)
+            .unwrap_err();
+        assert!(
+            e.to_string().starts_with("velocity_counts_per_joint_rev: ")
+                && e.to_string().contains("allowed (0, 2147483647] count/rev"),
+            "{e}"
+        );
+    }
+}
