@@ -256,15 +256,18 @@ fn toggle_errors_abort_05030000() {
     );
 }
 
+/// One protocol-violation case: name, the exchange, and the expected index, sub, abort code.
+type Violation = (
+    &'static str,
+    Box<dyn Fn(&mut SdoClient) -> Step>,
+    u16,
+    u8,
+    AbortCode,
+);
+
 #[test]
 fn protocol_violations_abort_with_their_codes() {
-    let cases: Vec<(
-        &str,
-        Box<dyn Fn(&mut SdoClient) -> Step>,
-        u16,
-        u8,
-        AbortCode,
-    )> = vec![
+    let cases: Vec<Violation> = vec![
         (
             "wrong scs (upload response to a download)",
             Box::new(|c| {
