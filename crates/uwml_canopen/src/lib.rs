@@ -25,11 +25,16 @@
 //! }
 //!
 //! // Cycle k (1 kHz, on absolute deadlines):
-//! m.on_sync(now_us, &mut out);                      // SYNC k out (send at once)
+//! m.on_sync_stamped(now_us, bus.now_us(), &mut out); // SYNC k out (send at once); or on_sync
 //! m.poll(now_us, &rx, &mut out);                    // TPDO1(k) → m.feedback(i): counts + rad, rad/s
 //! if m.feedback_complete() { /* all TPDO1 of SYNC k arrived: compute */ }
 //! m.finish_cycle(&torque_nm, &mut out);             // RPDO1(k): controlword + target torque [‰]
 //! ```
+//!
+//! A synchronous TPDO belongs to the SYNC it was sampled at: one polled after `finish_cycle`
+//! of cycle k, or (with the bus time of `on_sync_stamped`) received before SYNC k+1 was sent,
+//! is late for k ([`master::Master::late_tpdos`]) and never completes cycle k+1. Velocity
+//! actual may have its own sensor's scaling ([`drive::DriveConfig::velocity_counts_per_joint_rev`]).
 //!
 //! Boot phases ([`master::BootPhase`]): `Resetting` (NMT reset, wait for every boot-up) →
 //! `Configuring` (per drive, in parallel, one SDO at a time per server: 0x1017, 0x1016, 0x1006,
