@@ -46,7 +46,6 @@ pub struct CanopenLink {
     hb_lost: Option<u8>,
     last_tpdo_ns: Option<u64>,
     hb_enabled: bool,
-    vel: crate::drives::VelocityScale,
     sync_at_start: u64,
     /// Frames of the boot (unbounded: the boot may allocate; the cycle does not).
     boot_log: Vec<(u64, Frame, bool)>,
@@ -76,12 +75,7 @@ impl CanopenLink {
     /// A link for `cfg` (the drives) over the bus at `uri`. In lock-step the master's clock is
     /// virtual in the cyclic phase (k × period after the boot), and over `mem://` the bus's
     /// virtual clock is moved along with it.
-    pub fn open(
-        uri: &str,
-        cfg: MasterConfig,
-        vel: crate::drives::VelocityScale,
-        lockstep: bool,
-    ) -> Result<CanopenLink, LinkError> {
+    pub fn open(uri: &str, cfg: MasterConfig, lockstep: bool) -> Result<CanopenLink, LinkError> {
         // On a lock-step mem:// bus the link keeps the concrete handle, to move the bus's
         // virtual clock with the cycles.
         let bus = match uwml_can::BusUri::parse(uri) {
@@ -108,7 +102,6 @@ impl CanopenLink {
             hb_lost: None,
             last_tpdo_ns: None,
             hb_enabled: true,
-            vel,
             sync_at_start: 0,
             boot_log: Vec::new(),
             booting: true,
@@ -523,7 +516,10 @@ impl DriveLink for CanopenLink {
         self.emcy = None;
         self.hb_lost = None;
         self.last_tpdo_ns = None;
-        self.master.on_sync(t, &mut self.actions);
+        // With the bus clock's reading at the SYNC, a TPDO of an earlier SYNC arriving late is
+        // never taken for one of this SYNC (uwml_canopen: late TPDO attribution).
+        let bus_now = self.bus().now_us();
+        self.master.on_sync_stamped(t, bus_now, &mut self.actions);
         // Timers (heartbeat producer/consumer) advance with the SYNC.
         self.master.poll(t, &[], &mut self.actions);
         self.flush(t)
@@ -554,10 +550,10 @@ impl DriveLink for CanopenLink {
         let mut drives = [DriveState::Unknown; 3];
         for j in 0..self.n.min(3) {
             if let Some(f) = self.master.feedback(j) {
-                // The unit-conversion path: position through the master's scaling (joint
-                // sensor counts), velocity from the motor sensor's counts through the gear.
+                // The unit-conversion path (the master's scaling of each sensor's counts); the
+                // NaN test hook acts on its result in the loop.
                 q[j] = f.position_rad;
-                dq[j] = f64::from(f.velocity_counts_s) / self.vel.counts_per_rad[j];
+                dq[j] = f.velocity_rad_s;
             }
             drives[j] = drive_state(self.master.ds402(j).and_then(|c| c.state()));
         }

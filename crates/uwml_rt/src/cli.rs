@@ -314,7 +314,7 @@ fn run(a: &Args) -> Result<i32, String> {
         return Err("--config and --bus are required".into());
     };
     let cfg = RtConfig::load(cfg_path).map_err(|e| e.to_string())?;
-    let (mcfg, vel) = crate::drives::parse(&cfg).map_err(|e| e.to_string())?;
+    let mcfg = crate::drives::master_config(&cfg).map_err(|e| e.to_string())?;
     let n_tol = cfg
         .safety
         .missed_cycle_tolerance
@@ -329,7 +329,7 @@ fn run(a: &Args) -> Result<i32, String> {
         .unwrap_or(cfg.trajectory.gait_cycles * gait.path.period);
 
     let stop = crate::rtos::stop_flag()?;
-    let mut link = CanopenLink::open(bus, mcfg, vel, a.lockstep).map_err(|e| e.to_string())?;
+    let mut link = CanopenLink::open(bus, mcfg, a.lockstep).map_err(|e| e.to_string())?;
 
     if a.check {
         println!(

@@ -135,13 +135,6 @@ pub struct SafetyConfig {
     pub missed_cycle_tolerance: Option<u32>,
 }
 
-/// `[feedback]`: the runtime's own unit conversion of the drives' velocity.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FeedbackConfig {
-    /// Counts of 0x606C (counts/s) per joint revolution, per joint (motor sensor × gear).
-    pub velocity_counts_per_joint_rev: [f64; 3],
-}
-
 /// The whole runtime configuration.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RtConfig {
@@ -159,8 +152,6 @@ pub struct RtConfig {
     pub environment: EnvironmentConfig,
     /// `[safety]`.
     pub safety: SafetyConfig,
-    /// `[feedback]`.
-    pub feedback: FeedbackConfig,
     /// `[drives]`, as given, for the CANopen master's own parser and validation.
     pub drives: Table,
 }
@@ -348,7 +339,6 @@ const TRAJ_KEYS: &[&str] = &["approach_s", "settle_s", "gait_cycles"];
 const LIMIT_KEYS: &[&str] = &["tau_max_nm", "q_min_rad", "q_max_rad", "dq_max_rad_s"];
 const ENV_KEYS: &[&str] = &["depth_m", "oil_temperature_c"];
 const SAFETY_KEYS: &[&str] = &["missed_cycle_tolerance"];
-const FEEDBACK_KEYS: &[&str] = &["velocity_counts_per_joint_rev"];
 const TOP_KEYS: &[&str] = &[
     "run",
     "controller",
@@ -356,7 +346,6 @@ const TOP_KEYS: &[&str] = &[
     "limits",
     "environment",
     "safety",
-    "feedback",
     "drives",
 ];
 
@@ -589,34 +578,6 @@ impl RtConfig {
             },
         };
 
-        let t = c.table(&root, "feedback", false)?.unwrap_or(&empty);
-        c.unknown_keys("feedback", t, FEEDBACK_KEYS)?;
-        let feedback = FeedbackConfig {
-            velocity_counts_per_joint_rev: match t.get("velocity_counts_per_joint_rev") {
-                Some(Value::Array(_)) => c.vec3(
-                    t,
-                    "feedback",
-                    "velocity_counts_per_joint_rev",
-                    "counts/rev",
-                    0.0,
-                    1e12,
-                    true,
-                    None,
-                )?,
-                _ => {
-                    [c.float(
-                        t,
-                        "feedback",
-                        "velocity_counts_per_joint_rev",
-                        "counts/rev",
-                        0.0,
-                        1e12,
-                        true,
-                        Some(16_384.0 * 160.0),
-                    )?; 3]
-                }
-            },
-        };
         let drives = c
             .table(&root, "drives", false)?
             .cloned()
@@ -629,7 +590,6 @@ impl RtConfig {
             limits,
             environment,
             safety,
-            feedback,
             drives,
         })
     }

@@ -4,10 +4,9 @@
 //! prefixes its error keys with `drives.` and the file name, ties the SYNC period to
 //! `run.period_us`, and checks that the torque limit is representable in the RPDO.
 //!
-//! `[feedback]` is the runtime's own unit-conversion input: the drives' velocity 0x606C comes
-//! from the motor sensor through the gear, a different count than the joint position sensor's
-//! 0x6064 (the bench file: 65536 counts per joint revolution for position, 16384 × 160 for
-//! velocity), so the runtime converts the velocity itself.
+//! The drives' velocity 0x606C comes from the motor sensor through the gear, a different count
+//! than the joint position sensor's 0x6064 (the bench file: 65536 counts per joint revolution
+//! for position, 16384 × 160 for velocity): `velocity_counts_per_rev` / `velocity_encoder_on`.
 
 use toml::Value;
 
@@ -16,20 +15,8 @@ use uwml_canopen::drive::MasterConfig;
 
 use crate::config::{ConfigError, RtConfig};
 
-/// Per-joint velocity conversion the runtime does itself.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct VelocityScale {
-    /// 0x606C counts/s per joint rad/s (counts per joint revolution / 2π, signed by direction).
-    pub counts_per_rad: [f64; 3],
-}
-
 /// The master configuration from `cfg.drives`.
 pub fn master_config(cfg: &RtConfig) -> Result<MasterConfig, ConfigError> {
-    Ok(parse(cfg)?.0)
-}
-
-/// The master configuration and the velocity scale.
-pub fn parse(cfg: &RtConfig) -> Result<(MasterConfig, VelocityScale), ConfigError> {
     let raw: CanopenToml =
         Value::Table(cfg.drives.clone())
             .try_into()
@@ -77,17 +64,7 @@ pub fn parse(cfg: &RtConfig) -> Result<(MasterConfig, VelocityScale), ConfigErro
             ));
         }
     }
-    let mut cpr = [0.0; 3];
-    for (j, d) in mc.drives().enumerate() {
-        cpr[j] = d.scaling.direction * cfg.feedback.velocity_counts_per_joint_rev[j]
-            / std::f64::consts::TAU;
-    }
-    Ok((
-        mc,
-        VelocityScale {
-            counts_per_rad: cpr,
-        },
-    ))
+    Ok(mc)
 }
 
 #[cfg(test)]
@@ -106,6 +83,8 @@ rated_current_ma = 15000
 torque_basis = "rated_current"
 encoder_counts_per_rev = 65536
 encoder_on = "joint"
+velocity_counts_per_rev = 16384
+velocity_encoder_on = "motor"
 max_torque_permille = 2000
 [[drives.drive]]
 node = 1
@@ -124,13 +103,18 @@ node = 3
 
     #[test]
     fn the_bench_scaling() {
-        let (m, v) = parse(&cfg(DRIVES).unwrap()).unwrap();
+        let m = master_config(&cfg(DRIVES).unwrap()).unwrap();
         assert_eq!(m.n_drives(), 3);
         let s = m.drives[1].unwrap().scaling;
         // 15 A × 0.1 N·m/A × 160 × 0.8 per 1000 ‰ = 0.192 N·m/‰.
         assert!((s.nm_per_permille() - 0.192).abs() < 1e-12);
         assert_eq!(s.counts_per_joint_rev, 65_536.0);
-        assert!((v.counts_per_rad[0] - 16_384.0 * 160.0 / std::f64::consts::TAU).abs() < 1e-6);
+        // 16384 motor counts per revolution through the 160:1 gear, at the joint.
+        let one_rev_per_s = m.drives[0].unwrap().velocity_rad_s(16_384 * 160);
+        assert!(
+            (one_rev_per_s - std::f64::consts::TAU).abs() < 1e-9,
+            "{one_rev_per_s}"
+        );
         assert_eq!(m.missed_cycle_tolerance, 3);
         assert_eq!(m.sync_period_us, 1000);
     }
@@ -165,7 +149,7 @@ node = 3
             ("node = 127", "node = 127\nbogus = 1", "drives", "bogus"),
         ] {
             assert!(DRIVES.contains(from), "{from}");
-            let e = parse(&cfg(&DRIVES.replacen(from, to, 1)).unwrap()).unwrap_err();
+            let e = master_config(&cfg(&DRIVES.replacen(from, to, 1)).unwrap()).unwrap_err();
             assert_eq!(e.key, key, "{e}");
             assert!(e.to_string().contains(needle), "{e}");
             assert!(e.to_string().starts_with("d.toml: "), "{e}");
