@@ -406,8 +406,11 @@ impl DriveLink for CanopenLink {
             Duration::from_micros(self.master.config().boot_timeout_us.max(1_000_000) * 2);
         let t_end = Instant::now() + timeout;
         let t = self.wall_us();
+        // Stamp the reset with the bus clock so a boot-up the drives sent before it (e.g. a plant
+        // that was already running) is not taken as the answer to our own NMT reset.
+        let bus_now = self.bus().now_us();
         self.master
-            .start_boot(BootOptions::default(), t, &mut self.actions);
+            .start_boot_stamped(BootOptions::default(), t, bus_now, &mut self.actions);
         self.flush(t)?;
         let period = Duration::from_micros(u64::from(self.master.config().sync_period_us));
         let mut tau = [0.0f64; 4];
