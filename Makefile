@@ -44,6 +44,11 @@ test: venv rust-test nostd dev stubtest py-test
 demo: dev
 	uwml demo --out out/demo
 
+# Benchmarks beside their baselines in one run (~15 min); writes BENCHMARKS.md. Not part of `make test`.
+bench: dev
+	$(PY) -m pip install -q --disable-pip-version-check -r bench/requirements.txt
+	$(PY) bench/run_all.py
+
 fmt:
 	$(CARGO) fmt --all
 
