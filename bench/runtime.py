@@ -99,6 +99,21 @@ def tolerant_config(n: int) -> Path:
     return out
 
 
+def stand_in_realtime(p: subprocess.Popen[bytes], name: str, prio: int = 70) -> str:
+    """As `uwml demo` does: the hub (the wire) and the plant (the drives) stand in for hardware,
+    so they run at SCHED_FIFO 70 on CPU 0 while the runtime pins itself to CPU 1 at FIFO 80
+    (configs/demo.toml); without this a busy host delays the simulated drives, not the runtime."""
+    try:
+        pinned = ""
+        if (os.cpu_count() or 1) >= 2:
+            os.sched_setaffinity(p.pid, {0})
+            pinned = ", CPU 0"
+        os.sched_setscheduler(p.pid, os.SCHED_FIFO, os.sched_param(prio))
+        return f"{name}: SCHED_FIFO {prio}{pinned}"
+    except (OSError, AttributeError) as e:
+        return f"{name}: normal scheduling ({e})"
+
+
 def chain(gait_s: float, lockstep: bool, tag: str, config: Path | None = None) -> dict[str, Any]:
     """vcan + plant + rt; returns the rt report plus wall time; every child ended by its pid."""
     port = free_port()
@@ -107,15 +122,18 @@ def chain(gait_s: float, lockstep: bool, tag: str, config: Path | None = None) -
     if report.exists():
         report.unlink()
     procs: list[subprocess.Popen[bytes]] = []
+    sched: list[str] = []
     logs = {n: open(OUT / f"{n}_{tag}.log", "wb") for n in ("vcan", "plant", "rt")}
     load = os.getloadavg()
     try:
         procs.append(subprocess.Popen([str(REL / "uwml-vcan"), "--port", str(port), "--quiet"], stdout=logs["vcan"], stderr=subprocess.STDOUT))
+        sched = [stand_in_realtime(procs[-1], "hub")]
         time.sleep(0.5)
         plant = [str(REL / "uwml-plant"), "--bus", bus, "--scenario", "paper-experiment"]
         if lockstep:
             plant.append("--lockstep")
         procs.append(subprocess.Popen(plant, stdout=logs["plant"], stderr=subprocess.STDOUT))
+        sched.append(stand_in_realtime(procs[-1], "plant"))
         time.sleep(0.5)
         cfg = config or (ROOT / "configs" / "demo.toml")
         rt = [str(REL / "uwml-rt"), "--config", str(cfg), "--bus", bus, "--duration", str(gait_s), "--report", str(report)]
@@ -138,7 +156,7 @@ def chain(gait_s: float, lockstep: bool, tag: str, config: Path | None = None) -
                     p.wait()
         for f in logs.values():
             f.close()
-    out: dict[str, Any] = {"rt_exit_code": rc, "wall_s": wall, "load_before": load, "bus": "socketcand over loopback (uwml-vcan)", "config": str((config or ROOT / "configs" / "demo.toml").relative_to(ROOT))}
+    out: dict[str, Any] = {"rt_exit_code": rc, "wall_s": wall, "load_before": load, "bus": "socketcand over loopback (uwml-vcan)", "config": str((config or ROOT / "configs" / "demo.toml").relative_to(ROOT)), "simulated_side": sched}
     if report.exists():
         rep = json.loads(report.read_text())
         out["report"] = {k: rep.get(k) for k in ("total_cycles", "cycles", "missed_cycles", "max_consecutive_missed", "sync_to_tpdo_us", "period_error_us", "compute_us", "bus_load_pct", "outcome", "host")}
