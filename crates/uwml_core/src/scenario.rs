@@ -5,7 +5,7 @@
 //! the caller's parameters); the gains stay the caller's. [`crate::sim::run_scenario`] turns a
 //! scenario into a closed-loop run.
 //!
-//! Extension (H3): further scenarios (`paper-sim-uw`, `paper-experiment`) are added as new
+//! Extension: further scenarios (`paper-sim-uw`, `paper-experiment`) are added as new
 //! constants in [`SCENARIOS`] with a new [`PlantModel`] / [`BenchModel`] variant each, and an
 //! arm in `sim::run_scenario`.
 
@@ -18,10 +18,10 @@ use crate::plant::{Interval, PaperConditions};
 pub enum PlantModel {
     /// Rigid leg of Table 2 with the paper's schedule of disturbances (38)/(39).
     Rigid(PaperConditions),
-    /// (H3) The rigid leg with the schedule plus the true underwater terms of DISTURBANCES.md
+    /// The rigid leg with the schedule plus the true underwater terms of DISTURBANCES.md
     /// (added mass in the plant and in Mn, no rotor inertia): `paper-sim-uw`.
     Underwater(PaperConditions),
-    /// (H3) The plant of a bench ([`BenchModel::Bench`] / [`BenchModel::PaperExperiment`]):
+    /// The plant of a bench ([`BenchModel::Bench`] / [`BenchModel::PaperExperiment`]):
     /// mass mismatch, underwater terms and rotor inertia as the bench's effects say.
     Bench,
 }
@@ -31,10 +31,10 @@ pub enum PlantModel {
 pub enum BenchModel {
     /// Exact measurement, torque applied as commanded (after the controller's delay).
     Ideal,
-    /// (H3) The committed bench file `scenarios/paper-experiment.bench.toml` with these effects
+    /// The committed bench file `scenarios/paper-experiment.bench.toml` with these effects
     /// (resolved into [`BenchModel::Bench`] by [`crate::bench::resolve_scenario`]).
     PaperExperiment(crate::bench::Effects),
-    /// (H3) A bench with explicit parameters (custom bench files, ablations).
+    /// A bench with explicit parameters (custom bench files, ablations).
     Bench(crate::bench::BenchSetup),
 }
 

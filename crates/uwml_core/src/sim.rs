@@ -291,7 +291,7 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
             value: duration,
         });
     }
-    // (H3) Benches impose their run options and carry their parsed parameters.
+    // Benches impose their run options and carry their parsed parameters.
     let resolved = crate::bench::resolve_scenario(scenario)?;
     let scenario = &resolved;
     let p = with_run_options(params, scenario)?;
@@ -339,7 +339,7 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
                 &mut record,
             )?;
         }
-        // (H3) paper-sim-uw and the benches (crate::bench).
+        // paper-sim-uw and the benches (crate::bench).
         (PlantModel::Underwater(conditions), BenchModel::Ideal) => {
             crate::bench::run_underwater(
                 conditions,

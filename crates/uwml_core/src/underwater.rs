@@ -985,7 +985,7 @@ impl<D: NominalDynamics> NominalDynamics for UnderwaterNominal<D> {
         b
     }
 
-    /// (H9) `mass_matrix` and `bias` from ONE `hydro_terms` pass (one `link_frames`, 16
+    /// `mass_matrix` and `bias` from ONE `hydro_terms` pass (one `link_frames`, 16
     /// quadrature points) and the rigid model's own `mass_and_bias`. Added mass, drag and
     /// buoyancy accumulate separately in `hydro_terms`, so this is bit-identical to the two calls.
     fn mass_and_bias(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
@@ -1118,7 +1118,7 @@ impl<D: PlantDynamics> PlantDynamics for UnderwaterPlant<D> {
         b
     }
 
-    /// (H9) `mass_matrix` and `bias` from ONE `hydro_terms` pass and the rigid plant's own
+    /// `mass_matrix` and `bias` from ONE `hydro_terms` pass and the rigid plant's own
     /// `mass_and_bias` (the RK4 stages call this); bit-identical to the two calls.
     fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
         let (mut m, mut b) = self.rigid.mass_and_bias(t, q, dq);

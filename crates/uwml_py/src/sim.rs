@@ -165,7 +165,7 @@ impl SimResult {
 }
 
 fn lookup(name: &str) -> PyResult<Scenario> {
-    // (H3) A path ending in .toml is a custom scenario file (docs/scenarios.md).
+    // A path ending in .toml is a custom scenario file (docs/scenarios.md).
     if name.ends_with(".toml") {
         return crate::batch::scenario_file(name);
     }
