@@ -543,9 +543,16 @@ def hotspots(r: dict[str, Any]) -> list[str]:
     """What callgrind shows and what each remaining what-if (same equations, checked) saves."""
     ic = g(r, "icount", "uwml") or {}
 
+    crit = lambda n: g(r, "rust", n, "median_ns")  # noqa: E731
+    walls = {"astsmc_eso": "controller_step/astsmc_eso", "astsmc_eso_uw": "controller_step/astsmc_eso_uw", "astsmc_eso_lean": "whatif/astsmc_eso_lean", "astsmc_eso_uw_linear": "whatif/astsmc_eso_uw_linear"}
+
     def pair(now: str, new: str) -> str:
         a, b = ic.get(now), ic.get(new)
-        return f"{a:.0f} → {b:.0f} instructions per call ({(1 - b / a) * 100:.0f} % fewer)" if a and b else "not measured"
+        if not (a and b):
+            return "not measured"
+        ta, tb = crit(walls.get(now, "")), crit(walls.get(new, ""))
+        wall = f"; criterion {fmt_ns(ta)} → {fmt_ns(tb)}" if ta and tb else ""
+        return f"{a:.0f} → {b:.0f} instructions per call ({(1 - b / a) * 100:.0f} % fewer{wall})"
 
     p10 = ic.get("plant_period_10")
     return [
@@ -657,7 +664,9 @@ def main() -> None:
     # A partial run updates the sections it ran and keeps the others from the last full run.
     results: dict[str, Any] = json.loads(OUT_JSON.read_text()) if (OUT_JSON.exists() and args.only) else {}
     results["date"] = dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    results["command"] = "bench/run_all.py " + " ".join(sys.argv[1:])
+    this = ("bench/run_all.py " + " ".join(sys.argv[1:])).strip()
+    # A partial run keeps the record of the run(s) whose other sections it keeps.
+    results["command"] = f"{results['command']}; then {this}" if (args.only and results.get("command")) else this
     results["machine"] = machine()
     results.setdefault("load", {})
     results.setdefault("section_wall_s", {})
