@@ -484,10 +484,10 @@ def plot(r: dict[str, Any], path: Path) -> bool:
     rust = r.get("rust", {})
     crit = lambda n: g(rust, n, "median_ns")  # noqa: E731
     groups = [
-        ("ASTSMC-ESO step", [("uwml (Rust)", crit("controller_step/astsmc_eso")), ("uwml from Python", g(r, "python", "test_step_numpy", "median_ns")), ("numpy", g(r, "numpy", "controller_step", "median_ns"))]),
+        ("ASTSMC-ESO step", [("uwml (Rust)", crit("controller_step/astsmc_eso")), ("uwml from Python", g(r, "python", "test_step_numpy", "median_ns")), ("numpy", g(r, "numpy", "controller_step", "median_ns")), ("numpy + Pinocchio", g(r, "numpy_pin", "controller_step", "median_ns"))]),
         ("M + C + G", [("uwml", g(r, "paired", "mcg", "uwml_median_ns")), ("Pinocchio C++", g(r, "paired", "mcg", "pinocchio_median_ns")), ("Pinocchio Python", g(r, "pinocchio_py", "figures", "mcg", "median_ns"))]),
-        ("plant, 1 ms, 10 RK4", [("uwml", crit("plant/plant_period_10")), ("MuJoCo", g(r, "mujoco", "figures", "plant_period_10_substeps", "median_ns")), ("numpy", g(r, "numpy", "plant_period", "median_ns"))]),
-        ("paper-sim 100 s", [("uwml 10 sub-steps", (g(r, "paper_sim", "wall_s_10_substeps", "median") or 0) * 1e9 or None), ("uwml 1 sub-step", (g(r, "paper_sim", "wall_s_1_substep", "median") or 0) * 1e9 or None), ("numpy (extrap.)", (g(r, "numpy", "paper_sim", "wall_100s_extrapolated_s") or 0) * 1e9 or None)]),
+        ("plant, 1 ms, 10 RK4", [("uwml", crit("plant/plant_period_10")), ("MuJoCo", g(r, "mujoco", "figures", "plant_period_10_substeps", "median_ns")), ("numpy", g(r, "numpy", "plant_period", "median_ns")), ("numpy + Pinocchio", g(r, "numpy_pin", "plant_period", "median_ns"))]),
+        ("paper-sim 100 s", [("uwml 10 sub-steps", (g(r, "paper_sim", "wall_s_10_substeps", "median") or 0) * 1e9 or None), ("uwml 1 sub-step", (g(r, "paper_sim", "wall_s_1_substep", "median") or 0) * 1e9 or None), ("numpy (extrap.)", (g(r, "numpy", "paper_sim", "wall_100s_extrapolated_s") or 0) * 1e9 or None), ("numpy + Pinocchio (extrap.)", (g(r, "numpy_pin", "paper_sim", "wall_100s_extrapolated_s") or 0) * 1e9 or None)]),
     ]
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [3, 2]})
     labels, vals, colors, y = [], [], [], 0
@@ -532,7 +532,7 @@ def plot(r: dict[str, Any], path: Path) -> bool:
     ax2.set_ylabel("µs (log)")
     ax2.set_title("1 kHz runtime on the virtual bus")
     ax2.legend(fontsize=7)
-    fig.suptitle(f"{r.get('date', '')} · {g(r, 'machine', 'Model name')} · load before the run {g(r, 'load', 'rust')}", fontsize=8)
+    fig.suptitle(f"{r.get('date', '')} · {g(r, 'machine', 'Model name')}, 2 vCPUs · load averages per section in BENCHMARKS.md", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
