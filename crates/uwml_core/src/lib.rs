@@ -12,8 +12,8 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
-pub mod control;
 pub mod bench;
+pub mod control;
 pub mod dynamics;
 pub mod leg;
 pub mod math;

@@ -121,7 +121,8 @@ pub const PAPER_EXPERIMENT_WINDOWS: [Interval; 1] = [Interval { t0: 8.0, t1: 40.
 /// delay and torque limit of `run_options` are replaced from the bench file when run.
 pub const PAPER_EXPERIMENT: Scenario = Scenario {
     name: "paper-experiment",
-    description: "the paper's experiment (Section 6), emulated: the committed bench file, all effects",
+    description:
+        "the paper's experiment (Section 6), emulated: the committed bench file, all effects",
     duration: 40.0,
     initial: InitialState::OnPath,
     run_options: RunOptions {

@@ -8,8 +8,8 @@ mod control;
 mod errors;
 mod model;
 mod programs;
-mod underwater;
 mod sim;
+mod underwater;
 
 /// The private extension module `uwml._uwml`.
 #[pymodule]
