@@ -15,10 +15,10 @@
 //!
 //! All element-wise per joint; `sign(0) = 0`; initial `ξ = ueq = l = ρ = 0`, so `L(0) = l0`.
 
-use super::eso::{Eso, EsoState};
+use super::eso::{Eso, EsoGains, EsoState};
 use super::{
-    check, inputs_finite, limit_torque, AppliedTorque, ControlOutput, Controller, ObserverInit,
-    ParamError, Reference, RunOptions,
+    check, limit_torque, AppliedTorque, ControlOutput, Controller, ObserverInit, ParamError,
+    Reference, RunOptions,
 };
 use crate::dynamics::NominalDynamics;
 use crate::math::{abs, add, mat_vec, sign, solve_spd_adj, sqrt, sub, Vec3};
@@ -172,10 +172,46 @@ pub struct Adaptation {
     pub rho_dot: f64,
 }
 
+/// True when the measurement and the reference are finite: `x · 0` is `±0` for finite `x` and
+/// NaN for ±∞ or NaN, and a sum is NaN as soon as one term is. Same answer as `inputs_finite`.
+#[inline]
+fn all_finite(q: &Vec3, dq: &Vec3, r: &Reference) -> bool {
+    let z = |v: &Vec3| (v[0] * 0.0 + v[1] * 0.0) + v[2] * 0.0;
+    ((z(q) + z(dq)) + (z(&r.q) + z(&r.dq)) + z(&r.ddq)) == 0.0
+}
+
+/// Parameter-only quantities of the step, computed once whenever the parameters are set so the
+/// 1 kHz step multiplies instead of dividing (each is a rounding-level change of the same law).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Derived {
+    /// `1/(a β0)` of (35) [1].
+    inv_a_beta0: Vec3,
+    /// `h/Tlp` of the Euler step of (31) [1].
+    h_over_tlp: Vec3,
+    /// The observer's gains times `h` (SPEC §6 step 1).
+    eso: EsoGains,
+}
+
+impl Derived {
+    fn of(p: &AstSmcEsoParams) -> Self {
+        Derived {
+            inv_a_beta0: core::array::from_fn(|i| 1.0 / (p.a[i] * p.beta0[i])),
+            h_over_tlp: core::array::from_fn(|i| p.h / p.t_lp[i]),
+            eso: Eso {
+                omega0: p.omega0,
+                h: p.h,
+            }
+            .gains(),
+        }
+    }
+}
+
 /// ASTSMC-ESO with nominal model `N`.
 #[derive(Clone, Debug)]
 pub struct AstSmcEso<N: NominalDynamics> {
     params: AstSmcEsoParams,
+    /// Always `Derived::of(&params)`: every assignment to `params` goes through `set_valid`.
+    derived: Derived,
     /// Controller state (public for snapshots and tests; `reset()` restores the initial one).
     pub state: AstSmcEsoState,
     model: N,
@@ -187,9 +223,15 @@ impl<N: NominalDynamics> AstSmcEso<N> {
         params.validate()?;
         Ok(AstSmcEso {
             params,
+            derived: Derived::of(&params),
             state: AstSmcEsoState::default(),
             model,
         })
+    }
+    /// Store already validated parameters together with their derived constants.
+    fn set_valid(&mut self, params: AstSmcEsoParams) {
+        self.params = params;
+        self.derived = Derived::of(&params);
     }
     /// The parameters.
     pub fn params(&self) -> &AstSmcEsoParams {
@@ -202,7 +244,7 @@ impl<N: NominalDynamics> AstSmcEso<N> {
     /// Swap gains bumplessly (the state is kept); the new parameters are validated first.
     pub fn set_params(&mut self, params: AstSmcEsoParams) -> Result<(), ParamError> {
         params.validate()?;
-        self.params = params;
+        self.set_valid(params);
         Ok(())
     }
 
@@ -213,7 +255,7 @@ impl<N: NominalDynamics> AstSmcEso<N> {
         let st = &self.state;
         let raw = p.l0[i] + st.l[i];
         let l_gain = raw.max(p.epsilon[i]);
-        let delta = l_gain - abs(st.ueq[i]) / (p.a[i] * p.beta0[i]) - p.epsilon[i];
+        let delta = l_gain - abs(st.ueq[i]) * self.derived.inv_a_beta0[i] - p.epsilon[i];
         let l_dot = -(p.rho0[i] + st.rho[i]) * sign(delta);
         // L̇ is the rate of L itself: zero while the floor ε holds (l0 + l < ε, or = ε and l
         // falling), otherwise l̇ of (33).
@@ -238,8 +280,9 @@ impl<N: NominalDynamics> AstSmcEso<N> {
 }
 
 impl<N: NominalDynamics> Controller for AstSmcEso<N> {
+    #[inline]
     fn step(&mut self, q: &Vec3, dq: &Vec3, r: &Reference) -> ControlOutput {
-        if !inputs_finite(q, dq, r) {
+        if !all_finite(q, dq, r) {
             return ControlOutput::fault();
         }
         // By reference: copying the parameters (~300 bytes) cost a memcpy per step.
@@ -250,23 +293,24 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
 
         // 1. Observer (SPEC §6): τa is the limited output applied over [k−1, k].
         let tau_a = self.state.applied.applied(p.delay_periods);
-        let eso = Eso {
-            omega0: p.omega0,
-            h: p.h,
-        };
         // A nominal inertia that is not positive definite cannot come from a rigid body; if a
         // model ever returns one, the observer runs without its model term rather than fail.
-        eso.update(&mut self.state.eso, p.observer_init, q, dq, || {
-            solve_spd_adj(&mn, &sub(&tau_a, &f)).unwrap_or([0.0; 3])
-        });
+        Eso::update_with(
+            &self.derived.eso,
+            &mut self.state.eso,
+            p.observer_init,
+            q,
+            dq,
+            || solve_spd_adj(&mn, &sub(&tau_a, &f)).unwrap_or([0.0; 3]),
+        );
         let x3 = self.state.eso.x[2];
 
         // 2. Control law at k.
         let e1 = sub(&r.q, q);
         let e2 = sub(&r.dq, dq);
         let mut s = [0.0; 3];
-        let mut v = [0.0; 3]; // the bracket of (20) [rad/s²]
-        let mut acc = [0.0; 3]; // q̈_ref + λ1 e2 − x̂3 of (18)
+        let mut sg = [0.0; 3]; // sign(s)
+        let mut w = [0.0; 3]; // (q̈_ref + λ1 e2 − x̂3) of (18) plus the bracket of (20) [rad/s²]
         let mut ad = [Adaptation {
             l_gain: 0.0,
             delta: 0.0,
@@ -276,32 +320,36 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
         }; 3];
         for i in 0..3 {
             s[i] = e2[i] + p.lambda1[i] * e1[i];
+            sg[i] = sign(s[i]);
             ad[i] = self.adaptation(i);
             let big_l = ad[i].l_gain;
-            let alpha = sqrt(big_l) * p.alpha0[i];
-            let k1 = big_l * p.k10[i];
-            // −φ = +(L̇/L) s: the sign fixed by (A4), which makes ∂V/∂L·L̇ + ∂V/∂s·φ vanish.
-            let minus_phi = ad[i].big_l_dot / big_l * s[i];
-            v[i] = alpha * sqrt(abs(s[i])) * sign(s[i]) + k1 * s[i] - self.state.xi[i] + minus_phi;
-            acc[i] = r.ddq[i] + p.lambda1[i] * e2[i] - x3[i];
+            // α |s|^½ sign(s) with α = √L α0 (21) is α0 √(L |s|) sign(s): one root, not two.
+            let st_term = p.alpha0[i] * sqrt(big_l * abs(s[i])) * sg[i];
+            // k1 s − ξ − φ with k1 = L k10 (21) and −φ = +(L̇/L) s: the sign fixed by (A4),
+            // which makes ∂V/∂L·L̇ + ∂V/∂s·φ vanish.
+            let lin = (big_l * p.k10[i] + ad[i].big_l_dot / big_l) * s[i];
+            let v = st_term + lin - self.state.xi[i];
+            let acc = r.ddq[i] + p.lambda1[i] * e2[i] - x3[i];
+            w[i] = acc + v;
         }
-        let tau_eq = add(&mat_vec(&mn, &acc), &f);
-        let tau_sw = mat_vec(&mn, &v);
-        let tau_unlimited = add(&tau_eq, &tau_sw);
+        // τ = τeq + τsw = Mn (acc + v) + Fn (17), (18), (20): one product with Mn, not two.
+        let tau_unlimited = add(&mat_vec(&mn, &w), &f);
         let (tau, sat) = limit_torque(&tau_unlimited, &p.tau_max);
 
         // 3. Advance ueq, ρ, l, ξ to k+1 by forward Euler, all from the values at k. Anti-windup:
         // on a saturated joint an integrator is not moved in the direction that deepens the
         // saturation (τ_i falls with ξ_i through the positive diagonal of Mn; larger L and ρ
         // enlarge every switching gain, so they are not raised while saturated).
+        let h_over_tlp = &self.derived.h_over_tlp;
         let st = &mut self.state;
         for i in 0..3 {
             let big_l = ad[i].l_gain;
-            let beta = big_l * p.beta0[i];
+            // β sign(s) with β = L β0, k2 = L² k20 (21).
+            let beta_sg = big_l * p.beta0[i] * sg[i];
             let k2 = big_l * big_l * p.k20[i];
-            let ueq_dot = (beta * sign(s[i]) - st.ueq[i]) / p.t_lp[i];
-            let xi_dot = -beta * sign(s[i]) - k2 * s[i];
-            st.ueq[i] += p.h * ueq_dot;
+            // ueq += h (β sign(s) − ueq) / Tlp (31)
+            st.ueq[i] += (beta_sg - st.ueq[i]) * h_over_tlp[i];
+            let xi_dot = -beta_sg - k2 * s[i];
             if sat[i] == 0 {
                 st.rho[i] += p.h * ad[i].rho_dot;
             }
@@ -341,8 +389,90 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
         p.delay_periods = o.delay_periods;
         p.tau_max = o.tau_max;
         p.validate()?;
-        self.params = p;
+        self.set_valid(p);
         self.reset();
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::inputs_finite;
+    use crate::leg::{LegParams, RigidLeg};
+
+    #[test]
+    fn all_finite_agrees_with_inputs_finite() {
+        let specials = [
+            0.0,
+            -0.0,
+            1.0,
+            -3.5,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let base = [0.1, -0.2, 0.3];
+        for slot in 0..15 {
+            for &v in &specials {
+                let mut a = [base; 5];
+                a[slot / 3][slot % 3] = v;
+                let r = Reference {
+                    q: a[2],
+                    dq: a[3],
+                    ddq: a[4],
+                };
+                assert_eq!(
+                    all_finite(&a[0], &a[1], &r),
+                    inputs_finite(&a[0], &a[1], &r),
+                    "slot {slot}, value {v}"
+                );
+            }
+        }
+        // Every value huge: the terms are all zero, so no overflow to ∞ in the sum.
+        let big = [f64::MAX; 3];
+        let r = Reference {
+            q: big,
+            dq: big,
+            ddq: big,
+        };
+        assert!(all_finite(&big, &big, &r));
+    }
+
+    #[test]
+    fn derived_constants_follow_set_params_and_run_options() {
+        let mut c =
+            AstSmcEso::new(AstSmcEsoParams::table3(), RigidLeg::new(LegParams::paper())).unwrap();
+        assert_eq!(c.derived, Derived::of(c.params()));
+        c.state.ueq = [3.0, -2.0, 4.0];
+        let mut p = AstSmcEsoParams::table6();
+        p.h = 2e-3;
+        p.omega0 = 40.0;
+        c.set_params(p).unwrap();
+        assert_eq!(c.derived, Derived::of(&p));
+        for i in 0..3 {
+            // δ (35) with the new a and β0, as printed (division, not the stored reciprocal)
+            let l = p.l0[i];
+            let expect = l - c.state.ueq[i].abs() / (p.a[i] * p.beta0[i]) - p.epsilon[i];
+            assert!((c.adaptation(i).delta - expect).abs() <= 1e-12 * expect.abs().max(1.0));
+        }
+        // a rejected parameter set leaves both the parameters and the derived constants alone
+        let mut bad = p;
+        bad.t_lp[1] = 0.0;
+        assert!(c.set_params(bad).is_err());
+        assert_eq!(c.derived, Derived::of(&p));
+        let o = RunOptions {
+            observer_init: ObserverInit::Zero,
+            delay_periods: 1,
+            tau_max: Some([50.0; 3]),
+        };
+        c.set_run_options(&o).unwrap();
+        assert_eq!(c.derived, Derived::of(c.params()));
+        let g = c.derived.eso;
+        assert_eq!((g.h, g.h_g3), (2e-3, 2e-3 * 40.0 * 40.0 * 40.0));
     }
 }

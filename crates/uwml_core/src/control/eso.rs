@@ -56,6 +56,20 @@ impl Eso {
         dq: &Vec3,
         acc_model: F,
     ) {
+        Self::update_with(&self.gains(), state, init, q, dq, acc_model);
+    }
+
+    /// [`update`](Self::update) with the gains computed beforehand by [`gains`](Self::gains), for
+    /// a controller that computes them once when its parameters are set.
+    #[inline]
+    pub fn update_with<F: FnOnce() -> Vec3>(
+        gains: &EsoGains,
+        state: &mut EsoState,
+        init: ObserverInit,
+        q: &Vec3,
+        dq: &Vec3,
+        acc_model: F,
+    ) {
         if !state.initialised {
             state.x = match init {
                 ObserverInit::Measured => [*q, *dq, [0.0; 3]],
@@ -65,21 +79,44 @@ impl Eso {
             return;
         }
         let a = acc_model();
-        let w = self.omega0;
-        let (g1, g2, g3) = (3.0 * w, 3.0 * w * w, w * w * w);
-        let h = self.h;
+        let g = gains;
         let x = &mut state.x;
         for i in 0..3 {
-            // All three derivatives read the state at k (forward Euler), so compute them first.
+            // All three derivatives read the state at k (forward Euler): the innovation and the
+            // old x̂2, x̂3 are read before any of them is written.
             let e = q[i] - x[0][i];
-            let d1 = x[1][i] + g1 * e;
-            let d2 = a[i] + x[2][i] + g2 * e;
-            let d3 = g3 * e;
-            x[0][i] += h * d1;
-            x[1][i] += h * d2;
-            x[2][i] += h * d3;
+            let (x2, x3) = (x[1][i], x[2][i]);
+            x[0][i] += g.h * x2 + g.h_g1 * e;
+            x[1][i] += g.h * (a[i] + x3) + g.h_g2 * e;
+            x[2][i] += g.h_g3 * e;
         }
     }
+
+    /// The gains of (9), `l = (3, 3, 1)` at bandwidth `ω0`, times the period `h`.
+    #[inline]
+    pub fn gains(&self) -> EsoGains {
+        let (w, h) = (self.omega0, self.h);
+        EsoGains {
+            h,
+            h_g1: h * (3.0 * w),
+            h_g2: h * (3.0 * w * w),
+            h_g3: h * (w * w * w),
+        }
+    }
+}
+
+/// `h` and `h · (3 ω0, 3 ω0², ω0³)`: the observer gains of (9) times the period, so one Euler
+/// step is a few multiply-adds per joint. Parameter-only; computed by [`Eso::gains`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EsoGains {
+    /// Step `h` [s].
+    pub h: f64,
+    /// `h · 3 ω0` [1].
+    pub h_g1: f64,
+    /// `h · 3 ω0²` [1/s].
+    pub h_g2: f64,
+    /// `h · ω0³` [1/s²].
+    pub h_g3: f64,
 }
 
 #[cfg(test)]
