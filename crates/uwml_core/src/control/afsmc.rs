@@ -13,7 +13,7 @@
 
 use super::{
     check, inputs_finite, limit_torque, ControlOutput, Controller, ParamError, Reference,
-    RunOptions,
+    RunOptions, NAN3,
 };
 use crate::dynamics::NominalDynamics;
 use crate::math::{add, exp, mat_vec, sub, Vec3};
@@ -184,15 +184,7 @@ impl<N: NominalDynamics> Controller for Afsmc<N> {
                 self.state.theta[i][j] = th.clamp(-p.theta_max[i], p.theta_max[i]);
             }
         }
-        ControlOutput {
-            tau,
-            tau_unlimited,
-            s,
-            x_hat: [[f64::NAN; 3]; 3],
-            l_gain: [f64::NAN; 3],
-            saturated: [sat[0] != 0, sat[1] != 0, sat[2] != 0],
-            input_fault: false,
-        }
+        ControlOutput::step(tau, tau_unlimited, s, [NAN3; 3], NAN3, sat)
     }
     fn reset(&mut self) {
         self.state = AfsmcState::default();

@@ -363,15 +363,14 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
         }
         st.applied.push(&tau);
 
-        ControlOutput {
+        ControlOutput::step(
             tau,
             tau_unlimited,
             s,
-            x_hat: st.eso.x,
-            l_gain: [ad[0].l_gain, ad[1].l_gain, ad[2].l_gain],
-            saturated: [sat[0] != 0, sat[1] != 0, sat[2] != 0],
-            input_fault: false,
-        }
+            st.eso.x,
+            [ad[0].l_gain, ad[1].l_gain, ad[2].l_gain],
+            sat,
+        )
     }
 
     fn reset(&mut self) {

@@ -95,7 +95,32 @@ pub struct ControlOutput {
     pub input_fault: bool,
 }
 
+/// NaN diagnostics for a controller without an observer (`x_hat`) or adaptive gain (`l_gain`).
+pub(crate) const NAN3: Vec3 = [f64::NAN; 3];
+
 impl ControlOutput {
+    /// The output of a completed step: `sat` is the per-joint sign of the clipping returned by
+    /// [`limit_torque`] (0 = not clipped).
+    #[inline]
+    pub(crate) fn step(
+        tau: Vec3,
+        tau_unlimited: Vec3,
+        s: Vec3,
+        x_hat: [Vec3; 3],
+        l_gain: Vec3,
+        sat: [i8; 3],
+    ) -> Self {
+        ControlOutput {
+            tau,
+            tau_unlimited,
+            s,
+            x_hat,
+            l_gain,
+            saturated: [sat[0] != 0, sat[1] != 0, sat[2] != 0],
+            input_fault: false,
+        }
+    }
+
     /// The output of a step that refused non-finite input: zero torque, NaN diagnostics.
     pub(crate) fn fault() -> Self {
         ControlOutput {

@@ -9,7 +9,7 @@
 use super::smceso::switching;
 use super::{
     check, inputs_finite, limit_torque, ControlOutput, Controller, ParamError, Reference,
-    RunOptions,
+    RunOptions, NAN3,
 };
 use crate::dynamics::NominalDynamics;
 use crate::math::{add, mat_vec, sub, Vec3};
@@ -113,15 +113,7 @@ impl<N: NominalDynamics> Controller for Smc<N> {
         }
         let tau_unlimited = add(&add(&mat_vec(&mn, &acc), &f), &sw);
         let (tau, sat) = limit_torque(&tau_unlimited, &p.tau_max);
-        ControlOutput {
-            tau,
-            tau_unlimited,
-            s,
-            x_hat: [[f64::NAN; 3]; 3],
-            l_gain: [f64::NAN; 3],
-            saturated: [sat[0] != 0, sat[1] != 0, sat[2] != 0],
-            input_fault: false,
-        }
+        ControlOutput::step(tau, tau_unlimited, s, [NAN3; 3], NAN3, sat)
     }
     fn reset(&mut self) {}
     fn period(&self) -> f64 {

@@ -12,7 +12,7 @@
 use super::eso::{Eso, EsoState};
 use super::{
     check, inputs_finite, limit_torque, AppliedTorque, ControlOutput, Controller, ObserverInit,
-    ParamError, Reference, RunOptions,
+    ParamError, Reference, RunOptions, NAN3,
 };
 use crate::dynamics::NominalDynamics;
 use crate::math::{add, mat_vec, sign, solve_spd_adj, sub, Vec3};
@@ -151,15 +151,7 @@ impl<N: NominalDynamics> Controller for SmcEso<N> {
         let tau_unlimited = add(&mat_vec(&mn, &acc), &f);
         let (tau, sat) = limit_torque(&tau_unlimited, &p.tau_max);
         self.state.applied.push(&tau);
-        ControlOutput {
-            tau,
-            tau_unlimited,
-            s,
-            x_hat: self.state.eso.x,
-            l_gain: [f64::NAN; 3],
-            saturated: [sat[0] != 0, sat[1] != 0, sat[2] != 0],
-            input_fault: false,
-        }
+        ControlOutput::step(tau, tau_unlimited, s, self.state.eso.x, NAN3, sat)
     }
     fn reset(&mut self) {
         self.state = SmcEsoState::default();
