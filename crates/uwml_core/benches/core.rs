@@ -9,8 +9,8 @@
 mod common;
 
 use common::{
-    controller, dynamics, inputs, plant_period, rigid_plant, uw_nominal, uw_nominal_terms,
-    CONTROLLERS, DYNAMICS, N_INPUTS, PLANT,
+    controller, controller_step, dynamics, inputs, output, plant_period, rigid_plant, uw_nominal,
+    uw_nominal_terms, CONTROLLERS, DYNAMICS, N_INPUTS, PLANT,
 };
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
@@ -21,13 +21,19 @@ fn controllers(c: &mut Criterion) {
     let mut g = c.benchmark_group("controller_step");
     for name in CONTROLLERS {
         let mut ctrl = controller(name).expect("known controller");
+        let mut out = output();
         let mut k = 0usize;
         g.bench_function(name, |b| {
             b.iter(|| {
                 k = (k + 1) & (N_INPUTS - 1);
-                black_box(ctrl.step(black_box(&xs[k])))
+                controller_step(&mut ctrl, &xs[k], &mut out)
             })
         });
+        // The figure ran the law, not the fault path of a non-finite input.
+        assert!(
+            !out.input_fault && out.tau.iter().all(|t| t.is_finite()),
+            "{name}"
+        );
     }
     g.finish();
 }

@@ -8,8 +8,8 @@
 mod common;
 
 use common::{
-    controller, dynamics, inputs, plant_period, rigid_plant, uw_nominal, uw_nominal_terms,
-    CONTROLLERS, DYNAMICS, N_INPUTS, PLANT,
+    controller, controller_step, dynamics, inputs, output, plant_period, rigid_plant, uw_nominal,
+    uw_nominal_terms, CONTROLLERS, DYNAMICS, N_INPUTS, PLANT,
 };
 use std::hint::black_box;
 use std::process::ExitCode;
@@ -44,8 +44,10 @@ fn main() -> ExitCode {
     let xs = inputs();
     let mut sum = 0.0;
     if let Some(mut c) = controller(name) {
+        let mut out = output();
         for k in 0..n {
-            sum += black_box(c.step(black_box(&xs[k & (N_INPUTS - 1)]))).tau[1];
+            controller_step(&mut c, &xs[k & (N_INPUTS - 1)], &mut out);
+            sum += out.tau[1];
         }
     } else if DYNAMICS.contains(&name) {
         let leg = common::Models::paper();

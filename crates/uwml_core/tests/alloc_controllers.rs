@@ -1,4 +1,4 @@
-//! Zero heap allocations per step: 10⁵ steps of every controller, and a closed-loop run of the
+//! Zero heap allocations per step: 10⁵ steps of every controller (`step` and `step_into`), and a closed-loop run of the
 //! `paper-sim` scenario, under a counting global allocator. Only allocations made by this
 //! thread while counting is switched on are counted, so the test harness's own threads do not
 //! disturb the figure.
@@ -87,13 +87,19 @@ fn every_controller_steps_1e5_times_without_allocating() {
     ];
     for (name, p) in all {
         let mut c = p.build(leg).unwrap();
+        let mut out = c.step(&refs[0].q, &refs[0].dq, &refs[0]);
         let (sum, n) = counted(|| {
             let mut sum = 0.0;
             for k in 0..100_000usize {
                 let r = &refs[k % refs.len()];
                 // measurement slightly off the reference so the switching terms act
                 let q = [r.q[0] + 1e-4, r.q[1] - 2e-4, r.q[2] + 3e-5];
-                let out = c.step(&q, &r.dq, r);
+                // both entries: `step` and the in-place `step_into`
+                if k % 2 == 0 {
+                    out = c.step(&q, &r.dq, r);
+                } else {
+                    c.step_into(&q, &r.dq, r, &mut out);
+                }
                 sum += out.tau[1];
             }
             c.reset();

@@ -425,3 +425,79 @@ fn eso_in_closed_loop_tracks_an_injected_disturbance_within_its_omega0_bound() {
     // O(1/ω0): quadrupling ω0 cuts the error by at least 3
     assert!(worst[0] / worst[2] > 3.0, "{worst:?}");
 }
+
+/// `step_into` is the same law as `step`: every controller (with a torque limit that clips, a
+/// delay, and a non-finite input on the way) gives bit-identical outputs and states through
+/// either entry, and `step_into` overwrites every field of a stale output.
+#[test]
+fn step_into_equals_step_for_every_controller() {
+    use uwml_core::control::{AnyParams, ControlOutput};
+    let gait = Gait::paper();
+    let mut limited = AstSmcEsoParams::table6();
+    limited.tau_max = Some([50.0, 120.0, 30.0]);
+    limited.delay_periods = 1;
+    let mut smceso = SmcEsoParams::table6();
+    smceso.tau_max = Some([40.0, 150.0, 20.0]);
+    let all = [
+        AnyParams::AstSmcEso(AstSmcEsoParams::table3()),
+        AnyParams::AstSmcEso(limited),
+        AnyParams::SmcEso(smceso),
+        AnyParams::Smc(SmcParams::table6()),
+        AnyParams::Afsmc(AfsmcParams::table6()),
+    ];
+    // Bitwise comparison, so NaN diagnostics compare equal to themselves.
+    let bits = |o: &ControlOutput| {
+        let mut v: Vec<u64> = o.tau.iter().map(|x| x.to_bits()).collect();
+        for a in [&o.tau_unlimited, &o.s, &o.l_gain]
+            .into_iter()
+            .chain(o.x_hat.iter())
+        {
+            v.extend(a.iter().map(|x| x.to_bits()));
+        }
+        (v, o.saturated, o.input_fault)
+    };
+    for p in all {
+        let mut a = p.build(LegParams::paper()).unwrap();
+        let mut b = p.build(LegParams::paper()).unwrap();
+        // A stale output: every field must be overwritten.
+        let mut out = ControlOutput {
+            tau: [7.0; 3],
+            tau_unlimited: [7.0; 3],
+            s: [7.0; 3],
+            x_hat: [[7.0; 3]; 3],
+            l_gain: [7.0; 3],
+            saturated: [true, false, true],
+            input_fault: true,
+        };
+        let mut clipped = false;
+        for k in 0..3000 {
+            let j = gait.joint_ref(k as f64 * 1e-3).unwrap();
+            let r = Reference {
+                q: j.q,
+                dq: j.dq,
+                ddq: j.ddq,
+            };
+            // Start off the reference so the limit clips early on.
+            let off = 0.05 * (-(k as f64) * 2e-3).exp();
+            let mut q = [j.q[0] + off, j.q[1] - off, j.q[2] + 0.5 * off];
+            if k == 1500 {
+                q[1] = f64::NAN;
+            }
+            let o1 = a.step(&q, &j.dq, &r);
+            b.step_into(&q, &j.dq, &r, &mut out);
+            assert_eq!(bits(&o1), bits(&out), "{p:?} step {k}");
+            clipped |= out.saturated.iter().any(|&s| s);
+        }
+        let limited = matches!(
+            p,
+            AnyParams::AstSmcEso(AstSmcEsoParams {
+                tau_max: Some(_),
+                ..
+            }) | AnyParams::SmcEso(SmcEsoParams {
+                tau_max: Some(_),
+                ..
+            })
+        );
+        assert!(clipped || !limited, "{p:?}: the limit never clipped");
+    }
+}

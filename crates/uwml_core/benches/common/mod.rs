@@ -6,6 +6,7 @@
 //! controllers' integrators (ξ, ueq) oscillate instead of drifting over millions of steps.
 #![allow(dead_code)]
 
+use std::hint::black_box;
 use uwml_core::control::{
     Afsmc, AfsmcParams, AstSmcEso, AstSmcEsoParams, ControlOutput, Controller, Reference, Smc,
     SmcEso, SmcEsoParams, SmcParams,
@@ -126,20 +127,44 @@ pub fn controller(name: &str) -> Option<AnyCtrl> {
 }
 
 impl AnyCtrl {
-    /// One step (static dispatch inside each arm: the match is one predictable branch).
+    /// One step into the caller's output (`Controller::step_into`, the controllers' primitive;
+    /// static dispatch inside each arm, the match is one predictable branch). The output is not
+    /// moved: the step writes every field of `out` in place.
     #[inline(always)]
-    pub fn step(&mut self, x: &Input) -> ControlOutput {
+    pub fn step_into(&mut self, x: &Input, out: &mut ControlOutput) {
         match self {
-            AnyCtrl::Ast(c) => c.step(&x.q, &x.dq, &x.r),
-            AnyCtrl::AstUw(c) => c.step(&x.q, &x.dq, &x.r),
-            AnyCtrl::SmcEso(c) => c.step(&x.q, &x.dq, &x.r),
-            AnyCtrl::SmcEsoUw(c) => c.step(&x.q, &x.dq, &x.r),
-            AnyCtrl::Smc(c) => c.step(&x.q, &x.dq, &x.r),
-            AnyCtrl::SmcUw(c) => c.step(&x.q, &x.dq, &x.r),
-            AnyCtrl::Afsmc(c) => c.step(&x.q, &x.dq, &x.r),
-            AnyCtrl::AfsmcUw(c) => c.step(&x.q, &x.dq, &x.r),
+            AnyCtrl::Ast(c) => c.step_into(&x.q, &x.dq, &x.r, out),
+            AnyCtrl::AstUw(c) => c.step_into(&x.q, &x.dq, &x.r, out),
+            AnyCtrl::SmcEso(c) => c.step_into(&x.q, &x.dq, &x.r, out),
+            AnyCtrl::SmcEsoUw(c) => c.step_into(&x.q, &x.dq, &x.r, out),
+            AnyCtrl::Smc(c) => c.step_into(&x.q, &x.dq, &x.r, out),
+            AnyCtrl::SmcUw(c) => c.step_into(&x.q, &x.dq, &x.r, out),
+            AnyCtrl::Afsmc(c) => c.step_into(&x.q, &x.dq, &x.r, out),
+            AnyCtrl::AfsmcUw(c) => c.step_into(&x.q, &x.dq, &x.r, out),
         }
     }
+}
+
+/// The output every controller figure steps into: a fault output, overwritten in full by each
+/// step (so a figure that skipped a field would show NaN in its checks).
+pub fn output() -> ControlOutput {
+    ControlOutput {
+        tau: [f64::NAN; 3],
+        tau_unlimited: [f64::NAN; 3],
+        s: [f64::NAN; 3],
+        x_hat: [[f64::NAN; 3]; 3],
+        l_gain: [f64::NAN; 3],
+        saturated: [true; 3],
+        input_fault: true,
+    }
+}
+
+/// One controller figure: a step from input `x` into `out`, then the whole output handed to
+/// `black_box` by reference (every field counts as read; nothing is copied).
+#[inline(always)]
+pub fn controller_step(c: &mut AnyCtrl, x: &Input, out: &mut ControlOutput) {
+    c.step_into(black_box(x), out);
+    black_box(&*out);
 }
 
 /// The dynamics figures compared with Pinocchio (same names as bench/cpp/pinocchio_leg.cpp).

@@ -139,9 +139,18 @@ impl<N: NominalDynamics> Afsmc<N> {
 }
 
 impl<N: NominalDynamics> Controller for Afsmc<N> {
+    #[inline]
     fn step(&mut self, q: &Vec3, dq: &Vec3, r: &Reference) -> ControlOutput {
+        let mut out = ControlOutput::fault();
+        self.step_into(q, dq, r, &mut out);
+        out
+    }
+
+    #[inline]
+    fn step_into(&mut self, q: &Vec3, dq: &Vec3, r: &Reference, out: &mut ControlOutput) {
         if !inputs_finite(q, dq, r) {
-            return ControlOutput::fault();
+            *out = ControlOutput::fault();
+            return;
         }
         // By reference: copying the parameters (~300 bytes) cost a memcpy per step.
         let p = &self.params;
@@ -184,7 +193,11 @@ impl<N: NominalDynamics> Controller for Afsmc<N> {
                 self.state.theta[i][j] = th.clamp(-p.theta_max[i], p.theta_max[i]);
             }
         }
-        ControlOutput::step(tau, tau_unlimited, s, [NAN3; 3], NAN3, sat)
+        out.tau_unlimited = tau_unlimited;
+        out.s = s;
+        out.x_hat = [NAN3; 3];
+        out.l_gain = NAN3;
+        out.finish(tau, sat);
     }
     fn reset(&mut self) {
         self.state = AfsmcState::default();

@@ -17,8 +17,8 @@
 
 use super::eso::{Eso, EsoGains, EsoState};
 use super::{
-    check, limit_torque, AppliedTorque, ControlOutput, Controller, ObserverInit, ParamError,
-    Reference, RunOptions,
+    check, inputs_finite, limit_torque, AppliedTorque, ControlOutput, Controller, ObserverInit,
+    ParamError, Reference, RunOptions,
 };
 use crate::dynamics::NominalDynamics;
 use crate::math::{abs, add, mat_vec, sign, solve_spd_adj, sqrt, sub, Vec3};
@@ -172,14 +172,6 @@ pub struct Adaptation {
     pub rho_dot: f64,
 }
 
-/// True when the measurement and the reference are finite: `x · 0` is `±0` for finite `x` and
-/// NaN for ±∞ or NaN, and a sum is NaN as soon as one term is. Same answer as `inputs_finite`.
-#[inline]
-fn all_finite(q: &Vec3, dq: &Vec3, r: &Reference) -> bool {
-    let z = |v: &Vec3| (v[0] * 0.0 + v[1] * 0.0) + v[2] * 0.0;
-    ((z(q) + z(dq)) + (z(&r.q) + z(&r.dq)) + z(&r.ddq)) == 0.0
-}
-
 /// Parameter-only quantities of the step, computed once whenever the parameters are set so the
 /// 1 kHz step multiplies instead of dividing (each is a rounding-level change of the same law).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -251,39 +243,52 @@ impl<N: NominalDynamics> AstSmcEso<N> {
     /// The adaptive quantities of joint `i` from the current state (eqs. 32–36).
     #[inline]
     pub fn adaptation(&self, i: usize) -> Adaptation {
-        let p = &self.params;
-        let st = &self.state;
-        let raw = p.l0[i] + st.l[i];
-        let l_gain = raw.max(p.epsilon[i]);
-        let delta = l_gain - abs(st.ueq[i]) * self.derived.inv_a_beta0[i] - p.epsilon[i];
-        let l_dot = -(p.rho0[i] + st.rho[i]) * sign(delta);
-        // L̇ is the rate of L itself: zero while the floor ε holds (l0 + l < ε, or = ε and l
-        // falling), otherwise l̇ of (33).
-        let big_l_dot = if raw > p.epsilon[i] || (raw == p.epsilon[i] && l_dot > 0.0) {
-            l_dot
-        } else {
-            0.0
-        };
-        let rho_dot = if abs(delta) > p.delta0[i] {
-            p.gamma[i] * abs(delta)
-        } else {
-            0.0
-        };
-        Adaptation {
-            l_gain,
-            delta,
-            l_dot,
-            big_l_dot,
-            rho_dot,
-        }
+        adapt(&self.params, &self.derived, &self.state, i)
+    }
+}
+
+/// The adaptive quantities of joint `i` from the state at k (eqs. 32–36); what
+/// [`AstSmcEso::adaptation`] returns and the step uses.
+#[inline(always)]
+fn adapt(p: &AstSmcEsoParams, d: &Derived, st: &AstSmcEsoState, i: usize) -> Adaptation {
+    let raw = p.l0[i] + st.l[i];
+    let l_gain = raw.max(p.epsilon[i]);
+    let delta = l_gain - abs(st.ueq[i]) * d.inv_a_beta0[i] - p.epsilon[i];
+    let l_dot = -(p.rho0[i] + st.rho[i]) * sign(delta);
+    // L̇ is the rate of L itself: zero while the floor ε holds (l0 + l < ε, or = ε and l
+    // falling), otherwise l̇ of (33).
+    let big_l_dot = if raw > p.epsilon[i] || (raw == p.epsilon[i] && l_dot > 0.0) {
+        l_dot
+    } else {
+        0.0
+    };
+    let rho_dot = if abs(delta) > p.delta0[i] {
+        p.gamma[i] * abs(delta)
+    } else {
+        0.0
+    };
+    Adaptation {
+        l_gain,
+        delta,
+        l_dot,
+        big_l_dot,
+        rho_dot,
     }
 }
 
 impl<N: NominalDynamics> Controller for AstSmcEso<N> {
     #[inline]
     fn step(&mut self, q: &Vec3, dq: &Vec3, r: &Reference) -> ControlOutput {
-        if !all_finite(q, dq, r) {
-            return ControlOutput::fault();
+        let mut out = ControlOutput::fault();
+        self.step_into(q, dq, r, &mut out);
+        out
+    }
+
+    #[inline]
+    fn step_into(&mut self, q: &Vec3, dq: &Vec3, r: &Reference, out: &mut ControlOutput) {
+        if !inputs_finite(q, dq, r) {
+            *out = ControlOutput::fault();
+            return;
         }
         // By reference: copying the parameters (~300 bytes) cost a memcpy per step.
         let p = &self.params;
@@ -291,7 +296,8 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
         // the underwater model's quadrature) do it once per step.
         let (mn, f) = self.model.mass_and_bias(q, dq);
 
-        // 1. Observer (SPEC §6): τa is the limited output applied over [k−1, k].
+        // 1. Observer (SPEC §6): τa is the limited output applied over [k−1, k]. Its model term
+        // only moves x̂2, so the solve is off the torque's dependency chain.
         let tau_a = self.state.applied.applied(p.delay_periods);
         // A nominal inertia that is not positive definite cannot come from a rigid body; if a
         // model ever returns one, the observer runs without its model term rather than fail.
@@ -305,72 +311,65 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
         );
         let x3 = self.state.eso.x[2];
 
-        // 2. Control law at k.
-        let e1 = sub(&r.q, q);
-        let e2 = sub(&r.dq, dq);
-        let mut s = [0.0; 3];
-        let mut sg = [0.0; 3]; // sign(s)
+        // 2. Control law at k, and 3. the forward-Euler advance of ueq, ρ, l, ξ to k+1 in the
+        // same pass: each joint's update reads only that joint's values at k (its adaptation
+        // below, s, the state before the write), never the torque, except for the anti-windup
+        // gate, which needs the saturation of step k — so the gated integrators (ρ, l, ξ) move
+        // after the limit, the ungated one (ueq) here.
+        let st = &mut self.state;
+        let h = p.h;
         let mut w = [0.0; 3]; // (q̈_ref + λ1 e2 − x̂3) of (18) plus the bracket of (20) [rad/s²]
-        let mut ad = [Adaptation {
-            l_gain: 0.0,
-            delta: 0.0,
-            l_dot: 0.0,
-            big_l_dot: 0.0,
-            rho_dot: 0.0,
-        }; 3];
+        let mut xi_dot = [0.0; 3];
+        let mut l_dot = [0.0; 3];
+        let mut rho_dot = [0.0; 3];
         for i in 0..3 {
-            s[i] = e2[i] + p.lambda1[i] * e1[i];
-            sg[i] = sign(s[i]);
-            ad[i] = self.adaptation(i);
-            let big_l = ad[i].l_gain;
+            let e1 = r.q[i] - q[i];
+            let e2 = r.dq[i] - dq[i];
+            let s = e2 + p.lambda1[i] * e1;
+            let sg = sign(s);
+            let ad = adapt(p, &self.derived, st, i);
+            let big_l = ad.l_gain;
             // α |s|^½ sign(s) with α = √L α0 (21) is α0 √(L |s|) sign(s): one root, not two.
-            let st_term = p.alpha0[i] * sqrt(big_l * abs(s[i])) * sg[i];
+            let st_term = p.alpha0[i] * sqrt(big_l * abs(s)) * sg;
             // k1 s − ξ − φ with k1 = L k10 (21) and −φ = +(L̇/L) s: the sign fixed by (A4),
             // which makes ∂V/∂L·L̇ + ∂V/∂s·φ vanish.
-            let lin = (big_l * p.k10[i] + ad[i].big_l_dot / big_l) * s[i];
-            let v = st_term + lin - self.state.xi[i];
-            let acc = r.ddq[i] + p.lambda1[i] * e2[i] - x3[i];
+            let lin = (big_l * p.k10[i] + ad.big_l_dot / big_l) * s;
+            let v = st_term + lin - st.xi[i];
+            let acc = r.ddq[i] + p.lambda1[i] * e2 - x3[i];
             w[i] = acc + v;
-        }
-        // τ = τeq + τsw = Mn (acc + v) + Fn (17), (18), (20): one product with Mn, not two.
-        let tau_unlimited = add(&mat_vec(&mn, &w), &f);
-        let (tau, sat) = limit_torque(&tau_unlimited, &p.tau_max);
-
-        // 3. Advance ueq, ρ, l, ξ to k+1 by forward Euler, all from the values at k. Anti-windup:
-        // on a saturated joint an integrator is not moved in the direction that deepens the
-        // saturation (τ_i falls with ξ_i through the positive diagonal of Mn; larger L and ρ
-        // enlarge every switching gain, so they are not raised while saturated).
-        let h_over_tlp = &self.derived.h_over_tlp;
-        let st = &mut self.state;
-        for i in 0..3 {
-            let big_l = ad[i].l_gain;
             // β sign(s) with β = L β0, k2 = L² k20 (21).
-            let beta_sg = big_l * p.beta0[i] * sg[i];
+            let beta_sg = big_l * p.beta0[i] * sg;
             let k2 = big_l * big_l * p.k20[i];
             // ueq += h (β sign(s) − ueq) / Tlp (31)
-            st.ueq[i] += (beta_sg - st.ueq[i]) * h_over_tlp[i];
-            let xi_dot = -beta_sg - k2 * s[i];
+            st.ueq[i] += (beta_sg - st.ueq[i]) * self.derived.h_over_tlp[i];
+            xi_dot[i] = -beta_sg - k2 * s;
+            l_dot[i] = ad.l_dot;
+            rho_dot[i] = ad.rho_dot;
+            out.s[i] = s;
+            out.l_gain[i] = big_l;
+        }
+        // τ = τeq + τsw = Mn (acc + v) + Fn (17), (18), (20): one product with Mn, not two.
+        out.tau_unlimited = add(&mat_vec(&mn, &w), &f);
+        let (tau, sat) = limit_torque(&out.tau_unlimited, &p.tau_max);
+
+        // Anti-windup: on a saturated joint an integrator is not moved in the direction that
+        // deepens the saturation (τ_i falls with ξ_i through the positive diagonal of Mn; larger
+        // L and ρ enlarge every switching gain, so they are not raised while saturated).
+        for i in 0..3 {
             if sat[i] == 0 {
-                st.rho[i] += p.h * ad[i].rho_dot;
+                st.rho[i] += h * rho_dot[i];
             }
-            if sat[i] == 0 || ad[i].l_dot < 0.0 {
-                st.l[i] += p.h * ad[i].l_dot;
+            if sat[i] == 0 || l_dot[i] < 0.0 {
+                st.l[i] += h * l_dot[i];
             }
-            let deepens = (sat[i] > 0 && xi_dot < 0.0) || (sat[i] < 0 && xi_dot > 0.0);
+            let deepens = (sat[i] > 0 && xi_dot[i] < 0.0) || (sat[i] < 0 && xi_dot[i] > 0.0);
             if !deepens {
-                st.xi[i] += p.h * xi_dot;
+                st.xi[i] += h * xi_dot[i];
             }
         }
         st.applied.push(&tau);
-
-        ControlOutput::step(
-            tau,
-            tau_unlimited,
-            s,
-            st.eso.x,
-            [ad[0].l_gain, ad[1].l_gain, ad[2].l_gain],
-            sat,
-        )
+        out.x_hat = st.eso.x;
+        out.finish(tau, sat);
     }
 
     fn reset(&mut self) {
@@ -397,11 +396,20 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::inputs_finite;
     use crate::leg::{LegParams, RigidLeg};
+    use crate::math::is_finite3;
+
+    /// The branchy definition `inputs_finite` replaces.
+    fn each_finite(q: &Vec3, dq: &Vec3, r: &Reference) -> bool {
+        is_finite3(q)
+            && is_finite3(dq)
+            && is_finite3(&r.q)
+            && is_finite3(&r.dq)
+            && is_finite3(&r.ddq)
+    }
 
     #[test]
-    fn all_finite_agrees_with_inputs_finite() {
+    fn inputs_finite_agrees_with_is_finite() {
         let specials = [
             0.0,
             -0.0,
@@ -426,8 +434,8 @@ mod tests {
                     ddq: a[4],
                 };
                 assert_eq!(
-                    all_finite(&a[0], &a[1], &r),
                     inputs_finite(&a[0], &a[1], &r),
+                    each_finite(&a[0], &a[1], &r),
                     "slot {slot}, value {v}"
                 );
             }
@@ -439,7 +447,7 @@ mod tests {
             dq: big,
             ddq: big,
         };
-        assert!(all_finite(&big, &big, &r));
+        assert!(inputs_finite(&big, &big, &r));
     }
 
     #[test]

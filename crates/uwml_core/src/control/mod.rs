@@ -31,7 +31,7 @@ pub use smceso::{SmcEso, SmcEsoParams, SmcEsoState};
 pub use validate::{validate_gains, Condition, Finding, Findings};
 
 use crate::dynamics::NominalDynamics;
-use crate::math::{is_finite3, Vec3};
+use crate::math::Vec3;
 use core::fmt;
 
 /// How the observer state is initialised at the first step after construction or reset (SPEC §6).
@@ -99,26 +99,14 @@ pub struct ControlOutput {
 pub(crate) const NAN3: Vec3 = [f64::NAN; 3];
 
 impl ControlOutput {
-    /// The output of a completed step: `sat` is the per-joint sign of the clipping returned by
-    /// [`limit_torque`] (0 = not clipped).
+    /// Complete the output of a step that ran: the limited torque and `sat`, the per-joint
+    /// sign of the clipping returned by [`limit_torque`] (0 = not clipped). The step has written
+    /// the other fields itself (in place, so nothing is copied twice).
     #[inline]
-    pub(crate) fn step(
-        tau: Vec3,
-        tau_unlimited: Vec3,
-        s: Vec3,
-        x_hat: [Vec3; 3],
-        l_gain: Vec3,
-        sat: [i8; 3],
-    ) -> Self {
-        ControlOutput {
-            tau,
-            tau_unlimited,
-            s,
-            x_hat,
-            l_gain,
-            saturated: [sat[0] != 0, sat[1] != 0, sat[2] != 0],
-            input_fault: false,
-        }
+    pub(crate) fn finish(&mut self, tau: Vec3, sat: [i8; 3]) {
+        self.tau = tau;
+        self.saturated = [sat[0] != 0, sat[1] != 0, sat[2] != 0];
+        self.input_fault = false;
     }
 
     /// The output of a step that refused non-finite input: zero torque, NaN diagnostics.
@@ -138,8 +126,18 @@ impl ControlOutput {
 /// The one step shape shared by all controllers (SPEC §6): measurement `q(k)` [rad],
 /// `q̇(k)` [rad/s] and the reference at `t_k = k h` in, torque and diagnostics out.
 pub trait Controller {
-    /// One control period. Never fails, never allocates.
+    /// One control period. Never fails, never allocates. The built-in controllers implement
+    /// it as [`step_into`](Self::step_into) on a local output.
     fn step(&mut self, q: &Vec3, dq: &Vec3, reference: &Reference) -> ControlOutput;
+    /// One control period writing its torque and diagnostics into `out` (every field of `out`
+    /// is overwritten), the same law and the same result as [`step`](Self::step). The primitive
+    /// of the built-in controllers: a caller that keeps one `ControlOutput` (a 1 kHz loop, a
+    /// binding) saves moving its 27 `f64` per period. The default calls `step`, so a controller
+    /// written outside this crate only has to provide `step`.
+    #[inline]
+    fn step_into(&mut self, q: &Vec3, dq: &Vec3, reference: &Reference, out: &mut ControlOutput) {
+        *out = self.step(q, dq, reference);
+    }
     /// Back to the initial state; the next step initialises the observer again.
     fn reset(&mut self);
     /// Control period `h` [s].
@@ -321,9 +319,14 @@ pub fn limit_torque(tau: &Vec3, tau_max: &Option<Vec3>) -> (Vec3, [i8; 3]) {
 }
 
 /// True when the measurement and the reference are finite (the step's only refusal).
+///
+/// Branch-free: `x · 0` is `±0` for finite `x` and NaN for ±∞ or NaN, and a sum is NaN as soon
+/// as one term is, so one comparison replaces fifteen `is_finite` branches. Same answer as
+/// `is_finite3` on every vector (checked in the tests).
 #[inline]
 pub(crate) fn inputs_finite(q: &Vec3, dq: &Vec3, r: &Reference) -> bool {
-    is_finite3(q) && is_finite3(dq) && is_finite3(&r.q) && is_finite3(&r.dq) && is_finite3(&r.ddq)
+    let z = |v: &Vec3| (v[0] * 0.0 + v[1] * 0.0) + v[2] * 0.0;
+    ((z(q) + z(dq)) + (z(&r.q) + z(&r.dq)) + z(&r.ddq)) == 0.0
 }
 
 /// The parameters of any of the four controllers, so a scenario runner or a binding can hold
@@ -388,6 +391,10 @@ macro_rules! any_dispatch {
 impl<N: NominalDynamics> Controller for AnyController<N> {
     fn step(&mut self, q: &Vec3, dq: &Vec3, reference: &Reference) -> ControlOutput {
         any_dispatch!(self, c => c.step(q, dq, reference))
+    }
+    #[inline]
+    fn step_into(&mut self, q: &Vec3, dq: &Vec3, reference: &Reference, out: &mut ControlOutput) {
+        any_dispatch!(self, c => c.step_into(q, dq, reference, out))
     }
     fn reset(&mut self) {
         any_dispatch!(self, c => c.reset())

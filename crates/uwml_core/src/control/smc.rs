@@ -93,9 +93,18 @@ impl<N: NominalDynamics> Smc<N> {
 }
 
 impl<N: NominalDynamics> Controller for Smc<N> {
+    #[inline]
     fn step(&mut self, q: &Vec3, dq: &Vec3, r: &Reference) -> ControlOutput {
+        let mut out = ControlOutput::fault();
+        self.step_into(q, dq, r, &mut out);
+        out
+    }
+
+    #[inline]
+    fn step_into(&mut self, q: &Vec3, dq: &Vec3, r: &Reference, out: &mut ControlOutput) {
         if !inputs_finite(q, dq, r) {
-            return ControlOutput::fault();
+            *out = ControlOutput::fault();
+            return;
         }
         let p = &self.params;
         // One call: models that share work between Mn and Fn (the rigid leg's trigonometry,
@@ -113,7 +122,11 @@ impl<N: NominalDynamics> Controller for Smc<N> {
         }
         let tau_unlimited = add(&add(&mat_vec(&mn, &acc), &f), &sw);
         let (tau, sat) = limit_torque(&tau_unlimited, &p.tau_max);
-        ControlOutput::step(tau, tau_unlimited, s, [NAN3; 3], NAN3, sat)
+        out.tau_unlimited = tau_unlimited;
+        out.s = s;
+        out.x_hat = [NAN3; 3];
+        out.l_gain = NAN3;
+        out.finish(tau, sat);
     }
     fn reset(&mut self) {}
     fn period(&self) -> f64 {

@@ -9,7 +9,7 @@
 //! `sign(s)` as printed; with `delta > 0` it is replaced by the boundary layer `sat(s/δ)` of the
 //! SMC baseline (40) — a choice the paper leaves open, off (δ = 0) in [`SmcEsoParams::table6`].
 
-use super::eso::{Eso, EsoState};
+use super::eso::{Eso, EsoGains, EsoState};
 use super::{
     check, inputs_finite, limit_torque, AppliedTorque, ControlOutput, Controller, ObserverInit,
     ParamError, Reference, RunOptions, NAN3,
@@ -93,10 +93,21 @@ pub(crate) fn switching(s: f64, delta: f64) -> f64 {
     }
 }
 
+/// The observer gains of (9) times `h` for `p`.
+fn eso_gains(p: &SmcEsoParams) -> EsoGains {
+    Eso {
+        omega0: p.omega0,
+        h: p.h,
+    }
+    .gains()
+}
+
 /// SMC-ESO with nominal model `N`.
 #[derive(Clone, Debug)]
 pub struct SmcEso<N: NominalDynamics> {
     params: SmcEsoParams,
+    /// Always the observer gains of `params` (set with them), so the step does not re-form them.
+    gains: EsoGains,
     /// Controller state.
     pub state: SmcEsoState,
     model: N,
@@ -108,6 +119,7 @@ impl<N: NominalDynamics> SmcEso<N> {
         params.validate()?;
         Ok(SmcEso {
             params,
+            gains: eso_gains(&params),
             state: SmcEsoState::default(),
             model,
         })
@@ -119,9 +131,18 @@ impl<N: NominalDynamics> SmcEso<N> {
 }
 
 impl<N: NominalDynamics> Controller for SmcEso<N> {
+    #[inline]
     fn step(&mut self, q: &Vec3, dq: &Vec3, r: &Reference) -> ControlOutput {
+        let mut out = ControlOutput::fault();
+        self.step_into(q, dq, r, &mut out);
+        out
+    }
+
+    #[inline]
+    fn step_into(&mut self, q: &Vec3, dq: &Vec3, r: &Reference, out: &mut ControlOutput) {
         if !inputs_finite(q, dq, r) {
-            return ControlOutput::fault();
+            *out = ControlOutput::fault();
+            return;
         }
         // By reference: copying the parameters (~300 bytes) cost a memcpy per step.
         let p = &self.params;
@@ -129,29 +150,32 @@ impl<N: NominalDynamics> Controller for SmcEso<N> {
         // the underwater model's quadrature) do it once per step.
         let (mn, f) = self.model.mass_and_bias(q, dq);
         let tau_a = self.state.applied.applied(p.delay_periods);
-        Eso {
-            omega0: p.omega0,
-            h: p.h,
-        }
-        .update(&mut self.state.eso, p.observer_init, q, dq, || {
-            solve_spd_adj(&mn, &sub(&tau_a, &f)).unwrap_or([0.0; 3])
-        });
+        Eso::update_with(
+            &self.gains,
+            &mut self.state.eso,
+            p.observer_init,
+            q,
+            dq,
+            || solve_spd_adj(&mn, &sub(&tau_a, &f)).unwrap_or([0.0; 3]),
+        );
         let x3 = self.state.eso.x[2];
-        let e1 = sub(&r.q, q);
-        let e2 = sub(&r.dq, dq);
-        let mut s = [0.0; 3];
         let mut acc = [0.0; 3];
         for i in 0..3 {
-            s[i] = e2[i] + p.lambda1[i] * e1[i];
-            acc[i] = r.ddq[i] + p.lambda1[i] * e2[i] - x3[i]
-                + p.lambda2[i] * s[i]
-                + p.lambda_r[i] * switching(s[i], p.delta[i]);
+            let e1 = r.q[i] - q[i];
+            let e2 = r.dq[i] - dq[i];
+            let s = e2 + p.lambda1[i] * e1;
+            acc[i] = r.ddq[i] + p.lambda1[i] * e2 - x3[i]
+                + p.lambda2[i] * s
+                + p.lambda_r[i] * switching(s, p.delta[i]);
+            out.s[i] = s;
         }
         // Mn (q̈_ref + λ1 e2 − x̂3) + Mn (λ2 s + λr sign s) + Fn, one product.
-        let tau_unlimited = add(&mat_vec(&mn, &acc), &f);
-        let (tau, sat) = limit_torque(&tau_unlimited, &p.tau_max);
+        out.tau_unlimited = add(&mat_vec(&mn, &acc), &f);
+        let (tau, sat) = limit_torque(&out.tau_unlimited, &p.tau_max);
         self.state.applied.push(&tau);
-        ControlOutput::step(tau, tau_unlimited, s, self.state.eso.x, NAN3, sat)
+        out.x_hat = self.state.eso.x;
+        out.l_gain = NAN3;
+        out.finish(tau, sat);
     }
     fn reset(&mut self) {
         self.state = SmcEsoState::default();
@@ -169,6 +193,7 @@ impl<N: NominalDynamics> Controller for SmcEso<N> {
         p.tau_max = o.tau_max;
         p.validate()?;
         self.params = p;
+        self.gains = eso_gains(&p);
         self.reset();
         Ok(())
     }
