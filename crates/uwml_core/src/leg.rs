@@ -470,11 +470,16 @@ impl NominalDynamics for RigidLeg {
         let mp = self.k.mass_and_partials(&t);
         math::add(&LegParams::c_dq_from(&mp, dq), &self.k.gravity(&t))
     }
-    /// `(M(q), C(q, q̇) q̇ + G(q))` in one pass.
-    #[inline]
+    /// `(M(q), C(q, q̇) q̇ + G(q))` in one pass. Always inlined: it is the controllers' model
+    /// call, and as a call its 12 results went through memory twice (≈ 40 instructions a step).
+    #[inline(always)]
     fn mass_and_bias(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
-        let r = self.rigid_body_terms(q, dq);
-        (r.m, math::add(&r.c_dq, &r.g))
+        let t = Trig23::new(q);
+        let mp = self.k.mass_and_partials(&t);
+        (
+            mp.m,
+            math::add(&LegParams::c_dq_from(&mp, dq), &self.k.gravity(&t)),
+        )
     }
 }
 
