@@ -265,13 +265,28 @@ impl SealParams {
         )
     }
 
-    /// τf of one joint at velocity `dq` [rad/s] and pressure `p_mpa` [MPa] [N·m].
+    /// τf of one joint at velocity `dq` [rad/s] and pressure `p_mpa` [MPa] [N·m]
+    /// (DISTURBANCES.md "Dynamic seal resistance τf").
     #[inline]
     pub fn torque(&self, dq: f64, p_mpa: f64) -> f64 {
+        self.torque_with(dq, p_mpa, math::exp(self.pressure_exponent(p_mpa)))
+    }
+
+    /// The Barus exponent αp p of bf(p) = bf0 exp(αp p) [1]: the models memoise its `exp`
+    /// ([`ExpMemo`]) because it depends on the operating point only.
+    #[inline]
+    fn pressure_exponent(&self, p_mpa: f64) -> f64 {
+        self.alpha_p * p_mpa
+    }
+
+    /// τf given `barus` = exp(αp p) [1]; the one body of [`SealParams::torque`], so the
+    /// memoised and the direct evaluation are bit-identical.
+    #[inline]
+    fn torque_with(&self, dq: f64, p_mpa: f64, barus: f64) -> f64 {
         let tc = self.tc0 + self.kp * p_mpa;
         let ts = self.ts_ratio * tc;
         let r = dq / self.w_stribeck;
-        let bf = self.bf0 * math::exp(self.alpha_p * p_mpa);
+        let bf = self.bf0 * barus;
         (tc + (ts - tc) * math::exp(-r * r)) * math::tanh(dq / self.w_eps) + bf * dq
     }
 }
@@ -332,16 +347,31 @@ impl OilParams {
         check_range("oil.alpha_p", "1/MPa", "[0, 0.05]", self.alpha_p, 0.0, 0.05)
     }
 
-    /// Oil viscosity μ(p, T) [Pa·s] at pressure `p_mpa` [MPa] and temperature `t_c` [°C].
+    /// Oil viscosity μ(p, T) = μref exp(−bT (T − Tref)) exp(αp p) [Pa·s] at pressure `p_mpa`
+    /// [MPa] and temperature `t_c` [°C] (DISTURBANCES.md "Compensation-oil viscous resistance").
     #[inline]
     pub fn viscosity(&self, p_mpa: f64, t_c: f64) -> f64 {
-        self.mu_ref * math::exp(-self.b_temp * (t_c - self.t_ref_c) + self.alpha_p * p_mpa)
+        self.mu_ref * math::exp(self.exponent(p_mpa, t_c))
+    }
+
+    /// The exponent −bT (T − Tref) + αp p of μ(p, T) [1]: the models memoise its `exp`
+    /// ([`ExpMemo`]) because it depends on the operating point only.
+    #[inline]
+    fn exponent(&self, p_mpa: f64, t_c: f64) -> f64 {
+        -self.b_temp * (t_c - self.t_ref_c) + self.alpha_p * p_mpa
     }
 
     /// Joint-side viscous coefficient N² cv μ(p, T) [N·m·s/rad].
     #[inline]
     pub fn coefficient(&self, p_mpa: f64, t_c: f64) -> f64 {
-        self.gear_ratio * self.gear_ratio * self.cv * self.viscosity(p_mpa, t_c)
+        self.coefficient_with(math::exp(self.exponent(p_mpa, t_c)))
+    }
+
+    /// N² cv μ given `e` = exp(exponent) [1]; the one body of [`OilParams::coefficient`], so
+    /// the memoised and the direct evaluation are bit-identical.
+    #[inline]
+    fn coefficient_with(&self, e: f64) -> f64 {
+        self.gear_ratio * self.gear_ratio * self.cv * (self.mu_ref * e)
     }
 
     /// τs of one joint at velocity `dq` [rad/s] [N·m].
@@ -756,10 +786,75 @@ pub fn point_on_link(frames: &[(Mat3, Vec3); 4], link: usize, x: f64) -> (Vec3, 
     (p, jv)
 }
 
-/// Evaluate the Morison integrals (drag, buoyancy, added-mass matrix) at `(q, dq)`.
+/// One link's Morison integrands in the plane of links 2–3, as affine functions of the
+/// distance ξ ∈ [0, a] from the link's proximal joint (see [`hydro_terms`]).
+#[derive(Clone, Copy)]
+struct PlanarLink {
+    /// Length a [m].
+    len: f64,
+    /// Horizontal distance of the point from the joint-1 axis, `px = px0 + px1 ξ` [m].
+    px0: f64,
+    px1: f64,
+    /// Joint-2 lever `g1 = e·p = g10 + ξ` [m] (the joint-3 lever is `g2 = ξ` on link 3, 0 on link 2).
+    g10: f64,
+    /// 1 on link 3 (joint 3 moves it), 0 on link 2.
+    has_joint3: f64,
+    /// ρw g A [N/m], ρw CA A [kg/m], −½ ρw CD D [kg/m²] of the link's cylinder.
+    buoy_k: f64,
+    am_k: f64,
+    drag_k: f64,
+}
+
+impl PlanarLink {
+    /// Drag sums `Σ w ‖vn‖ (px² q̇1, g1 u, g2 u)` over the nodes `(ξ, w)` (without `drag_k`).
+    #[inline]
+    fn drag_sums(&self, dq: &Vec3, nodes: impl Iterator<Item = (f64, f64)>) -> Vec3 {
+        let mut t = ZERO3;
+        for (xi, w) in nodes {
+            let px = self.px0 + self.px1 * xi;
+            let g1 = self.g10 + xi;
+            let g2 = self.has_joint3 * xi;
+            // In-plane normal speed u and out-of-plane speed px q̇1 (the normal velocity's two
+            // components in the basis (ẑ1 × e, ẑ1)).
+            let u = g1 * dq[1] + g2 * dq[2];
+            let wz = px * dq[0];
+            let c = w * math::sqrt(u * u + wz * wz);
+            t[0] += c * px * wz;
+            t[1] += c * g1 * u;
+            t[2] += c * g2 * u;
+        }
+        t
+    }
+}
+
+/// `∫₀ᵃ (α + βξ)(γ + δξ) dξ` from the moments a, a²/2, a³/3.
+#[inline]
+fn int_lin2(m: &[f64; 3], alpha: f64, beta: f64, gamma: f64, delta: f64) -> f64 {
+    alpha * gamma * m[0] + (alpha * delta + beta * gamma) * m[1] + beta * delta * m[2]
+}
+
+/// Evaluate the Morison integrals (drag, buoyancy, added-mass matrix) at `(q, dq)`
+/// (DISTURBANCES.md "Hydrodynamics τw"; τw enters eq. (3) as −τw). Units: `q` [rad], `dq`
+/// [rad/s]; drag and buoyancy [N·m], added mass [kg·m²].
 ///
-/// Only the terms selected in `terms` are computed (the others are zero). Allocation-free;
-/// finite for finite inputs.
+/// The per-node sum of the chosen rule, rearranged (see `docs/disturbances.md`): in frame {1}
+/// links 2–3 lie in the x₁y₁ plane, joints 2–3 turn about ẑ₁ and joint 1 about ŷ₁ (the vertical,
+/// which is also the buoyancy direction). At the point p = o + ξ e of a link (ξ from its proximal
+/// joint, e its axis) the point-Jacobian columns projected normal to e are `−px ẑ₁` (joint 1),
+/// `g1 ẑ₁ × e` (joint 2, `g1 = e·p`) and `g2 ẑ₁ × e` (joint 3, `g2 = ξ` on link 3), where
+/// `px`, `g1`, `g2` are affine in ξ. Hence:
+/// - buoyancy `τj = ρw g A ∫ (p − o_{j−1})ₓ dξ` and added mass
+///   `MA = ρw CA A ∫ diag-block(px², [g1², g1 g2; g1 g2, g2²]) dξ` are integrals of polynomials
+///   of degree ≤ 2 — closed form, and the 8-point Gauss–Legendre sum equals them exactly
+///   (rounding aside); MA couples joint 1 to neither joint 2 nor 3;
+/// - drag `τ = −½ ρw CD D Σ w ‖vn‖ (px² q̇1, g1 u, g2 u)` with `u = g1 q̇2 + g2 q̇3` and
+///   `‖vn‖ = √(u² + (px q̇1)²)`: on link 2 every factor is ∝ ξ, so its integrand is
+///   `ξ³ × const` (closed form, exact for GL8); link 3 keeps the 8 nodes.
+///
+/// `Quadrature::Strips(n)` evaluates every term at its n midpoints the same way. The tests check
+/// both rules against the plain per-node 3-D evaluation (`link_frames`, `point_on_link`) to
+/// 1e-12 relative. Only the terms selected in `terms` are computed (the others are zero).
+/// Independent of q1 (a rotation about the vertical). Allocation-free; finite for finite inputs.
 pub fn hydro_terms(
     hp: &HydroParams,
     q: &Vec3,
@@ -775,54 +870,90 @@ pub fn hydro_terms(
     if !terms.any_hydro() {
         return out;
     }
-    let frames = link_frames(q, hp.length_m[0], hp.length_m[1]);
-    for l in 0..2 {
-        let link = l + 2;
-        let len = hp.length_m[l];
+    let (s2, c2) = math::sin_cos(q[1]);
+    let (s3, c3) = math::sin_cos(q[2]);
+    // θ2 = q2, θ3 = q3 − π/2 (SPEC §1): e2 = (cos q2, sin q2), e3 = (sin(q2+q3), −cos(q2+q3))
+    // in frame {1}, and e3·e2 = sin q3.
+    let s23 = s2 * c3 + c2 * s3;
+    let (a2, a3) = (hp.length_m[0], hp.length_m[1]);
+    let link = |l: usize| {
         let dia = hp.diameter_m[l];
         let area = core::f64::consts::PI * dia * dia / 4.0;
-        let drag_k = -0.5 * hp.rho_w * hp.cd * dia;
-        let am_k = hp.rho_w * hp.ca * area;
-        let buoy_f = hp.rho_w * hp.g * area;
-        let (r, _) = frames[link];
-        let e = [r[0][0], r[1][0], r[2][0]];
-        let mut point = |x: f64, w: f64| {
-            let (_, jv) = point_on_link(&frames, link, x);
-            if terms.drag {
-                let v = math::mat_vec(&jv, dq);
-                let vn = math::axpy(&v, -math::dot(&e, &v), &e);
-                let f = math::scale(drag_k * math::norm2(&vn) * w, &vn);
-                out.drag = math::add(&out.drag, &math::mat_t_vec(&jv, &f));
-            }
-            if terms.buoyancy {
-                // Jvᵀ (0, 0, F) is F times the third row of Jv.
-                for j in 0..3 {
-                    out.buoyancy[j] += buoy_f * w * jv[2][j];
+        let (len, px0, px1, g10, has_joint3) = if l == 0 {
+            (a2, 0.0, c2, 0.0, 0.0)
+        } else {
+            (a3, a2 * c2, s23, a2 * s3, 1.0)
+        };
+        PlanarLink {
+            len,
+            px0,
+            px1,
+            g10,
+            has_joint3,
+            buoy_k: hp.rho_w * hp.g * area,
+            am_k: hp.rho_w * hp.ca * area,
+            drag_k: -0.5 * hp.rho_w * hp.cd * dia,
+        }
+    };
+    let links = [link(0), link(1)];
+    match quad {
+        Quadrature::GaussLegendre8 => {
+            for (l, k) in links.iter().enumerate() {
+                let a = k.len;
+                let m = [a, a * a / 2.0, a * a * a / 3.0];
+                if terms.buoyancy {
+                    // (p − o1)ₓ = px; (p − o2)ₓ = px1 ξ on link 3.
+                    out.buoyancy[1] += k.buoy_k * (k.px0 * m[0] + k.px1 * m[1]);
+                    out.buoyancy[2] += k.buoy_k * k.has_joint3 * k.px1 * m[1];
+                }
+                if terms.added_mass {
+                    let j3 = k.has_joint3;
+                    out.added_mass[0][0] += k.am_k * int_lin2(&m, k.px0, k.px1, k.px0, k.px1);
+                    out.added_mass[1][1] += k.am_k * int_lin2(&m, k.g10, 1.0, k.g10, 1.0);
+                    let m12 = k.am_k * j3 * int_lin2(&m, k.g10, 1.0, 0.0, 1.0);
+                    out.added_mass[1][2] += m12;
+                    out.added_mass[2][1] += m12;
+                    out.added_mass[2][2] += k.am_k * j3 * m[2];
+                }
+                if terms.drag {
+                    let t = if l == 0 {
+                        // px = c2 ξ, g1 = ξ, u = ξ q̇2: ‖vn‖ = ξ V, integrand ∝ ξ³.
+                        let v = math::sqrt(dq[1] * dq[1] + (c2 * dq[0]) * (c2 * dq[0]));
+                        let i3 = v * a * a * a * a / 4.0;
+                        [i3 * c2 * c2 * dq[0], i3 * dq[1], 0.0]
+                    } else {
+                        let half = 0.5 * a;
+                        let nodes = (0..8).map(|i| (half + half * GL8_X[i], half * GL8_W[i]));
+                        k.drag_sums(dq, nodes)
+                    };
+                    out.drag = math::axpy(&out.drag, k.drag_k, &t);
                 }
             }
-            if terms.added_mass {
-                // Jvᵀ (I − eeᵀ) Jv = JvᵀJv − (Jvᵀe)(Jvᵀe)ᵀ.
-                let je = math::mat_t_vec(&jv, &e);
-                for a in 0..3 {
-                    for b in 0..3 {
-                        let jtj = jv[0][a] * jv[0][b] + jv[1][a] * jv[1][b] + jv[2][a] * jv[2][b];
-                        out.added_mass[a][b] += am_k * w * (jtj - je[a] * je[b]);
+        }
+        Quadrature::Strips(n) => {
+            let n = n.max(1);
+            for k in &links {
+                let h = k.len / n as f64;
+                let nodes = (0..n).map(|i| ((i as f64 + 0.5) * h, h));
+                let j3 = k.has_joint3;
+                for (xi, w) in nodes.clone() {
+                    let px = k.px0 + k.px1 * xi;
+                    let g1 = k.g10 + xi;
+                    let g2 = j3 * xi;
+                    if terms.buoyancy {
+                        out.buoyancy[1] += k.buoy_k * w * px;
+                        out.buoyancy[2] += k.buoy_k * w * j3 * k.px1 * xi;
+                    }
+                    if terms.added_mass {
+                        out.added_mass[0][0] += k.am_k * w * px * px;
+                        out.added_mass[1][1] += k.am_k * w * g1 * g1;
+                        out.added_mass[1][2] += k.am_k * w * g1 * g2;
+                        out.added_mass[2][1] += k.am_k * w * g1 * g2;
+                        out.added_mass[2][2] += k.am_k * w * g2 * g2;
                     }
                 }
-            }
-        };
-        match quad {
-            Quadrature::GaussLegendre8 => {
-                let half = 0.5 * len;
-                for k in 0..8 {
-                    point(-half + half * GL8_X[k], half * GL8_W[k]);
-                }
-            }
-            Quadrature::Strips(n) => {
-                let n = n.max(1);
-                let w = len / n as f64;
-                for k in 0..n {
-                    point(-len + (k as f64 + 0.5) * w, w);
+                if terms.drag {
+                    out.drag = math::axpy(&out.drag, k.drag_k, &k.drag_sums(dq, nodes));
                 }
             }
         }
@@ -830,7 +961,69 @@ pub fn hydro_terms(
     out
 }
 
-/// The joint torques τf (seal) and τs (oil) [N·m] of all joints at `dq` [rad/s].
+/// `exp(arg)` memoised for one argument: the operating-point factors exp(αp p) of the seal's
+/// bf(p) and μ(p, T) of the oil are computed when the environment is set, not every step.
+///
+/// A lookup hits only when the argument computed from the current fields equals the stored one
+/// bit for bit, so a model whose `pub` fields (`env`, `params`) were changed directly stays
+/// exact: it just evaluates `exp` again until `set_environment` refreshes the memo.
+#[derive(Clone, Copy, Debug)]
+struct ExpMemo {
+    arg: f64,
+    value: f64,
+}
+
+impl ExpMemo {
+    fn new(arg: f64) -> Self {
+        ExpMemo {
+            arg,
+            value: math::exp(arg),
+        }
+    }
+
+    #[inline]
+    fn exp(&self, arg: f64) -> f64 {
+        if arg == self.arg {
+            self.value
+        } else {
+            math::exp(arg)
+        }
+    }
+}
+
+/// The memoised pressure (and temperature) factors of the three joints' τf and τs.
+#[derive(Clone, Copy, Debug)]
+struct PressureFactors {
+    seal: [ExpMemo; 3],
+    oil: [ExpMemo; 3],
+}
+
+/// A memo carries no state of its own (it reproduces `exp` of the fields exactly), so it never
+/// makes two models unequal.
+impl PartialEq for PressureFactors {
+    fn eq(&self, _other: &Self) -> bool {
+        true
+    }
+}
+
+impl PressureFactors {
+    fn new(params: &UnderwaterParams, env: &Environment) -> Self {
+        let p = env.pressure_mpa;
+        PressureFactors {
+            seal: core::array::from_fn(|j| match &params.seal[j] {
+                SealModel::Parametric(s) => ExpMemo::new(s.pressure_exponent(p)),
+                SealModel::Table(_) => ExpMemo::new(0.0),
+            }),
+            oil: core::array::from_fn(|j| match &params.oil[j] {
+                OilModel::Parametric(o) => ExpMemo::new(o.exponent(p, env.temperature_c)),
+                OilModel::Table(_) => ExpMemo::new(0.0),
+            }),
+        }
+    }
+}
+
+/// The joint torques τf (seal) and τs (oil) [N·m] of all joints at `dq` [rad/s] in `env`
+/// (DISTURBANCES.md "Dynamic seal resistance τf", "Compensation-oil viscous resistance τs").
 #[inline]
 pub fn joint_resistance(params: &UnderwaterParams, dq: &Vec3, env: &Environment) -> (Vec3, Vec3) {
     let mut tf = ZERO3;
@@ -838,6 +1031,35 @@ pub fn joint_resistance(params: &UnderwaterParams, dq: &Vec3, env: &Environment)
     for j in 0..3 {
         tf[j] = params.seal[j].torque(dq[j], env);
         ts[j] = params.oil[j].torque(dq[j], env);
+    }
+    (tf, ts)
+}
+
+/// [`joint_resistance`] with the operating-point factors from `memo`: bit-identical.
+#[inline]
+fn joint_resistance_memo(
+    params: &UnderwaterParams,
+    dq: &Vec3,
+    env: &Environment,
+    memo: &PressureFactors,
+) -> (Vec3, Vec3) {
+    let p = env.pressure_mpa;
+    let mut tf = ZERO3;
+    let mut ts = ZERO3;
+    for j in 0..3 {
+        tf[j] = match &params.seal[j] {
+            SealModel::Parametric(s) => {
+                s.torque_with(dq[j], p, memo.seal[j].exp(s.pressure_exponent(p)))
+            }
+            SealModel::Table(t) => t.eval(dq[j], p),
+        };
+        ts[j] = match &params.oil[j] {
+            OilModel::Parametric(o) => {
+                let e = memo.oil[j].exp(o.exponent(p, env.temperature_c));
+                o.coefficient_with(e) * dq[j]
+            }
+            OilModel::Table(t) => t.eval(dq[j], p),
+        };
     }
     (tf, ts)
 }
@@ -912,10 +1134,14 @@ pub struct UnderwaterNominal<D> {
     pub split: NominalSplit,
     /// Terms included in the nominal model.
     pub terms: Terms,
-    /// Current operating point (a run-time input).
+    /// Current operating point (a run-time input). Change it with
+    /// [`UnderwaterNominal::set_environment`] (validated; refreshes the memoised pressure
+    /// factors); assigning the field directly is exact too, only slower (see `ExpMemo`).
     pub env: Environment,
     /// Quadrature of the Morison integrals.
     pub quadrature: Quadrature,
+    /// exp(αp p) of each seal and μ(p, T)/μref of each oil model at `env`.
+    factors: PressureFactors,
 }
 
 impl<D> UnderwaterNominal<D> {
@@ -937,13 +1163,17 @@ impl<D> UnderwaterNominal<D> {
             terms,
             env,
             quadrature: Quadrature::GaussLegendre8,
+            factors: PressureFactors::new(&params, &env),
         })
     }
 
-    /// Change the operating point (depth, oil temperature) between steps.
+    /// Change the operating point (depth, oil temperature) between steps; a rejected `env`
+    /// leaves the model unchanged. The pressure factors exp(αp p) of τf and μ(p, T) of τs are
+    /// evaluated here, once, instead of in every step.
     pub fn set_environment(&mut self, env: Environment) -> Result<(), ParamError> {
         env.validate()?;
         self.env = env;
+        self.factors = PressureFactors::new(&self.params, &env);
         Ok(())
     }
 }
@@ -974,7 +1204,7 @@ impl<D: NominalDynamics> NominalDynamics for UnderwaterNominal<D> {
             b = math::axpy(&b, -self.split.hydro_factor, &tw);
         }
         if self.terms.seal || self.terms.oil {
-            let (tf, ts) = joint_resistance(&self.params, dq, &self.env);
+            let (tf, ts) = joint_resistance_memo(&self.params, dq, &self.env, &self.factors);
             if self.terms.seal {
                 b = math::axpy(&b, self.split.seal_factor, &tf);
             }
@@ -985,8 +1215,8 @@ impl<D: NominalDynamics> NominalDynamics for UnderwaterNominal<D> {
         b
     }
 
-    /// `mass_matrix` and `bias` from ONE `hydro_terms` pass (one `link_frames`, 16
-    /// quadrature points) and the rigid model's own `mass_and_bias`. Added mass, drag and
+    /// `mass_matrix` and `bias` from ONE `hydro_terms` pass (one `link_frames`, two point
+    /// Jacobians per link) and the rigid model's own `mass_and_bias`. Added mass, drag and
     /// buoyancy accumulate separately in `hydro_terms`, so this is bit-identical to the two calls.
     fn mass_and_bias(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
         let (mut m, mut b) = self.rigid.mass_and_bias(q, dq);
@@ -1001,7 +1231,7 @@ impl<D: NominalDynamics> NominalDynamics for UnderwaterNominal<D> {
             }
         }
         if self.terms.seal || self.terms.oil {
-            let (tf, ts) = joint_resistance(&self.params, dq, &self.env);
+            let (tf, ts) = joint_resistance_memo(&self.params, dq, &self.env, &self.factors);
             if self.terms.seal {
                 b = math::axpy(&b, self.split.seal_factor, &tf);
             }
@@ -1028,10 +1258,14 @@ pub struct UnderwaterPlant<D> {
     pub terms: Terms,
     /// Reflected rotor inertia N² Jm per joint [kg·m²]; zero = off.
     pub rotor_inertia: Vec3,
-    /// Current operating point (a run-time input).
+    /// Current operating point (a run-time input). Change it with
+    /// [`UnderwaterPlant::set_environment`] (validated; refreshes the memoised pressure
+    /// factors); assigning the field directly is exact too, only slower (see `ExpMemo`).
     pub env: Environment,
     /// Quadrature of the Morison integrals.
     pub quadrature: Quadrature,
+    /// exp(αp p) of each seal and μ(p, T)/μref of each oil model at `env`.
+    factors: PressureFactors,
 }
 
 impl<D> UnderwaterPlant<D> {
@@ -1055,20 +1289,23 @@ impl<D> UnderwaterPlant<D> {
             rotor_inertia,
             env,
             quadrature: Quadrature::GaussLegendre8,
+            factors: PressureFactors::new(&params, &env),
         })
     }
 
-    /// Change the operating point (depth, oil temperature) between steps.
+    /// Change the operating point (depth, oil temperature) between steps; a rejected `env`
+    /// leaves the model unchanged. The pressure factors of τf and τs are evaluated here, once.
     pub fn set_environment(&mut self, env: Environment) -> Result<(), ParamError> {
         env.validate()?;
         self.env = env;
+        self.factors = PressureFactors::new(&self.params, &env);
         Ok(())
     }
 
     /// The true underwater torques at `(q, dq)`: (τf, τs, τw without added mass, MA).
     pub fn disturbance(&self, q: &Vec3, dq: &Vec3) -> (Vec3, Vec3, Vec3, Mat3) {
         let h = hydro_terms(&self.params.hydro, q, dq, self.quadrature, self.terms);
-        let (mut tf, mut ts) = joint_resistance(&self.params, dq, &self.env);
+        let (mut tf, mut ts) = joint_resistance_memo(&self.params, dq, &self.env, &self.factors);
         if !self.terms.seal {
             tf = ZERO3;
         }
@@ -1107,7 +1344,7 @@ impl<D: PlantDynamics> PlantDynamics for UnderwaterPlant<D> {
             b = math::sub(&b, &math::add(&h.drag, &h.buoyancy));
         }
         if self.terms.seal || self.terms.oil {
-            let (tf, ts) = joint_resistance(&self.params, dq, &self.env);
+            let (tf, ts) = joint_resistance_memo(&self.params, dq, &self.env, &self.factors);
             if self.terms.seal {
                 b = math::add(&b, &tf);
             }
@@ -1135,7 +1372,7 @@ impl<D: PlantDynamics> PlantDynamics for UnderwaterPlant<D> {
             m[j][j] += self.rotor_inertia[j];
         }
         if self.terms.seal || self.terms.oil {
-            let (tf, ts) = joint_resistance(&self.params, dq, &self.env);
+            let (tf, ts) = joint_resistance_memo(&self.params, dq, &self.env, &self.factors);
             if self.terms.seal {
                 b = math::add(&b, &tf);
             }
