@@ -350,23 +350,35 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
         }
         // τ = τeq + τsw = Mn (acc + v) + Fn (17), (18), (20): one product with Mn, not two.
         out.tau_unlimited = add(&mat_vec(&mn, &w), &f);
-        let (tau, sat) = limit_torque(&out.tau_unlimited, &p.tau_max);
-
-        // Anti-windup: on a saturated joint an integrator is not moved in the direction that
-        // deepens the saturation (τ_i falls with ξ_i through the positive diagonal of Mn; larger
-        // L and ρ enlarge every switching gain, so they are not raised while saturated).
-        for i in 0..3 {
-            if sat[i] == 0 {
+        let (tau, sat) = if p.tau_max.is_none() {
+            // No limit (paper-sim, the benches): nothing saturates, every integrator moves —
+            // the gated branch below with sat = 0, without its per-joint tests.
+            for i in 0..3 {
                 st.rho[i] += h * rho_dot[i];
-            }
-            if sat[i] == 0 || l_dot[i] < 0.0 {
                 st.l[i] += h * l_dot[i];
-            }
-            let deepens = (sat[i] > 0 && xi_dot[i] < 0.0) || (sat[i] < 0 && xi_dot[i] > 0.0);
-            if !deepens {
                 st.xi[i] += h * xi_dot[i];
             }
-        }
+            (out.tau_unlimited, [0; 3])
+        } else {
+            let (tau, sat) = limit_torque(&out.tau_unlimited, &p.tau_max);
+            // Anti-windup: on a saturated joint an integrator is not moved in the direction
+            // that deepens the saturation (τ_i falls with ξ_i through the positive diagonal of
+            // Mn; larger L and ρ enlarge every switching gain, so they are not raised while
+            // saturated).
+            for i in 0..3 {
+                if sat[i] == 0 {
+                    st.rho[i] += h * rho_dot[i];
+                }
+                if sat[i] == 0 || l_dot[i] < 0.0 {
+                    st.l[i] += h * l_dot[i];
+                }
+                let deepens = (sat[i] > 0 && xi_dot[i] < 0.0) || (sat[i] < 0 && xi_dot[i] > 0.0);
+                if !deepens {
+                    st.xi[i] += h * xi_dot[i];
+                }
+            }
+            (tau, sat)
+        };
         st.applied.push(&tau);
         out.x_hat = st.eso.x;
         out.finish(tau, sat);
