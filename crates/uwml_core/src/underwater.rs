@@ -18,7 +18,12 @@
 //!   inertia addition but is not energy-consistent (MA(q) changes along the motion without the
 //!   matching Coriolis terms). Integrals use 8-point Gauss–Legendre quadrature per link by
 //!   default ([`Quadrature::GaussLegendre8`], exact for buoyancy and MA, which are polynomial in
-//!   r) or midpoint strips ([`Quadrature::Strips`]) for the convergence check.
+//!   r) or midpoint strips ([`Quadrature::Strips`]) for the convergence check. [`hydro_terms`]
+//!   evaluates them in the plane of links 2–3, where the projected point Jacobian is affine
+//!   along each link: buoyancy, MA and link 2's drag in closed form (what GL8 sums to, exactly),
+//!   link 3's drag at the 8 nodes — the rule's own sum, rearranged, not an approximation.
+//! - The operating-point factors exp(αp p) of τf and μ(p, T) of τs are evaluated when the
+//!   environment is set ([`UnderwaterNominal::set_environment`]), not in every step.
 //! - **Seal** (rotary PTFE seal with O-ring energiser):
 //!   `τf = [TC(p) + (TS(p) − TC(p)) exp(−(q̇/ωSt)²)] tanh(q̇/ωε) + bf(p) q̇`,
 //!   `TC = TC0 + kp p`, `TS = rS TC`, `bf = bf0 exp(αp p)`.
@@ -691,7 +696,7 @@ impl Default for UnderwaterParams {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Quadrature {
     /// 8-point Gauss–Legendre per link (default): exact for buoyancy and MA (polynomial of degree
-    /// ≤ 2 in r), and within 1 % of fine strips for drag.
+    /// ≤ 2 in r) and for link 2's drag (∝ r³), within 1 % of fine strips for link 3's drag.
     GaussLegendre8,
     /// `n` equal midpoint strips per link (`n ≥ 1`; 0 is treated as 1), for convergence checks.
     Strips(u16),
@@ -898,36 +903,40 @@ pub fn hydro_terms(
     let links = [link(0), link(1)];
     match quad {
         Quadrature::GaussLegendre8 => {
-            for (l, k) in links.iter().enumerate() {
-                let a = k.len;
-                let m = [a, a * a / 2.0, a * a * a / 3.0];
-                if terms.buoyancy {
-                    // (p − o1)ₓ = px; (p − o2)ₓ = px1 ξ on link 3.
-                    out.buoyancy[1] += k.buoy_k * (k.px0 * m[0] + k.px1 * m[1]);
-                    out.buoyancy[2] += k.buoy_k * k.has_joint3 * k.px1 * m[1];
-                }
-                if terms.added_mass {
-                    let j3 = k.has_joint3;
-                    out.added_mass[0][0] += k.am_k * int_lin2(&m, k.px0, k.px1, k.px0, k.px1);
-                    out.added_mass[1][1] += k.am_k * int_lin2(&m, k.g10, 1.0, k.g10, 1.0);
-                    let m12 = k.am_k * j3 * int_lin2(&m, k.g10, 1.0, 0.0, 1.0);
-                    out.added_mass[1][2] += m12;
-                    out.added_mass[2][1] += m12;
-                    out.added_mass[2][2] += k.am_k * j3 * m[2];
-                }
-                if terms.drag {
-                    let t = if l == 0 {
-                        // px = c2 ξ, g1 = ξ, u = ξ q̇2: ‖vn‖ = ξ V, integrand ∝ ξ³.
-                        let v = math::sqrt(dq[1] * dq[1] + (c2 * dq[0]) * (c2 * dq[0]));
-                        let i3 = v * a * a * a * a / 4.0;
-                        [i3 * c2 * c2 * dq[0], i3 * dq[1], 0.0]
-                    } else {
-                        let half = 0.5 * a;
-                        let nodes = (0..8).map(|i| (half + half * GL8_X[i], half * GL8_W[i]));
-                        k.drag_sums(dq, nodes)
-                    };
-                    out.drag = math::axpy(&out.drag, k.drag_k, &t);
-                }
+            let [l2, l3] = &links;
+            // ∫₀ᵃ ξᵏ dξ, k = 0, 1, 2, of each link.
+            let m2 = [a2, a2 * a2 / 2.0, a2 * a2 * a2 / 3.0];
+            let m3 = [a3, a3 * a3 / 2.0, a3 * a3 * a3 / 3.0];
+            if terms.buoyancy {
+                // τ2 = F ∫ px over both links; τ3 = F ∫ (p − o2)ₓ = F s23 ∫ ξ over link 3.
+                out.buoyancy[1] =
+                    l2.buoy_k * (l2.px1 * m2[1]) + l3.buoy_k * (l3.px0 * m3[0] + l3.px1 * m3[1]);
+                out.buoyancy[2] = l3.buoy_k * (l3.px1 * m3[1]);
+            }
+            if terms.added_mass {
+                // Link 2: px = c2 ξ, g1 = ξ; link 3: px, g1 = g10 + ξ, g2 = ξ.
+                let ma = &mut out.added_mass;
+                ma[0][0] = l2.am_k * (l2.px1 * l2.px1 * m2[2])
+                    + l3.am_k * int_lin2(&m3, l3.px0, l3.px1, l3.px0, l3.px1);
+                ma[1][1] = l2.am_k * m2[2] + l3.am_k * int_lin2(&m3, l3.g10, 1.0, l3.g10, 1.0);
+                ma[1][2] = l3.am_k * (l3.g10 * m3[1] + m3[2]);
+                ma[2][1] = ma[1][2];
+                ma[2][2] = l3.am_k * m3[2];
+            }
+            if terms.drag {
+                // Link 2: px = c2 ξ, g1 = ξ, u = ξ q̇2, so ‖vn‖ = ξ V and the integrand is
+                // ξ³ × const: ∫ = a⁴/4 (GL8 is exact for it).
+                let v = math::sqrt(dq[1] * dq[1] + (c2 * dq[0]) * (c2 * dq[0]));
+                let i3 = l2.drag_k * v * (a2 * a2) * (a2 * a2) / 4.0;
+                // Link 3: the 8 nodes.
+                let half = 0.5 * a3;
+                let nodes = (0..8).map(|i| (half + half * GL8_X[i], half * GL8_W[i]));
+                let t3 = l3.drag_sums(dq, nodes);
+                out.drag = [
+                    i3 * (c2 * c2) * dq[0] + l3.drag_k * t3[0],
+                    i3 * dq[1] + l3.drag_k * t3[1],
+                    l3.drag_k * t3[2],
+                ];
             }
         }
         Quadrature::Strips(n) => {
