@@ -24,10 +24,58 @@ pub fn sin(x: f64) -> f64 {
 pub fn cos(x: f64) -> f64 {
     libm::cos(x)
 }
-/// `(sin x, cos x)` (radians), via `libm`.
-#[inline]
+/// `(sin x, cos x)` (radians): bit-identical to `libm::sincos` (checked in the tests).
+///
+/// The joint angles of the leg's dynamics mostly lie in `|x| ≤ π/4`, where `libm::sincos` is
+/// just its two minimax kernels (FreeBSD/musl `__sin`, `__cos` with a zero tail). There the
+/// same kernels run inline — no call, no caller-saved registers spilled around it, the two
+/// polynomials interleaved — and everywhere else (argument reduction, tiny, ±∞, NaN) the libm
+/// call does the work.
+#[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    libm::sincos(x)
+    // High word of |x|, as libm tests it: ≤ 0x3fe921fb is |x| ≲ π/4, < 0x3e46a09e is
+    // |x| < 2⁻²⁷·√2 (where libm returns (x, 1) exactly).
+    let ix = ((x.to_bits() >> 32) as u32) & 0x7fff_ffff;
+    if (0x3e46_a09e..=0x3fe9_21fb).contains(&ix) {
+        (kernel_sin(x), kernel_cos(x))
+    } else {
+        libm::sincos(x)
+    }
+}
+
+/// libm's `k_sin(x, 0, 0)`: sin on `[−π/4, π/4]`, coefficients and order of operations as
+/// FreeBSD's `__kernel_sin` (so the result is the same bits).
+#[inline(always)]
+fn kernel_sin(x: f64) -> f64 {
+    const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+    const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+    const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+    const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+    const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+    let z = x * x;
+    let w = z * z;
+    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
+    let v = z * x;
+    x + v * (S1 + z * r)
+}
+
+/// libm's `k_cos(x, 0)`: cos on `[−π/4, π/4]`, as FreeBSD's `__kernel_cos` with a zero tail
+/// (`z r − x·0` is `z r` there: `z r > 0` on this interval).
+#[inline(always)]
+fn kernel_cos(x: f64) -> f64 {
+    const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+    const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+    const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+    const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+    const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    let z = x * x;
+    let w = z * z;
+    let r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + z * r)
 }
 /// `√x`, via `libm`.
 #[inline]
@@ -347,6 +395,53 @@ mod tests {
         let m = [[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         assert!(solve_spd(&m, &[1.0, 1.0, 1.0]).is_none());
         assert!(solve_spd(&[[f64::NAN; 3]; 3], &[1.0; 3]).is_none());
+    }
+
+    #[test]
+    fn sin_cos_is_bit_identical_to_libm() {
+        let check = |x: f64| {
+            let (s, c) = sin_cos(x);
+            let (ls, lc) = libm::sincos(x);
+            assert_eq!(
+                (s.to_bits(), c.to_bits()),
+                (ls.to_bits(), lc.to_bits()),
+                "x = {x:e}"
+            );
+        };
+        // A dense sweep over ±1 rad (the inline range and both sides of its ends) ...
+        for k in -200_000..=200_000 {
+            check(k as f64 * 5e-6);
+        }
+        // ... every float next to the range's ends ...
+        for &e in &[core::f64::consts::FRAC_PI_4, 2f64.powi(-27) * 2f64.sqrt()] {
+            let mut x = e;
+            for _ in 0..64 {
+                x = f64::from_bits(x.to_bits() - 1);
+            }
+            for _ in 0..128 {
+                check(x);
+                check(-x);
+                x = f64::from_bits(x.to_bits() + 1);
+            }
+        }
+        // ... and what libm alone handles: large, tiny, zero, subnormal, ±∞, NaN.
+        for x in [
+            1e6,
+            -3.0,
+            4.0,
+            1e300,
+            1e-300,
+            5e-324,
+            0.0,
+            -0.0,
+            1e-9,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
+            check(x);
+        }
+        let (s, c) = sin_cos(f64::NAN);
+        assert!(s.is_nan() && c.is_nan());
     }
 
     #[test]
