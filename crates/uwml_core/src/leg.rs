@@ -262,6 +262,12 @@ pub struct LegConsts {
     /// `g m2`, `g m3`.
     gm2: f64,
     gm3: f64,
+    /// The common case of the paper's leg: no hip offset (L1 = 0), centres of mass of links 2
+    /// and 3 in their link's x–z plane (b2 = b3 = 0) and their inertias diagonal in the D-H
+    /// axes. The terms these zeros multiply then vanish exactly, so
+    /// [`mass_and_partials`](Self::mass_and_partials) skips them: the same bits (a sum with `±0`
+    /// is the sum without it), about 45 fewer floating-point operations per evaluation.
+    aligned: bool,
 }
 
 impl LegConsts {
@@ -315,12 +321,87 @@ impl LegConsts {
             in3: inr(&k3.inertia),
             gm2: p.gravity * m2,
             gm3: p.gravity * m3,
+            aligned: l1 == 0.0
+                && b2 == 0.0
+                && b3 == 0.0
+                && [&k2.inertia, &k3.inertia]
+                    .iter()
+                    .all(|i| i[0][1] == 0.0 && i[0][2] == 0.0 && i[1][2] == 0.0),
         }
     }
 
-    /// `M` and the five distinct non-zero entries of its partial derivatives.
+    /// `M` and the five distinct non-zero entries of its partial derivatives: the aligned
+    /// path when the parameters allow it (a branch that always goes the same way), else the
+    /// general one. Both give the same bits on an aligned leg (checked in the tests).
     #[inline(always)]
     fn mass_and_partials(&self, t: &Trig23) -> MassAndPartials {
+        if self.aligned {
+            self.mass_and_partials_aligned(t)
+        } else {
+            self.mass_and_partials_general(t)
+        }
+    }
+
+    /// [`mass_and_partials_general`](Self::mass_and_partials_general) with `L1 = b2 = b3 = 0`
+    /// and diagonal link inertias substituted: every dropped term is an exact `±0`, the
+    /// remaining operations are the general path's in the same order.
+    #[inline(always)]
+    fn mass_and_partials_aligned(&self, t: &Trig23) -> MassAndPartials {
+        let LegConsts {
+            l2, a2, a3, m2, m3, ..
+        } = *self;
+        let Trig23 {
+            s2,
+            c2,
+            s3,
+            c3,
+            s23,
+            c23,
+        } = *t;
+        let (sb3, cb3) = (-c23, s23);
+        let u2 = a2 * c2;
+        let w2 = a2 * s2;
+        let u3 = a3 * s23;
+        let w3 = -a3 * c23;
+        let x2 = u2;
+        let x3 = l2 * c2 + u3;
+        // Diagonal inertia: Ixx s² + Iyy c², its ∂/∂β 2(Ixx − Iyy) s c; Ixz = Iyz = 0.
+        let rot11 = |i: &[f64; 6], s: f64, c: f64| i[0] * s * s + i[2] * c * c;
+        let drot11 = |i: &[f64; 6], s: f64, c: f64| i[5] * s * c;
+        let (i2, i3) = (&self.in2, &self.in3);
+
+        let m11 = self.m11_0
+            + m2 * (x2 * x2 + self.z2sq)
+            + m3 * (x3 * x3 + self.z3sq)
+            + rot11(i2, s2, c2)
+            + rot11(i3, sb3, cb3);
+        let m12 = self.nm2z2 * w2 - self.m3z3 * (l2 * s2 + w3);
+        let m13 = self.nm3z3 * w3;
+        let m33 = self.m33;
+        let coupling = self.m3l2 * (a3 * s3);
+        let m23 = m33 + coupling;
+        let m22 = self.m22_0 + 2.0 * coupling;
+
+        let dr3 = drot11(i3, sb3, cb3);
+        let d2m11 =
+            self.n2m2 * x2 * w2 - self.t2m3 * x3 * (l2 * s2 + w3) + drot11(i2, s2, c2) + dr3;
+        let d3m11 = self.n2m3 * x3 * w3 + dr3;
+        let f = self.nm3z3 * u3;
+        let d2m12 = self.nm2z2 * u2 - self.m3z3 * (l2 * c2 + u3);
+        let h = self.m3l2 * (a3 * c3);
+        MassAndPartials {
+            m: [[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]],
+            d2m11,
+            d3m11,
+            d2m12,
+            f,
+            h,
+        }
+    }
+
+    /// `M` and the five distinct non-zero entries of its partial derivatives, for any leg.
+    #[inline(always)]
+    fn mass_and_partials_general(&self, t: &Trig23) -> MassAndPartials {
         let LegConsts {
             l1,
             l2,
@@ -953,6 +1034,48 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn aligned_path_is_bit_identical_to_the_general_one() {
+        let k = LegConsts::new(&LegParams::paper());
+        assert!(k.aligned, "the paper's leg takes the aligned path");
+        let general = LegConsts {
+            aligned: false,
+            ..k
+        };
+        let (mut worst_seen, mut n) = (0.0f64, 0);
+        // Wide angles (every quadrant of q2, q3 and of q2 + q3) and fine steps near zero.
+        for a in -300..=300 {
+            for b in (-300..=300).step_by(7) {
+                let q = [0.3, a as f64 * 0.0211, b as f64 * 0.0137];
+                let t = Trig23::new(&q);
+                let (x, y) = (k.mass_and_partials(&t), general.mass_and_partials(&t));
+                assert_eq!(x.m, y.m, "M at {q:?}");
+                assert_eq!(
+                    (x.d2m11, x.d3m11, x.d2m12, x.f, x.h),
+                    (y.d2m11, y.d3m11, y.d2m12, y.f, y.h),
+                    "partials at {q:?}"
+                );
+                worst_seen = worst_seen.max(x.m[0][1].abs());
+                n += 1;
+            }
+        }
+        assert!(
+            n > 20_000 && worst_seen > 0.1,
+            "the sweep exercised the coupling terms"
+        );
+        // Any one non-zero of the skipped parameters sends a leg down the general path.
+        let mut leg = LegParams::paper();
+        leg.links[2].inertia[0][2] = 1e-3;
+        leg.links[2].inertia[2][0] = 1e-3;
+        assert!(!LegConsts::new(&leg).aligned);
+        let mut leg = LegParams::paper();
+        leg.lengths[0] = 0.05;
+        assert!(!LegConsts::new(&leg).aligned);
+        let mut leg = LegParams::paper();
+        leg.links[1].com[1] = 0.01;
+        assert!(!LegConsts::new(&leg).aligned);
     }
 
     #[test]
