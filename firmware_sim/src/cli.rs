@@ -15,7 +15,7 @@ const USAGE: &str =
     "usage: uwml plant --bus URI [--nodes 1,2,3] [--scenario NAME|FILE] [--faults FILE]
                   [--fault kind=K,node=N,cycle=C[,duration=D][,code=X][,delay_us=U]]...
                   [--truth FILE] [--lockstep] [--seed N] [--duration S] [--hold S]
-                  [--brake-engage-ms MS]
+                  [--brake-engage-ms MS] [--sync-timeout-periods N]
 
 Simulated Elmo Gold Twitter drives (CiA 301/402, CST) on the bus, one per joint, with the leg
 physics of the scenario behind them (default paper-experiment).
@@ -32,7 +32,11 @@ physics of the scenario behind them (default paper-experiment).
   --duration S         stop after S seconds of plant time
   --hold S             lock-step: after a disconnect fault, run the drives' own clock S more
                        seconds of plant time (default 2)
-  --brake-engage-ms MS brake engage delay 0x2F90 (default 20)";
+  --brake-engage-ms MS brake engage delay 0x2F90 (default 20)
+  --sync-timeout-periods N
+                       SYNC periods without SYNC before the drives' communication error
+                       reaction, 1–10000 (default 3; wider only for timing measurements on a
+                       host that stalls, configs/bench-timing.toml)";
 
 /// Parsed command line.
 #[derive(Clone, Debug)]
@@ -49,6 +53,8 @@ pub struct Args {
     pub duration: Option<f64>,
     /// Hold after a disconnect in lock-step [s].
     pub hold: f64,
+    /// The drives' SYNC-loss timeout [SYNC periods].
+    pub sync_timeout_periods: u32,
 }
 
 fn effects_from(names: &[String], origin: &str) -> Result<Effects, String> {
@@ -205,6 +211,7 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
     let mut duration = None;
     let mut hold = 2.0;
     let mut brake = None;
+    let mut sync_timeout = crate::drive::DEFAULT_SYNC_TIMEOUT_PERIODS;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut val = |name: &str| {
@@ -278,6 +285,17 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
                         .map_err(|_| format!("--brake-engage-ms {v:?}: milliseconds, 0–65535"))?,
                 );
             }
+            "--sync-timeout-periods" => {
+                let v = val("--sync-timeout-periods")?;
+                let max = crate::drive::MAX_SYNC_TIMEOUT_PERIODS;
+                sync_timeout = v
+                    .parse::<u32>()
+                    .ok()
+                    .filter(|n| (1..=max).contains(n))
+                    .ok_or_else(|| {
+                        format!("--sync-timeout-periods {v:?}: SYNC periods, 1–{max}")
+                    })?;
+            }
             other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
         }
     }
@@ -306,6 +324,7 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
         lockstep,
         duration,
         hold,
+        sync_timeout_periods: sync_timeout,
     }))
 }
 
@@ -329,6 +348,10 @@ pub fn cli_main(args: &[String]) -> i32 {
             return 2;
         }
     };
+    if let Err(e) = sim.set_sync_timeout_periods(a.sync_timeout_periods) {
+        eprintln!("uwml plant: --sync-timeout-periods: {e}");
+        return 2;
+    }
     if let Some(p) = &a.truth {
         match Truth::create(p) {
             Ok(t) => sim.set_truth(t),
@@ -352,11 +375,12 @@ pub fn cli_main(args: &[String]) -> i32 {
         }
     };
     eprintln!(
-        "uwml plant: scenario {}, nodes {:?}, {} mode, bus {}",
+        "uwml plant: scenario {}, nodes {:?}, {} mode, bus {}, SYNC timeout {} periods",
         a.plant.scenario.name,
         a.plant.nodes,
         if a.lockstep { "lock-step" } else { "real-time" },
-        a.bus
+        a.bus,
+        a.sync_timeout_periods
     );
     let end = run(bus, &mut sim, a.lockstep, a.duration, a.hold, &stop);
     let states: Vec<String> = sim
@@ -404,6 +428,11 @@ mod tests {
         assert_eq!(a.plant.seed, 3);
         assert_eq!(a.plant.scenario.name, "paper-experiment");
         assert_eq!(a.plant.faults.len(), 1);
+        assert_eq!(a.sync_timeout_periods, 3);
+        let a = parse_args(&args("--bus mem://x --sync-timeout-periods 1000"))
+            .unwrap()
+            .unwrap();
+        assert_eq!(a.sync_timeout_periods, 1000);
         assert!(parse_args(&args("--help")).unwrap().is_none());
     }
 
@@ -452,6 +481,18 @@ mod tests {
             ("--bus mem://x --scenario nope", "paper-sim"),
             ("--bus mem://x --duration -1", "--duration"),
             ("--bus mem://x --frobnicate", "unknown argument"),
+            (
+                "--bus mem://x --sync-timeout-periods 0",
+                "--sync-timeout-periods \"0\": SYNC periods, 1–10000",
+            ),
+            (
+                "--bus mem://x --sync-timeout-periods 10001",
+                "SYNC periods, 1–10000",
+            ),
+            (
+                "--bus mem://x --sync-timeout-periods 2.5",
+                "SYNC periods, 1–10000",
+            ),
             (
                 "--bus mem://x --nodes 1,2 --fault kind=drop_tpdo,node=3,cycle=1",
                 "node 3",

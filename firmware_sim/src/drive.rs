@@ -272,6 +272,8 @@ pub struct Drive {
     consumers: [Consumer; 4],
     last_sync_us: Option<u64>,
     sync_lost: bool,
+    /// SYNC periods (0x1006) without SYNC before the SYNC-loss reaction (default 3).
+    sync_timeout_periods: u32,
     missed_setpoints: u32,
     rpdo: [Rpdo; 4],
     tpdo: [Tpdo; 4],
@@ -291,6 +293,11 @@ pub struct Drive {
     out: Vec<Frame>,
     events: Vec<DriveEvent>,
 }
+
+/// The drives' default SYNC-loss timeout [SYNC periods] (CANOPEN.md).
+pub const DEFAULT_SYNC_TIMEOUT_PERIODS: u32 = 3;
+/// The widest SYNC-loss timeout a drive accepts [SYNC periods].
+pub const MAX_SYNC_TIMEOUT_PERIODS: u32 = 10_000;
 
 fn to_counts(x: f64, counts_per_rev: f64) -> i32 {
     let c = (x * counts_per_rev / core::f64::consts::TAU).round();
@@ -328,6 +335,7 @@ impl Drive {
             consumers: Default::default(),
             last_sync_us: None,
             sync_lost: false,
+            sync_timeout_periods: DEFAULT_SYNC_TIMEOUT_PERIODS,
             missed_setpoints: 0,
             rpdo: Default::default(),
             tpdo: Default::default(),
@@ -441,6 +449,26 @@ impl Drive {
     /// Append the frames to send to `buf`.
     pub fn drain_frames(&mut self, buf: &mut Vec<Frame>) {
         buf.append(&mut self.out);
+    }
+
+    /// SYNC periods (0x1006) without a SYNC after which the drive takes its communication
+    /// error reaction (0x6007, EMCY 0x8100). CiA 301 leaves the SYNC-loss timeout to the vendor;
+    /// the default 3 is CANOPEN.md's. A timing measurement on a host that stalls for tens of ms
+    /// widens it (bench profile, `uwml plant --sync-timeout-periods`), so a stall is counted as
+    /// missed cycles instead of ending the run. Allowed 1–[`MAX_SYNC_TIMEOUT_PERIODS`].
+    pub fn set_sync_timeout_periods(&mut self, periods: u32) -> Result<(), String> {
+        if !(1..=MAX_SYNC_TIMEOUT_PERIODS).contains(&periods) {
+            return Err(format!(
+                "SYNC timeout {periods} periods: allowed 1–{MAX_SYNC_TIMEOUT_PERIODS} periods"
+            ));
+        }
+        self.sync_timeout_periods = periods;
+        Ok(())
+    }
+
+    /// The SYNC-loss timeout [SYNC periods].
+    pub fn sync_timeout_periods(&self) -> u32 {
+        self.sync_timeout_periods
     }
 
     // ---- injection ---------------------------------------------------------------------
@@ -585,7 +613,9 @@ impl Drive {
         if let (NmtState::Operational, Some(last), false) =
             (self.nmt, self.last_sync_us, self.sync_lost)
         {
-            if period > 0 && now_us.saturating_sub(last) > 3 * period {
+            if period > 0
+                && now_us.saturating_sub(last) > u64::from(self.sync_timeout_periods) * period
+            {
                 self.sync_lost = true;
                 self.comm_error(Some(emcy::COMMUNICATION));
             }
@@ -1384,6 +1414,40 @@ mod tests {
 
     fn sdo(d: &mut Drive, t: u64, p: [u8; 8]) {
         d.on_frame(t, &Frame::new(0x600 + u32::from(d.node), &p).unwrap());
+    }
+
+    /// EMCY 0x8100 (communication error: SYNC lost) among the frames sent so far.
+    fn sync_lost_emcy(d: &mut Drive) -> bool {
+        let mut out = Vec::new();
+        d.drain_frames(&mut out);
+        out.iter()
+            .any(|f| f.id == 0x80 + u32::from(d.node) && f.payload()[..2] == [0x00, 0x81])
+    }
+
+    #[test]
+    fn sync_timeout_is_three_periods_unless_widened() {
+        for (periods, quiet_until_us, lost_after_us) in [(3u32, 2_900, 3_100), (50, 49_900, 50_100)]
+        {
+            let mut d = Drive::new(1, DriveParams::default()).unwrap();
+            d.commission(0x1006, 0, 1000);
+            d.power_on(0);
+            if periods != DEFAULT_SYNC_TIMEOUT_PERIODS {
+                d.set_sync_timeout_periods(periods).unwrap();
+            }
+            assert_eq!(d.sync_timeout_periods(), periods);
+            d.on_frame(10, &Frame::new(0x000, &[0x01, 1]).unwrap());
+            d.on_frame(1_000, &Frame::new(0x080, &[]).unwrap());
+            d.poll(1_000 + quiet_until_us);
+            assert!(!sync_lost_emcy(&mut d), "{periods} periods: lost too early");
+            d.poll(1_000 + lost_after_us);
+            assert!(sync_lost_emcy(&mut d), "{periods} periods: not lost");
+        }
+        let mut d = Drive::new(1, DriveParams::default()).unwrap();
+        for bad in [0, MAX_SYNC_TIMEOUT_PERIODS + 1] {
+            let e = d.set_sync_timeout_periods(bad).unwrap_err();
+            assert!(e.contains("allowed 1–10000 periods"), "{e}");
+        }
+        assert_eq!(d.sync_timeout_periods(), 3);
     }
 
     #[test]

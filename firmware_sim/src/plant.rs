@@ -186,6 +186,16 @@ impl PlantSim {
         })
     }
 
+    /// Set every drive's SYNC-loss timeout [SYNC periods, 1–10000] (see
+    /// [`Drive::set_sync_timeout_periods`]); the physics' own clock takes over after the same
+    /// gap.
+    pub fn set_sync_timeout_periods(&mut self, periods: u32) -> Result<(), String> {
+        for d in &mut self.drives {
+            d.set_sync_timeout_periods(periods)?;
+        }
+        Ok(())
+    }
+
     /// Write the truth to `truth`.
     pub fn set_truth(&mut self, truth: Truth) {
         self.truth = Some(truth);
@@ -268,9 +278,15 @@ impl PlantSim {
             .first()
             .map_or(0, |d| d.od().int(0x1006, 0) as u64)
             .max(self.period_us);
+        let timeout = self
+            .drives
+            .first()
+            .map_or(u64::from(crate::drive::DEFAULT_SYNC_TIMEOUT_PERIODS), |d| {
+                u64::from(d.sync_timeout_periods())
+            });
         let alive = self
             .last_sync_us
-            .is_some_and(|t| now_us.saturating_sub(t) <= 3 * sync_period);
+            .is_some_and(|t| now_us.saturating_sub(t) <= timeout * sync_period);
         if !alive {
             while self.own_next_us <= now_us {
                 let t = self.own_next_us;

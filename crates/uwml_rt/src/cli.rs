@@ -355,6 +355,8 @@ fn run(a: &Args) -> Result<i32, String> {
         bus_iface(bus),
         1 << 16,
     )?;
+    // Held until the cyclic phase ends (dropping it withdraws the request).
+    let mut cpu_latency = None;
     let rt = if a.lockstep {
         "lock-step (no real-time scheduling requested)".to_string()
     } else {
@@ -368,6 +370,24 @@ fn run(a: &Args) -> Result<i32, String> {
                     d.push_str(&format!(", not pinned ({e})"));
                 }
             }
+        }
+        if let Some(us) = cfg.run.cpu_latency_us {
+            match crate::rtos::request_cpu_latency(us) {
+                Ok(g) => {
+                    d.push_str(&format!(", CPU idle latency ≤ {us} µs (PM QoS)"));
+                    cpu_latency = Some(g);
+                }
+                Err(e) => {
+                    eprintln!("uwml rt: {e}");
+                    d.push_str(&format!(", no CPU latency request ({e})"));
+                }
+            }
+        }
+        if cfg.run.wake_spin_us > 0 {
+            d.push_str(&format!(
+                ", hybrid wake-up (sleep to SYNC − {} µs, then spin)",
+                cfg.run.wake_spin_us
+            ));
         }
         if s.fifo_priority.is_none() || !s.memory_locked {
             eprintln!("uwml rt: not fully real-time: {d}");
@@ -413,6 +433,7 @@ fn run(a: &Args) -> Result<i32, String> {
         period_us: cfg.run.period_us,
         deadline_us,
         lockstep_wait: Duration::from_millis(a.lockstep_wait_ms),
+        wake_spin_us: cfg.run.wake_spin_us,
         run_cycles,
         post_stop_cycles: (cfg.run.post_stop_s / h).round() as u64,
         nan_hook: a.nan_hook,
@@ -425,6 +446,7 @@ fn run(a: &Args) -> Result<i32, String> {
     };
     let res = run_loop(&mut link, &mut core, &opts, &recorder, &stop);
     let _ = link.shutdown();
+    drop(cpu_latency);
     crate::rtos::leave_realtime();
     let rec = recorder.finish();
     let mut report = res.report;

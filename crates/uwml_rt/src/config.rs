@@ -126,6 +126,12 @@ pub struct RunConfig {
     pub post_stop_s: f64,
     /// Timeout of the boot (NMT, SDO configuration, enable) [s].
     pub boot_timeout_s: f64,
+    /// CPU idle exit latency requested while running in real time [µs] (PM QoS,
+    /// `/dev/cpu_dma_latency`; 0 = CPUs poll instead of halting); `None` = no request.
+    pub cpu_latency_us: Option<u32>,
+    /// Hybrid wake-up: sleep to each SYNC time minus this margin, then spin to it [µs]
+    /// (0 = plain absolute sleep).
+    pub wake_spin_us: u32,
 }
 
 /// `[safety]`.
@@ -333,6 +339,8 @@ const RUN_KEYS: &[&str] = &[
     "cpu",
     "post_stop_s",
     "boot_timeout_s",
+    "cpu_latency_us",
+    "wake_spin_us",
 ];
 const CONTROLLER_KEYS: &[&str] = &["kind", "gains", "omega0", "delay_periods", "nominal"];
 const TRAJ_KEYS: &[&str] = &["approach_s", "settle_s", "gait_cycles"];
@@ -415,6 +423,28 @@ impl RtConfig {
                 true,
                 Some(10.0),
             )?,
+            cpu_latency_us: match c.int(
+                t,
+                "run",
+                "cpu_latency_us",
+                "µs (-1 = no request)",
+                -1,
+                10_000,
+                Some(-1),
+            )? {
+                -1 => None,
+                n => Some(n as u32),
+            },
+            // At most half a period: the loop must still sleep most of the cycle.
+            wake_spin_us: c.int(
+                t,
+                "run",
+                "wake_spin_us",
+                "µs",
+                0,
+                i64::from(period_us / 2),
+                Some(0),
+            )? as u32,
         };
 
         let t = c.table(&root, "controller", true)?.unwrap_or(&empty);
@@ -627,6 +657,12 @@ dq_max_rad_s = [3, 3, 3]
         let c = parse(MINIMAL).unwrap();
         assert_eq!(c.run.period_us, 1000);
         assert_eq!(c.run.deadline_us, None);
+        assert_eq!((c.run.cpu_latency_us, c.run.wake_spin_us), (None, 0));
+        let c = parse(&format!(
+            "[run]\ncpu_latency_us = 0\nwake_spin_us = 150\n{MINIMAL}"
+        ))
+        .unwrap();
+        assert_eq!((c.run.cpu_latency_us, c.run.wake_spin_us), (Some(0), 150));
         assert_eq!(c.controller.kind, ControllerKind::AstSmcEso);
         assert_eq!(c.limits.tau_max_nm, [200.0, 400.0, 300.0]);
         assert_eq!(c.environment.depth_m, 0.0);
@@ -682,6 +718,26 @@ dq_max_rad_s = [3, 3, 3]
             &format!("[run]\nperiod_us = 1000\ndeadline_us = 1000\n{MINIMAL}"),
             "run.deadline_us",
             "0–999 µs",
+        );
+        expect_err(
+            &format!("[run]\ncpu_latency_us = -2\n{MINIMAL}"),
+            "run.cpu_latency_us",
+            "-1–10000 µs",
+        );
+        expect_err(
+            &format!("[run]\ncpu_latency_us = 1.5\n{MINIMAL}"),
+            "run.cpu_latency_us",
+            "must be an integer",
+        );
+        expect_err(
+            &format!("[run]\nwake_spin_us = 501\n{MINIMAL}"),
+            "run.wake_spin_us",
+            "0–500 µs",
+        );
+        expect_err(
+            &format!("[run]\nperiod_us = 2000\nwake_spin_us = 1001\n{MINIMAL}"),
+            "run.wake_spin_us",
+            "0–1000 µs",
         );
         expect_err(
             &format!("[run]\nperiodus = 1000\n{MINIMAL}"),

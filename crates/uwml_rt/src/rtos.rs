@@ -52,6 +52,56 @@ pub fn sleep_until_ns(t_ns: u64) {
     }
 }
 
+/// Sleep until `t_ns` [CLOCK_MONOTONIC] in two stages: [`sleep_until_ns`] to `t_ns − spin_ns`,
+/// then read the clock in a loop until `t_ns`. A timer wake-up on a VM (or a CPU in a deep idle
+/// state) comes late by the idle exit and the host's scheduling; the spin covers that margin with
+/// a running CPU, so the wake-up is as late as the clock read, not the timer. Costs `spin_ns` of
+/// CPU per cycle. `spin_ns = 0` is the plain absolute sleep. Returns at once if `t_ns` has passed.
+pub fn sleep_until_ns_hybrid(t_ns: u64, spin_ns: u64) {
+    if spin_ns == 0 {
+        sleep_until_ns(t_ns);
+        return;
+    }
+    let coarse = t_ns.saturating_sub(spin_ns);
+    if monotonic_ns() < coarse {
+        sleep_until_ns(coarse);
+    }
+    while monotonic_ns() < t_ns {
+        std::hint::spin_loop();
+    }
+}
+
+/// While alive, asks the kernel's CPU-idle governor (PM QoS, `/dev/cpu_dma_latency`) to keep
+/// every CPU's idle exit latency at or below the requested bound; dropping it (closing the file)
+/// withdraws the request. With 0 µs the CPUs poll instead of halting when idle, so a timer or a
+/// cross-CPU wake-up (a bus peer woken by our write) does not wait for a halted CPU — the
+/// standard setting of real-time Linux hosts (cyclictest does the same).
+#[derive(Debug)]
+pub struct CpuLatencyRequest {
+    _file: std::fs::File,
+    /// The bound requested [µs].
+    pub latency_us: u32,
+}
+
+/// Request a CPU idle exit latency of at most `latency_us` [µs] for as long as the returned
+/// guard lives. Refused (no such file, not permitted) → the reason, not fatal.
+pub fn request_cpu_latency(latency_us: u32) -> Result<CpuLatencyRequest, String> {
+    use std::io::Write;
+    let path = "/dev/cpu_dma_latency";
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| format!("CPU latency request refused: {path}: {e}"))?;
+    // The interface takes a native-endian s32 (binary) and holds it while the file is open.
+    let v = i32::try_from(latency_us).unwrap_or(i32::MAX);
+    f.write_all(&v.to_ne_bytes())
+        .map_err(|e| format!("CPU latency request refused: {path}: {e}"))?;
+    Ok(CpuLatencyRequest {
+        _file: f,
+        latency_us,
+    })
+}
+
 /// What [`enter_realtime`] achieved.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RealtimeStatus {
@@ -170,6 +220,26 @@ mod tests {
         assert!(monotonic_ns() >= target);
         // A past deadline returns at once (no timing assert beyond "it returns").
         sleep_until_ns(t0);
+    }
+
+    #[test]
+    fn hybrid_sleep_does_not_return_early() {
+        for spin in [0, 200_000, 5_000_000] {
+            let target = monotonic_ns() + 1_000_000;
+            sleep_until_ns_hybrid(target, spin);
+            assert!(monotonic_ns() >= target, "spin {spin} ns");
+        }
+        // Past deadlines return at once, with and without the spin.
+        sleep_until_ns_hybrid(monotonic_ns() - 1, 100_000);
+        sleep_until_ns_hybrid(0, 0);
+    }
+
+    #[test]
+    fn cpu_latency_request_is_granted_or_says_why() {
+        match request_cpu_latency(0) {
+            Ok(g) => assert_eq!(g.latency_us, 0),
+            Err(e) => assert!(e.contains("/dev/cpu_dma_latency"), "{e}"),
+        }
     }
 
     #[test]

@@ -10,7 +10,7 @@ use uwml_core::math::Vec3;
 use crate::cycle::{apply_nan_hook, CycleCore};
 use crate::link::{DriveLink, LinkError};
 use crate::report::{FaultEntry, Report};
-use crate::rtos::{monotonic_ns, realtime_us, sleep_until_ns, stop_requested};
+use crate::rtos::{monotonic_ns, realtime_us, sleep_until_ns_hybrid, stop_requested};
 use crate::stats::{BusLoad, Histogram};
 use crate::supervisor::{latency_bound_cycles, Command, FaultKind, Observation, SupervisorState};
 use crate::telemetry::{Recorder, Row};
@@ -27,6 +27,8 @@ pub struct LoopOptions {
     /// In lock-step, how long (wall clock) a cycle waits for missing TPDOs before it counts as
     /// missed. Only matters when frames are really missing (fault tests).
     pub lockstep_wait: Duration,
+    /// Hybrid wake-up margin [µs]: sleep to each SYNC time minus this, then spin (0 = sleep).
+    pub wake_spin_us: u32,
     /// Cycles of the cyclic phase before the end-of-run stop (approach + settle + gait + rest).
     pub run_cycles: u64,
     /// Cycles kept after the safe state (SYNC continues; the held leg stays observed).
@@ -126,7 +128,7 @@ pub fn run_loop(
     loop {
         let target_ns = t0 + k * period_ns;
         if !opts.lockstep {
-            sleep_until_ns(target_ns);
+            sleep_until_ns_hybrid(target_ns, u64::from(opts.wake_spin_us) * 1000);
         }
         let now_us = if opts.lockstep {
             k * u64::from(opts.period_us)
