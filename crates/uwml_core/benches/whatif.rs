@@ -3,14 +3,11 @@
 //! a measured gain and a checked result. Nothing here is used by uwml itself. (Earlier what-ifs —
 //! one `rigid_body_terms` per RK4 stage, the leg's parameter-only products folded once, one
 //! quadrature pass for the underwater nominal model — were adopted upstream as
-//! `mass_and_bias`, `RigidLeg`/`RigidPlant::prepared()` and `UnderwaterNominal::mass_and_bias`.)
+//! `mass_and_bias`, `RigidLeg`/`RigidPlant::prepared()` and `UnderwaterNominal::mass_and_bias`;
+//! the "lean ASTSMC-ESO step" — precomputed `1/(a β0)`, `h/Tlp`, one √ per joint, no copy of
+//! the output — became `AstSmcEso`'s own step and `Controller::step_into`, and its LDLᵀ solve
+//! measured slower than the adjugate `solve_spd_adj` the controllers keep.)
 //!
-//! - `astsmc_eso_lean`: ASTSMC-ESO's step (control/astsmc.rs, same equations, same order of
-//!   state updates, Table 3, no torque limit) on the same `RigidLeg`, with four local changes:
-//!   (1) Mn⁻¹ by LDLᵀ with reciprocals; (2) `1/(a β0)` and `1/Tlp` precomputed when the
-//!   parameters are set; (3) `α |s|^½ = α0 √(L |s|)`: one square root per joint instead of two;
-//!   (4) only τ returned (diagnostics stay readable from the state). Checked against
-//!   `AstSmcEso::step` over 20 000 steps (relative torque difference ≤ 1e-9).
 //! - `astsmc_eso_uw_linear`: the real `AstSmcEso` with the underwater nominal model of the
 //!   `astsmc_eso_uw` figure whose Morison integrals use that the point Jacobian is linear along
 //!   a link, `Jv(x) = J0 + x J1`: two Jacobians per link instead of 8; buoyancy and added mass in
@@ -26,10 +23,10 @@ use common::{inputs, N_INPUTS};
 use criterion::{criterion_group, Criterion};
 use std::hint::black_box;
 use std::time::Duration;
-use uwml_core::control::{AstSmcEso, AstSmcEsoParams, Controller, Reference};
+use uwml_core::control::{AstSmcEso, AstSmcEsoParams, Controller};
 use uwml_core::dynamics::NominalDynamics;
-use uwml_core::leg::{LegParams, RigidLeg};
-use uwml_core::math::{sub, Mat3, Vec3};
+use uwml_core::leg::RigidLeg;
+use uwml_core::math::{Mat3, Vec3};
 use uwml_core::underwater::{
     hydro_terms, joint_resistance, link_frames, point_on_link, HydroParams, HydroTerms, Quadrature,
     Terms, UnderwaterNominal,
@@ -213,164 +210,6 @@ fn check_hydro_linear() {
     );
 }
 
-/// The lean ASTSMC-ESO (see the module doc); rigid nominal model, no delay, no torque limit.
-struct LeanAst {
-    p: AstSmcEsoParams,
-    inv_abeta0: Vec3,
-    inv_tlp: Vec3,
-    leg: RigidLeg,
-    x: [Vec3; 3],
-    init: bool,
-    xi: Vec3,
-    ueq: Vec3,
-    l: Vec3,
-    rho: Vec3,
-    tau_prev: Vec3,
-}
-
-impl LeanAst {
-    fn new(p: AstSmcEsoParams) -> Self {
-        LeanAst {
-            p,
-            inv_abeta0: core::array::from_fn(|i| 1.0 / (p.a[i] * p.beta0[i])),
-            inv_tlp: core::array::from_fn(|i| 1.0 / p.t_lp[i]),
-            leg: RigidLeg::new(LegParams::paper()),
-            x: [[0.0; 3]; 3],
-            init: false,
-            xi: [0.0; 3],
-            ueq: [0.0; 3],
-            l: [0.0; 3],
-            rho: [0.0; 3],
-            tau_prev: [0.0; 3],
-        }
-    }
-
-    /// M⁻¹ b for SPD M by LDLᵀ: d1, d2, d3 > 0 for a rigid body (checked, NaN-free fallback 0).
-    #[inline(always)]
-    fn solve_ldl(m: &Mat3, b: &Vec3) -> Vec3 {
-        let d0 = m[0][0];
-        let i0 = 1.0 / d0;
-        let l10 = m[1][0] * i0;
-        let l20 = m[2][0] * i0;
-        let d1 = m[1][1] - l10 * m[1][0];
-        let i1 = 1.0 / d1;
-        let l21 = (m[2][1] - l20 * m[1][0]) * i1;
-        let d2 = m[2][2] - l20 * m[2][0] - l21 * l21 * d1;
-        let i2 = 1.0 / d2;
-        if !(d0 > 0.0 && d1 > 0.0 && d2 > 0.0) {
-            return [0.0; 3];
-        }
-        let y0 = b[0];
-        let y1 = b[1] - l10 * y0;
-        let y2 = b[2] - l20 * y0 - l21 * y1;
-        let x2 = y2 * i2;
-        let x1 = y1 * i1 - l21 * x2;
-        let x0 = y0 * i0 - l10 * x1 - l20 * x2;
-        [x0, x1, x2]
-    }
-
-    #[inline(always)]
-    fn sgn(x: f64) -> f64 {
-        // Branch-free sign with sign(0) = 0.
-        ((x > 0.0) as i32 - (x < 0.0) as i32) as f64
-    }
-
-    #[inline(never)]
-    fn step(&mut self, q: &Vec3, dq: &Vec3, r: &Reference) -> Vec3 {
-        // The real step's input check is kept (a non-finite input yields zero torque).
-        let finite = q
-            .iter()
-            .chain(dq)
-            .chain(&r.q)
-            .chain(&r.dq)
-            .chain(&r.ddq)
-            .all(|v| v.is_finite());
-        if !finite {
-            return [0.0; 3];
-        }
-        let p = &self.p;
-        let (mn, f) = self.leg.mass_and_bias(q, dq);
-        if !self.init {
-            self.x = [*q, *dq, [0.0; 3]];
-            self.init = true;
-        } else {
-            let a = Self::solve_ldl(&mn, &sub(&self.tau_prev, &f));
-            let w = p.omega0;
-            let (g1, g2, g3) = (3.0 * w, 3.0 * w * w, w * w * w);
-            for i in 0..3 {
-                let e = q[i] - self.x[0][i];
-                let d1 = self.x[1][i] + g1 * e;
-                let d2 = a[i] + self.x[2][i] + g2 * e;
-                self.x[0][i] += p.h * d1;
-                self.x[1][i] += p.h * d2;
-                self.x[2][i] += p.h * g3 * e;
-            }
-        }
-        let mut acc = [0.0; 3];
-        let mut v = [0.0; 3];
-        for i in 0..3 {
-            let e1 = r.q[i] - q[i];
-            let e2 = r.dq[i] - dq[i];
-            let s = e2 + p.lambda1[i] * e1;
-            let raw = p.l0[i] + self.l[i];
-            let big_l = raw.max(p.epsilon[i]);
-            let delta = big_l - self.ueq[i].abs() * self.inv_abeta0[i] - p.epsilon[i];
-            let l_dot = -(p.rho0[i] + self.rho[i]) * Self::sgn(delta);
-            let big_l_dot = if raw > p.epsilon[i] || (raw == p.epsilon[i] && l_dot > 0.0) {
-                l_dot
-            } else {
-                0.0
-            };
-            let rho_dot = if delta.abs() > p.delta0[i] {
-                p.gamma[i] * delta.abs()
-            } else {
-                0.0
-            };
-            let sg = Self::sgn(s);
-            let k1 = big_l * p.k10[i];
-            v[i] = p.alpha0[i] * (big_l * s.abs()).sqrt() * sg + k1 * s - self.xi[i]
-                + big_l_dot / big_l * s;
-            acc[i] = r.ddq[i] + p.lambda1[i] * e2 - self.x[2][i];
-            let beta = big_l * p.beta0[i];
-            let k2 = big_l * big_l * p.k20[i];
-            let ueq_dot = (beta * sg - self.ueq[i]) * self.inv_tlp[i];
-            self.ueq[i] += p.h * ueq_dot;
-            self.rho[i] += p.h * rho_dot;
-            self.l[i] += p.h * l_dot;
-            self.xi[i] += p.h * (-beta * sg - k2 * s);
-        }
-        let mut tau = [0.0; 3];
-        for (j, t) in tau.iter_mut().enumerate() {
-            *t = mn[j][0] * (acc[0] + v[0])
-                + mn[j][1] * (acc[1] + v[1])
-                + mn[j][2] * (acc[2] + v[2])
-                + f[j];
-        }
-        self.tau_prev = tau;
-        tau
-    }
-}
-
-fn check_lean() {
-    let xs = inputs();
-    let mut a = AstSmcEso::new(AstSmcEsoParams::table3(), RigidLeg::new(LegParams::paper()))
-        .expect("table 3");
-    let mut b = LeanAst::new(AstSmcEsoParams::table3());
-    let mut worst = 0.0f64;
-    for k in 0..20_000 {
-        let x = &xs[k & (N_INPUTS - 1)];
-        let ta = a.step(&x.q, &x.dq, &x.r).tau;
-        let tb = b.step(&x.q, &x.dq, &x.r);
-        for j in 0..3 {
-            worst = worst.max((ta[j] - tb[j]).abs() / ta[j].abs().max(1.0));
-        }
-    }
-    assert!(
-        worst <= 1e-9,
-        "lean ASTSMC-ESO differs from AstSmcEso::step by {worst:e}"
-    );
-}
-
 fn uw_linear() -> AstSmcEso<LinearUw> {
     AstSmcEso::new(AstSmcEsoParams::table3(), LinearUw(common::uw_nominal())).expect("table 3")
 }
@@ -395,7 +234,6 @@ fn check_uw_linear() {
 }
 
 fn check() {
-    check_lean();
     check_hydro_linear();
     check_uw_linear();
 }
@@ -404,15 +242,6 @@ fn bench(c: &mut Criterion) {
     check();
     let xs = inputs();
     let mut g = c.benchmark_group("whatif");
-    let mut lean = LeanAst::new(AstSmcEsoParams::table3());
-    let mut k = 0usize;
-    g.bench_function("astsmc_eso_lean", |b| {
-        b.iter(|| {
-            k = (k + 1) & (N_INPUTS - 1);
-            let x = black_box(&xs[k]);
-            black_box(lean.step(&x.q, &x.dq, &x.r))
-        })
-    });
     let mut uwl = uw_linear();
     let mut k = 0usize;
     g.bench_function("astsmc_eso_uw_linear", |b| {
@@ -442,13 +271,6 @@ fn main() {
         let xs = inputs();
         let mut sum = 0.0;
         match args.get(1).map(String::as_str) {
-            Some("astsmc_eso_lean") => {
-                let mut lean = LeanAst::new(AstSmcEsoParams::table3());
-                for k in 0..n {
-                    let x = black_box(&xs[k & (N_INPUTS - 1)]);
-                    sum += lean.step(&x.q, &x.dq, &x.r)[1];
-                }
-            }
             Some("astsmc_eso_uw_linear") => {
                 let mut uwl = uw_linear();
                 for k in 0..n {
@@ -457,7 +279,7 @@ fn main() {
                 }
             }
             other => {
-                eprintln!("whatif --count: unknown figure {other:?} (astsmc_eso_lean, astsmc_eso_uw_linear)");
+                eprintln!("whatif --count: unknown figure {other:?} (astsmc_eso_uw_linear)");
                 std::process::exit(2);
             }
         }
