@@ -208,3 +208,81 @@ fn a_server_that_stops_reading_gives_buffer_full_not_a_hang() {
     done_tx.send(()).unwrap();
     h.join().unwrap();
 }
+
+/// The batched path under back-pressure: a server that reads nothing for a while makes the
+/// client's writes partial and then refused (`BufferFull`); once it reads, every frame of every
+/// accepted batch arrives complete (each message parses), in order, none lost, none duplicated —
+/// and nothing of a refused batch.
+#[test]
+fn batches_survive_partial_writes_complete_in_order_and_without_loss() {
+    use uwml_can::socketcand::{Message, Parser};
+    let (go_tx, go_rx) = std::sync::mpsc::channel::<()>();
+    let (res_tx, res_rx) = std::sync::mpsc::channel::<Vec<Frame>>();
+    let (port, h) = server(move |mut s| {
+        // Hold off reading until the client's buffers are full.
+        let _ = go_rx.recv_timeout(Duration::from_secs(60));
+        s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+        let mut p = Parser::new();
+        let mut frames = Vec::new();
+        let mut buf = vec![0u8; 4096];
+        loop {
+            let n = s.read(&mut buf).unwrap();
+            if n == 0 {
+                break; // the client closed after flushing
+            }
+            p.push(&buf[..n]);
+            while let Some(m) = p.next_message() {
+                match m {
+                    Ok(Message::Send(f)) => frames.push(f),
+                    other => panic!("not a whole < send > message: {other:?}"),
+                }
+            }
+        }
+        assert_eq!(p.buffered(), 0, "a message was cut at the end");
+        res_tx.send(frames).unwrap();
+    });
+    let mut bus = connect(port);
+    // Three frames per batch, as a cycle's RPDOs: ids 0x201–0x203, payload = batch number.
+    let batch = |k: u32| -> [Frame; 3] {
+        [0x201, 0x202, 0x203].map(|id| Frame::new(id, &k.to_le_bytes()).unwrap())
+    };
+    let mut accepted = 0u32;
+    let mut refused = None;
+    for k in 0..1_000_000u32 {
+        match bus.send_batch(&batch(k)) {
+            Ok(()) => accepted += 1,
+            Err(e) => {
+                refused = Some((k, e));
+                break;
+            }
+        }
+    }
+    let (k_refused, e) = refused.expect("the unread socket filled up");
+    assert_eq!(e.kind(), BusErrorKind::BufferFull, "{e}");
+    assert_eq!(k_refused, accepted);
+    go_tx.send(()).unwrap();
+    assert!(
+        bus.flush(Duration::from_secs(20)).unwrap(),
+        "queued bytes did not drain"
+    );
+    let st = bus.stats();
+    assert_eq!(st.tx_frames, 3 * u64::from(accepted));
+    // The refusal came after the bounded retries, i.e. bytes were queued behind partial writes.
+    assert!(st.tx_retries >= 5 && st.tx_buffer_full == 1, "{st:?}");
+    drop(bus);
+    h.join().unwrap();
+    let got = res_rx.recv().unwrap();
+    assert_eq!(
+        got.len(),
+        3 * accepted as usize,
+        "frames lost or duplicated"
+    );
+    for (i, f) in got.iter().enumerate() {
+        let want = &batch(i as u32 / 3)[i % 3];
+        assert_eq!(
+            (f.id, f.payload()),
+            (want.id, want.payload()),
+            "frame {i} out of order"
+        );
+    }
+}
