@@ -5,10 +5,10 @@
 //!
 //! Every bad value is a `ValueError` naming the field, its unit and the allowed range (the
 //! core's `ParamError`); an unknown field in `replace` is a `TypeError` listing the fields.
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadwriteArray1, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::types::PyDict;
 
 use uwml_core::control::{
     self as core_ctl, AnyParams, Controller, ObserverInit, ParamError, Reference,
@@ -16,6 +16,7 @@ use uwml_core::control::{
 use uwml_core::leg::{LegParams, RigidLeg};
 
 use crate::errors::{mat3_to_py, scalar, vec3, vec3_to_py};
+use crate::stepargs::{self, Ndarray, Out3};
 
 type Arr1<'py> = Bound<'py, PyArray1<f64>>;
 type Arr2<'py> = Bound<'py, PyArray2<f64>>;
@@ -278,60 +279,63 @@ params_class!(
     extra_methods {}
 );
 
-/// Read a (3,) argument on the step's hot path without the generic conversion's costs: a 1-D
-/// float64 numpy array of length 3 (any strides) is read element-wise without numpy's borrow
-/// tracking (the GIL is held and the values are copied at once), and a tuple or list of 3
-/// numbers element-wise. Anything else — and any non-finite value, so the error message is the
-/// same — goes through [`vec3`], which converts with `numpy.asarray` and names the argument.
-#[inline]
-fn vec3_fast(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
-    let mut out = [0.0; 3];
-    if obj.is_exact_instance_of::<PyTuple>() {
-        // pyo3's tuple extraction: one length check, borrowed items, f64 from each.
-        if let Ok((a, b, c)) = obj.extract::<(f64, f64, f64)>() {
-            if a.is_finite() && b.is_finite() && c.is_finite() {
-                return Ok([a, b, c]);
-            }
-        }
-    } else if let Ok(l) = obj.cast_exact::<PyList>() {
-        if l.len() == 3 {
-            for (i, o) in out.iter_mut().enumerate() {
-                *o = l.get_item(i)?.extract::<f64>().unwrap_or(f64::NAN);
-            }
-            if out.iter().all(|v| v.is_finite()) {
-                return Ok(out);
-            }
-        }
-    } else if let Ok(arr) = obj.cast::<PyArray1<f64>>() {
-        if arr.len() == 3 {
-            for (i, o) in out.iter_mut().enumerate() {
-                *o = arr.get_owned(i).unwrap_or(f64::NAN);
-            }
-            if out.iter().all(|v| v.is_finite()) {
-                return Ok(out);
-            }
-        }
+/// Read a (3,) step argument: the common forms (exact tuple/list of numbers, exact float64
+/// ndarray) through [`stepargs::vec3`], everything else — and any non-finite value, so the
+/// error message is the same whatever the form — through [`vec3`], which converts with
+/// `numpy.asarray` and names the argument, the expected shape and the offending element.
+#[inline(always)]
+fn vec3_fast(name: &str, obj: &Bound<'_, PyAny>, nd: Ndarray) -> PyResult<[f64; 3]> {
+    match stepargs::vec3(obj, nd) {
+        Some(v) => Ok(v),
+        None => vec3_slow(name, obj),
     }
+}
+
+/// The generic conversion and its error message, kept out of line so the fast path stays small.
+#[cold]
+#[inline(never)]
+fn vec3_slow(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
     vec3(name, obj)
 }
 
 /// The reference and measurement of one step from Python arguments.
+#[inline(always)]
 fn step_inputs(
     q: &Bound<'_, PyAny>,
     dq: &Bound<'_, PyAny>,
     q_ref: &Bound<'_, PyAny>,
     dq_ref: &Bound<'_, PyAny>,
     ddq_ref: &Bound<'_, PyAny>,
+    nd: Ndarray,
 ) -> PyResult<([f64; 3], [f64; 3], Reference)> {
     Ok((
-        vec3_fast("q", q)?,
-        vec3_fast("dq", dq)?,
+        vec3_fast("q", q, nd)?,
+        vec3_fast("dq", dq, nd)?,
         Reference {
-            q: vec3_fast("q_ref", q_ref)?,
-            dq: vec3_fast("dq_ref", dq_ref)?,
-            ddq: vec3_fast("ddq_ref", ddq_ref)?,
+            q: vec3_fast("q_ref", q_ref, nd)?,
+            dq: vec3_fast("dq_ref", dq_ref, nd)?,
+            ddq: vec3_fast("ddq_ref", ddq_ref, nd)?,
         },
     ))
+}
+
+/// `step_into`'s `out` when it is not an exact, writeable float64 ndarray of shape (3,): an
+/// ndarray subclass is written through rust-numpy's checked (borrow-tracked) view; anything
+/// else is refused with the reason. Called before the step, so a bad `out` advances nothing.
+#[cold]
+#[inline(never)]
+fn out_checked<'py>(out: &Bound<'py, PyAny>) -> PyResult<PyReadwriteArray1<'py, f64>> {
+    let arr = out.cast::<PyArray1<f64>>().map_err(|_| {
+        PyTypeError::new_err("out: expected a float64 numpy array of shape (3,) [N·m]")
+    })?;
+    if arr.len() != 3 {
+        return Err(PyValueError::new_err(format!(
+            "out: expected shape (3,), got shape ({},)",
+            arr.len()
+        )));
+    }
+    arr.try_readwrite()
+        .map_err(|e| PyValueError::new_err(format!("out: not writeable ({e})")))
 }
 
 /// Generates a controller pyclass over the core controller on the paper's rigid nominal model.
@@ -370,7 +374,7 @@ macro_rules! controller_class {
                 dq_ref: &Bound<'py, PyAny>,
                 ddq_ref: &Bound<'py, PyAny>,
             ) -> PyResult<Arr1<'py>> {
-                let (q, dq, r) = step_inputs(q, dq, q_ref, dq_ref, ddq_ref)?;
+                let (q, dq, r) = step_inputs(q, dq, q_ref, dq_ref, ddq_ref, Ndarray::get(py))?;
                 let out = self.inner.step(&q, &dq, &r);
                 Ok(vec3_to_py(py, &out.tau))
             }
@@ -380,6 +384,7 @@ macro_rules! controller_class {
             /// is checked before the step, so a bad `out` does not advance the controller.
             fn step_into(
                 &mut self,
+                py: Python<'_>,
                 out: &Bound<'_, PyAny>,
                 q: &Bound<'_, PyAny>,
                 dq: &Bound<'_, PyAny>,
@@ -387,25 +392,18 @@ macro_rules! controller_class {
                 dq_ref: &Bound<'_, PyAny>,
                 ddq_ref: &Bound<'_, PyAny>,
             ) -> PyResult<()> {
-                let (q, dq, r) = step_inputs(q, dq, q_ref, dq_ref, ddq_ref)?;
-                let arr = out.cast::<PyArray1<f64>>().map_err(|_| {
-                    PyTypeError::new_err(
-                        "out: expected a float64 numpy array of shape (3,) [N·m]",
-                    )
-                })?;
-                if arr.len() != 3 {
-                    return Err(PyValueError::new_err(format!(
-                        "out: expected shape (3,), got shape ({},)",
-                        arr.len()
-                    )));
-                }
-                let mut w = arr.try_readwrite().map_err(|e| {
-                    PyValueError::new_err(format!("out: not writeable ({e})"))
-                })?;
-                let tau = self.inner.step(&q, &dq, &r).tau;
-                let mut view = w.as_array_mut();
-                for (i, t) in tau.iter().enumerate() {
-                    view[i] = *t;
+                let nd = Ndarray::get(py);
+                let (q, dq, r) = step_inputs(q, dq, q_ref, dq_ref, ddq_ref, nd)?;
+                match Out3::check(out, nd) {
+                    Some(o) => o.write(&self.inner.step(&q, &dq, &r).tau),
+                    None => {
+                        let mut w = out_checked(out)?;
+                        let tau = self.inner.step(&q, &dq, &r).tau;
+                        let mut view = w.as_array_mut();
+                        for (i, t) in tau.iter().enumerate() {
+                            view[i] = *t;
+                        }
+                    }
                 }
                 Ok(())
             }
@@ -413,13 +411,14 @@ macro_rules! controller_class {
             /// built); pass tuples of 3 floats for the lowest overhead.
             fn step_tuple(
                 &mut self,
+                py: Python<'_>,
                 q: &Bound<'_, PyAny>,
                 dq: &Bound<'_, PyAny>,
                 q_ref: &Bound<'_, PyAny>,
                 dq_ref: &Bound<'_, PyAny>,
                 ddq_ref: &Bound<'_, PyAny>,
             ) -> PyResult<(f64, f64, f64)> {
-                let (q, dq, r) = step_inputs(q, dq, q_ref, dq_ref, ddq_ref)?;
+                let (q, dq, r) = step_inputs(q, dq, q_ref, dq_ref, ddq_ref, Ndarray::get(py))?;
                 let tau = self.inner.step(&q, &dq, &r).tau;
                 Ok((tau[0], tau[1], tau[2]))
             }

@@ -9,6 +9,7 @@ mod errors;
 mod model;
 mod programs;
 mod sim;
+mod stepargs;
 mod underwater;
 
 /// The private extension module `uwml._uwml`.
