@@ -5,7 +5,8 @@
 //!
 //! 1. the reference at `t_k` ([`ReferenceSource`]);
 //! 2. the [`Sensor`] turns the true `q(k), q̇(k)` into the measurement;
-//! 3. the [`Controller`] computes the torque command from the measurement and the reference;
+//! 3. the [`Controller`] computes the torque command from the measurement and the reference
+//!    (`Controller::step_into`, straight into the step's record);
 //! 4. the [`Actuator`] turns the command into the torque the plant sees over `[t_k, t_k+1]`;
 //! 5. the caller's callback receives a [`StepRecord`] (true state, reference, foot positions,
 //!    controller output, applied torque) — the runner stores nothing itself;
@@ -233,6 +234,19 @@ where
     F: FnMut(&StepRecord),
 {
     let mut x = cfg.x0;
+    // One record, filled in place each step: the controller writes its output straight into
+    // it (`Controller::step_into`), so the 27 floats of `ControlOutput` are not copied.
+    let mut rec = StepRecord {
+        k: 0,
+        t: 0.0,
+        q: x.q,
+        dq: x.dq,
+        reference: Reference::default(),
+        foot: [0.0; 3],
+        foot_ref: [0.0; 3],
+        out: ControlOutput::fault(),
+        tau_applied: [0.0; 3],
+    };
     for k in 0..cfg.n_steps {
         let t = k as f64 * cfg.h;
         if !(is_finite3(&x.q) && is_finite3(&x.dq)) {
@@ -242,20 +256,17 @@ where
             .sample(t)
             .map_err(|err| SimError::Reference { t, err })?;
         let (qm, dqm) = sensor.measure(k, t, &x.q, &x.dq);
-        let out = ctrl.step(&qm, &dqm, &r);
-        let tau_applied = actuator.apply(k, &out.tau);
-        on_step(&StepRecord {
-            k,
-            t,
-            q: x.q,
-            dq: x.dq,
-            reference: r,
-            foot: kinematics.foot(&x.q),
-            foot_ref,
-            out,
-            tau_applied,
-        });
-        x = integrate(plant, t, &x, &tau_applied, cfg.h, cfg.substeps);
+        ctrl.step_into(&qm, &dqm, &r, &mut rec.out);
+        rec.tau_applied = actuator.apply(k, &rec.out.tau);
+        rec.k = k;
+        rec.t = t;
+        rec.q = x.q;
+        rec.dq = x.dq;
+        rec.reference = r;
+        rec.foot = kinematics.foot(&x.q);
+        rec.foot_ref = foot_ref;
+        on_step(&rec);
+        x = integrate(plant, t, &x, &rec.tau_applied, cfg.h, cfg.substeps);
     }
     Ok(x)
 }
