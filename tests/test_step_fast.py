@@ -147,3 +147,133 @@ def test_property_variants_agree_with_step(seq) -> None:
         tup = c.step_tuple(*args)
         np.testing.assert_array_equal(out, ref)
         np.testing.assert_array_equal(np.array(tup), ref)
+
+
+# --- the direct-read fast path (crates/uwml_py/src/stepargs.rs) against the generic path -----
+# The fast path reads exact tuples/lists and exact float64 (3,) ndarrays itself; everything else
+# goes through numpy.asarray. Both must give the same numbers, and the fast path must never
+# accept what the generic path would refuse (or refuse with another message).
+
+
+class _Sub(np.ndarray):
+    """An ndarray subclass: not an exact ndarray, so the generic (checked) path."""
+
+
+def _unaligned(v: np.ndarray) -> np.ndarray:
+    buf = np.zeros(3 * 8 + 1, dtype=np.uint8)
+    a = np.frombuffer(buf.data, dtype=np.float64, count=3, offset=1)
+    assert not a.flags.aligned and a.flags.writeable
+    a[...] = v
+    return a
+
+
+LAYOUTS = {
+    "reversed": lambda v: v[::-1].copy()[::-1],  # negative stride
+    "broadcast": lambda v: np.broadcast_to(np.float64(v[1]), (3,)),  # stride 0, read-only
+    "unaligned": _unaligned,
+    "big-endian": lambda v: v.astype(">f8"),
+    "subclass": lambda v: v.copy().view(_Sub),
+    "fortran-2d-row": lambda v: np.asfortranarray(v.reshape(1, 3))[0],
+    "int-list": lambda v: [int(round(x * 10)) for x in v],
+    "float-subclass-tuple": lambda v: tuple(type("F", (float,), {})(x) for x in v),
+    "__float__-objects": lambda v: tuple(type("N", (), {"__float__": lambda s, x=x: float(x)})() for x in v),
+    "bool-array": lambda v: v > 0,
+}
+
+
+@pytest.mark.parametrize("layout", list(LAYOUTS))
+def test_every_array_layout_reads_the_same_values(layout: str) -> None:
+    convert = LAYOUTS[layout]
+    ref_ctrl, a, b, c = uwml.SmcEso(), uwml.SmcEso(), uwml.SmcEso(), uwml.SmcEso()
+    out = np.empty(3)
+    for k in range(4):
+        conv = [convert(v) for v in _inputs(k)]
+        # what numpy makes of each argument is the reference
+        plain = [np.array(np.asarray(v, dtype=np.float64)) for v in conv]
+        ref = ref_ctrl.step(*plain)
+        np.testing.assert_array_equal(a.step(*conv), ref)
+        b.step_into(out, *conv)
+        np.testing.assert_array_equal(out, ref)
+        np.testing.assert_array_equal(np.array(c.step_tuple(*conv)), ref)
+
+
+def test_a_list_changed_by_float_conversion_is_an_error_not_a_crash() -> None:
+    class Shrinks:
+        def __init__(self, owner: list) -> None:
+            self.owner = owner
+
+        def __float__(self) -> float:
+            self.owner.clear()
+            return 1.0
+
+    ctrl = uwml.AstSmcEso()
+    lst: list = [0.0, 0.0, 0.0]
+    lst[0] = Shrinks(lst)
+    with pytest.raises(ValueError, match=r"^q: expected shape \(3,\)"):
+        ctrl.step_tuple(lst, DQ, Q_REF, DQ_REF, DDQ_REF)
+
+
+@pytest.mark.parametrize("method", ["step", "step_tuple", "step_into"])
+def test_refused_forms_give_the_generic_messages(method: str) -> None:
+    ctrl = uwml.AstSmcEso()
+    call = getattr(ctrl, method)
+    pre = (np.empty(3),) if method == "step_into" else ()
+    good = [Q, DQ, Q_REF, DQ_REF, DDQ_REF]
+    cases = [
+        (np.zeros((1, 3)), r"^dq: expected shape \(3,\), got shape \(1, 3\)$"),
+        (np.zeros(4), r"^dq: expected shape \(3,\), got shape \(4,\)$"),
+        (np.float64(1.0), r"^dq: expected shape \(3,\), got a scalar"),
+        ((0.0, 0.0, 0.0, 0.0), r"^dq: expected shape \(3,\), got shape \(4,\)$"),
+        ([0.0, float("nan"), 0.0], r"^dq\[1\] = NaN is not finite"),
+        (np.array([0.0, 0.0, -np.inf]), r"^dq\[2\] = -inf is not finite"),
+        (np.array([1.0, np.nan, 0.0], dtype=">f8"), r"^dq\[1\] = NaN is not finite"),
+        ("abc", r"^dq: expected an array-like of floats"),
+    ]
+    for bad, msg in cases:
+        args = list(good)
+        args[1] = bad
+        with pytest.raises(ValueError, match=msg):
+            call(*pre, *args)
+    # none of the refused calls moved the controller
+    np.testing.assert_array_equal(ctrl.step(*good), uwml.AstSmcEso().step(*good))
+
+
+def test_every_bad_out_is_refused_before_the_step() -> None:
+    ctrl, ref = uwml.AstSmcEso(), uwml.AstSmcEso()
+    args = _inputs(0)
+    bad_type = [
+        np.empty(3, dtype=np.float32),
+        np.empty(3, dtype=">f8"),
+        np.empty((1, 3)),
+        np.empty(()),
+        (0.0, 0.0, 0.0),
+        None,
+    ]
+    for out in bad_type:
+        with pytest.raises(TypeError, match=r"^out: expected a float64 numpy array of shape \(3,\)"):
+            ctrl.step_into(out, *args)
+    for out in (np.empty(2), np.empty(0)):
+        with pytest.raises(ValueError, match=r"^out: expected shape \(3,\)"):
+            ctrl.step_into(out, *args)
+    read_only = np.empty(3)
+    read_only.flags.writeable = False
+    for out in (np.broadcast_to(np.float64(0.0), (3,)), read_only):
+        with pytest.raises(ValueError, match="^out: not writeable"):
+            ctrl.step_into(out, *args)
+    # a refused out leaves it untouched, and a bad input with a good out leaves out untouched
+    out = np.full(3, 7.0)
+    with pytest.raises(ValueError, match="ddq_ref"):
+        ctrl.step_into(out, *args[:4], [0.0, np.nan, 0.0])
+    np.testing.assert_array_equal(out, 7.0)
+    # none of it advanced the controller
+    for k in range(3):
+        np.testing.assert_array_equal(ctrl.step(*_inputs(k)), ref.step(*_inputs(k)))
+
+
+@pytest.mark.parametrize("make_out", [_unaligned, lambda v: np.empty(3).view(_Sub), lambda v: np.empty(6)[::-2]])
+def test_out_of_any_writeable_float64_layout_receives_the_torque(make_out) -> None:
+    ctrl, ref = uwml.Afsmc(), uwml.Afsmc()
+    out = make_out(np.zeros(3))
+    for k in range(3):
+        ctrl.step_into(out, *_inputs(k))
+        np.testing.assert_array_equal(np.asarray(out), ref.step(*_inputs(k)))
