@@ -16,7 +16,7 @@ use super::{
     RunOptions, NAN3,
 };
 use crate::dynamics::NominalDynamics;
-use crate::math::{add, exp, mat_vec, sub, Vec3};
+use crate::math::{abs, add, exp, mat_vec, sub, Vec3};
 use core::f64::consts::PI;
 
 /// Number of fuzzy sets per joint (NB, NS, ZE, PS, PB; Table 5).
@@ -86,37 +86,122 @@ pub struct AfsmcState {
 }
 
 /// Normalised memberships `ψ̄(s)` of (44) for width `w`: the Gaussians divided by their sum.
-/// Computed relative to the nearest centre, so the result is finite and sums to 1 for any
-/// finite `s` (the raw Gaussians all underflow for `|s| ≳ 30 w`).
+/// Computed relative to the nearest centre m, `ψj/ψm = exp(−(xj − xm)(xj + xm))` with
+/// `xj = (s − cj)/w` — a difference of squares without the squares, so neither cancellation far
+/// from the centres nor `∞ − ∞` for huge `s`: finite, summing to 1, for any finite `s` (the raw
+/// Gaussians all underflow for `|s| ≳ 30 w`). One `exp` per set; the controller's step uses the
+/// one-`exp`-per-joint form of [`Fuzzy`], equal to rounding.
 #[inline]
 pub fn memberships(s: f64, w: f64) -> [f64; N_RULES] {
-    let mut u2 = [0.0; N_RULES];
-    let mut min = f64::INFINITY;
-    for (j, u) in u2.iter_mut().enumerate() {
-        let c = -PI / 12.0 + (j as f64) * PI / 24.0;
-        let x = (s - c) / w;
-        *u = x * x;
-        if *u < min {
-            min = *u;
+    let c = |j: usize| -PI / 12.0 + (j as f64) * PI / 24.0;
+    // Nearest centre: the number of midpoints below s (robust where s − c rounds to s).
+    let mut m = 0;
+    for j in 0..N_RULES - 1 {
+        if s > c(j) + PI / 48.0 {
+            m = j + 1;
         }
     }
+    let xm = (s - c(m)) / w;
     let mut psi = [0.0; N_RULES];
     let mut sum = 0.0;
-    for j in 0..N_RULES {
-        psi[j] = exp(-(u2[j] - min));
-        sum += psi[j];
+    for (j, p) in psi.iter_mut().enumerate() {
+        *p = if j == m {
+            1.0
+        } else {
+            // (xj − xm)(xj + xm) ≥ 0; a product may overflow to +∞, whose exp is 0
+            exp(-(((c(m) - c(j)) / w) * ((s - c(j)) / w + xm)))
+        };
+        sum += *p;
     }
-    // sum ≥ 1 (the nearest centre contributes exp(0))
+    // sum ≥ 1 (the nearest centre contributes 1)
     for p in psi.iter_mut() {
         *p /= sum;
     }
     psi
 }
 
+/// The largest `d² = (Δ/w)²` (Δ = π/24 the spacing of the centres) for which [`Fuzzy`] takes
+/// its one-`exp` path: its factors stay within `e^{±4d²}`, far inside the `f64` range. Only a
+/// width below Δ/12 (0.022 rad/s) is past it (Table 6: d² = 0.44 and 0.01).
+const D2_MAX: f64 = 144.0;
+
+/// Width-only constants of (44) for one joint, so a step evaluates the five memberships with
+/// one `exp` instead of five. The centres are evenly spaced, `c_j = c_m + (j − m) Δ`, so with
+/// `x = (s − c_m)/w` relative to the nearest centre m and `d = Δ/w`,
+/// `exp(−((s − c_j)/w)²) / exp(−x²) = exp(n t − n² d²)` with `n = j − m`, `t = 2 d x`:
+/// the n-th power of `e^{±t}` times `κ_n = exp(−n² d²)`. Near the centres `|t| ≤ d²`; beyond
+/// the outer centres only the powers that decay are needed, so nothing overflows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Fuzzy {
+    /// `1/w` [s/rad].
+    inv_w: f64,
+    /// `2 d / w` [s/rad]: `t = 2 d x = (2d/w)(s − c_m)`.
+    two_d_over_w: f64,
+    /// `κ_n = exp(−n² d²)`, n = 0…4.
+    kappa: [f64; N_RULES],
+    /// `d² ≤ D2_MAX`: the one-`exp` path applies; else the direct [`memberships`].
+    fast: bool,
+}
+
+impl Fuzzy {
+    fn of(w: f64) -> Self {
+        let d = (PI / 24.0) / w;
+        Fuzzy {
+            inv_w: 1.0 / w,
+            two_d_over_w: 2.0 * d / w,
+            kappa: core::array::from_fn(|n| exp(-((n * n) as f64) * d * d)),
+            fast: d * d <= D2_MAX,
+        }
+    }
+
+    /// [`memberships`]`(s, w)` to rounding (a few ulps; checked in the tests).
+    #[inline]
+    fn memberships(&self, s: f64, w: f64) -> [f64; N_RULES] {
+        if !self.fast {
+            return memberships(s, w);
+        }
+        // Nearest centre m: the number of midpoints below s (a tie either way gives the same
+        // memberships).
+        let m = (0..N_RULES - 1)
+            .filter(|&j| s > -PI / 12.0 + (j as f64) * PI / 24.0 + PI / 48.0)
+            .count();
+        let c_m = -PI / 12.0 + (m as f64) * PI / 24.0;
+        let t = self.two_d_over_w * (s - c_m);
+        // e^{−|t|} ≤ 1 and its inverse: the powers toward the side t points to grow, the
+        // others decay (only the decaying ones exist where |t| > d²).
+        let down = exp(-abs(t));
+        let up = 1.0 / down;
+        let pow = |b: f64| {
+            let b2 = b * b;
+            [1.0, b, b2, b2 * b, b2 * b2]
+        };
+        let (pd, pu) = (pow(down), pow(up));
+        let mut psi = [0.0; N_RULES];
+        let mut sum = 0.0;
+        for (j, p) in psi.iter_mut().enumerate() {
+            let (n, toward) = if j >= m {
+                (j - m, t > 0.0)
+            } else {
+                (m - j, t < 0.0)
+            };
+            *p = self.kappa[n] * if toward { pu[n] } else { pd[n] };
+            sum += *p;
+        }
+        // sum ≥ 1 (the nearest centre contributes κ0 = 1)
+        let inv = 1.0 / sum;
+        for p in psi.iter_mut() {
+            *p *= inv;
+        }
+        psi
+    }
+}
+
 /// AFSMC with nominal model `N`.
 #[derive(Clone, Debug)]
 pub struct Afsmc<N: NominalDynamics> {
     params: AfsmcParams,
+    /// Always `Fuzzy::of` the widths of `params` (set with them).
+    fuzzy: [Fuzzy; 3],
     /// Controller state.
     pub state: AfsmcState,
     model: N,
@@ -128,6 +213,7 @@ impl<N: NominalDynamics> Afsmc<N> {
         params.validate()?;
         Ok(Afsmc {
             params,
+            fuzzy: params.widths.map(Fuzzy::of),
             state: AfsmcState::default(),
             model,
         })
@@ -166,7 +252,7 @@ impl<N: NominalDynamics> Controller for Afsmc<N> {
         for i in 0..3 {
             s[i] = e2[i] + p.lambda1[i] * e1[i];
             acc[i] = r.ddq[i] + p.lambda1[i] * e2[i];
-            psi[i] = memberships(s[i], p.widths[i]);
+            psi[i] = self.fuzzy[i].memberships(s[i], p.widths[i]);
             let lambda_r: f64 = (0..N_RULES)
                 .map(|j| self.state.theta[i][j] * psi[i][j])
                 .sum();
@@ -214,6 +300,7 @@ impl<N: NominalDynamics> Controller for Afsmc<N> {
         p.tau_max = o.tau_max;
         p.validate()?;
         self.params = p;
+        self.fuzzy = p.widths.map(Fuzzy::of);
         self.reset();
         Ok(())
     }
@@ -222,6 +309,51 @@ impl<N: NominalDynamics> Controller for Afsmc<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn one_exp_memberships_equal_the_direct_ones() {
+        // Table 6's widths, a narrow and a wide one, and one past D2_MAX (direct path).
+        for w in [
+            3.0 * PI / 48.0,
+            20.0 * PI / 48.0,
+            0.03,
+            5.0,
+            (PI / 24.0) / 13.0,
+        ] {
+            let f = Fuzzy::of(w);
+            assert_eq!(f.fast, w > (PI / 24.0) / 12.0, "w = {w}");
+            let mut worst = 0.0f64;
+            for k in -40_000..=40_000 {
+                // across every centre, the midpoints between them and far beyond the ends
+                let s = k as f64 * 2.5e-5 * (1.0 + (k as f64 / 4e4).powi(8) * 4e4);
+                let (a, b) = (f.memberships(s, w), memberships(s, w));
+                assert!((a.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+                for j in 0..N_RULES {
+                    assert!(a[j].is_finite() && a[j] >= 0.0, "s = {s}, w = {w}");
+                    worst = worst.max((a[j] - b[j]).abs());
+                }
+            }
+            assert!(worst <= 4e-15, "w = {w}: {worst:e}");
+        }
+        // ties between two centres, exactly at a centre
+        let f = Fuzzy::of(0.2);
+        for s in [0.0, PI / 48.0, -PI / 48.0, -PI / 12.0, PI / 12.0] {
+            let (a, b) = (f.memberships(s, 0.2), memberships(s, 0.2));
+            for j in 0..N_RULES {
+                assert!((a[j] - b[j]).abs() <= 4e-15, "s = {s}: {a:?} vs {b:?}");
+            }
+        }
+        // |s| so large that squares of (s − c)/w would overflow (∞ − ∞): both forms give the
+        // limit, only the outer set firing
+        for w in [0.2, 1e-3] {
+            for (s, one) in [(1e300, 4), (-1e300, 0), (f64::MAX, 4), (-f64::MAX, 0)] {
+                let mut hot = [0.0; N_RULES];
+                hot[one] = 1.0;
+                assert_eq!(Fuzzy::of(w).memberships(s, w), hot, "s = {s}, w = {w}");
+                assert_eq!(memberships(s, w), hot, "s = {s}, w = {w}");
+            }
+        }
+    }
 
     #[test]
     fn memberships_sum_to_one_and_stay_finite() {
