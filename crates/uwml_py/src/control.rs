@@ -365,6 +365,10 @@ macro_rules! controller_class {
             }
             /// One control period: measurement q [rad], dq [rad/s] and the reference
             /// q_ref [rad], dq_ref [rad/s], ddq_ref [rad/s²] (each shape (3,)) → torque [N·m].
+            /// Each input is any array-like of 3 finite numbers; float64 arrays (any stride)
+            /// and tuples or lists of floats are read directly, the rest via numpy.asarray.
+            /// ValueError naming the argument for another shape or a non-finite value (the
+            /// controller does not advance).
             fn step<'py>(
                 &mut self,
                 py: Python<'py>,
@@ -379,9 +383,10 @@ macro_rules! controller_class {
                 Ok(vec3_to_py(py, &out.tau))
             }
             /// `step` writing the torque [N·m] into `out`, a writeable float64 numpy array of
-            /// shape (3,) (no allocation per call; the low-overhead variant for loops). Inputs
-            /// as for `step`; float64 arrays and tuples of 3 floats are the fast cases. `out`
-            /// is checked before the step, so a bad `out` does not advance the controller.
+            /// shape (3,), any stride (no allocation per call: the low-overhead variant for
+            /// numpy loops). Inputs and errors as for `step`. `out` and the inputs are checked
+            /// before the step (TypeError/ValueError naming `out`), so a refused call changes
+            /// neither the controller nor `out`; `out` may be one of the inputs.
             fn step_into(
                 &mut self,
                 py: Python<'_>,
@@ -408,7 +413,7 @@ macro_rules! controller_class {
                 Ok(())
             }
             /// `step` with the torque [N·m] returned as a tuple of 3 floats (no numpy array
-            /// built); pass tuples of 3 floats for the lowest overhead.
+            /// built: the low-overhead variant without numpy). Inputs and errors as for `step`.
             fn step_tuple(
                 &mut self,
                 py: Python<'_>,
