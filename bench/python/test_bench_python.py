@@ -26,6 +26,12 @@ DDQ_REF = np.array([0.3, -0.2, 0.4])
 QUICK = os.environ.get("UWML_BENCH_QUICK", "") not in ("", "0")
 
 
+def _note_load(benchmark) -> None:
+    """The 1/5/15-minute load beside a nanosecond timing: on a shared machine it says how far
+    the median is from a quiet one."""
+    benchmark.extra_info["load_before"] = [round(x, 2) for x in os.getloadavg()]
+
+
 def _controller():
     if not hasattr(uwml, "AstSmcEso"):
         pytest.skip("uwml.AstSmcEso not in this build of the extension")
@@ -37,6 +43,7 @@ def test_step_numpy(benchmark):
     tau = ctrl.step(Q, DQ, Q_REF, DQ_REF, DDQ_REF)
     assert tau.shape == (3,) and np.all(np.isfinite(tau))
     benchmark.extra_info["call"] = "AstSmcEso().step(q, dq, q_ref, dq_ref, ddq_ref) -> ndarray (3,)"
+    _note_load(benchmark)
     benchmark(ctrl.step, Q, DQ, Q_REF, DQ_REF, DDQ_REF)
 
 
@@ -49,6 +56,7 @@ def test_step_into(benchmark):
     ctrl.step_into(out, Q, DQ, Q_REF, DQ_REF, DDQ_REF)
     assert np.all(np.isfinite(out))
     benchmark.extra_info["call"] = "step_into(out, q, dq, q_ref, dq_ref, ddq_ref), float64 arrays"
+    _note_load(benchmark)
     benchmark(ctrl.step_into, out, Q, DQ, Q_REF, DQ_REF, DDQ_REF)
 
 
@@ -61,6 +69,7 @@ def test_step_tuple(benchmark):
     tau = ctrl.step_tuple(*args)
     assert len(tau) == 3 and all(np.isfinite(tau))
     benchmark.extra_info["call"] = "step_tuple(q, dq, q_ref, dq_ref, ddq_ref), tuples of 3 floats"
+    _note_load(benchmark)
     benchmark(ctrl.step_tuple, *args)
 
 
