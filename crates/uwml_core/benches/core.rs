@@ -29,9 +29,10 @@ fn controllers(c: &mut Criterion) {
                 controller_step(&mut ctrl, &xs[k], &mut out)
             })
         });
-        // The figure ran the law, not the fault path of a non-finite input.
+        // When the figure ran (not filtered out), it ran the law, not the fault path of a
+        // non-finite input.
         assert!(
-            !out.input_fault && out.tau.iter().all(|t| t.is_finite()),
+            k == 0 || (!out.input_fault && out.tau.iter().all(|t| t.is_finite())),
             "{name}"
         );
     }
