@@ -277,3 +277,55 @@ def test_out_of_any_writeable_float64_layout_receives_the_torque(make_out) -> No
     for k in range(3):
         ctrl.step_into(out, *_inputs(k))
         np.testing.assert_array_equal(np.asarray(out), ref.step(*_inputs(k)))
+
+
+def test_the_fast_path_keeps_reference_counts() -> None:
+    """The direct reads take and drop references by hand: every argument and item must end with
+    the count it started with (a leak or a double release shows here, long before a crash)."""
+    import sys
+
+    class Num:
+        def __init__(self, x: float) -> None:
+            self.x = x
+
+        def __float__(self) -> float:
+            return self.x
+
+    nums = [Num(0.1), Num(0.2), Num(0.3)]
+    tup, lst, arr, out = tuple(nums), list(nums), np.array([0.1, 0.2, 0.3]), np.empty(3)
+    objs = [*nums, tup, lst, arr, out]
+    before = [sys.getrefcount(o) for o in objs]
+    ctrl = uwml.AstSmcEso()
+    for _ in range(200):
+        ctrl.step_tuple(tup, lst, arr, tup, lst)
+        ctrl.step_into(out, arr, tup, lst, arr, tup)
+        ctrl.step(lst, arr, tup, lst, arr)
+    assert [sys.getrefcount(o) for o in objs] == before
+
+
+strided = st.sampled_from(["plain", "reversed", "unaligned", "every-other", "list", "tuple"])
+
+
+def _layout(kind: str, v: tuple[float, float, float]):
+    a = np.array(v)
+    return {
+        "plain": lambda: a,
+        "reversed": lambda: a[::-1].copy()[::-1],
+        "unaligned": lambda: _unaligned(a),
+        "every-other": lambda: np.repeat(a, 2)[::2],
+        "list": lambda: list(v),
+        "tuple": lambda: tuple(v),
+    }[kind]()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.tuples(vec, vec, vec, vec, vec), st.lists(strided, min_size=6, max_size=6)), min_size=1, max_size=6))
+def test_property_any_layout_gives_the_torque_of_plain_arrays(seq) -> None:
+    ref, a, b = uwml.AstSmcEso(), uwml.AstSmcEso(), uwml.AstSmcEso()
+    for args, kinds in seq:
+        expected = ref.step(*(np.array(v) for v in args))
+        conv = [_layout(k, v) for k, v in zip(kinds, args)]
+        out = _layout(kinds[5], (0.0, 0.0, 0.0)) if kinds[5] not in ("list", "tuple") else np.empty(3)
+        a.step_into(out, *conv)
+        np.testing.assert_array_equal(np.asarray(out), expected)
+        np.testing.assert_array_equal(np.array(b.step_tuple(*conv)), expected)
