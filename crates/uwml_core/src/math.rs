@@ -45,6 +45,8 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 
 /// libm's `k_sin(x, 0, 0)`: sin on `[−π/4, π/4]`, coefficients and order of operations as
 /// FreeBSD's `__kernel_sin` (so the result is the same bits).
+// libm's coefficients digit for digit, so they can be checked against its source.
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 fn kernel_sin(x: f64) -> f64 {
     const S1: f64 = -1.666_666_666_666_663_243_48e-1;
@@ -62,6 +64,8 @@ fn kernel_sin(x: f64) -> f64 {
 
 /// libm's `k_cos(x, 0)`: cos on `[−π/4, π/4]`, as FreeBSD's `__kernel_cos` with a zero tail
 /// (`z r − x·0` is `z r` there: `z r > 0` on this interval).
+// libm's coefficients digit for digit, so they can be checked against its source.
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 fn kernel_cos(x: f64) -> f64 {
     const C1: f64 = 4.166_666_666_666_660_190_37e-2;
