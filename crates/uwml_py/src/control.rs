@@ -389,7 +389,6 @@ macro_rules! controller_class {
             /// neither the controller nor `out`; `out` may be one of the inputs.
             fn step_into(
                 &mut self,
-                py: Python<'_>,
                 out: &Bound<'_, PyAny>,
                 q: &Bound<'_, PyAny>,
                 dq: &Bound<'_, PyAny>,
@@ -397,7 +396,7 @@ macro_rules! controller_class {
                 dq_ref: &Bound<'_, PyAny>,
                 ddq_ref: &Bound<'_, PyAny>,
             ) -> PyResult<()> {
-                let nd = Ndarray::get(py);
+                let nd = Ndarray::get(out.py());
                 let (q, dq, r) = step_inputs(q, dq, q_ref, dq_ref, ddq_ref, nd)?;
                 match Out3::check(out, nd) {
                     Some(o) => o.write(&self.inner.step(&q, &dq, &r).tau),
