@@ -30,9 +30,16 @@ fn controllers(c: &mut Criterion) {
             })
         });
         // When the figure ran (not filtered out), it ran the law, not the fault path of a
-        // non-finite input.
+        // non-finite input, and overwrote the stale output (no torque limit here: nothing
+        // saturates; x̂ and L are NaN by definition for the controllers without them).
+        let finite = |v: &[f64; 3]| v.iter().all(|t| t.is_finite());
         assert!(
-            k == 0 || (!out.input_fault && out.tau.iter().all(|t| t.is_finite())),
+            k == 0
+                || (!out.input_fault
+                    && out.saturated == [false; 3]
+                    && finite(&out.tau)
+                    && finite(&out.tau_unlimited)
+                    && finite(&out.s)),
             "{name}"
         );
     }

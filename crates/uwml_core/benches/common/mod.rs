@@ -145,8 +145,8 @@ impl AnyCtrl {
     }
 }
 
-/// The output every controller figure steps into: a fault output, overwritten in full by each
-/// step (so a figure that skipped a field would show NaN in its checks).
+/// The output every controller figure steps into, stale on purpose (NaN values, flags set): a
+/// step must overwrite every field, which `core.rs` checks after each figure.
 pub fn output() -> ControlOutput {
     ControlOutput {
         tau: [f64::NAN; 3],
