@@ -198,9 +198,8 @@ def test_every_array_layout_reads_the_same_values(layout: str) -> None:
 
 
 def test_a_list_changed_by_float_conversion_is_an_error_not_a_crash() -> None:
-    class Shrinks:
-        def __init__(self, owner: list) -> None:
-            self.owner = owner
+    class Shrinks(int):  # an int: the fast path converts it (float(x)), running this code
+        owner: list
 
         def __float__(self) -> float:
             self.owner.clear()
@@ -208,9 +207,11 @@ def test_a_list_changed_by_float_conversion_is_an_error_not_a_crash() -> None:
 
     ctrl = uwml.AstSmcEso()
     lst: list = [0.0, 0.0, 0.0]
-    lst[0] = Shrinks(lst)
+    lst[0] = Shrinks(1)
+    lst[0].owner = lst
     with pytest.raises(ValueError, match=r"^q: expected shape \(3,\)"):
         ctrl.step_tuple(lst, DQ, Q_REF, DQ_REF, DDQ_REF)
+    assert lst == []  # the conversion did run and shrink the list under the reader
 
 
 @pytest.mark.parametrize("method", ["step", "step_tuple", "step_into"])
@@ -228,6 +229,8 @@ def test_refused_forms_give_the_generic_messages(method: str) -> None:
         (np.array([0.0, 0.0, -np.inf]), r"^dq\[2\] = -inf is not finite"),
         (np.array([1.0, np.nan, 0.0], dtype=">f8"), r"^dq\[1\] = NaN is not finite"),
         ("abc", r"^dq: expected an array-like of floats"),
+        # float(np.array([1.0])) works, numpy.asarray refuses the ragged tuple: refused
+        ((np.array([1.0]), 0.0, 0.0), r"^dq: expected an array-like of floats"),
     ]
     for bad, msg in cases:
         args = list(good)
@@ -291,15 +294,19 @@ def test_the_fast_path_keeps_reference_counts() -> None:
         def __float__(self) -> float:
             return self.x
 
-    nums = [Num(0.1), Num(0.2), Num(0.3)]
+    # exact floats, a float subclass and a (non-cached) int on the fast path; objects with
+    # __float__ on the generic path
+    nums = [0.1, np.float64(0.2), 10**6 + 1]
+    others = [Num(0.1), Num(0.2), Num(0.3)]
     tup, lst, arr, out = tuple(nums), list(nums), np.array([0.1, 0.2, 0.3]), np.empty(3)
-    objs = [*nums, tup, lst, arr, out]
+    slow = tuple(others)
+    objs = [*nums, *others, tup, lst, arr, out, slow]
     before = [sys.getrefcount(o) for o in objs]
     ctrl = uwml.AstSmcEso()
     for _ in range(200):
         ctrl.step_tuple(tup, lst, arr, tup, lst)
         ctrl.step_into(out, arr, tup, lst, arr, tup)
-        ctrl.step(lst, arr, tup, lst, arr)
+        ctrl.step(lst, arr, tup, lst, slow)
     assert [sys.getrefcount(o) for o in objs] == before
 
 

@@ -9,8 +9,8 @@
 //! call (≈ 800 instructions, more than a third of the whole binding overhead). Here the forms a
 //! control loop passes are read with a few C-API calls and direct reads of the ndarray struct:
 //!
-//! - an exact `tuple` or `list` of 3 numbers: exact `float` items read directly, other items
-//!   (`int`, numpy scalars, anything with `__float__`) through pyo3's `f64` extraction;
+//! - an exact `tuple` or `list` of 3 numbers: exact `float` items read directly, `float`
+//!   subclasses (`numpy.float64`) and `int`s through pyo3's `f64` extraction (`float(x)`);
 //! - an exact `numpy.ndarray` of shape (3,), dtype float64 in native byte order, any stride.
 //!
 //! Anything else (other dtypes, ndarray subclasses, other shapes, other sequences) and any
@@ -72,8 +72,10 @@ fn f64_vector3(obj: &Bound<'_, PyAny>, nd: Ndarray, writeable: bool) -> Option<(
 }
 
 /// One item of a tuple or list (a borrowed reference, valid for this call): an exact `float`
-/// directly, anything else through pyo3's `f64` extraction (NaN when that fails, so the caller
-/// falls back to the generic path and its error message).
+/// directly; a `float` subclass (`numpy.float64`) or an `int` (`bool`) through pyo3's `f64`
+/// extraction, i.e. `float(x)`, which is what `numpy.asarray(..., float64)` does with them. Any
+/// other item (a numpy array, a string, a `Fraction`, ...) gives NaN, so the caller takes the
+/// generic path and `numpy.asarray` decides — the fast path accepts nothing it would refuse.
 ///
 /// # Safety
 /// `item` is a valid borrowed reference while this runs, and the GIL is held.
@@ -84,7 +86,11 @@ unsafe fn number(py: Python<'_>, item: *mut ffi::PyObject) -> f64 {
             // An exact float: PyFloat_AsDouble cannot fail and runs no Python code.
             return ffi::PyFloat_AsDouble(item);
         }
-        // Take our own reference first: `__float__` may run Python code that changes a list.
+        if ffi::PyFloat_Check(item) == 0 && ffi::PyLong_Check(item) == 0 {
+            return f64::NAN;
+        }
+        // Take our own reference first: a subclass's `__float__` may run Python code that
+        // changes a list.
         Bound::from_borrowed_ptr(py, item)
             .extract::<f64>()
             .unwrap_or(f64::NAN)
