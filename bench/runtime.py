@@ -25,7 +25,8 @@ hub (the wire) at FIFO 70 on CPU `--hub-cpu` (default 1, below the runtime: a fr
 writes then wakes the hub without a cross-CPU interrupt inside the runtime's write, as a CAN
 controller's driver on the runtime's core would take it).
 
-    .venv/bin/python bench/runtime.py [--cycles N] [--hub-cpu 0|1] [--json]
+    .venv/bin/python bench/runtime.py [--cycles N] [--hub-cpu 0|1] [--transport tcp|unix]
+                                      [--skip-host] [--json]
 
 Conditions (load average, scheduling, kernel) are recorded beside the figures: on a shared VM
 without PREEMPT_RT the tails are the host's, which is why (1) is measured separately.
@@ -149,10 +150,17 @@ def stand_in_realtime(p: subprocess.Popen[bytes], name: str, cpu: int, prio: int
         return f"{name}: normal scheduling ({e})"
 
 
-def chain(gait_s: float, lockstep: bool, tag: str, config: Path, hub_cpu: int, plant_extra: list[str] | None = None) -> dict[str, Any]:
-    """vcan + plant + rt; returns the rt report plus wall time; every child ended by its pid."""
+def chain(gait_s: float, lockstep: bool, tag: str, config: Path, hub_cpu: int, plant_extra: list[str] | None = None, transport: str = "tcp") -> dict[str, Any]:
+    """vcan + plant + rt; returns the rt report plus wall time; every child ended by its pid.
+    `transport`: the socketcand protocol over TCP loopback (python-can's, the default) or over
+    the hub's Unix-domain socket (`uwml vcan --unix`, `socketcand:///PATH/vcan0`)."""
     port = free_port()
     bus = f"socketcand://127.0.0.1:{port}/vcan0"
+    hub_extra: list[str] = []
+    if transport == "unix":
+        sock = OUT / f"vcan_{tag}.sock"
+        hub_extra = ["--unix", str(sock)]
+        bus = f"socketcand://{sock}/vcan0"
     report = OUT / f"report_{tag}.json"
     if report.exists():
         report.unlink()
@@ -164,7 +172,7 @@ def chain(gait_s: float, lockstep: bool, tag: str, config: Path, hub_cpu: int, p
     wall = float("nan")
     two_cpus = (os.cpu_count() or 1) >= 2
     try:
-        procs.append(subprocess.Popen([str(REL / "uwml-vcan"), "--port", str(port), "--quiet"], stdout=logs["vcan"], stderr=subprocess.STDOUT))
+        procs.append(subprocess.Popen([str(REL / "uwml-vcan"), "--port", str(port), *hub_extra, "--quiet"], stdout=logs["vcan"], stderr=subprocess.STDOUT))
         sched = [stand_in_realtime(procs[-1], "hub", hub_cpu if two_cpus else 0)]
         time.sleep(0.5)
         plant = [str(REL / "uwml-plant"), "--bus", bus, "--scenario", "paper-experiment", *(plant_extra or [])]
@@ -222,7 +230,7 @@ def chain(gait_s: float, lockstep: bool, tag: str, config: Path, hub_cpu: int, p
                     p.wait()
         for f in logs.values():
             f.close()
-    out: dict[str, Any] = {"rt_exit_code": rc, "wall_s": wall, "load_before": load, "load_after": os.getloadavg(), "bus": "socketcand over loopback (uwml-vcan)", "config": str(config.relative_to(ROOT)), "simulated_side": sched}
+    out: dict[str, Any] = {"rt_exit_code": rc, "wall_s": wall, "load_before": load, "load_after": os.getloadavg(), "bus": "socketcand over loopback TCP (uwml-vcan)" if transport == "tcp" else "socketcand over the hub's Unix-domain socket (uwml-vcan --unix)", "config": str(config.relative_to(ROOT)), "simulated_side": sched}
     if report.exists():
         rep = json.loads(report.read_text())
         out["report"] = {k: rep.get(k) for k in ("total_cycles", "cycles", "missed_cycles", "max_consecutive_missed", "missed_cycle_tolerance", "schedule_slips", "sync_to_tpdo_us", "period_error_us", "compute_us", "bus_load_pct", "outcome", "host")}
@@ -241,22 +249,23 @@ def main() -> None:
     quick = os.environ.get("UWML_BENCH_QUICK", "") not in ("", "0")
     ap.add_argument("--cycles", type=int, default=10_000 if quick else 100_000, help="cycles of each real-time measurement (default 100000)")
     ap.add_argument("--hub-cpu", type=int, choices=(0, 1), default=1, help="CPU of the hub (default 1: the runtime's, below its priority)")
+    ap.add_argument("--transport", choices=("tcp", "unix"), default="tcp", help="socketcand over TCP loopback (default) or the hub's Unix-domain socket")
     ap.add_argument("--skip-host", action="store_true", help="skip the host wake-up measurements")
     ap.add_argument("--json", action="store_true", help="print the JSON object only")
     args = ap.parse_args()
     OUT.mkdir(parents=True, exist_ok=True)
     build()
-    res: dict[str, Any] = {"conditions": {"kernel": os.uname().release, "cpus": os.cpu_count(), "hub_cpu": args.hub_cpu}}
+    res: dict[str, Any] = {"conditions": {"kernel": os.uname().release, "cpus": os.cpu_count(), "hub_cpu": args.hub_cpu, "transport": args.transport}}
     res["host_wakeup"] = {} if args.skip_host else host_wakeup(args.cycles)
     # The gait duration that gives >= `cycles` cycles in all (approach 3 s + settle 0.5 s before).
     gait_s = max(1.0, args.cycles / 1000.0)
     # The shipped configuration first, briefly (do its strict thresholds hold on this host?), then
     # the timing run with the measurement profile for >= `cycles` cycles.
-    res["realtime_demo_config"] = chain(min(gait_s, 10.0), lockstep=False, tag="realtime_demo", config=DEMO_CONFIG, hub_cpu=args.hub_cpu)
+    res["realtime_demo_config"] = chain(min(gait_s, 10.0), lockstep=False, tag="realtime_demo", config=DEMO_CONFIG, hub_cpu=args.hub_cpu, transport=args.transport)
     widened = ["--sync-timeout-periods", str(BENCH_SYNC_TIMEOUT_PERIODS)]
-    res["realtime"] = chain(gait_s, lockstep=False, tag="realtime", config=BENCH_CONFIG, hub_cpu=args.hub_cpu, plant_extra=widened)
+    res["realtime"] = chain(gait_s, lockstep=False, tag="realtime", config=BENCH_CONFIG, hub_cpu=args.hub_cpu, plant_extra=widened, transport=args.transport)
     res["realtime"]["profile"] = "measurement profile: configs/bench-timing.toml (N = 1000, heartbeat consumers 2000 ms) + drives' SYNC timeout 1000 periods; deployment thresholds: configs/demo.toml (N = 3, 300 ms, 3 periods)"
-    res["lockstep"] = chain(gait_s, lockstep=True, tag="lockstep", config=BENCH_CONFIG, hub_cpu=args.hub_cpu, plant_extra=widened)
+    res["lockstep"] = chain(gait_s, lockstep=True, tag="lockstep", config=BENCH_CONFIG, hub_cpu=args.hub_cpu, plant_extra=widened, transport=args.transport)
     rep = res["realtime"].get("report") or {}
     res["runtime"] = {
         "work_us": rep.get("compute_us"),

@@ -266,6 +266,14 @@ pub enum BusUri {
         /// Channel (bus) name on the server, e.g. `vcan0`.
         channel: String,
     },
+    /// `socketcand:///PATH/CHANNEL`: the socketcand protocol over the Unix-domain socket
+    /// `/PATH` of a `uwml vcan --unix /PATH` hub (empty host, as in `file:///`).
+    SocketcandUnix {
+        /// Absolute path of the socket.
+        path: String,
+        /// Channel (bus) name on the server, e.g. `vcan0`.
+        channel: String,
+    },
     /// `mem://NAME`: the in-process bus `NAME`.
     Mem {
         /// Bus name, shared by all handles of the process opened with it.
@@ -305,6 +313,28 @@ impl BusUri {
                 }
                 Ok(BusUri::Mem {
                     name: rest.to_string(),
+                })
+            }
+            "socketcand" if rest.starts_with('/') => {
+                let (path, channel) = rest
+                    .rsplit_once('/')
+                    .filter(|(p, _)| p.len() > 1)
+                    .ok_or_else(|| {
+                        bad("expected socketcand:///PATH/CHANNEL (socket path missing)".into())
+                    })?;
+                if !valid_name(channel) {
+                    return Err(bad("channel must be 1–64 printable characters".into()));
+                }
+                // sun_path holds 108 bytes including the terminating NUL.
+                if path.len() > 107 || path.contains('\0') {
+                    return Err(bad(format!(
+                        "socket path of {} bytes: allowed 2–107 bytes without NUL",
+                        path.len()
+                    )));
+                }
+                Ok(BusUri::SocketcandUnix {
+                    path: path.to_string(),
+                    channel: channel.to_string(),
                 })
             }
             "socketcand" => {
@@ -348,7 +378,7 @@ impl BusUri {
 }
 
 /// Open the bus named by `uri` (SPEC §10): `socketcan://IFACE`, `socketcand://HOST:PORT/CHANNEL`
-/// or `mem://NAME`.
+/// or `mem://NAME`; also `socketcand:///PATH/CHANNEL` (a `uwml vcan --unix PATH` hub).
 pub fn open(uri: &str) -> Result<Box<dyn CanBus + Send>, BusError> {
     match BusUri::parse(uri)? {
         BusUri::Mem { name } => Ok(Box::new(crate::mem::MemBus::open(&name))),
@@ -359,6 +389,9 @@ pub fn open(uri: &str) -> Result<Box<dyn CanBus + Send>, BusError> {
         } => Ok(Box::new(crate::socketcand_client::SocketcandBus::connect(
             &host, port, &channel, uri,
         )?)),
+        BusUri::SocketcandUnix { path, channel } => Ok(Box::new(
+            crate::socketcand_client::SocketcandBus::connect_unix(&path, &channel, uri)?,
+        )),
         BusUri::SocketCan { iface } => Ok(Box::new(crate::socketcan_bus::SocketCanBus::open(
             &iface, uri,
         )?)),
@@ -417,7 +450,19 @@ mod tests {
                 channel: "can0".into()
             }
         );
+        assert_eq!(
+            BusUri::parse("socketcand:///tmp/uwml-vcan.sock/vcan0").unwrap(),
+            BusUri::SocketcandUnix {
+                path: "/tmp/uwml-vcan.sock".into(),
+                channel: "vcan0".into()
+            }
+        );
+        let long = format!("socketcand:///{}/vcan0", "x".repeat(107));
         for bad in [
+            "socketcand:///vcan0",
+            "socketcand:///tmp/s.sock/",
+            "socketcand:///tmp/s.sock/a b",
+            long.as_str(),
             "",
             "mem://",
             "mem://a b",

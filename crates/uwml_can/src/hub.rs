@@ -20,14 +20,15 @@
 
 use std::fs::File;
 use std::io::{self, Read, Write};
-use std::net::{IpAddr, SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
+use std::net::{IpAddr, SocketAddr, TcpListener, ToSocketAddrs};
 use std::os::fd::AsRawFd;
-use std::os::unix::net::UnixStream;
+use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::PathBuf;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use crate::frame::Frame;
 use crate::socketcand::{self, Message, Parser};
+use crate::socketcand_client::Stream;
 use crate::sys::{self, PollFd, POLLHUPERR, POLLIN, POLLOUT};
 use crate::timing::{BusLoad, CycleClock, LoadReport, DEFAULT_BITRATE};
 
@@ -45,6 +46,9 @@ pub struct HubConfig {
     pub host: String,
     /// TCP port; 0 = any free port (the chosen one is printed).
     pub port: u16,
+    /// Also listen on this Unix-domain socket (clients: `socketcand:///PATH/CHANNEL`), beside
+    /// TCP. Local only by construction; its writes skip the network stack.
+    pub unix: Option<PathBuf>,
     /// candump-format log of all traffic.
     pub log: Option<PathBuf>,
     /// Allow binding to a non-loopback address.
@@ -72,6 +76,7 @@ impl Default for HubConfig {
         HubConfig {
             host: "127.0.0.1".into(),
             port: DEFAULT_PORT,
+            unix: None,
             log: None,
             allow_non_loopback: false,
             bitrate: DEFAULT_BITRATE,
@@ -88,7 +93,7 @@ impl Default for HubConfig {
 
 /// `uwml vcan --help`.
 pub const USAGE: &str = "\
-usage: uwml vcan [--host 127.0.0.1] [--port 29536] [--log FILE] [--allow-non-loopback]
+usage: uwml vcan [--host 127.0.0.1] [--port 29536] [--unix PATH] [--log FILE] [--allow-non-loopback]
                  [--bitrate 1000000] [--cycle-us 1000] [--window-ms 100] [--cycle-clock sync|wall]
                  [--join-delay-ms 20] [--max-clients 64] [--duration S] [--quiet]
 
@@ -100,6 +105,8 @@ or the bus URI socketcand://127.0.0.1:29536/vcan0. Stop with Ctrl-C (SIGINT) or 
 
   --host H              address to bind (default 127.0.0.1; non-loopback needs --allow-non-loopback)
   --port P              TCP port, 0 = any free port (default 29536)
+  --unix PATH           also listen on the Unix-domain socket PATH (absolute, ≤ 107 bytes); Rust
+                        clients join with socketcand:///PATH/vcan0 (same protocol, no TCP stack)
   --log FILE            write all traffic in candump log format: (sec.usec) CHANNEL ID#DATA
   --allow-non-loopback  allow binding to an address other than 127.0.0.0/8 or ::1
   --bitrate BPS         bit rate for the bus-time accounting, 1..1000000 (default 1000000)
@@ -141,6 +148,15 @@ impl HubConfig {
                 "-h" | "--help" => return Ok(None),
                 "--host" => c.host = it.next().ok_or("--host: missing address")?.clone(),
                 "--port" => c.port = parse_num("--port", it.next(), 0u16, 65535, "TCP port")?,
+                "--unix" => {
+                    let p = it.next().ok_or("--unix: missing socket path")?;
+                    if !p.starts_with('/') || p.len() < 2 || p.len() > 107 {
+                        return Err(format!(
+                            "--unix {p:?}: an absolute socket path of 2–107 bytes"
+                        ));
+                    }
+                    c.unix = Some(PathBuf::from(p));
+                }
                 "--log" => {
                     c.log = Some(PathBuf::from(it.next().ok_or("--log: missing file name")?))
                 }
@@ -203,8 +219,8 @@ enum Mode {
 }
 
 struct Client {
-    stream: TcpStream,
-    peer: SocketAddr,
+    stream: Stream,
+    peer: String,
     parser: Parser,
     mode: Mode,
     channel: Option<usize>,
@@ -321,6 +337,7 @@ pub struct Hub {
     cfg: HubConfig,
     listener: TcpListener,
     local: SocketAddr,
+    unix: Option<UnixListener>,
     clients: Vec<Client>,
     channels: Vec<Channel>,
     stats: HubStats,
@@ -356,6 +373,24 @@ impl Hub {
         let local = listener
             .local_addr()
             .map_err(|e| format!("listener: {e}"))?;
+        let unix = match &cfg.unix {
+            None => None,
+            Some(p) => {
+                // A socket file left by an earlier hub that died refuses the bind: remove it,
+                // but nothing that is not a socket.
+                use std::os::unix::fs::FileTypeExt;
+                if let Ok(m) = std::fs::symlink_metadata(p) {
+                    if m.file_type().is_socket() {
+                        let _ = std::fs::remove_file(p);
+                    }
+                }
+                let l = UnixListener::bind(p)
+                    .map_err(|e| format!("--unix {}: cannot listen: {e}", p.display()))?;
+                l.set_nonblocking(true)
+                    .map_err(|e| format!("--unix {}: {e}", p.display()))?;
+                Some(l)
+            }
+        };
         let log = match &cfg.log {
             Some(p) => Some(
                 File::create(p)
@@ -370,6 +405,7 @@ impl Hub {
             cfg,
             listener,
             local,
+            unix,
             clients: Vec::new(),
             channels: Vec::new(),
             stats: HubStats::default(),
@@ -443,6 +479,10 @@ impl Hub {
             fds.clear();
             fds.push(PollFd::new(self.listener.as_raw_fd(), POLLIN));
             fds.push(PollFd::new(stop.map_or(-1, |s| s.as_raw_fd()), POLLIN));
+            fds.push(PollFd::new(
+                self.unix.as_ref().map_or(-1, |u| u.as_raw_fd()),
+                POLLIN,
+            ));
             for c in &self.clients {
                 let want_out = !c.out.is_empty() && c.hold_until.is_none();
                 fds.push(PollFd::new(
@@ -457,7 +497,7 @@ impl Hub {
             }
             // Read every readable client first, in index order, then write once per client:
             // the frames of one round reach each receiver in one write.
-            let ready: Vec<(usize, i16)> = fds[2..]
+            let ready: Vec<(usize, i16)> = fds[3..]
                 .iter()
                 .enumerate()
                 .map(|(i, f)| (i, f.revents()))
@@ -469,6 +509,9 @@ impl Hub {
             }
             if fds[0].revents() & POLLIN != 0 {
                 self.accept_all();
+            }
+            if fds[2].revents() & POLLIN != 0 {
+                self.accept_all_unix();
             }
             self.flush_log(false);
         }
@@ -487,6 +530,60 @@ impl Hub {
         Ok(s)
     }
 
+    fn accept_all_unix(&mut self) {
+        loop {
+            let Some(l) = self.unix.as_ref() else { return };
+            match l.accept() {
+                Ok((stream, _)) => {
+                    self.stats.clients_total += 1;
+                    let peer = format!("unix#{}", self.stats.clients_total);
+                    self.admit(Stream::Unix(stream), peer);
+                }
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => return,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
+                Err(e) => {
+                    if !self.cfg.quiet {
+                        eprintln!("uwml vcan: accept (unix): {e}");
+                    }
+                    return;
+                }
+            }
+        }
+    }
+
+    /// Greet a new client (or refuse it over `max_clients`).
+    fn admit(&mut self, stream: Stream, peer: String) {
+        let mut stream = stream;
+        if self.clients.len() >= self.cfg.max_clients {
+            self.stats.clients_total -= 1;
+            self.stats.clients_refused += 1;
+            let _ = stream.write_all(b"< error too many clients >");
+            return;
+        }
+        if stream.set_nonblocking(true).is_err() {
+            return;
+        }
+        let mut c = Client {
+            stream,
+            peer,
+            parser: Parser::new(),
+            mode: Mode::New,
+            channel: None,
+            out: Vec::with_capacity(4096),
+            hold_until: None,
+            rx_frames: 0,
+            tx_frames: 0,
+            dead: None,
+        };
+        // `< hi >` alone in its own segment, before anything else can be queued.
+        c.out.extend_from_slice(socketcand::HI);
+        flush_client(&mut c, &mut self.stats.writes);
+        if !self.cfg.quiet {
+            println!("uwml vcan: client {} connected", c.peer);
+        }
+        self.clients.push(c);
+    }
+
     fn accept_all(&mut self) {
         loop {
             match self.listener.accept() {
@@ -501,8 +598,9 @@ impl Hub {
                         continue;
                     }
                     self.stats.clients_total += 1;
+                    let peer = peer.to_string();
                     let mut c = Client {
-                        stream,
+                        stream: Stream::Tcp(stream),
                         peer,
                         parser: Parser::new(),
                         mode: Mode::New,
@@ -517,7 +615,7 @@ impl Hub {
                     c.out.extend_from_slice(socketcand::HI);
                     flush_client(&mut c, &mut self.stats.writes);
                     if !self.cfg.quiet {
-                        println!("uwml vcan: client {peer} connected");
+                        println!("uwml vcan: client {} connected", c.peer);
                     }
                     self.clients.push(c);
                 }
@@ -752,6 +850,15 @@ impl Hub {
     }
 }
 
+impl Drop for Hub {
+    fn drop(&mut self) {
+        // The socket file of `--unix` goes with the hub that made it.
+        if let (Some(_), Some(p)) = (self.unix.take(), &self.cfg.unix) {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
 /// Write as much of the client's queue as the socket takes now (one write call normally).
 fn flush_client(c: &mut Client, writes: &mut u64) {
     while !c.out.is_empty() && c.dead.is_none() {
@@ -840,6 +947,13 @@ pub fn cli_main(args: &[String]) -> i32 {
         hub.local_addr(),
         hub.local_addr()
     );
+    if let Some(p) = &hub.cfg.unix {
+        println!(
+            "uwml vcan: also listening on {} (join with socketcand://{}/vcan0)",
+            p.display(),
+            p.display()
+        );
+    }
     let _ = io::stdout().flush();
     let _ = quiet;
     let result = hub.run(Some(&stop_rx));

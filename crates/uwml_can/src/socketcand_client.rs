@@ -1,7 +1,8 @@
 //! `socketcand://HOST:PORT/CHANNEL`: a client of a socketcand server (the real daemon or
 //! `uwml vcan`), in raw mode.
 //!
-//! TCP_NODELAY is set (Nagle would hold back small frames by tens of ms), a batch of frames goes
+//! Over TCP (`socketcand://HOST:PORT/CHANNEL`) or a Unix-domain socket of `uwml vcan --unix`
+//! (`socketcand:///PATH/CHANNEL`). TCP_NODELAY is set (Nagle would hold back small frames by tens of ms), a batch of frames goes
 //! out in one `write`, and the socket is non-blocking so a full socket buffer never stalls the
 //! caller: bytes that did not fit stay queued in whole and are written first on the next call,
 //! so a message is never cut. When the queue cannot drain within the bounded retries, `send`
@@ -10,7 +11,8 @@
 use std::collections::VecDeque;
 use std::io::{self, Read, Write};
 use std::net::{TcpStream, ToSocketAddrs};
-use std::os::fd::AsRawFd;
+use std::os::fd::{AsRawFd, RawFd};
+use std::os::unix::net::UnixStream;
 use std::time::{Duration, Instant};
 
 use crate::bus::{BusError, BusStats, CanBus};
@@ -28,9 +30,57 @@ pub const SEND_RETRY_WAIT: Duration = Duration::from_millis(2);
 /// Bytes queued unsent beyond which `send` refuses new frames (≈ 2000 frames).
 pub const MAX_PENDING: usize = 64 * 1024;
 
+/// The byte stream under the socketcand protocol: TCP (the protocol's own transport, what
+/// python-can and the real daemon speak) or a Unix-domain stream socket (`uwml vcan --unix`, a
+/// local-only transport whose write hands the bytes to the peer without a network stack).
+#[derive(Debug)]
+pub(crate) enum Stream {
+    Tcp(TcpStream),
+    Unix(UnixStream),
+}
+
+impl Stream {
+    pub(crate) fn set_nonblocking(&self, on: bool) -> io::Result<()> {
+        match self {
+            Stream::Tcp(s) => s.set_nonblocking(on),
+            Stream::Unix(s) => s.set_nonblocking(on),
+        }
+    }
+}
+
+impl Read for Stream {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        match self {
+            Stream::Tcp(s) => s.read(buf),
+            Stream::Unix(s) => s.read(buf),
+        }
+    }
+}
+
+impl Write for Stream {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        match self {
+            Stream::Tcp(s) => s.write(buf),
+            Stream::Unix(s) => s.write(buf),
+        }
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl AsRawFd for Stream {
+    fn as_raw_fd(&self) -> RawFd {
+        match self {
+            Stream::Tcp(s) => s.as_raw_fd(),
+            Stream::Unix(s) => s.as_raw_fd(),
+        }
+    }
+}
+
 /// A socketcand raw-mode connection.
 pub struct SocketcandBus {
-    stream: TcpStream,
+    stream: Stream,
     parser: Parser,
     /// Parsed frames with the server's time stamp [µs].
     queue: VecDeque<(Frame, u64)>,
@@ -80,6 +130,18 @@ impl SocketcandBus {
             ))
         })?;
         stream.set_nodelay(true).map_err(BusError::Io)?;
+        SocketcandBus::handshake(Stream::Tcp(stream), channel, uri)
+    }
+
+    /// Connect to the Unix-domain socket `path` of a `uwml vcan --unix PATH` hub, open `channel`
+    /// and switch to raw mode (the same protocol as over TCP).
+    pub fn connect_unix(path: &str, channel: &str, uri: &str) -> Result<SocketcandBus, BusError> {
+        let stream = UnixStream::connect(path)
+            .map_err(|e| BusError::Disconnected(format!("{uri}: cannot connect to {path}: {e}")))?;
+        SocketcandBus::handshake(Stream::Unix(stream), channel, uri)
+    }
+
+    fn handshake(stream: Stream, channel: &str, uri: &str) -> Result<SocketcandBus, BusError> {
         stream.set_nonblocking(true).map_err(BusError::Io)?;
         let mut bus = SocketcandBus {
             stream,

@@ -597,3 +597,60 @@ fn a_megabyte_of_junk_from_one_client() {
     assert_eq!(s.frames_in as usize, valid + 1);
     assert!(s.parse_errors > 0);
 }
+
+/// `--unix PATH`: the same protocol over a Unix-domain socket, byte for byte, and one bus with the
+/// TCP clients — frames relayed both ways, in order, no echo; the socket file goes with the hub.
+#[test]
+fn unix_socket_clients_share_the_bus_with_tcp_clients() {
+    let path = std::env::temp_dir().join(format!("uwml-hub-test-{}.sock", std::process::id()));
+    let hub = start(HubConfig {
+        unix: Some(path.clone()),
+        join_delay: Duration::from_millis(0),
+        ..HubConfig::default()
+    });
+    // Byte-exact handshake over the Unix socket.
+    let mut raw = UnixStream::connect(&path).unwrap();
+    raw.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let mut buf = [0u8; 256];
+    let n = raw.read(&mut buf).unwrap();
+    assert_eq!(&buf[..n], b"< hi >");
+    raw.write_all(b"< open vcan0 >").unwrap();
+    let n = raw.read(&mut buf).unwrap();
+    assert_eq!(&buf[..n], b"< ok >");
+    raw.write_all(b"< rawmode >").unwrap();
+    let n = raw.read(&mut buf).unwrap();
+    assert_eq!(&buf[..n], b"< ok >");
+    drop(raw);
+    // A Rust client through the URI, and a TCP client.
+    let uri = format!("socketcand://{}/vcan0", path.display());
+    let mut u = uwml_can::open(&uri).expect("open the unix URI");
+    let mut t = hub.client("vcan0");
+    std::thread::sleep(Duration::from_millis(50));
+    let batch: Vec<Frame> = (0..50u8)
+        .map(|i| Frame::new(0x200 + u32::from(i), &[i]).unwrap())
+        .collect();
+    u.send_batch(&batch).unwrap();
+    for f in &batch {
+        let g = t
+            .recv_timeout(Duration::from_secs(5))
+            .unwrap()
+            .expect("relayed to TCP");
+        assert_eq!((g.id, g.payload()), (f.id, f.payload()));
+    }
+    t.send(&Frame::new(0x181, &[7, 8]).unwrap()).unwrap();
+    let g = u
+        .recv_timeout(Duration::from_secs(5))
+        .unwrap()
+        .expect("relayed to unix");
+    assert_eq!((g.id, g.payload()), (0x181, &[7u8, 8][..]));
+    // No echo of its own frames to the unix client.
+    assert!(u.recv_timeout(Duration::from_millis(50)).unwrap().is_none());
+    drop(u);
+    drop(t);
+    let st = hub.stop();
+    assert_eq!(st.frames_in, 51);
+    assert!(!path.exists(), "socket file left behind");
+    // A path that is not absolute is refused with its rule.
+    let e = HubConfig::from_args(&["--unix".to_string(), "rel.sock".to_string()]).unwrap_err();
+    assert!(e.contains("absolute socket path of 2–107 bytes"), "{e}");
+}
