@@ -376,11 +376,17 @@ impl Hub {
         let unix = match &cfg.unix {
             None => None,
             Some(p) => {
-                // A socket file left by an earlier hub that died refuses the bind: remove it,
-                // but nothing that is not a socket.
+                // A socket file left by an earlier hub that died refuses the bind: remove it —
+                // but not a live hub's (one that still accepts), and nothing that is not a socket.
                 use std::os::unix::fs::FileTypeExt;
                 if let Ok(m) = std::fs::symlink_metadata(p) {
                     if m.file_type().is_socket() {
+                        if UnixStream::connect(p).is_ok() {
+                            return Err(format!(
+                                "--unix {}: another hub is listening there",
+                                p.display()
+                            ));
+                        }
                         let _ = std::fs::remove_file(p);
                     }
                 }

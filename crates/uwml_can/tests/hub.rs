@@ -603,6 +603,9 @@ fn a_megabyte_of_junk_from_one_client() {
 #[test]
 fn unix_socket_clients_share_the_bus_with_tcp_clients() {
     let path = std::env::temp_dir().join(format!("uwml-hub-test-{}.sock", std::process::id()));
+    // A stale socket file (its listener gone) does not stop the hub.
+    drop(std::os::unix::net::UnixListener::bind(&path).unwrap());
+    assert!(path.exists());
     let hub = start(HubConfig {
         unix: Some(path.clone()),
         join_delay: Duration::from_millis(0),
@@ -621,6 +624,16 @@ fn unix_socket_clients_share_the_bus_with_tcp_clients() {
     let n = raw.read(&mut buf).unwrap();
     assert_eq!(&buf[..n], b"< ok >");
     drop(raw);
+    // A second hub on a live hub's socket is refused (the first keeps it).
+    let e = Hub::bind(HubConfig {
+        port: 0,
+        unix: Some(path.clone()),
+        ..HubConfig::default()
+    })
+    .err()
+    .expect("second hub refused");
+    assert!(e.contains("another hub is listening"), "{e}");
+    assert!(path.exists());
     // A Rust client through the URI, and a TCP client.
     let uri = format!("socketcand://{}/vcan0", path.display());
     let mut u = uwml_can::open(&uri).expect("open the unix URI");
