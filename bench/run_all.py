@@ -100,7 +100,7 @@ def cargo_bench_executables() -> dict[str, str]:
     """Build each uwml_core bench target (release/bench profile) on its own, so one target that
     does not compile (another helper mid-edit) costs only its own figures; {name: executable}."""
     exes: dict[str, str] = {}
-    for target in ("core", "icount", "paper_sim", "whatif"):
+    for target in ("core", "icount", "paper_sim"):
         p = sh(["cargo", "bench", "-p", "uwml_core", "--bench", target, "--no-run", "--message-format=json"], check=False)
         if p.returncode != 0:
             log(f"bench target {target} did not build: {p.stderr.strip().splitlines()[-1:] }")
@@ -132,7 +132,6 @@ def run_rust(quick: bool) -> dict[str, Any]:
         loads.append(load_avg())
         started = time.time()
         sh(args, timeout=3600)
-        sh([*args[:5], "whatif", *args[6:]], timeout=3600, check=False)
         for est in crit.glob("*/*/new/estimates.json"):
             if est.stat().st_mtime < started - 1:
                 continue  # a stale figure from an earlier run must not pass as this run's
@@ -171,9 +170,6 @@ def run_icount(quick: bool) -> dict[str, Any]:
         a, b = (n1 // 10, n2 // 10) if name.startswith("plant_period_10") else (n1, n2)
         out["uwml"][name] = per_call_ir([ic, name], a, b)
         log(f"icount uwml {name}: {out['uwml'][name]:.0f} instructions/call")
-    if "whatif" in exes:
-        out["uwml"]["astsmc_eso_lean"] = per_call_ir([exes["whatif"], "--count", "astsmc_eso_lean"], n1, n2)
-        out["uwml"]["astsmc_eso_uw_linear"] = per_call_ir([exes["whatif"], "--count", "astsmc_eso_uw_linear"], n1 // 2, n2 // 2)
     pin = pinocchio_binary()
     if pin:
         for name in ("crba", "coriolis_matrix", "gravity", "mcg", "m_nle"):
@@ -402,12 +398,19 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
     if rc:
         w = rc["work_us"]
         acc.append([f"Runtime's own per-cycle work WITHOUT I/O (master SYNC/TPDO/RPDO + CycleCore::step, {rc.get('controller')} with its configured nominal model), p99", f"{w['p99']:.2f} µs", "—", "—", f"{rc['cycles']} cycles; p50 {w['p50']:.2f}, p99.9 {w['p999']:.2f}, max {w['max']:.0f} µs", "≤ 20 µs", verdict(w["p99"] <= 20)])
-    for tag, label in (("realtime", "real time, SCHED_FIFO 80"), ("lockstep", "lock-step")):
+    tr = g(rt, "conditions", "transport")
+    for tag, label in (("realtime", f"real time, SCHED_FIFO 80, measurement profile, {tr or 'tcp'}"), ("lockstep", f"lock-step, {tr or 'tcp'}")):
         rep = g(rt, tag, "report") or {}
         w99 = g(rep, "compute_us", "p99")
         lb = g(rt, tag, "load_before")
-        cond = f"{rep.get('total_cycles')} cycles, outcome {rep.get('outcome')}, load {', '.join(f'{x:.2f}' for x in lb) if lb else '?'}" if rep else "not run"
+        cond = f"{rep.get('total_cycles')} cycles, {rep.get('missed_cycles')} missed, outcome {rep.get('outcome')}, load {', '.join(f'{x:.2f}' for x in lb) if lb else '?'}" if rep else "not run"
         acc.append([f"Runtime's own per-cycle work (last TPDO in → RPDOs sent), p99, {label}", f"{w99:.1f} µs" if w99 is not None else "—", "—", "—", cond, "≤ 20 µs", verdict(None if w99 is None else w99 <= 20)])
+
+    demo = g(rt, "realtime_demo_config", "report") or {}
+    if demo:
+        faults = demo.get("faults") or []
+        first = faults[0] if faults else None
+        acc.append(["Real time with the deployment thresholds (configs/demo.toml: N = 3, drives' SYNC timeout 3 periods)", f"{demo.get('total_cycles')} cycles", "—", "—", f"{demo.get('missed_cycles')} missed, outcome {demo.get('outcome')}" + (f", first fault {first.get('kind')} at cycle {first.get('detected_cycle')}" if first else ""), "(report: does this host hold them?)", "—"])
 
     # Detail rows: figure, uwml time, uwml instr, baseline, baseline time, baseline instr, ratio.
     det: list[list[str]] = []
@@ -441,9 +444,6 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
         np_plant = g(src, "plant_period", "median_ns")
         if np_plant:
             det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), lab, fmt_ns(np_plant), "", ratio(np_plant, p10)])
-    det.append(["what-if: lean ASTSMC-ESO step (benches/whatif.rs: LDLᵀ with reciprocals, precomputed 1/(aβ0), 1/Tlp, one √ per joint, τ only)", fmt_ns(crit("whatif/astsmc_eso_lean")), instr(g(ic, "uwml", "astsmc_eso_lean")), "uwml today", fmt_ns(ast), instr(g(ic, "uwml", "astsmc_eso")), ratio(ast, crit("whatif/astsmc_eso_lean"))])
-    for w, lab in (("astsmc_eso_uw_linear", "linear-Jacobian closed-form Morison integrals"),):
-        det.append([f"what-if: ASTSMC-ESO step with underwater compensation, {lab}", fmt_ns(crit(f"whatif/{w}")), instr(g(ic, "uwml", w)), "uwml today", fmt_ns(astuw), instr(g(ic, "uwml", "astsmc_eso_uw")), ratio(astuw, crit(f"whatif/{w}"))])
     det.append(["plant, one 1 ms period, 1 RK4 sub-step", fmt_ns(crit("plant/plant_period_1")), instr(g(ic, "uwml", "plant_period_1")), "", "", "", ""])
     mc = r.get("master", {})
     if g(mc, "master_cycle", "median_ns") is not None:
@@ -458,12 +458,15 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
             det.append([f"runtime {tag}: missed cycles / total", f"{rep.get('missed_cycles')} / {rep.get('total_cycles')}", "", "", "", "", f"outcome {rep.get('outcome')}"])
     if g(rt, "lockstep", "wall_per_cycle_us") is not None:
         det.append(["lock-step cycle cost (wall / cycle: hub round trip + plant + runtime)", f"{g(rt, 'lockstep', 'wall_per_cycle_us'):.0f} µs", "", "", "", "", ""])
-    for tag in ("sched_other", "sched_fifo_80"):
+    prof = g(rt, "realtime", "profile")
+    if prof:
+        det.append(["runtime realtime: conditions", "", "", "", "", "", f"{prof}; {g(rt, 'conditions')}"])
+    for tag in ("sched_other", "sched_fifo_80", "sched_fifo_80_qos0", "sched_fifo_80_qos0_spin100"):
         hw = g(rt, "host_wakeup", tag) or {}
         for key in ("lateness_us", "period_error_us"):
             pc_ = hw.get(key)
             if pc_:
-                det.append([f"host alone ({tag}): wake-up {key[:-3].replace('_', ' ')} [µs] p50 / p99 / p99.9 / max", " / ".join(f"{pc_[q]:.0f}" for q in ("p50", "p99", "p999", "max")), "", "", "", "", f"{hw.get('cycles')} cycles, load {hw.get('load_before')}"])
+                det.append([f"host alone ({tag}): wake-up {key[:-3].replace('_', ' ')} [µs] p50 / p99 / p99.9 / max", " / ".join(f"{pc_[q]:.0f}" for q in ("p50", "p99", "p999", "max")), "", "", "", "", f"{hw.get('cycles')} cycles, {hw.get('conditions', '')}, load {', '.join(f'{x:.2f}' for x in hw.get('load_before') or [])}"])
     for key, label in (("test_simulate_paper_sim", "Python `uwml.simulate` paper-sim"), ("test_simulate_batch_1_thread", "`simulate_batch`, 1 thread"), ("test_simulate_batch_2_threads", "`simulate_batch`, 2 threads"), ("test_step_numpy", "Python `step()` numpy in/out"), ("test_step_into", "Python `step_into(out, ...)`"), ("test_step_tuple", "Python `step_tuple(...)`")):
         v = g(py, key, "median_ns")
         if v is not None:
@@ -539,47 +542,57 @@ def plot(r: dict[str, Any], path: Path) -> bool:
     return True
 
 
+# Instruction counts per call at commit 80f1a54 (BENCHMARKS.md of 2026-12-14 04:29 UTC), before
+# the issue-9 round that adopted the fixes its what-ifs had measured: the "before" of the hot-spot
+# notes. Historical figures, labelled as such; everything else on the page is this run's.
+BEFORE_80F1A54 = {"astsmc_eso": 1279, "astsmc_eso_uw": 8278, "smc_eso": 950, "smc": 728, "afsmc": 1869,
+                  "uw_nominal_m_bias": 7407, "m_nle": 446, "plant_period_1": 2458, "plant_period_10": 23680}
+
+
 def hotspots(r: dict[str, Any]) -> list[str]:
-    """What callgrind shows and what each remaining what-if (same equations, checked) saves."""
+    """Where the instructions go now, against the counts before the issue-9 round."""
     ic = g(r, "icount", "uwml") or {}
+    py = r.get("python", {})
 
-    crit = lambda n: g(r, "rust", n, "median_ns")  # noqa: E731
-    walls = {"astsmc_eso": "controller_step/astsmc_eso", "astsmc_eso_uw": "controller_step/astsmc_eso_uw", "astsmc_eso_lean": "whatif/astsmc_eso_lean", "astsmc_eso_uw_linear": "whatif/astsmc_eso_uw_linear"}
-
-    def pair(now: str, new: str) -> str:
-        a, b = ic.get(now), ic.get(new)
+    def was(name: str) -> str:
+        a, b = BEFORE_80F1A54.get(name), ic.get(name)
         if not (a and b):
             return "not measured"
-        ta, tb = crit(walls.get(now, "")), crit(walls.get(new, ""))
-        wall = f"; criterion {fmt_ns(ta)} → {fmt_ns(tb)}" if ta and tb else ""
-        return f"{a:.0f} → {b:.0f} instructions per call ({(1 - b / a) * 100:.0f} % fewer{wall})"
+        return f"{a:.0f} → {b:.0f} instructions per call ({(1 - b / a) * 100:.0f} % fewer)"
 
     p10 = ic.get("plant_period_10")
+    core = ic.get("astsmc_eso")
+    step_into = g(py, "test_step_into", "median_ns")
+    crit_ast = g(r, "rust", "controller_step/astsmc_eso", "median_ns")
+    around = f" ≈ {step_into - crit_ast:.0f} ns around the core step" if (step_into and crit_ast) else ""
     return [
-        "Already adopted (issue-9 work, see CHANGELOG): one `mass_and_bias` per"
-        " controller step and per RK4 stage, `RigidLeg` / `RigidPlant::prepared()` (the leg's"
-        " parameter-only products folded once), one quadrature pass in `UnderwaterNominal`, the"
-        " adjugate solve, branch-free `sign`, Python argument parsing without `numpy.asarray`.",
-        f"- **ASTSMC-ESO step** (`control/astsmc.rs`): {pair('astsmc_eso', 'astsmc_eso_lean')} in"
-        " `benches/whatif.rs` with (1) `1/(a β0)` and `1/Tlp` precomputed when the parameters are set"
-        " (two divisions per joint on the dependency chain), (2) `α |s|^½ = α0 √(L|s|)` (one √ per"
-        " joint instead of two), (3) the step returning τ with the diagnostics read from the state"
-        " (`ControlOutput` moves ~27 f64 per step), (4) an LDLᵀ solve. The rest is the nominal model"
-        " (`RigidLeg::mass_and_bias`, two libm `sincos` of ≈ 70 instructions each).",
-        f"- **Underwater compensation** (`underwater.rs`): {pair('astsmc_eso_uw', 'astsmc_eso_uw_linear')}"
-        " for the step with Jv(x) = J0 + x J1 along a link (two point Jacobians per link instead of"
-        " 8; buoyancy and added mass in closed form from Σw, Σwx, Σwx², exact for GL8; drag on"
-        " v(x) = v0 + x v1). After that `joint_resistance` dominates: 24 `exp` and 8 `tanh` per step,"
-        " of which the pressure factors exp(αp p) (seal bf(p), oil μ(p, T)) depend on the operating"
-        " point only and belong in `set_environment`.",
-        f"- **paper-sim at 10 sub-steps** (`plant.rs`, `sim.rs`): {p10:.0f} instructions per 1 ms period"
-        " (40 RK4 evaluations) × 10⁵ periods dominate; each evaluation pays two `sincos` (≈ 140"
-        " instructions) and M, ∂M/∂q. 1 sub-step agrees with 10 to 6e-12 rad on paper-sim, which"
-        " SPEC §6 admits." if p10 else "- **paper-sim**: not measured",
-        "- **Python step**: a pyo3 call with 5 array arguments and a new array costs ≈ 200 ns around"
-        " the core step; `step_into` / `step_tuple` save the output array only, so they are no faster"
-        " than `step` here. Under 300 ns needs the core step under ≈ 100 ns (above) or fewer"
-        " arguments per call (one (5, 3) array, or a batch call stepping many samples).",
+        "Counts before this round are those of commit 80f1a54 (BENCHMARKS.md of 04:29 UTC); the"
+        " what-ifs that measured these fixes (`benches/whatif.rs`) were adopted and removed.",
+        f"- **ASTSMC-ESO step** (`control/astsmc.rs`): {was('astsmc_eso')}: `Controller::step_into`"
+        " writes the 27-float output in place (the benches black_box it by reference), 1/(aβ0) and"
+        " 1/Tlp precomputed, one √ per joint, the integrators without per-joint anti-windup tests when"
+        " no torque limit is set, `RigidLeg::mass_and_bias` inlined with libm's sin/cos kernels inline"
+        f" for |q| ≤ π/4 and the paper leg's zero terms skipped (M and C q̇ + G: {was('m_nle')}). An LDLᵀ"
+        " solve has fewer instructions but was slower (three serial divisions on the observer's"
+        " loop-carried chain), so the adjugate solve stays."
+        + (f" Of the {ic['astsmc_eso']:.0f} instructions left, the nominal model's M and C q̇ + G are"
+           f" {ic['m_nle']:.0f} (measured alone; inlined in the step)." if ic.get("astsmc_eso") and ic.get("m_nle") else ""),
+        f"- **Underwater compensation** (`underwater.rs`): {was('astsmc_eso_uw')}; the nominal"
+        f" model alone {was('uw_nominal_m_bias')}. In frame 1 links 2–3 lie in one plane, so buoyancy,"
+        " added mass and link 2's drag are closed-form polynomial integrals (GL8 is exact for them:"
+        " the same sum rearranged, checked to ≤ 5e-15 relative against the per-node evaluation in"
+        " `tests/underwater_closed_form.rs`); only link 3's drag keeps its 8 nodes. The pressure"
+        " factors exp(αp p) of seal and oil are computed when the environment is set.",
+        f"- **paper-sim at 10 sub-steps** (`plant.rs`, `sim.rs`): {was('plant_period_10')} per 1 ms"
+        " period (40 RK4 evaluations, each with M and ∂M/∂q); 1 sub-step agrees with 10 to 6e-12 rad on"
+        " paper-sim, which SPEC §6 admits." if p10 else "- **paper-sim**: not measured",
+        "- **Python step** (`crates/uwml_py/src/stepargs.rs`): exact tuples/lists of 3 numbers and"
+        " float64 (3,) arrays are read with a few C-API calls, `step_into`'s `out` is written without"
+        " rust-numpy's borrow-tracking map, and the extension is built for abi3-py310 (METH_FASTCALL:"
+        f" no argument tuple per call){around}; `step_tuple` pays 15 float reads and a new tuple,"
+        " `step` a new numpy array. Anything else (other dtypes, subclasses, non-finite values) takes"
+        " the generic path with the same error messages."
+        + (f" Core step {core:.0f} instructions." if core else ""),
     ]
 
 
@@ -615,7 +628,7 @@ def render(r: dict[str, Any]) -> str:
     notes = r.get("notes", [])
     if notes:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
-    lines += ["", "## Hot spots, and the fixes measured in benches/whatif.rs", ""] + hotspots(r)
+    lines += ["", "## Hot spots: where the instructions went, and what is left", ""] + hotspots(r)
     lines += ["", "## How each figure is measured", "", HOW, ""]
     return "\n".join(lines)
 

@@ -60,7 +60,7 @@ def _stop(p: Optional[subprocess.Popen], name: str) -> None:
         p.wait(timeout=5)
 
 
-def _realtime(p: subprocess.Popen, name: str, prio: int) -> str:
+def _realtime(p: subprocess.Popen, name: str, prio: int, cpu: int) -> str:
     """SCHED_FIFO for a child that stands in for hardware (hub = the wire, plant = the drives).
 
     On a real bench the drives do not share the motion controller's CPUs; here they do, so
@@ -70,11 +70,14 @@ def _realtime(p: subprocess.Popen, name: str, prio: int) -> str:
     """
     pinned = ""
     try:
-        # The runtime pins itself to CPU 1 (configs/demo.toml run.cpu); the stand-ins for the
-        # hardware stay on CPU 0.
+        # The runtime pins itself to CPU 1 (configs/demo.toml run.cpu) at FIFO 80. The plant (the
+        # drives) stays on CPU 0; the hub (the wire) shares CPU 1 below the runtime's priority:
+        # a frame the runtime writes then wakes the hub without a cross-CPU interrupt, which on
+        # this kind of VM is a VM exit inside the runtime's cycle (measured in bench/runtime.py:
+        # compute_us p99 41 µs with the hub on CPU 0, 19–22 µs on CPU 1).
         if (os.cpu_count() or 1) >= 2:
-            os.sched_setaffinity(p.pid, {0})
-            pinned = ", CPU 0"
+            os.sched_setaffinity(p.pid, {cpu})
+            pinned = f", CPU {cpu}"
     except OSError:
         pass
     try:
@@ -241,13 +244,13 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float, locks
     logs = {n: open(out_dir / f"{n}.log", "w") for n in ("hub", "plant")}
     try:
         hub = subprocess.Popen(_uwml("vcan", "--host", "127.0.0.1", "--port", str(port)), stdout=logs["hub"], stderr=subprocess.STDOUT)
-        sched = [_realtime(hub, "hub", 70)]
+        sched = [_realtime(hub, "hub", 70, cpu=1)]
         if not _wait_port(port, 10):
             print("uwml demo: the hub did not come up", file=sys.stderr)
             return 1
         ls = ["--lockstep"] if lockstep else []
         plant = subprocess.Popen(_uwml("plant", "--bus", bus, "--truth", str(truth), *ls), stdout=logs["plant"], stderr=subprocess.STDOUT)
-        sched.append(_realtime(plant, "plant", 70))
+        sched.append(_realtime(plant, "plant", 70, cpu=0))
         time.sleep(0.5)
         print(f"uwml demo: hub on 127.0.0.1:{port}, plant (paper-experiment) and runtime (Table 6 ASTSMC-ESO) starting")
         rt = subprocess.Popen(_uwml(
