@@ -436,7 +436,7 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
         iu, ip = g(ic, "uwml", name), g(ic, "pinocchio_cpp", name)
         det.append([label, fmt_ns(ours), instr(iu), "Pinocchio C++", fmt_ns(base), instr(ip), f"{ratio(base, ours)} (instr {ratio(ip, iu)})"])
         det.append([label, fmt_ns(ours), instr(iu), "Pinocchio Python", fmt_ns(basepy), "", ratio(basepy, ours)])
-    det.append(["underwater nominal Mn + Fn (GL8 Morison, seal, oil)", fmt_ns(crit("dynamics/uw_nominal_m_bias")), instr(g(ic, "uwml", "uw_nominal_m_bias")), "", "", "", ""])
+    det.append(["underwater nominal Mn + Fn (Morison drag, buoyancy, added mass; seal, oil)", fmt_ns(crit("dynamics/uw_nominal_m_bias")), instr(g(ic, "uwml", "uw_nominal_m_bias")), "", "", "", ""])
     p10 = crit("plant/plant_period_10")
     mjp = g(mj, "plant_period_10_substeps", "median_ns")
     det.append(["plant, one 1 ms period, 10 RK4 sub-steps", fmt_ns(p10), instr(g(ic, "uwml", "plant_period_10")), "MuJoCo RK4 (Python, mj_step nstep=10)", fmt_ns(mjp), "", ratio(mjp, p10)])
@@ -460,7 +460,8 @@ def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
         det.append(["lock-step cycle cost (wall / cycle: hub round trip + plant + runtime)", f"{g(rt, 'lockstep', 'wall_per_cycle_us'):.0f} µs", "", "", "", "", ""])
     prof = g(rt, "realtime", "profile")
     if prof:
-        det.append(["runtime realtime: conditions", "", "", "", "", "", f"{prof}; {g(rt, 'conditions')}"])
+        cd = g(rt, "conditions") or {}
+        det.append(["runtime realtime: conditions", "", "", "", "", "", f"{prof}; kernel {cd.get('kernel')}, {cd.get('cpus')} CPUs, hub on CPU {cd.get('hub_cpu')}, transport {cd.get('transport')}"])
     for tag in ("sched_other", "sched_fifo_80", "sched_fifo_80_qos0", "sched_fifo_80_qos0_spin100"):
         hw = g(rt, "host_wakeup", tag) or {}
         for key in ("lateness_us", "period_error_us"):
@@ -583,8 +584,8 @@ def hotspots(r: dict[str, Any]) -> list[str]:
         " the same sum rearranged, checked to ≤ 5e-15 relative against the per-node evaluation in"
         " `tests/underwater_closed_form.rs`); only link 3's drag keeps its 8 nodes. The pressure"
         " factors exp(αp p) of seal and oil are computed when the environment is set.",
-        f"- **paper-sim at 10 sub-steps** (`plant.rs`, `sim.rs`): {was('plant_period_10')} per 1 ms"
-        " period (40 RK4 evaluations, each with M and ∂M/∂q); 1 sub-step agrees with 10 to 6e-12 rad on"
+        f"- **paper-sim at 10 sub-steps** (`plant.rs`, `sim.rs`): one 1 ms plant period (40 RK4"
+        f" evaluations, each with M and ∂M/∂q) {was('plant_period_10')}; 1 sub-step agrees with 10 to 6e-12 rad on"
         " paper-sim, which SPEC §6 admits." if p10 else "- **paper-sim**: not measured",
         "- **Python step** (`crates/uwml_py/src/stepargs.rs`): exact tuples/lists of 3 numbers and"
         " float64 (3,) arrays are read with a few C-API calls, `step_into`'s `out` is written without"
@@ -636,7 +637,8 @@ def render(r: dict[str, Any]) -> str:
 HOW = """\
 - **Controller steps**: `crates/uwml_core/benches/core.rs` (criterion), inputs cycling through 64
   states near the gait start in ± pairs; the `_uw` variants compensate every underwater term the
-  nominal model has (τfn, τsn, τwn = drag + buoyancy by 8-point Gauss–Legendre, added mass in Mn),
+  nominal model has (τfn, τsn, τwn = drag + buoyancy, added mass in Mn; the 8-point Gauss–Legendre
+  integrals along the links, partly in closed form, see docs/disturbances.md),
   at 1000 m and 2 °C. The Python baselines are `bench/numpy_baseline.py` (same law, same gains,
   same loop): with its own numpy dynamics (`numpy`), and with M, C q̇, G from Pinocchio's Python
   bindings (`numpy_pin`, the stronger one, used in the acceptance table). Both reproduce
