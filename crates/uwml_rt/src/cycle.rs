@@ -213,7 +213,7 @@ mod tests {
         steps: u64,
     }
     impl Controller for Pd {
-        fn step(&mut self, q: &Vec3, dq: &Vec3, r: &Reference) -> ControlOutput {
+        fn step_into(&mut self, q: &Vec3, dq: &Vec3, r: &Reference, out: &mut ControlOutput) {
             self.steps += 1;
             let g = LegParams::paper().gravity(q);
             let mut tau = [0.0; 3];
@@ -221,7 +221,7 @@ mod tests {
                 tau[j] = g[j] + 2000.0 * (r.q[j] - q[j]) + 100.0 * (r.dq[j] - dq[j]);
             }
             let bad = !(q.iter().chain(dq.iter()).all(|x| x.is_finite()));
-            ControlOutput {
+            *out = ControlOutput {
                 tau,
                 tau_unlimited: tau,
                 s: [0.0; 3],
@@ -229,7 +229,7 @@ mod tests {
                 l_gain: [f64::NAN; 3],
                 saturated: [false; 3],
                 input_fault: bad,
-            }
+            };
         }
         fn reset(&mut self) {}
         fn period(&self) -> f64 {

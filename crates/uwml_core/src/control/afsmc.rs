@@ -226,13 +226,6 @@ impl<N: NominalDynamics> Afsmc<N> {
 
 impl<N: NominalDynamics> Controller for Afsmc<N> {
     #[inline]
-    fn step(&mut self, q: &Vec3, dq: &Vec3, r: &Reference) -> ControlOutput {
-        let mut out = ControlOutput::fault();
-        self.step_into(q, dq, r, &mut out);
-        out
-    }
-
-    #[inline]
     fn step_into(&mut self, q: &Vec3, dq: &Vec3, r: &Reference, out: &mut ControlOutput) {
         if !inputs_finite(q, dq, r) {
             *out = ControlOutput::fault();

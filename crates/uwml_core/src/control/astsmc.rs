@@ -278,13 +278,6 @@ fn adapt(p: &AstSmcEsoParams, d: &Derived, st: &AstSmcEsoState, i: usize) -> Ada
 
 impl<N: NominalDynamics> Controller for AstSmcEso<N> {
     #[inline]
-    fn step(&mut self, q: &Vec3, dq: &Vec3, r: &Reference) -> ControlOutput {
-        let mut out = ControlOutput::fault();
-        self.step_into(q, dq, r, &mut out);
-        out
-    }
-
-    #[inline]
     fn step_into(&mut self, q: &Vec3, dq: &Vec3, r: &Reference, out: &mut ControlOutput) {
         if !inputs_finite(q, dq, r) {
             *out = ControlOutput::fault();

@@ -126,17 +126,18 @@ impl ControlOutput {
 /// The one step shape shared by all controllers (SPEC §6): measurement `q(k)` [rad],
 /// `q̇(k)` [rad/s] and the reference at `t_k = k h` in, torque and diagnostics out.
 pub trait Controller {
-    /// One control period. Never fails, never allocates. The built-in controllers implement
-    /// it as [`step_into`](Self::step_into) on a local output.
-    fn step(&mut self, q: &Vec3, dq: &Vec3, reference: &Reference) -> ControlOutput;
     /// One control period writing its torque and diagnostics into `out` (every field of `out`
-    /// is overwritten), the same law and the same result as [`step`](Self::step). The primitive
-    /// of the built-in controllers: a caller that keeps one `ControlOutput` (a 1 kHz loop, a
-    /// binding) saves moving its 27 `f64` per period. The default calls `step`, so a controller
-    /// written outside this crate only has to provide `step`.
+    /// is overwritten). Never fails, never allocates. The primitive every controller
+    /// implements: a caller that keeps one `ControlOutput` (a 1 kHz loop, a binding) saves
+    /// moving its 27 `f64` per period.
+    fn step_into(&mut self, q: &Vec3, dq: &Vec3, reference: &Reference, out: &mut ControlOutput);
+    /// One control period returning the output: [`step_into`](Self::step_into) on a local
+    /// output, the same law and the same result.
     #[inline]
-    fn step_into(&mut self, q: &Vec3, dq: &Vec3, reference: &Reference, out: &mut ControlOutput) {
-        *out = self.step(q, dq, reference);
+    fn step(&mut self, q: &Vec3, dq: &Vec3, reference: &Reference) -> ControlOutput {
+        let mut out = ControlOutput::fault();
+        self.step_into(q, dq, reference, &mut out);
+        out
     }
     /// Back to the initial state; the next step initialises the observer again.
     fn reset(&mut self);
@@ -389,9 +390,6 @@ macro_rules! any_dispatch {
 }
 
 impl<N: NominalDynamics> Controller for AnyController<N> {
-    fn step(&mut self, q: &Vec3, dq: &Vec3, reference: &Reference) -> ControlOutput {
-        any_dispatch!(self, c => c.step(q, dq, reference))
-    }
     #[inline]
     fn step_into(&mut self, q: &Vec3, dq: &Vec3, reference: &Reference, out: &mut ControlOutput) {
         any_dispatch!(self, c => c.step_into(q, dq, reference, out))
