@@ -541,8 +541,7 @@ impl Hub {
             let Some(l) = self.unix.as_ref() else { return };
             match l.accept() {
                 Ok((stream, _)) => {
-                    self.stats.clients_total += 1;
-                    let peer = format!("unix#{}", self.stats.clients_total);
+                    let peer = format!("unix#{}", self.stats.clients_total + 1);
                     self.admit(Stream::Unix(stream), peer);
                 }
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => return,
@@ -557,11 +556,10 @@ impl Hub {
         }
     }
 
-    /// Greet a new client (or refuse it over `max_clients`).
+    /// Greet a new client of either listener (or refuse it over `max_clients`) and count it.
     fn admit(&mut self, stream: Stream, peer: String) {
         let mut stream = stream;
         if self.clients.len() >= self.cfg.max_clients {
-            self.stats.clients_total -= 1;
             self.stats.clients_refused += 1;
             let _ = stream.write_all(b"< error too many clients >");
             return;
@@ -569,6 +567,7 @@ impl Hub {
         if stream.set_nonblocking(true).is_err() {
             return;
         }
+        self.stats.clients_total += 1;
         let mut c = Client {
             stream,
             peer,
@@ -594,36 +593,10 @@ impl Hub {
         loop {
             match self.listener.accept() {
                 Ok((stream, peer)) => {
-                    if self.clients.len() >= self.cfg.max_clients {
-                        self.stats.clients_refused += 1;
-                        let mut s = stream;
-                        let _ = s.write_all(b"< error too many clients >");
+                    if stream.set_nodelay(true).is_err() {
                         continue;
                     }
-                    if stream.set_nodelay(true).is_err() || stream.set_nonblocking(true).is_err() {
-                        continue;
-                    }
-                    self.stats.clients_total += 1;
-                    let peer = peer.to_string();
-                    let mut c = Client {
-                        stream: Stream::Tcp(stream),
-                        peer,
-                        parser: Parser::new(),
-                        mode: Mode::New,
-                        channel: None,
-                        out: Vec::with_capacity(4096),
-                        hold_until: None,
-                        rx_frames: 0,
-                        tx_frames: 0,
-                        dead: None,
-                    };
-                    // `< hi >` alone in its own segment, before anything else can be queued.
-                    c.out.extend_from_slice(socketcand::HI);
-                    flush_client(&mut c, &mut self.stats.writes);
-                    if !self.cfg.quiet {
-                        println!("uwml vcan: client {} connected", c.peer);
-                    }
-                    self.clients.push(c);
+                    self.admit(Stream::Tcp(stream), peer.to_string());
                 }
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => return,
                 Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
