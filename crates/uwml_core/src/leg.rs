@@ -336,72 +336,18 @@ impl LegConsts {
     #[inline(always)]
     fn mass_and_partials(&self, t: &Trig23) -> MassAndPartials {
         if self.aligned {
-            self.mass_and_partials_aligned(t)
+            self.mass_and_partials_of::<true>(t)
         } else {
-            self.mass_and_partials_general(t)
+            self.mass_and_partials_of::<false>(t)
         }
     }
 
-    /// [`mass_and_partials_general`](Self::mass_and_partials_general) with `L1 = b2 = b3 = 0`
-    /// and diagonal link inertias substituted: every dropped term is an exact `±0`, the
-    /// remaining operations are the general path's in the same order.
+    /// `M` and the five distinct non-zero entries of its partial derivatives. With `ALIGNED`
+    /// (only for a leg whose [`aligned`](Self::aligned) holds) `L1 = b2 = b3 = 0` and diagonal
+    /// link inertias are substituted at compile time: every dropped term is an exact `±0`, and
+    /// the remaining operations are the general path's in the same order.
     #[inline(always)]
-    fn mass_and_partials_aligned(&self, t: &Trig23) -> MassAndPartials {
-        let LegConsts {
-            l2, a2, a3, m2, m3, ..
-        } = *self;
-        let Trig23 {
-            s2,
-            c2,
-            s3,
-            c3,
-            s23,
-            c23,
-        } = *t;
-        let (sb3, cb3) = (-c23, s23);
-        let u2 = a2 * c2;
-        let w2 = a2 * s2;
-        let u3 = a3 * s23;
-        let w3 = -a3 * c23;
-        let x2 = u2;
-        let x3 = l2 * c2 + u3;
-        // Diagonal inertia: Ixx s² + Iyy c², its ∂/∂β 2(Ixx − Iyy) s c; Ixz = Iyz = 0.
-        let rot11 = |i: &[f64; 6], s: f64, c: f64| i[0] * s * s + i[2] * c * c;
-        let drot11 = |i: &[f64; 6], s: f64, c: f64| i[5] * s * c;
-        let (i2, i3) = (&self.in2, &self.in3);
-
-        let m11 = self.m11_0
-            + m2 * (x2 * x2 + self.z2sq)
-            + m3 * (x3 * x3 + self.z3sq)
-            + rot11(i2, s2, c2)
-            + rot11(i3, sb3, cb3);
-        let m12 = self.nm2z2 * w2 - self.m3z3 * (l2 * s2 + w3);
-        let m13 = self.nm3z3 * w3;
-        let m33 = self.m33;
-        let coupling = self.m3l2 * (a3 * s3);
-        let m23 = m33 + coupling;
-        let m22 = self.m22_0 + 2.0 * coupling;
-
-        let dr3 = drot11(i3, sb3, cb3);
-        let d2m11 =
-            self.n2m2 * x2 * w2 - self.t2m3 * x3 * (l2 * s2 + w3) + drot11(i2, s2, c2) + dr3;
-        let d3m11 = self.n2m3 * x3 * w3 + dr3;
-        let f = self.nm3z3 * u3;
-        let d2m12 = self.nm2z2 * u2 - self.m3z3 * (l2 * c2 + u3);
-        let h = self.m3l2 * (a3 * c3);
-        MassAndPartials {
-            m: [[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]],
-            d2m11,
-            d3m11,
-            d2m12,
-            f,
-            h,
-        }
-    }
-
-    /// `M` and the five distinct non-zero entries of its partial derivatives, for any leg.
-    #[inline(always)]
-    fn mass_and_partials_general(&self, t: &Trig23) -> MassAndPartials {
+    fn mass_and_partials_of<const ALIGNED: bool>(&self, t: &Trig23) -> MassAndPartials {
         let LegConsts {
             l1,
             l2,
@@ -423,16 +369,31 @@ impl LegConsts {
         } = *t;
         // Link 3's β3 = q2 + q3 − π/2.
         let (sb3, cb3) = (-c23, s23);
-        // Planar COM offsets rotated into frame {1}: (u, w) = Rz(β)(a, b).
-        let u2 = a2 * c2 - b2 * s2;
-        let w2 = a2 * s2 + b2 * c2;
-        let u3 = a3 * s23 + b3 * c23;
-        let w3 = -a3 * c23 + b3 * s23;
-        let x2 = l1 + u2; // Px of COM 2
-        let x3 = l1 + l2 * c2 + u3; // Px of COM 3
-                                    // Rotational M11 part of a link turned by β: Ixx s² + 2Ixy s c + Iyy c², and ∂/∂β.
-        let rot11 = |i: &[f64; 6], s: f64, c: f64| i[0] * s * s + i[1] * s * c + i[2] * c * c;
-        let drot11 = |i: &[f64; 6], s: f64, c: f64| i[5] * s * c + i[1] * (c * c - s * s);
+        // Planar COM offsets rotated into frame {1}: (u, w) = Rz(β)(a, b); x = Px of the COM.
+        let (u2, w2, u3, w3, x2, x3) = if ALIGNED {
+            let (u2, u3) = (a2 * c2, a3 * s23);
+            (u2, a2 * s2, u3, -a3 * c23, u2, l2 * c2 + u3)
+        } else {
+            let (u2, u3) = (a2 * c2 - b2 * s2, a3 * s23 + b3 * c23);
+            let (w2, w3) = (a2 * s2 + b2 * c2, -a3 * c23 + b3 * s23);
+            (u2, w2, u3, w3, l1 + u2, l1 + l2 * c2 + u3)
+        };
+        // Rotational M11 part of a link turned by β: Ixx s² + 2Ixy s c + Iyy c², and ∂/∂β; the
+        // M1j parts Ixz s + Iyz c (zero for diagonal inertias).
+        let rot11 = |i: &[f64; 6], s: f64, c: f64| {
+            if ALIGNED {
+                i[0] * s * s + i[2] * c * c
+            } else {
+                i[0] * s * s + i[1] * s * c + i[2] * c * c
+            }
+        };
+        let drot11 = |i: &[f64; 6], s: f64, c: f64| {
+            if ALIGNED {
+                i[5] * s * c
+            } else {
+                i[5] * s * c + i[1] * (c * c - s * s)
+            }
+        };
         let rot1j = |i: &[f64; 6], s: f64, c: f64| i[3] * s + i[4] * c;
         let drot1j = |i: &[f64; 6], s: f64, c: f64| i[3] * c - i[4] * s;
         let (i2, i3) = (&self.in2, &self.in3);
@@ -442,11 +403,15 @@ impl LegConsts {
             + m3 * (x3 * x3 + self.z3sq)
             + rot11(i2, s2, c2)
             + rot11(i3, sb3, cb3);
-        let r3j = rot1j(i3, sb3, cb3);
-        let m12 = self.nm2z2 * w2 - self.m3z3 * (l2 * s2 + w3) + rot1j(i2, s2, c2) + r3j;
-        let m13 = self.nm3z3 * w3 + r3j;
+        let mut m12 = self.nm2z2 * w2 - self.m3z3 * (l2 * s2 + w3);
+        let mut m13 = self.nm3z3 * w3;
+        if !ALIGNED {
+            let r3j = rot1j(i3, sb3, cb3);
+            m12 = m12 + rot1j(i2, s2, c2) + r3j;
+            m13 += r3j;
+        }
         let m33 = self.m33;
-        let coupling = self.m3l2 * (a3 * s3 + b3 * c3);
+        let coupling = self.m3l2 * if ALIGNED { a3 * s3 } else { a3 * s3 + b3 * c3 };
         let m23 = m33 + coupling;
         let m22 = self.m22_0 + 2.0 * coupling;
 
@@ -454,11 +419,15 @@ impl LegConsts {
         let d2m11 =
             self.n2m2 * x2 * w2 - self.t2m3 * x3 * (l2 * s2 + w3) + drot11(i2, s2, c2) + dr3;
         let d3m11 = self.n2m3 * x3 * w3 + dr3;
-        let f = self.nm3z3 * u3 + drot1j(i3, sb3, cb3); // ∂3 M12 = ∂2 M13 = ∂3 M13
-        let d2m12 = self.nm2z2 * u2 - self.m3z3 * (l2 * c2 + u3)
-            + drot1j(i2, s2, c2)
-            + drot1j(i3, sb3, cb3);
-        let h = self.m3l2 * (a3 * c3 - b3 * s3); // ∂3 M23; ∂3 M22 = 2h
+        // ∂3 M12 = ∂2 M13 = ∂3 M13
+        let mut f = self.nm3z3 * u3;
+        let mut d2m12 = self.nm2z2 * u2 - self.m3z3 * (l2 * c2 + u3);
+        if !ALIGNED {
+            f += drot1j(i3, sb3, cb3);
+            d2m12 = d2m12 + drot1j(i2, s2, c2) + drot1j(i3, sb3, cb3);
+        }
+        // ∂3 M23; ∂3 M22 = 2h
+        let h = self.m3l2 * if ALIGNED { a3 * c3 } else { a3 * c3 - b3 * s3 };
         MassAndPartials {
             m: [[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]],
             d2m11,
