@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test py-test stubtest nostd demo bench fmt clean
+.PHONY: all venv dev test rust-test lint py-test stubtest nostd demo bench fmt clean
 
 all: test
 
@@ -29,6 +29,14 @@ dev: venv
 rust-test:
 	$(CARGO) test --workspace --quiet --no-fail-fast
 
+# rustfmt and clippy (warnings are errors; the workspace's lint table in Cargo.toml says which
+# lints are allowed and why). Skipped with a note where the toolchain lacks the components.
+lint: venv
+	@if $(CARGO) fmt --version >/dev/null 2>&1; then $(CARGO) fmt --all --check; \
+	 else echo "make lint: rustfmt not installed, format check skipped"; fi
+	@if $(CARGO) clippy --version >/dev/null 2>&1; then $(CARGO) clippy --workspace --all-targets --quiet -- -D warnings; \
+	 else echo "make lint: clippy not installed, lint skipped"; fi
+
 nostd:
 	./scripts/check_nostd.sh
 
@@ -38,7 +46,7 @@ stubtest: dev
 py-test: dev
 	$(PY) -m pytest -q $(PYTEST_ARGS) tests
 
-test: venv rust-test nostd dev stubtest py-test
+test: venv rust-test lint nostd dev stubtest py-test
 	@echo "make test: all green"
 
 demo: dev

@@ -879,7 +879,7 @@ impl Drive {
             let timer_us = self.od.int(0x1800 + k as u16, 5) as u64 * 1000;
             let t = &self.tpdo[k];
             let changed = t.last_data.as_deref() != Some(&data[..]);
-            let timer_due = timer_us > 0 && t.last_sent_us.map_or(true, |l| now >= l + timer_us);
+            let timer_due = timer_us > 0 && t.last_sent_us.is_none_or(|l| now >= l + timer_us);
             let inhibited = inhibit_us > 0 && t.last_sent_us.is_some_and(|l| now < l + inhibit_us);
             if (changed || timer_due) && !inhibited {
                 self.tpdo[k].last_sent_us = Some(now);

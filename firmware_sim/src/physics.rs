@@ -20,6 +20,9 @@ use uwml_core::traj::Gait;
 use uwml_core::underwater::{Environment, Terms, UnderwaterParams, UnderwaterPlant};
 
 /// The true dynamics of a scenario.
+// Built once per run and stepped in place: boxing the larger variant would only add an
+// allocation and an indirection per RK4 stage.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug)]
 pub enum TrueDynamics {
     /// Rigid leg with the paper's schedule (38)/(39).

@@ -69,7 +69,7 @@ impl Truth {
             if r.by_sync { "sync" } else { "own" }
         )?;
         self.rows += 1;
-        if self.rows % 1000 == 0 {
+        if self.rows.is_multiple_of(1000) {
             self.out.flush()?;
         }
         Ok(())
@@ -380,7 +380,7 @@ impl PlantSim {
         for d in self
             .drives
             .iter_mut()
-            .filter(|d| f.node.map_or(true, |n| n == d.node_id()))
+            .filter(|d| f.node.is_none_or(|n| n == d.node_id()))
         {
             match f.kind {
                 FaultKind::DriveFault { code, elmo_code } => {

@@ -322,6 +322,7 @@ impl QuinticMove {
     pub fn eval(&self, t: f64) -> JointRef {
         let d = self.duration;
         // `clamp` would pass NaN through; max/min map it to 0.
+        #[allow(clippy::manual_clamp)]
         let s = (t / d).max(0.0).min(1.0);
         let s2 = s * s;
         let s3 = s2 * s;

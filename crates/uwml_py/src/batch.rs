@@ -459,6 +459,8 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
 }
 
 /// The nominal model the scenario's controller compensates, for the true lumped uncertainty.
+// One per run, evaluated every step: the size difference costs nothing, a box would.
+#[allow(clippy::large_enum_variant)]
 enum Nominal {
     Rigid(LegParams),
     Underwater(UnderwaterNominal<LegParams>),

@@ -564,7 +564,7 @@ impl DriveLink for CanopenLink {
         let none_received = (0..self.n).all(|j| {
             self.master
                 .feedback(j)
-                .map_or(true, |f| f.sync_cycle != cycle)
+                .is_none_or(|f| f.sync_cycle != cycle)
         });
         Feedback {
             complete: self.master.feedback_complete(),

@@ -241,6 +241,8 @@ impl Ctx<'_> {
         Ok(v)
     }
 
+    // The key, its unit and its range travel together so the error can name all of them.
+    #[allow(clippy::too_many_arguments)]
     fn int(
         &self,
         t: &Table,

@@ -135,7 +135,7 @@ pub fn run_loop(
         } else {
             monotonic_ns() / 1000
         };
-        let hb = stop_hb.map_or(true, |c| k < c);
+        let hb = stop_hb.is_none_or(|c| k < c);
         let sync_ns = monotonic_ns();
         // Woken more than half a period late (a host stall): re-anchor the schedule on this
         // SYNC instead of sending the overdue ones back to back — a burst would give every
