@@ -1,142 +1,84 @@
-//! The CiA 402 power state machine as a table, annotated with the standard's transition numbers.
+//! The CiA 402 power state machine as the simulated drive runs it.
+//!
+//! The states, the controlword commands and the standard's transition table are the master's
+//! ([`uwml_canopen::ds402`]): one table for both ends of the bus, so a transition the master
+//! expects is the one the drive makes. What is the drive's own lives here: which states have the
+//! power stage on (statusword bit 4), and the one Elmo shortcut the standard table does not list.
 
-/// CiA 402 power states (Fig. "State machine" of CiA 402-2).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum State402 {
-    /// Not ready to switch on (initialising; left automatically, transition 1).
-    NotReadyToSwitchOn,
-    /// Switch on disabled.
-    SwitchOnDisabled,
-    /// Ready to switch on.
-    ReadyToSwitchOn,
-    /// Switched on.
-    SwitchedOn,
-    /// Operation enabled: the drive follows the target torque.
-    OperationEnabled,
-    /// Quick stop active.
-    QuickStopActive,
-    /// Fault reaction active.
-    FaultReactionActive,
-    /// Fault.
-    Fault,
+pub use uwml_canopen::ds402::{Command, State402};
+
+use uwml_canopen::ds402;
+
+/// Whether the power stage may be on (main voltage applied to the motor side): statusword bit 4
+/// "voltage enabled" as this drive reports it — from ready to switch on up to the fault reaction.
+pub fn voltage_enabled(state: State402) -> bool {
+    matches!(
+        state,
+        State402::ReadyToSwitchOn
+            | State402::SwitchedOn
+            | State402::OperationEnabled
+            | State402::QuickStopActive
+            | State402::FaultReactionActive
+    )
 }
 
-impl State402 {
-    /// Statusword bits 0–3, 5, 6 of the state (CiA 402 Table "Statusword state coding").
-    pub fn statusword_bits(self) -> u16 {
-        match self {
-            State402::NotReadyToSwitchOn => 0x0000,
-            State402::SwitchOnDisabled => 0x0040,
-            State402::ReadyToSwitchOn => 0x0021,
-            State402::SwitchedOn => 0x0023,
-            State402::OperationEnabled => 0x0027,
-            State402::QuickStopActive => 0x0007,
-            State402::FaultReactionActive => 0x000F,
-            State402::Fault => 0x0008,
-        }
-    }
-
-    /// Whether the power stage may be on (main voltage applied to the motor side).
-    pub fn voltage_enabled(self) -> bool {
-        matches!(
-            self,
-            State402::ReadyToSwitchOn
-                | State402::SwitchedOn
-                | State402::OperationEnabled
-                | State402::QuickStopActive
-                | State402::FaultReactionActive
-        )
-    }
-}
-
-/// Device-control commands decoded from the controlword 0x6040 (CiA 402 Table
-/// "Command coding"); the fault reset (bit 7) is edge-triggered and handled by the caller.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Command {
-    /// xxxx_x110 (bits 0–2 = 110).
-    Shutdown,
-    /// xxxx_0111.
-    SwitchOn,
-    /// xxxx_1111: switch on + enable operation.
-    EnableOperation,
-    /// xxxx_xx0x.
-    DisableVoltage,
-    /// xxxx_x01x.
-    QuickStop,
-}
-
-/// Decode the command bits of a controlword (bit 7 ignored).
-pub fn decode_command(cw: u16) -> Command {
-    if cw & 0x02 == 0 {
-        Command::DisableVoltage
-    } else if cw & 0x04 == 0 {
-        Command::QuickStop
-    } else if cw & 0x01 == 0 {
-        Command::Shutdown
-    } else if cw & 0x08 == 0 {
-        Command::SwitchOn
-    } else {
-        Command::EnableOperation
-    }
+/// The statusword state bits 0–6 of `state`: the state coding of CiA 402 (bits 0–3, 5, 6) with
+/// bit 4 set where [`voltage_enabled`] holds.
+pub fn statusword_bits(state: State402) -> u16 {
+    state.statusword_bits() | if voltage_enabled(state) { 0x0010 } else { 0 }
 }
 
 /// The transition a command causes from a state, with its CiA 402 number, or `None` when the
-/// command does nothing there. Automatic transitions (0, 1, 12 after a completed quick stop,
-/// 13, 14) and the fault reset (15) are driven by the drive itself.
+/// command does nothing there: the standard's table ([`ds402::apply`]) plus "switch on + enable
+/// operation" (0x0F) accepted in ready to switch on as transitions 3 and 4 in one step, as the
+/// Elmo drives do. Automatic transitions (0, 1, 12 after a completed quick stop, 13, 14) and the
+/// fault reset (15, edge-triggered on bit 7) are driven by the drive itself.
 pub fn transition(from: State402, cmd: Command) -> Option<(u8, State402)> {
-    use Command as C;
-    use State402 as S;
-    Some(match (from, cmd) {
-        (S::SwitchOnDisabled, C::Shutdown) => (2, S::ReadyToSwitchOn),
-        (S::ReadyToSwitchOn, C::SwitchOn) => (3, S::SwitchedOn),
-        // "Switch on + enable operation" from ready: transitions 3 and 4 in one step.
-        (S::ReadyToSwitchOn, C::EnableOperation) => (4, S::OperationEnabled),
-        (S::SwitchedOn, C::EnableOperation) => (4, S::OperationEnabled),
-        (S::OperationEnabled, C::SwitchOn) => (5, S::SwitchedOn),
-        (S::SwitchedOn, C::Shutdown) => (6, S::ReadyToSwitchOn),
-        (S::ReadyToSwitchOn, C::DisableVoltage | C::QuickStop) => (7, S::SwitchOnDisabled),
-        (S::OperationEnabled, C::Shutdown) => (8, S::ReadyToSwitchOn),
-        (S::OperationEnabled, C::DisableVoltage) => (9, S::SwitchOnDisabled),
-        (S::SwitchedOn, C::DisableVoltage | C::QuickStop) => (10, S::SwitchOnDisabled),
-        (S::OperationEnabled, C::QuickStop) => (11, S::QuickStopActive),
-        (S::QuickStopActive, C::DisableVoltage) => (12, S::SwitchOnDisabled),
-        (S::QuickStopActive, C::EnableOperation) => (16, S::OperationEnabled),
-        _ => return None,
-    })
+    if from == State402::ReadyToSwitchOn && cmd == Command::EnableOperation {
+        return Some((4, State402::OperationEnabled));
+    }
+    ds402::apply(from, cmd).map(|t| (t.number, t.to))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use State402 as S;
 
-    #[test]
-    fn commands_of_the_standard_controlwords() {
-        assert_eq!(decode_command(0x06), Command::Shutdown);
-        assert_eq!(decode_command(0x07), Command::SwitchOn);
-        assert_eq!(decode_command(0x0F), Command::EnableOperation);
-        assert_eq!(decode_command(0x00), Command::DisableVoltage);
-        assert_eq!(decode_command(0x02), Command::QuickStop);
-        assert_eq!(decode_command(0x0B), Command::QuickStop);
-        assert_eq!(decode_command(0x86), Command::Shutdown);
-    }
+    const STATES: [State402; 8] = [
+        S::NotReadyToSwitchOn,
+        S::SwitchOnDisabled,
+        S::ReadyToSwitchOn,
+        S::SwitchedOn,
+        S::OperationEnabled,
+        S::QuickStopActive,
+        S::FaultReactionActive,
+        S::Fault,
+    ];
 
     #[test]
     fn enable_sequence_and_quick_stop_numbers() {
-        use State402 as S;
+        let c = Command::decode;
+        let cmd = |w| c(w).expect("a defined controlword");
         assert_eq!(
-            transition(S::SwitchOnDisabled, Command::Shutdown),
+            transition(S::SwitchOnDisabled, cmd(0x06)),
             Some((2, S::ReadyToSwitchOn))
         );
         assert_eq!(
-            transition(S::ReadyToSwitchOn, Command::SwitchOn),
+            transition(S::ReadyToSwitchOn, cmd(0x07)),
             Some((3, S::SwitchedOn))
         );
         assert_eq!(
-            transition(S::SwitchedOn, Command::EnableOperation),
+            transition(S::SwitchedOn, cmd(0x0F)),
+            Some((4, S::OperationEnabled))
+        );
+        // The Elmo shortcut: 0x0F in ready to switch on is 3 and 4 at once.
+        assert_eq!(
+            transition(S::ReadyToSwitchOn, cmd(0x0F)),
             Some((4, S::OperationEnabled))
         );
         assert_eq!(
-            transition(S::OperationEnabled, Command::QuickStop),
+            transition(S::OperationEnabled, cmd(0x0B)),
             Some((11, S::QuickStopActive))
         );
         assert_eq!(transition(S::Fault, Command::EnableOperation), None);
@@ -144,9 +86,42 @@ mod tests {
             transition(S::SwitchOnDisabled, Command::EnableOperation),
             None
         );
-        // Masks of python canopen's State402 decode these words to the same states.
-        assert_eq!(S::OperationEnabled.statusword_bits() & 0x6F, 0x27);
-        assert_eq!(S::QuickStopActive.statusword_bits() & 0x6F, 0x07);
-        assert_eq!(S::Fault.statusword_bits() & 0x4F, 0x08);
+    }
+
+    #[test]
+    fn every_other_transition_is_the_standard_table() {
+        let cmds = [
+            Command::Shutdown,
+            Command::SwitchOn,
+            Command::EnableOperation,
+            Command::DisableVoltage,
+            Command::QuickStop,
+        ];
+        let mut n = 0;
+        for s in STATES {
+            for c in cmds {
+                if (s, c) == (S::ReadyToSwitchOn, Command::EnableOperation) {
+                    continue;
+                }
+                let want = ds402::apply(s, c).map(|t| (t.number, t.to));
+                assert_eq!(transition(s, c), want, "{s:?} + {c:?}");
+                n += usize::from(want.is_some());
+            }
+        }
+        // Transitions 2–12 and 16 by command: 2, 3, 4, 5, 6, 7 ×2, 8, 9, 10 ×2, 11, 12, 16.
+        assert_eq!(n, 14);
+    }
+
+    #[test]
+    fn statusword_bits_decode_to_their_state_with_voltage_bit() {
+        for s in STATES {
+            let sw = statusword_bits(s);
+            assert_eq!(State402::from_statusword(sw), Some(s), "{s:?}: {sw:#06x}");
+            assert_eq!(sw & 0x0010 != 0, voltage_enabled(s), "{s:?}");
+        }
+        // The words a master (and python canopen's State402 masks) sees.
+        assert_eq!(statusword_bits(S::OperationEnabled), 0x37);
+        assert_eq!(statusword_bits(S::ReadyToSwitchOn), 0x31);
+        assert_eq!(statusword_bits(S::Fault), 0x08);
     }
 }

@@ -15,7 +15,7 @@ use std::collections::VecDeque;
 
 use uwml_can::Frame;
 
-use crate::cia402::{decode_command, transition, Command, State402};
+use crate::cia402::{statusword_bits, transition, Command, State402};
 use crate::od::{decode_int, Access, ObjectDictionary};
 use crate::sdo::{abort, OdAccess, SdoServer};
 
@@ -380,10 +380,7 @@ impl Drive {
     }
     /// The statusword 0x6041 as it stands.
     pub fn statusword(&self) -> u16 {
-        let mut sw = self.state.statusword_bits() | 0x0200; // bit 9 remote: controlled over CAN
-        if self.state.voltage_enabled() {
-            sw |= 0x0010;
-        }
+        let mut sw = statusword_bits(self.state) | 0x0200; // bit 9 remote: controlled over CAN
         if self.limited && self.state == State402::OperationEnabled {
             sw |= 0x0800;
         }
@@ -1085,8 +1082,9 @@ impl Drive {
             }
             State402::FaultReactionActive | State402::NotReadyToSwitchOn => {}
             _ => {
-                if cw & 0x80 == 0 {
-                    self.command(decode_command(cw));
+                // Bit 7 clear: every such word decodes to one of the five commands.
+                if let (0, Some(cmd)) = (cw & 0x80, Command::decode(cw)) {
+                    self.command(cmd);
                 }
             }
         }
