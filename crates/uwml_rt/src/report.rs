@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 
 use crate::stats::{BusLoadReport, Percentiles};
-use crate::supervisor::FaultRecord;
+use crate::supervisor::{FaultKind, FaultRecord};
 
 /// One fault as reported.
 #[derive(Clone, Debug, PartialEq)]
@@ -235,16 +235,37 @@ impl Report {
             self.foot_error_mm[1][2]
         );
         for f in &self.faults {
-            let _ = writeln!(
-                s,
-                "  fault {} node {:?}: detected at cycle {}, safe at {:?}, latency {:?} cycles (bound {})",
-                f.record.kind.as_str(),
-                f.record.node,
-                f.record.detected_cycle,
-                f.record.safe_cycle,
-                f.latency_cycles(),
-                f.bound_cycles
-            );
+            let r = &f.record;
+            let _ = write!(s, "  fault {}", r.kind.as_str());
+            if let Some(n) = r.node {
+                let _ = write!(s, " on node {n}");
+            }
+            // The detail is an EMCY code for drive-side faults (hex, as CiA 301 lists them), the
+            // joint for a limit or non-finite measurement.
+            match r.kind {
+                FaultKind::DriveFault | FaultKind::LostMasterHeartbeat if r.detail != 0 => {
+                    let _ = write!(s, " (EMCY {:#06X})", r.detail);
+                }
+                FaultKind::Limit | FaultKind::NonFinite if r.detail != 0 => {
+                    let _ = write!(s, " (joint {})", r.detail);
+                }
+                _ => {}
+            }
+            let _ = write!(s, ": detected at cycle {}", r.detected_cycle);
+            match r.safe_cycle {
+                Some(c) => {
+                    let _ = write!(s, ", safe at cycle {c}");
+                }
+                None => s.push_str(", safe state not observed"),
+            }
+            match f.latency_cycles() {
+                Some(l) => {
+                    let _ = writeln!(s, ", latency {l} cycles (bound {})", f.bound_cycles);
+                }
+                None => {
+                    let _ = writeln!(s, " (not injected: no latency; bound {})", f.bound_cycles);
+                }
+            }
         }
         let _ = writeln!(s, "  host: {}", self.host);
         s
@@ -254,7 +275,6 @@ impl Report {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::supervisor::FaultKind;
 
     #[test]
     fn json_has_the_spec_fields() {
@@ -295,6 +315,30 @@ mod tests {
         ] {
             assert!(j.contains(key), "{key} missing in {j}");
         }
-        assert!(r.summary().contains("non_finite"));
+        assert!(r.summary().contains(
+            "fault non_finite (joint 2): detected at cycle 10, safe at cycle 11, latency 1 cycles (bound 1)"
+        ));
+        // A drive that stopped itself after a SYNC loss: the node and its EMCY in hex.
+        r.faults[0] = FaultEntry {
+            record: FaultRecord {
+                kind: FaultKind::LostMasterHeartbeat,
+                node: Some(1),
+                detected_cycle: 7155,
+                safe_cycle: None,
+                detail: 0x8100,
+            },
+            injected_cycle: None,
+            reaction: "quick_stop",
+            bound_cycles: 301,
+        };
+        let sum = r.summary();
+        assert!(
+            sum.contains("fault lost_master_heartbeat on node 1 (EMCY 0x8100): detected at cycle 7155, safe state not observed (not injected: no latency; bound 301)"),
+            "{sum}"
+        );
+        assert!(
+            !sum.contains("Some("),
+            "no Rust debug formatting in the summary: {sum}"
+        );
     }
 }

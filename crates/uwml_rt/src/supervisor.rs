@@ -249,6 +249,9 @@ pub struct Supervisor {
     missed_total: u64,
     silent_run: u32,
     bus_gone: bool,
+    /// Per drive (node 1–3), the last communication-class EMCY (0x81xx warning) it sent, 0 =
+    /// none: the cause a drive that then stops itself reports (0x8100 SYNC loss, ...).
+    comm_emcy: [u16; 3],
 }
 
 impl Supervisor {
@@ -263,6 +266,7 @@ impl Supervisor {
             missed_total: 0,
             silent_run: 0,
             bus_gone: false,
+            comm_emcy: [0; 3],
         }
     }
 
@@ -330,6 +334,11 @@ impl Supervisor {
             0
         };
         self.bus_gone |= o.disconnected;
+        if let Some((node, code)) = o.emcy.filter(|&(_, c)| emcy_is_warning(c)) {
+            if let Some(slot) = self.comm_emcy.get_mut(usize::from(node).wrapping_sub(1)) {
+                *slot = code;
+            }
+        }
         match self.state {
             SupervisorState::Safe { .. } => {
                 if self.fault.map(|f| f.kind) == Some(FaultKind::Disconnect) || o.disconnected {
@@ -379,9 +388,12 @@ impl Supervisor {
                     return self.raise(FaultKind::DriveFault, Some(i as u8 + 1), 0, k)
                 }
                 // A drive that quick-stopped or disabled itself without being told: the drive's
-                // own supervision (0x6007, loss of the master's heartbeat or SYNC) acted.
+                // own supervision (0x6007, loss of the master's heartbeat or SYNC) acted. The
+                // detail is the communication EMCY it sent before (e.g. 0x8100 for a SYNC loss),
+                // 0 if none arrived.
                 DriveState::QuickStopActive | DriveState::Disabled => {
-                    return self.raise(FaultKind::LostMasterHeartbeat, Some(i as u8 + 1), 0, k)
+                    let cause = u32::from(self.comm_emcy[i]);
+                    return self.raise(FaultKind::LostMasterHeartbeat, Some(i as u8 + 1), cause, k);
                 }
                 DriveState::OperationEnabled | DriveState::Unknown => {}
             }
@@ -641,6 +653,39 @@ mod tests {
         });
         assert_eq!(s.fault().unwrap().kind, FaultKind::LostMasterHeartbeat);
         assert_eq!(s.fault().unwrap().node, Some(1));
+        assert_eq!(s.fault().unwrap().detail, 0, "no EMCY told the cause");
+
+        // A drive that lost SYNC: its communication EMCY (a warning, no reaction by itself)
+        // arrives first, then its statusword shows the quick stop; the fault names the cause.
+        let mut s = Supervisor::new(params());
+        let c = s.step(&Observation {
+            emcy: Some((2, 0x8100)),
+            ..nominal(9)
+        });
+        assert_eq!(c, Command::Control, "a warning alone does not stop the leg");
+        assert!(s.fault().is_none());
+        let mut d = [DriveState::OperationEnabled; 3];
+        d[1] = DriveState::QuickStopActive;
+        s.step(&Observation {
+            drives: d,
+            ..nominal(10)
+        });
+        let f = s.fault().unwrap();
+        assert_eq!(
+            (f.kind, f.node, f.detail),
+            (FaultKind::LostMasterHeartbeat, Some(2), 0x8100)
+        );
+        // Another node's EMCY is not this drive's cause.
+        let mut s = Supervisor::new(params());
+        s.step(&Observation {
+            emcy: Some((3, 0x8100)),
+            ..nominal(9)
+        });
+        s.step(&Observation {
+            drives: d,
+            ..nominal(10)
+        });
+        assert_eq!(s.fault().unwrap().detail, 0);
     }
 
     #[test]
