@@ -32,9 +32,10 @@ rust-test:
 # rustfmt and clippy (warnings are errors; the workspace's lint table in Cargo.toml says which
 # lints are allowed and why). Skipped with a note where the toolchain lacks the components.
 lint: venv
-	@if $(CARGO) fmt --version >/dev/null 2>&1; then $(CARGO) fmt --all --check; \
+	@if $(CARGO) fmt --version >/dev/null 2>&1; then echo "cargo fmt --all --check"; $(CARGO) fmt --all --check; \
 	 else echo "make lint: rustfmt not installed, format check skipped"; fi
-	@if $(CARGO) clippy --version >/dev/null 2>&1; then $(CARGO) clippy --workspace --all-targets --quiet -- -D warnings; \
+	@if $(CARGO) clippy --version >/dev/null 2>&1; then echo "cargo clippy --workspace --all-targets -- -D warnings"; \
+	 $(CARGO) clippy --workspace --all-targets --quiet -- -D warnings; \
 	 else echo "make lint: clippy not installed, lint skipped"; fi
 
 nostd:
