@@ -49,6 +49,37 @@ def test_array_likes_are_accepted(leg: uwml.LegModel) -> None:
     np.testing.assert_array_equal(leg.fk(np.array([0.1, 9, 0.2, 9, 0.3, 9])[::2]), want)
 
 
+class _Sub(np.ndarray):
+    """An ndarray subclass: never on the bindings' direct-read path, always the generic one."""
+
+
+def test_direct_and_generic_argument_paths_agree_on_every_method(leg: uwml.LegModel) -> None:
+    # Exact tuples, lists and float64 arrays are read directly (crates/uwml_py/src/stepargs.rs);
+    # a subclass or another dtype goes through numpy.asarray. Same bits either way.
+    q, dq, ddq = [0.31, -0.42, 0.27], [0.5, -0.25, 0.125], [1.5, 0.75, -2.0]
+
+    def forms(v: list) -> list:
+        return [np.array(v), tuple(v), list(v), np.array(v).view(_Sub), np.array(v).repeat(2)[::2],
+                np.array(v, dtype=np.longdouble)]
+
+    calls = {
+        "fk": lambda a, b, c: leg.fk(a),
+        "jacobian": lambda a, b, c: leg.jacobian(a),
+        "jacobian_dot_qdot": lambda a, b, c: leg.jacobian_dot_qdot(a, b),
+        "mass_matrix": lambda a, b, c: leg.mass_matrix(a),
+        "coriolis_matrix": lambda a, b, c: leg.coriolis_matrix(a, b),
+        "coriolis_vector": lambda a, b, c: leg.coriolis_vector(a, b),
+        "gravity": lambda a, b, c: leg.gravity(a),
+        "inverse_dynamics": leg.inverse_dynamics,
+    }
+    for name, f in calls.items():
+        want = f(np.array(q), np.array(dq), np.array(ddq))
+        for a, b, c in zip(forms(q), forms(dq), forms(ddq)):
+            np.testing.assert_array_equal(f(a, b, c), want, err_msg=f"{name} with {type(a).__name__}")
+    # An ik round trip through a tuple.
+    np.testing.assert_array_equal(leg.ik(tuple(leg.fk(q))), leg.ik(leg.fk(np.array(q))))
+
+
 @pytest.mark.parametrize(
     "bad, fragment",
     [

@@ -15,7 +15,7 @@ use uwml_core::control::{
 };
 use uwml_core::leg::{LegParams, RigidLeg};
 
-use crate::errors::{mat3_to_py, scalar, vec3, vec3_to_py};
+use crate::errors::{mat3_to_py, scalar, vec3, vec3_generic, vec3_to_py};
 use crate::stepargs::{self, Ndarray, Out3};
 
 type Arr1<'py> = Bound<'py, PyArray1<f64>>;
@@ -279,23 +279,16 @@ params_class!(
     extra_methods {}
 );
 
-/// Read a (3,) step argument: the common forms (exact tuple/list of numbers, exact float64
-/// ndarray) through [`stepargs::vec3`], everything else — and any non-finite value, so the
-/// error message is the same whatever the form — through [`vec3`], which converts with
-/// `numpy.asarray` and names the argument, the expected shape and the offending element.
+/// Read a (3,) step argument: [`vec3`] with the ndarray type fetched once for the five
+/// arguments of a step. The common forms (exact tuple/list of numbers, exact float64 ndarray)
+/// go through [`stepargs::vec3`], everything else — and any non-finite value, so the error
+/// message is the same whatever the form — through [`vec3_generic`].
 #[inline(always)]
 fn vec3_fast(name: &str, obj: &Bound<'_, PyAny>, nd: Ndarray) -> PyResult<[f64; 3]> {
     match stepargs::vec3(obj, nd) {
         Some(v) => Ok(v),
-        None => vec3_slow(name, obj),
+        None => vec3_generic(name, obj),
     }
-}
-
-/// The generic conversion and its error message, kept out of line so the fast path stays small.
-#[cold]
-#[inline(never)]
-fn vec3_slow(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
-    vec3(name, obj)
 }
 
 /// The reference and measurement of one step from Python arguments.

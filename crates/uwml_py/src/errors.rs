@@ -65,8 +65,24 @@ fn check_finite(name: &str, index: &str, v: f64) -> PyResult<f64> {
     }
 }
 
-/// Read an array-like argument of shape (3,) with finite values; the error names `name`.
+/// Read an array-like argument of shape (3,) with finite values; the error names `name`. The
+/// forms a loop passes (an exact tuple or list of 3 numbers, an exact float64 (3,) ndarray) are
+/// read directly ([`stepargs::vec3`](crate::stepargs::vec3)); every other form and every error
+/// goes through [`vec3_generic`], so the result and the message do not depend on the path.
+#[inline]
 pub fn vec3(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
+    let nd = crate::stepargs::Ndarray::get(obj.py());
+    match crate::stepargs::vec3(obj, nd) {
+        Some(v) => Ok(v),
+        None => vec3_generic(name, obj),
+    }
+}
+
+/// [`vec3`] through `numpy.asarray`: any array-like, and the error that names the argument, the
+/// expected shape and the offending element. Kept out of line so the fast path stays small.
+#[cold]
+#[inline(never)]
+pub fn vec3_generic(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<[f64; 3]> {
     let arr = as_f64_array(name, obj)?;
     let view = arr.as_array();
     if view.shape() != [3] {
