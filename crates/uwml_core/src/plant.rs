@@ -9,7 +9,7 @@
 //! [`PlantDynamics`](crate::dynamics::PlantDynamics) and uses the same integrator.
 
 use crate::dynamics::PlantDynamics;
-use crate::leg::{LegParams, RigidLeg};
+use crate::leg::{LegParams, RigidBodyTerms, RigidLeg};
 use crate::math::{add, axpy, mat_scale, scale, sin, solve_spd_adj, sub, Mat3, Vec3};
 use core::f64::consts::PI;
 
@@ -82,6 +82,25 @@ impl PaperConditions {
             _ => 0.0,
         }
     }
+    /// The schedule applied to the rigid-body terms at `t`: `(C q̇ + G) k(t) + d(t)` [N·m] with
+    /// `k` of (38) and `d` of (39) — the plants' bias, one body for every leg representation.
+    #[inline]
+    fn bias(&self, t: f64, rb: &RigidBodyTerms) -> Vec3 {
+        self.bias_scaled(self.parametric_factor(t), t, rb)
+    }
+    /// `(M k(t), bias)` from one set of rigid-body terms and one evaluation of `k` (the same
+    /// arithmetic as the separate `mass_matrix` and [`bias`](Self::bias), so bit-identical).
+    #[inline]
+    fn mass_and_bias(&self, t: f64, rb: &RigidBodyTerms) -> (Mat3, Vec3) {
+        let k = self.parametric_factor(t);
+        (mat_scale(k, &rb.m), self.bias_scaled(k, t, rb))
+    }
+    #[inline]
+    fn bias_scaled(&self, k: f64, t: f64, rb: &RigidBodyTerms) -> Vec3 {
+        let d = self.external_torque(t);
+        let b = scale(k, &add(&rb.c_dq, &rb.g));
+        [b[0] + d, b[1] + d, b[2] + d]
+    }
 }
 
 /// The paper's simulation plant: rigid leg plus the schedule (38)/(39).
@@ -113,20 +132,13 @@ impl PlantDynamics for RigidPlant {
     }
     /// `(C q̇ + G)(1 + 0.5 sin(0.25π t))` on (38)'s interval, plus `d(t)` of (39) [N·m].
     fn bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> Vec3 {
-        let rb = self.leg.rigid_body_terms(q, dq);
-        let k = self.conditions.parametric_factor(t);
-        let d = self.conditions.external_torque(t);
-        let b = scale(k, &add(&rb.c_dq, &rb.g));
-        [b[0] + d, b[1] + d, b[2] + d]
+        self.conditions.bias(t, &self.leg.rigid_body_terms(q, dq))
     }
     /// Both of the above from one `rigid_body_terms` (one trigonometry, one `M`); the same
     /// arithmetic, so bit-identical to the separate calls.
     fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
-        let rb = self.leg.rigid_body_terms(q, dq);
-        let k = self.conditions.parametric_factor(t);
-        let d = self.conditions.external_torque(t);
-        let b = scale(k, &add(&rb.c_dq, &rb.g));
-        (mat_scale(k, &rb.m), [b[0] + d, b[1] + d, b[2] + d])
+        self.conditions
+            .mass_and_bias(t, &self.leg.rigid_body_terms(q, dq))
     }
 }
 
@@ -170,20 +182,13 @@ impl PlantDynamics for PreparedRigidPlant {
     }
     /// As [`RigidPlant`]'s.
     fn bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> Vec3 {
-        let rb = self.leg.rigid_body_terms(q, dq);
-        let k = self.conditions.parametric_factor(t);
-        let d = self.conditions.external_torque(t);
-        let b = scale(k, &add(&rb.c_dq, &rb.g));
-        [b[0] + d, b[1] + d, b[2] + d]
+        self.conditions.bias(t, &self.leg.rigid_body_terms(q, dq))
     }
     /// As [`RigidPlant`]'s.
     #[inline]
     fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
-        let rb = self.leg.rigid_body_terms(q, dq);
-        let k = self.conditions.parametric_factor(t);
-        let d = self.conditions.external_torque(t);
-        let b = scale(k, &add(&rb.c_dq, &rb.g));
-        (mat_scale(k, &rb.m), [b[0] + d, b[1] + d, b[2] + d])
+        self.conditions
+            .mass_and_bias(t, &self.leg.rigid_body_terms(q, dq))
     }
 }
 
