@@ -130,3 +130,12 @@ def test_gil_is_released_while_simulating() -> None:
     finally:
         sys.setswitchinterval(old)
     assert counts["after"] > counts["before"], counts
+
+
+def test_unknown_effect_in_a_scenario_file_names_the_file_and_the_effect(tmp_path) -> None:
+    f = tmp_path / "bad.toml"
+    f.write_text('[scenario]\nbase = "paper-experiment"\neffects = ["delay", "bogus"]\nduration_s = 1.0\n')
+    with pytest.raises(ValueError) as e:
+        uwml.simulate(uwml.AstSmcEso(uwml.AstSmcEsoParams.table6()), scenario=str(f))
+    msg = str(e.value)
+    assert str(f) in msg and '"bogus"' in msg and "rotor_inertia" in msg, msg

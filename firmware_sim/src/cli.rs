@@ -58,26 +58,9 @@ pub struct Args {
 }
 
 fn effects_from(names: &[String], origin: &str) -> Result<Effects, String> {
-    let mut e = Effects::NONE;
-    for n in names {
-        match n.as_str() {
-            "all" => e = Effects::ALL,
-            "none" => {}
-            other => {
-                let one = Effects::only(other).ok_or_else(|| {
-                    format!("{origin}: effects: unknown effect {other:?}; expected \"all\", \"none\" or one of {:?}", Effects::NAMES)
-                })?;
-                e.torque |= one.torque;
-                e.delay |= one.delay;
-                e.quantisation |= one.quantisation;
-                e.velocity_noise |= one.velocity_noise;
-                e.mass_mismatch |= one.mass_mismatch;
-                e.underwater |= one.underwater;
-                e.rotor_inertia |= one.rotor_inertia;
-            }
-        }
-    }
-    Ok(e)
+    Effects::from_names(names.iter().map(String::as_str)).map_err(|other| {
+        format!("{origin}: effects: unknown effect {other:?}; expected \"all\", \"none\" or one of {:?}", Effects::NAMES)
+    })
 }
 
 /// A scenario file in the format of docs/scenarios.md (`[scenario] base = …, effects = […],

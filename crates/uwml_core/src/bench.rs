@@ -228,6 +228,31 @@ impl Effects {
         "underwater",
         "rotor_inertia",
     ];
+    /// Every effect on in `self` or in `other`.
+    pub const fn union(self, other: Effects) -> Effects {
+        Effects {
+            torque: self.torque | other.torque,
+            delay: self.delay | other.delay,
+            quantisation: self.quantisation | other.quantisation,
+            velocity_noise: self.velocity_noise | other.velocity_noise,
+            mass_mismatch: self.mass_mismatch | other.mass_mismatch,
+            underwater: self.underwater | other.underwater,
+            rotor_inertia: self.rotor_inertia | other.rotor_inertia,
+        }
+    }
+    /// The union of the effects named, in the scenario files' and the Python API's vocabulary:
+    /// `"all"`, `"none"` or names of [`Effects::NAMES`]; `Err` with the first unknown name.
+    pub fn from_names<'a>(names: impl IntoIterator<Item = &'a str>) -> Result<Effects, &'a str> {
+        let mut e = Effects::NONE;
+        for n in names {
+            match n {
+                "all" => e = Effects::ALL,
+                "none" => {}
+                other => e = e.union(Effects::only(other).ok_or(other)?),
+            }
+        }
+        Ok(e)
+    }
     /// Exactly one effect on, by its name in [`Effects::NAMES`]; `None` for an unknown name.
     pub fn only(name: &str) -> Option<Effects> {
         let mut e = Effects::NONE;

@@ -119,3 +119,25 @@ fn effects_only_switches_exactly_one() {
     }
     assert!(Effects::only("bogus").is_none());
 }
+
+#[test]
+fn effects_from_names_is_the_union_of_the_names() {
+    assert_eq!(Effects::from_names([]), Ok(Effects::NONE));
+    assert_eq!(Effects::from_names(["none"]), Ok(Effects::NONE));
+    assert_eq!(Effects::from_names(["all"]), Ok(Effects::ALL));
+    assert_eq!(Effects::from_names(Effects::NAMES), Ok(Effects::ALL));
+    let two = Effects::from_names(["delay", "underwater", "delay"]).unwrap();
+    assert_eq!(
+        two,
+        Effects::only("delay")
+            .unwrap()
+            .union(Effects::only("underwater").unwrap())
+    );
+    assert!(two.delay && two.underwater && !two.torque && !two.rotor_inertia);
+    // "all" then more stays all; the first unknown name is the error.
+    assert_eq!(Effects::from_names(["all", "delay"]), Ok(Effects::ALL));
+    assert_eq!(
+        Effects::from_names(["delay", "bogus", "worse"]),
+        Err("bogus")
+    );
+}

@@ -111,30 +111,14 @@ fn canonical_name(p: &AnyParams) -> &'static str {
 }
 
 /// Parse a list of effect names ("all", "none", or names of `Effects::NAMES`).
-fn effects_from(names: &[String]) -> PyResult<Effects> {
-    let mut e = Effects::NONE;
-    for n in names {
-        match n.as_str() {
-            "all" => e = Effects::ALL,
-            "none" => {}
-            other => {
-                let one = Effects::only(other).ok_or_else(|| {
-                    value_error(format!(
-                        "effects: unknown effect {other:?}; expected \"all\", \"none\" or one of {:?}",
-                        Effects::NAMES
-                    ))
-                })?;
-                e.torque |= one.torque;
-                e.delay |= one.delay;
-                e.quantisation |= one.quantisation;
-                e.velocity_noise |= one.velocity_noise;
-                e.mass_mismatch |= one.mass_mismatch;
-                e.underwater |= one.underwater;
-                e.rotor_inertia |= one.rotor_inertia;
-            }
-        }
-    }
-    Ok(e)
+/// `origin` says where the list came from (a scenario file, a run of the batch).
+fn effects_from(names: &[String], origin: &str) -> PyResult<Effects> {
+    Effects::from_names(names.iter().map(String::as_str)).map_err(|other| {
+        value_error(format!(
+            "{origin}: effects: unknown effect {other:?}; expected \"all\", \"none\" or one of {:?}",
+            Effects::NAMES
+        ))
+    })
 }
 
 /// Read and validate a bench file; errors name the file, the line and the key.
@@ -276,7 +260,7 @@ fn scenario_from_file(path: &str) -> PyResult<(Scenario, Option<u64>)> {
                     }
                 }
             }
-            Some(effects_from(&names)?)
+            Some(effects_from(&names, &format!("scenario file {path:?}"))?)
         }
         Some(_) => {
             return Err(value_error(format!(
@@ -414,7 +398,7 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
                 v.extract()
                     .map_err(|_| value_error("run[\"effects\"] must be a list of effect names"))?
             };
-            Some(effects_from(&names)?)
+            Some(effects_from(&names, "run")?)
         }
     };
     let scenario = with_bench(&base, get_str("bench_file")?.as_deref(), effects)?;
