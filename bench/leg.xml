@@ -1,4 +1,4 @@
-<!-- The UWML leg of SPEC §1 as MJCF, for the MuJoCo plant-stepping baseline (bench/mujoco_baseline.py).
+<!-- The UWML leg of docs/conventions.md as MJCF, for the MuJoCo plant-stepping baseline (bench/mujoco_baseline.py).
      Body i's frame is Pinocchio's joint frame J_i at q = 0: placement_i = Tx(a_{i-1}) Rx(alpha_{i-1}) Rz(offset_i)
      of standard D-H with offsets theta = q + (pi/2, 0, -pi/2), a = (0, 0.66, 0.85), alpha = (pi/2, 0, 0).
      Link i's Table 2 inertia is given in D-H frame {i} = J_i Tx(a_i) Rx(alpha_i); expressed in J_i:

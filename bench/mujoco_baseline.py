@@ -1,7 +1,7 @@
-"""MuJoCo baseline for plant stepping: the SPEC §1 leg (bench/leg.xml), one 1 ms control period
+"""MuJoCo baseline for plant stepping: the leg of docs/conventions.md (bench/leg.xml), one 1 ms control period
 = 10 RK4 steps of 0.1 ms with the torque held (qfrc_applied), as uwml's plant does by default.
 
-Before timing, the model is checked against SPEC §1's reference M and G, and one period from a
+Before timing, the model is checked against the reference M and G of docs/conventions.md, and one period from a
 moving state is checked against the numpy baseline's RK4 (same ODE, same scheme): the two must
 agree, or the timing compares different work. Prints one JSON object.
 """

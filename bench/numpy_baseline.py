@@ -1,11 +1,11 @@
-"""Plain-numpy baseline: the ASTSMC-ESO controller (SPEC §3, §4, §6, Table 3) and the `paper-sim`
-closed loop (SPEC §8, rigid plant, RK4 with torque held), written as a user would write them with
+"""Plain-numpy baseline: the ASTSMC-ESO controller (docs/control.md, docs/discretisation.md, Table 3) and the `paper-sim`
+closed loop (docs/scenarios.md, rigid plant, RK4 with torque held), written as a user would write them with
 numpy — no uwml, no Pinocchio.
 
 Why it exists: BENCHMARKS.md compares uwml with what a careful user gets without it. It is not
 tuned to lose: the dynamics are closed-form link Jacobians for M and G and one world-frame
 Newton–Euler pass for C(q, dq) dq (what a roboticist writes), vectorised with numpy where numpy
-helps. It is also an independent implementation of the SPEC: `--compare` checks its joint
+helps. It is also an independent implementation of docs/control.md: `--compare` checks its joint
 trajectory against `uwml.simulate` (same scenario), so the two time the same computation.
 
 Usage:
@@ -29,7 +29,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import median_ns, quick  # noqa: E402
 
-# ---- SPEC §1: the leg -------------------------------------------------------------------------
+# ---- the leg (docs/conventions.md) ----------------------------------------------------------------
 L2, L3 = 0.66, 0.85
 DH_A = np.array([0.0, L2, L3])
 DH_ALPHA = np.array([math.pi / 2, 0.0, 0.0])
@@ -133,7 +133,7 @@ class PinocchioDynamics:
 DYNAMICS = dynamics
 
 
-# ---- SPEC §1 eqs. (1), (2) and §7 eq. (37): kinematics and the reference -----------------------
+# ---- eqs. (1), (2) and (37): kinematics and the reference (docs/conventions.md, docs/scenarios.md)
 def jacobian_terms(q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Foot Jacobian J(q) and Jdot(q, dq) dq of eq. (1) (analytic)."""
     s1, c1 = math.sin(q[0]), math.cos(q[0])
@@ -152,7 +152,7 @@ def jacobian_terms(q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 
 def ik(p: np.ndarray) -> np.ndarray:
-    """Eq. (2) as SPEC §1 fixes it."""
+    """Eq. (2) with the branch of docs/conventions.md."""
     x, y, zz = p
     q1 = math.atan2(-x, y)
     a = -x * math.sin(q1) + y * math.cos(q1)
@@ -166,7 +166,7 @@ S0, H0, T_GAIT, TM, Z0 = 0.4, 0.2, 8.0, 4.0, -0.61
 
 
 def foot_ref(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Eq. (37) with the return phase in (t - Tm) (SPEC §7): position, velocity, acceleration."""
+    """Eq. (37) with the return phase in (t - Tm) (docs/scenarios.md): position, velocity, acceleration."""
     tau = math.fmod(t, T_GAIT)
     w = 2 * math.pi / TM
     k = S0 / (2 * math.pi)
@@ -198,7 +198,7 @@ def joint_ref(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return q, dq, np.linalg.solve(jac, ddp - jdq)
 
 
-# ---- SPEC §3, §4, §6: ASTSMC-ESO, Table 3 -----------------------------------------------------
+# ---- ASTSMC-ESO, Table 3 (docs/control.md, docs/discretisation.md) ---------------------------
 class AstSmcEso:
     """ASTSMC-ESO with Table 3's gains, element-wise per joint; no torque limit, no delay."""
 
@@ -271,7 +271,7 @@ class AstSmcEso:
         return tau
 
 
-# ---- SPEC §8: the paper-sim plant and loop ----------------------------------------------------
+# ---- the paper-sim plant and loop (docs/scenarios.md) ----------------------------------------
 def plant_accel(t: float, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
     """True rigid plant: conditions 2 (eq. 38, [20, 40] s) and 3 (eq. 39, [60, 80] s)."""
     m, cdq, g = DYNAMICS(q, dq)
@@ -317,7 +317,7 @@ def paper_sim(duration: float, substeps: int = 10, h: float = 1e-3) -> dict[str,
 
 
 def self_check() -> None:
-    """The model against SPEC §1's reference values (and Pinocchio's C dq, when `pin` is there)."""
+    """The model against the reference values of docs/conventions.md (and Pinocchio's C dq, when `pin` is there)."""
     q = np.array([0.294, 0.158, -0.105])
     m, _, g = dynamics(q, np.zeros(3))
     assert np.allclose(g, [0.0, 163.230, 2.4748], atol=2e-3), g

@@ -1,10 +1,10 @@
-"""The UWML leg of SPEC §1 built in Pinocchio (PyPI `pin`), for the baseline benchmarks.
+"""The UWML leg of docs/conventions.md built in Pinocchio (PyPI `pin`), for the baseline benchmarks.
 
 Standard (distal) D-H with offsets: theta = q + (pi/2, 0, -pi/2), a = (0, 0.66, 0.85) m,
 alpha = (pi/2, 0, 0), d = 0. Joint i turns about z_{i-1}; link i's inertia (Table 2) is given in
 frame {i}, which sits at the distal end of link i: frame{i} = J_i * Tx(a_i) * Rx(alpha_i).
-The C++ baseline (pinocchio_leg.cpp) builds the same model; both are checked against SPEC §1's
-reference values before timing (a benchmark of a wrong model proves nothing).
+The C++ baseline (pinocchio_leg.cpp) builds the same model; both are checked against the
+reference values of docs/conventions.md before timing (a benchmark of a wrong model proves nothing).
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def build_model() -> pin.Model:
 
 
 def check(model: pin.Model) -> None:
-    """SPEC §1 reference values at q = (0.294, 0.158, -0.105); raises if the model is wrong."""
+    """The reference values of docs/conventions.md at q = (0.294, 0.158, -0.105); raises if the model is wrong."""
     data = model.createData()
     q = np.array([0.294, 0.158, -0.105])
     g = pin.computeGeneralizedGravity(model, data, q)

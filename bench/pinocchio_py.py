@@ -1,4 +1,4 @@
-"""Pinocchio Python-bindings baseline: M, C, G of the SPEC §1 leg from Python, as a user would call it.
+"""Pinocchio Python-bindings baseline: M, C, G of the leg of docs/conventions.md from Python, as a user would call it.
 
 Prints one JSON object; ns per call, medians. The inputs cycle through 64 configurations like
 the C++ baseline and the uwml benches.

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Run uwml's benchmarks and the baselines side by side in ONE run; write bench/results.json and
-regenerate BENCHMARKS.md (issue 9, STYLE "Claims you can check").
+regenerate BENCHMARKS.md (every claim there can be checked by rerunning this script).
 
     .venv/bin/python bench/run_all.py            # everything (~10–15 min on 2 shared cores)
     .venv/bin/python bench/run_all.py --quick    # shorter repeats: a smoke run, not for the table
@@ -21,7 +21,7 @@ Sections (each records `uptime`'s load before it runs, because the machine is sh
   python         pytest-benchmark of the uwml Python API (bench/python/)
   runtime        uwml rt on the virtual bus + the host's own wake-up lateness (bench/runtime.py)
 
-Nothing here asserts a timing: the table reports medians and says, per acceptance figure,
+Nothing here asserts a timing: the table reports medians and says, per headline figure,
 whether the measured value meets the issue's target.
 """
 
@@ -340,7 +340,7 @@ def verdict(ok: bool | None) -> str:
 
 
 def rows(r: dict[str, Any]) -> tuple[list[list[str]], list[list[str]]]:
-    """(acceptance rows, detail rows): figure, uwml, baseline, baseline value, ratio, target, verdict."""
+    """(headline rows, detail rows): figure, uwml, baseline, baseline value, ratio, target, verdict."""
     rust = r.get("rust", {})
     ic = r.get("icount", {})
     pc = g(r, "pinocchio_cpp", "figures") or {}
@@ -586,7 +586,7 @@ def hotspots(r: dict[str, Any]) -> list[str]:
         " factors exp(αp p) of seal and oil are computed when the environment is set.",
         f"- **paper-sim at 10 sub-steps** (`plant.rs`, `sim.rs`): one 1 ms plant period (40 RK4"
         f" evaluations, each with M and ∂M/∂q) {was('plant_period_10')}; 1 sub-step agrees with 10 to 6e-12 rad on"
-        " paper-sim, which SPEC §6 admits." if p10 else "- **paper-sim**: not measured",
+        " paper-sim, which docs/discretisation.md admits." if p10 else "- **paper-sim**: not measured",
         "- **Python step** (`crates/uwml_py/src/stepargs.rs`): exact tuples/lists of 3 numbers and"
         " float64 (3,) arrays are read with a few C-API calls, `step_into`'s `out` is written without"
         " rust-numpy's borrow-tracking map, and the extension is built for abi3-py310 (METH_FASTCALL:"
@@ -615,7 +615,7 @@ def render(r: dict[str, Any]) -> str:
         "",
         "![uwml beside its baselines; runtime latencies](bench/benchmarks.png)",
         "",
-        "## Acceptance figures (issue 9)",
+        "## Headline figures",
         "",
         f"Criterion figures are the best (lowest) of {g(r, 'rust', '_meta', 'runs') or '?'} run(s)' medians; all runs' medians are in",
         "results.json. Verdicts compare with the issue's targets; nothing is asserted in tests.",
@@ -641,18 +641,18 @@ HOW = """\
   integrals along the links, partly in closed form, see docs/disturbances.md),
   at 1000 m and 2 °C. The Python baselines are `bench/numpy_baseline.py` (same law, same gains,
   same loop): with its own numpy dynamics (`numpy`), and with M, C q̇, G from Pinocchio's Python
-  bindings (`numpy_pin`, the stronger one, used in the acceptance table). Both reproduce
+  bindings (`numpy_pin`, the stronger one, used in the headline table). Both reproduce
   `uwml.simulate`'s paper-sim trajectory (see Notes).
 - **M + C + G**: uwml's `mass_matrix` + `coriolis_matrix` + `gravity`, three calls, against
   Pinocchio 4's `crba` + `computeCoriolisMatrix` + `computeGeneralizedGravity` on the same leg
   (`bench/cpp/pinocchio_leg.cpp`, built by `bench/build_pinocchio.sh` against the headers PyPI's
-  `pin` ships, checked against SPEC §1's reference values before timing). "M and C q̇ + G" is what a
+  `pin` ships, checked against the reference values of docs/conventions.md before timing). "M and C q̇ + G" is what a
   controller actually needs: uwml's `rigid_body_terms` vs Pinocchio's `crba` + `nonLinearEffects`.
 - **Instruction counts**: `benches/icount.rs` and `pinocchio_leg --count` under
   `valgrind --tool=callgrind`, differenced between two iteration counts.
 - **paper-sim**: `benches/paper_sim.rs`, `sim::run_scenario(PAPER_SIM)` 100 s with the metrics,
   median of several runs; the 1-sub-step figure counts only where its joint trajectory agrees with
-  10 sub-steps to 1e-9 rad (SPEC §6), and the table shows that agreement.
+  10 sub-steps to 1e-9 rad (docs/discretisation.md), and the table shows that agreement.
 - **Plant**: one 1 ms period of the rigid leg (no disturbance schedule) with the torque held, vs
   MuJoCo's RK4 on `bench/leg.xml` (`mj_step(nstep=10)` at 0.1 ms, checked against the numpy RK4).
 - **Python**: `bench/python/` with pytest-benchmark (`make bench`; not collected by `pytest tests`).

@@ -1,4 +1,4 @@
-"""Runtime timing on the virtual bus (issue 9 item 4), with the host's own share measured apart.
+"""Runtime timing on the virtual bus, with the host's own share measured apart.
 
 Three measurements, one JSON object on stdout (progress on stderr):
 

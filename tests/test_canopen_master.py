@@ -80,7 +80,7 @@ def _record(od: "cod.ObjectDictionary", name: str, index: int, members: List["co
 
 def drive_od(node: int) -> "cod.ObjectDictionary":
     """An object dictionary with what the master's boot touches: communication objects, the
-    PDO communication and mapping records (RPDO/TPDO 1–4), the CiA 402 objects of CANOPEN.md."""
+    PDO communication and mapping records (RPDO/TPDO 1–4), the CiA 402 objects of docs/canopen.md."""
     U8, U16, U32, I8, I16, I32 = cod.UNSIGNED8, cod.UNSIGNED16, cod.UNSIGNED32, cod.INTEGER8, cod.INTEGER16, cod.INTEGER32
     od = cod.ObjectDictionary()
     od.add_object(_var("device type", 0x1000, 0, U32, "ro", 0x00020192))

@@ -1,5 +1,5 @@
 """Controllers through the Python API: parameter sets, replace() validation, an independent
-numpy re-implementation of ASTSMC-ESO (SPEC §4, §6) stepped side by side with the Rust one,
+numpy re-implementation of ASTSMC-ESO (docs/control.md, docs/discretisation.md) stepped side by side with the Rust one,
 the gain validator's findings for Tables 3 and 6, and hypothesis property tests."""
 from __future__ import annotations
 
@@ -119,7 +119,7 @@ def _sign(x: np.ndarray) -> np.ndarray:
 
 
 class NumpyAstSmcEso:
-    """Independent re-implementation of SPEC §4/§6 on uwml.LegModel's M, C q̇, G."""
+    """Independent re-implementation of docs/control.md and docs/discretisation.md on uwml.LegModel's M, C q̇, G."""
 
     def __init__(self, p: uwml.AstSmcEsoParams) -> None:
         self.p = p

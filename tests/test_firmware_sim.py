@@ -136,7 +136,7 @@ def test_eds_parses_with_canopen_and_matches_the_drive() -> None:
 
 
 def _remap(node: "canopen.BaseNode402") -> None:
-    """CANOPEN.md's layout, through the library's own remap (invalidate, map, validate)."""
+    """The default layout of docs/canopen.md, through the library's own remap (invalidate, map, validate)."""
     node.tpdo.read()
     node.rpdo.read()
     node.tpdo[1].clear()

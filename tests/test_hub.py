@@ -3,7 +3,7 @@
 The hub runs as a child process on a free loopback port (`--port 0`, the chosen port is read
 from its first line); every process is terminated when the test ends. The hub is
 ``.venv/bin/uwml vcan`` when the extension links it, else the cargo-built ``uwml-vcan``; the Rust
-client is the cargo-built ``uwml-can-peer`` (built once per session, ``cargo build --profile test``).
+client is the cargo-built ``uwml-can-peer`` (built once per pytest run, ``cargo build --profile test``).
 Correctness only: order, loss, byte content, the log; no timing asserts.
 """
 from __future__ import annotations
@@ -336,7 +336,7 @@ def test_sigint_and_sigterm_stop_cleanly_with_stats() -> None:
 
 
 def test_round_trip_benchmark_code_runs() -> None:
-    # The acceptance benchmark (tests/test_hub_bench.py, 10^5 frames) on a small count, so its
+    # The round-trip benchmark (tests/test_hub_bench.py, 10^5 frames) on a small count, so its
     # code cannot rot; figures are printed, not asserted.
     sys.path.insert(0, str(Path(__file__).parent))
     from test_hub_bench import run_benchmark

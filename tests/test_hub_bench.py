@@ -1,4 +1,4 @@
-"""Round-trip benchmark of the `uwml vcan` hub (issue 5 acceptance): N frames ping-ponged between
+"""Round-trip benchmark of the `uwml vcan` hub: N frames ping-ponged between
 a python-can client (`interface="socketcand"`, `tcp_tune=True`) and the Rust client
 (`uwml-can-peer echo`), none lost or reordered, with the round-trip median/p99/max; beside it
 the same between two Rust clients (`uwml-can-peer ping` ↔ `echo`) as the baseline.

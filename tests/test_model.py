@@ -1,4 +1,4 @@
-"""Python API of the leg model and trajectories (SPEC §10): shapes and dtypes, identities seen
+"""Python API of the leg model and trajectories (docs/api.md): shapes and dtypes, identities seen
 from Python, array-like inputs, and the error paths (ValueError naming the argument)."""
 from __future__ import annotations
 

@@ -1,10 +1,10 @@
 """Cross-check of the leg model against an independent rigid-body library (Pinocchio, PyPI `pin`).
 
-The Pinocchio model is built from SPEC §1 only — the standard D-H table with offsets
+The Pinocchio model is built from docs/conventions.md only — the standard D-H table with offsets
 θ = q + (π/2, 0, −π/2), a = (L1, L2, L3), α = (π/2, 0, 0), d = 0, and the links of Table 2 in
 frames {i} — never from uwml's own kinematics. M (crba), C (computeCoriolisMatrix), G
 (computeGeneralizedGravity), the foot position and Jacobian, and the inverse dynamics (rnea) are
-compared at ≥ 1000 random states in the norm form of SPEC §1:
+compared at ≥ 1000 random states in the norm of docs/conventions.md:
 ‖Δ‖∞ ≤ 1e-9 · max(1, ‖ref‖∞).
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ import uwml
 
 pin = pytest.importorskip("pinocchio")
 
-# SPEC §1 (written out here on purpose, independent of the Rust constants).
+# docs/conventions.md (written out here on purpose, independent of the Rust constants).
 LENGTHS = (0.0, 0.66, 0.85)
 THETA_OFFSET = (math.pi / 2, 0.0, -math.pi / 2)
 ALPHA = (math.pi / 2, 0.0, 0.0)
@@ -113,7 +113,7 @@ def test_against_pinocchio_at_random_states() -> None:
 
 
 def test_pinocchio_model_reproduces_spec_reference_values() -> None:
-    """Guards the Pinocchio construction itself against the numbers printed in SPEC §1."""
+    """Guards the Pinocchio construction itself against the reference numbers of docs/conventions.md."""
     model, _ = build_model()
     data = model.createData()
     q = np.array([0.294, 0.158, -0.105])

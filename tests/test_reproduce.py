@@ -1,4 +1,4 @@
-"""``uwml reproduce`` writes its report and figures (short run; the full run is the acceptance)."""
+"""``uwml reproduce`` writes its report and figures (short run; the full run checks the bounds)."""
 from __future__ import annotations
 
 import json

@@ -1,4 +1,4 @@
-"""`uwml rt` and `uwml demo` from Python: configuration errors, the report's SPEC §10 fields from a
+"""`uwml rt` and `uwml demo` from Python: configuration errors, the report's fields of docs/api.md from a
 lock-step run over the hub with real processes, and the demo's truth merge."""
 from __future__ import annotations
 

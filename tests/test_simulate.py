@@ -1,4 +1,4 @@
-"""uwml.simulate (SPEC §8, §10): the paper-sim acceptance of issue 3, the SimResult arrays and
+"""uwml.simulate (docs/scenarios.md, docs/api.md): the paper-sim bounds, the SimResult arrays and
 metrics (recomputed here from the arrays), scenario run options, errors, and the GIL release."""
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def test_paper_sim_accuracy(paper_sim: uwml.SimResult) -> None:
     foot_mm = 1e3 * np.abs(r.foot_ref - r.foot)[w].max(axis=0)
     assert np.all(joint <= 1e-5), joint
     assert np.all(foot_mm <= 1e-2), foot_mm
-    # SPEC §8's independent figures: ≈ 6.6e-6 rad, ≈ 6.5e-3 mm, peak |τ2| ≈ 2.2e4 N·m at the start
+    # the independent reference figures of docs/scenarios.md: ≈ 6.6e-6 rad, ≈ 6.5e-3 mm, peak |τ2| ≈ 2.2e4 N·m at the start
     assert joint.max() == pytest.approx(6.6e-6, rel=0.1)
     assert foot_mm.max() == pytest.approx(6.5e-3, rel=0.1)
     assert np.abs(r.tau[:, 1]).max() == pytest.approx(2.2e4, rel=0.05)

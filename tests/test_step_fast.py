@@ -1,4 +1,4 @@
-"""The low-overhead step variants (issue 9): `step_into(out, ...)` writing into a caller's
+"""The low-overhead step variants: `step_into(out, ...)` writing into a caller's
 float64 array and `step_tuple(...)` returning a tuple, against `step()` on every controller.
 
 Both must give exactly the torques of `step()` (same core call), accept the same inputs (the fast

@@ -1,10 +1,10 @@
 // Pinocchio C++ baseline: M (crba), C (computeCoriolisMatrix) and G (computeGeneralizedGravity)
-// of the UWML leg of SPEC §1, header-only against the headers that PyPI's `pin` ships.
+// of the UWML leg of docs/conventions.md, header-only against the headers that PyPI's `pin` ships.
 //
 // Why this shape: the uwml figure it is compared with (crates/uwml_core/benches) evaluates the
 // same three quantities for the same leg from varying (q, dq), so both sides pay for a fresh
-// configuration each call and neither can constant-fold. The model is checked against SPEC §1's
-// reference values before any timing: a fast wrong model proves nothing.
+// configuration each call and neither can constant-fold. The model is checked against the
+// reference values of docs/conventions.md before any timing: a fast wrong model proves nothing.
 //
 // Output: one JSON object on stdout, medians in ns per call over many repeats.
 #include <pinocchio/multibody.hpp>
@@ -188,7 +188,7 @@ int main(int argc, char **argv) {
   }
   std::printf("{\n  \"library\": \"pinocchio\",\n  \"version\": \"%s\",\n  \"compiler\": \"g++ %s\",\n",
               PINOCCHIO_VERSION, __VERSION__);
-  std::printf("  \"model_check\": \"SPEC 1 reference values at q=(0.294,0.158,-0.105) matched\",\n");
+  std::printf("  \"model_check\": \"docs/conventions.md reference values at q=(0.294,0.158,-0.105) matched\",\n");
   std::printf("  \"figures\": {\n");
   time_it("crba", crba, in, repeats, batch, false);
   time_it("coriolis_matrix", cor, in, repeats, batch, false);

@@ -1,5 +1,5 @@
 /* The host's own wake-up lateness at 1 kHz, measured apart from the runtime so its share of the
- * runtime's period error and SYNC->TPDO latency is visible (issue 9 item 4).
+ * runtime's period error and SYNC->TPDO latency is visible.
  *
  * Sleeps to absolute CLOCK_MONOTONIC deadlines k * period (clock_nanosleep TIMER_ABSTIME, as
  * uwml_rt's rtos::sleep_until_ns does) and records how late each wake-up is. No real-time

@@ -1,4 +1,4 @@
-"""pytest-benchmark suite of the uwml Python API (issue 9). Off by default: `pytest tests` never
+"""pytest-benchmark suite of the uwml Python API. Off by default: `pytest tests` never
 collects bench/, and this directory runs only when named (`make bench`, bench/run_all.py):
 
     .venv/bin/python -m pytest bench/python --benchmark-json=target/bench/pytest_benchmark.json

@@ -15,7 +15,7 @@ _ArrayLike = npt.ArrayLike
 
 @final
 class LegModel:
-    """The paper's 3-joint leg (SPEC §1): kinematics and rigid-body dynamics."""
+    """The paper's 3-joint leg (docs/conventions.md): kinematics and rigid-body dynamics."""
     def __new__(
         cls,
         *,
@@ -48,7 +48,7 @@ class LegModel:
 
 @final
 class Gait:
-    """The reference gait (SPEC §7): eq. (37) cycloid mapped to joint space."""
+    """The reference gait (docs/scenarios.md): eq. (37) cycloid mapped to joint space."""
     def __new__(
         cls,
         *,
@@ -80,7 +80,7 @@ class Gait:
 
 @final
 class QuinticMove:
-    """Quintic joint-space move at rest at both ends (SPEC §7 approach)."""
+    """Quintic joint-space move at rest at both ends (the approach move of docs/scenarios.md)."""
     def __new__(cls, q0: _ArrayLike, q1: _ArrayLike, duration: float) -> QuinticMove: ...
     @property
     def start(self) -> _F64: ...
@@ -98,7 +98,7 @@ _ObserverInit = Literal["measured", "zero"]
 
 @final
 class AstSmcEsoParams:
-    """ASTSMC-ESO parameters (SPEC §4): table3() / table6(); replace(**changes) validates."""
+    """ASTSMC-ESO parameters (docs/control.md): table3() / table6(); replace(**changes) validates."""
     def __new__(cls) -> AstSmcEsoParams: ...
     @staticmethod
     def table3() -> AstSmcEsoParams: ...
@@ -335,7 +335,7 @@ def validate_gains(params: _Params | _Controller) -> list[Finding]: ...
 
 @final
 class SimResult:
-    """One row per control step k (t_k = k h) and the scenario's metrics (SPEC §10)."""
+    """One row per control step k (t_k = k h) and the scenario's metrics (docs/api.md)."""
     @property
     def scenario(self) -> str: ...
     @property

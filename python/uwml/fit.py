@@ -1,4 +1,4 @@
-"""Fit the parametric seal and compensation-oil models to bench data (DISTURBANCES.md).
+"""Fit the parametric seal and compensation-oil models to bench data (docs/disturbances.md).
 
 The paper took τf and τs from bench tests over speed × pressure (its Figs. 3–4). With such a
 CSV — columns ``speed_rad_s``, ``pressure_mpa``, ``torque_nm`` and, for oil, optionally

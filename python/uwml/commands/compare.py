@@ -1,6 +1,6 @@
 """``uwml compare --out DIR``: SMC, AFSMC, SMC-ESO and ASTSMC-ESO on the emulated experiment.
 
-Runs the four controllers with the Table 6 gains on ``paper-experiment`` (SPEC §8; the bench of
+Runs the four controllers with the Table 6 gains on ``paper-experiment`` (docs/scenarios.md; the bench of
 ``scenarios/paper-experiment.bench.toml``) for seeds 1–3, plus an ablation — each bench effect
 alone — and writes ``DIR/compare.md``, ``DIR/compare.json`` and PNG plots. For each of Table 7's
 nine numbers (Me, μe, σe × x, y, z) it states whether the paper's ranking
@@ -205,7 +205,7 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: Optional[
 
     doc = {
         "scenario": "paper-experiment",
-        "gains": "Table 6 (SMC-ESO: SMC's Table 6 gains with ω0 = 60, SPEC §5)",
+        "gains": "Table 6 (SMC-ESO: SMC's Table 6 gains with ω0 = 60, docs/control.md)",
         "seeds": list(seeds),
         "duration_s": duration if duration is not None else 40.0,
         "metrics_window_s": list(window),
@@ -282,7 +282,7 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
                     [[c, rp.vec(d["saturated_fraction"]), rp.vec(d["mean_abs_dtau_nm"]),
                       rp.vec(d["peak_abs_tau_nm"], 4)] for c, d in doc["torque_diagnostics"].items()]),
         "",
-        "SMC-ESO (SPEC §5: SMC's Table 6 gains, λr multiplying sign(s) without a boundary layer) "
+        "SMC-ESO (docs/control.md: SMC's Table 6 gains, λr multiplying sign(s) without a boundary layer) "
         "chatters by design; where its switching torque exceeds the drive limit its error is set "
         "by the limit and the delay rather than by the observer (see the ablation rows `torque` "
         "and `delay`). It is not part of Table 7.",

@@ -3,7 +3,7 @@
 Starts the socketcand-protocol hub (``uwml vcan``), the simulated drives with the leg physics
 of the ``paper-experiment`` bench (``uwml plant --truth``) and the 1 kHz runtime with the Table 6
 ASTSMC-ESO (``uwml rt``), runs the approach and one full gait (8 s), then merges the plant's
-true trajectory into ``DIR/report.json`` (the foot error of SPEC §10 is the true one), keeps the
+true trajectory into ``DIR/report.json`` (the foot error of docs/api.md is the true one), keeps the
 candump log ``DIR/bus.log``, draws PNG plots of tracking and timing and prints a summary.
 Every process it starts is stopped again, whatever happens.
 """
@@ -101,7 +101,7 @@ def _read_csv(path: Path) -> Dict[str, List[str]]:
 
 
 def merge_truth(report: dict, telemetry: Path, truth: Path) -> dict:
-    """Foot and joint errors of the TRUE plant state over the gait (SPEC §10).
+    """Foot and joint errors of the TRUE plant state over the gait (docs/api.md).
 
     Which row of the plant's true trajectory belongs to the runtime's cycle k: the plant writes
     one row per physics step — per SYNC (``clock == "sync"``), or on the drives' own clock when

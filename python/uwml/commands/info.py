@@ -8,7 +8,7 @@ import numpy as np
 
 from ..cli import command
 
-#: The paper's initial state (Section 5.1, SPEC §8 `paper-sim`).
+#: The paper's initial state (Section 5.1, `paper-sim` of docs/scenarios.md).
 START_Q = (0.294, 0.158, -0.105)
 JOINTS = ("q1 hip yaw", "q2 hip pitch", "q3 knee pitch")
 
@@ -48,7 +48,7 @@ def report(plot: Optional[str] = None) -> str:
     gait = uwml.Gait()
     q = np.array(START_Q)
     out: list[str] = []
-    out.append(f"uwml {uwml.__version__} — underwater mechanical leg (SPEC §1, Tables 1–2)")
+    out.append(f"uwml {uwml.__version__} — underwater mechanical leg (docs/conventions.md, Tables 1–2)")
     out.append("")
     out.append(f"  D-H lengths L1, L2, L3 = {_vec(leg.lengths, '{:.3f}')} m; "
                f"masses = {_vec(leg.masses, '{:.3f}')} kg; g = {leg.g} m/s²")

@@ -1,6 +1,6 @@
 """``uwml reproduce --out DIR``: the paper's Section 5 in one command.
 
-Runs ASTSMC-ESO with Table 3 on ``paper-sim`` and ``paper-sim-uw`` (SPEC §8) in parallel, writes
+Runs ASTSMC-ESO with Table 3 on ``paper-sim`` and ``paper-sim-uw`` (docs/scenarios.md) in parallel, writes
 PNG figures analogous to the paper's Figs. 7–10 for each, and ``DIR/report.md`` with the figures
 per condition window and the acceptance check (max joint error ≤ 1e-5 rad, max foot error
 ≤ 1e-2 mm per axis over the metrics window).
@@ -47,9 +47,9 @@ def run_reproduce(out: Path, duration=None, progress: bool = True) -> dict:
         "# uwml reproduce — the paper's Section 5",
         "",
         "ASTSMC-ESO with Table 3 (ω0 = 60, observer_init = \"zero\"), fixed step h = 1 ms, RK4 plant "
-        "with 10 sub-steps (SPEC §6). `paper-sim`: the rigid leg with conditions (38) on [20, 40] s "
+        "with 10 sub-steps (docs/discretisation.md). `paper-sim`: the rigid leg with conditions (38) on [20, 40] s "
         "and (39) on [60, 80] s. `paper-sim-uw`: the same plus the underwater terms of "
-        "DISTURBANCES.md (1000 m, 2 °C; added mass in the plant and in Mn; the controller "
+        "docs/disturbances.md (1000 m, 2 °C; added mass in the plant and in Mn; the controller "
         "compensates τfn = 0.9 τf, τsn = 0.9 τs, τwn = drag + buoyancy).",
         "",
     ]
