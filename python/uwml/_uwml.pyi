@@ -9,7 +9,7 @@ __version__: str
 def run_program(name: str, args: list[str]) -> int: ...
 def programs() -> list[str]: ...
 
-# --- leg model and trajectories (H1: crates/uwml_py/src/model.rs) ---
+# --- leg model and trajectories (crates/uwml_py/src/model.rs) ---
 _F64 = np.ndarray[tuple[int, ...], np.dtype[np.float64]]
 _ArrayLike = npt.ArrayLike
 
@@ -91,7 +91,7 @@ class QuinticMove:
     def eval(self, t: float) -> tuple[_F64, _F64, _F64]: ...
     def sample(self, t: _ArrayLike) -> tuple[_F64, _F64, _F64]: ...
 
-# --- controllers and simulation (H2: crates/uwml_py/src/control.rs, sim.rs) ---
+# --- controllers and simulation (crates/uwml_py/src/control.rs, sim.rs) ---
 from typing import Any, Literal
 
 _ObserverInit = Literal["measured", "zero"]
@@ -374,7 +374,7 @@ def simulate(
 ) -> SimResult: ...
 def scenarios() -> list[str]: ...
 
-# --- Underwater, bench and batch runs (H3: crates/uwml_py/src/batch.rs) ---
+# --- Underwater, rig and batch runs (crates/uwml_py/src/batch.rs) ---
 def simulate_batch(
     runs: list[dict[str, Any]],
     *,
