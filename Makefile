@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint py-test stubtest nostd demo bench fmt clean
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd demo bench fmt clean
 
 all: test
 
@@ -29,14 +29,34 @@ dev: venv
 rust-test:
 	$(CARGO) test --workspace --quiet --no-fail-fast
 
+# Python sources checked by ruff and mypy: the package, the tests, the benchmark scripts.
+PY_SRC := python tests bench
+
 # rustfmt and clippy (warnings are errors; the workspace's lint table in Cargo.toml says which
-# lints are allowed and why). Skipped with a note where the toolchain lacks the components.
-lint: venv
+# lints are allowed and why), rustdoc with warnings as errors (broken intra-doc links, units
+# in brackets read as links), and the Python side: ruff (lint + format) and mypy (strict on the
+# package, every body type-checked in tests and bench; pyproject.toml says how). Skipped with a
+# note where the toolchain lacks the components.
+lint: venv lint-rust lint-py
+
+lint-rust:
 	@if $(CARGO) fmt --version >/dev/null 2>&1; then echo "cargo fmt --all --check"; $(CARGO) fmt --all --check; \
 	 else echo "make lint: rustfmt not installed, format check skipped"; fi
 	@if $(CARGO) clippy --version >/dev/null 2>&1; then echo "cargo clippy --workspace --all-targets -- -D warnings"; \
 	 $(CARGO) clippy --workspace --all-targets --quiet -- -D warnings; \
 	 else echo "make lint: clippy not installed, lint skipped"; fi
+	@echo 'RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps'
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --workspace --no-deps --quiet
+
+lint-py: venv
+	@echo "ruff check $(PY_SRC)"
+	@$(VENV)/bin/ruff check --quiet $(PY_SRC)
+	@echo "ruff format --check $(PY_SRC)"
+	@$(VENV)/bin/ruff format --check --quiet $(PY_SRC)
+	@echo "mypy python/uwml; mypy tests; mypy bench"
+	@$(VENV)/bin/mypy python/uwml
+	@$(VENV)/bin/mypy tests
+	@$(VENV)/bin/mypy bench
 
 nostd:
 	./scripts/check_nostd.sh
