@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 
 def median_ns(fn: Callable[[], Any], *, batch: int, repeats: int) -> dict[str, float]:

@@ -350,7 +350,7 @@ def main() -> None:
     if args.dynamics == "pinocchio":
         DYNAMICS = PinocchioDynamics()
         q, dq = np.array([0.3, 0.35, -0.25]), np.array([0.4, -0.8, 1.1])
-        for a, b in zip(dynamics(q, dq), DYNAMICS(q, dq)):
+        for a, b in zip(dynamics(q, dq), DYNAMICS(q, dq), strict=True):
             assert np.allclose(a, b, atol=1e-10), (a, b)
 
     ctrl = AstSmcEso(observer_init="measured")

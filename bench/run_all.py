@@ -510,7 +510,7 @@ def plot(r: dict[str, Any], path: Path) -> bool:
     ax.invert_yaxis()
     ax.set_xscale("log")
     ax.set_xlabel("time per call [ns] (log; blue = uwml, grey = baseline)")
-    for yy, v in zip(yt, vals):
+    for yy, v in zip(yt, vals, strict=True):
         ax.text(v, yy, " " + fmt_ns(v), va="center", fontsize=7)
     ax.set_title("uwml beside its baselines (medians)")
     series = []
@@ -528,7 +528,7 @@ def plot(r: dict[str, Any], path: Path) -> bool:
     if hw:
         series.append(("host alone: period error (FIFO)", hw))
     qs = ("p50", "p99", "p999", "max")
-    for i, (lab, pc_) in enumerate(series):
+    for lab, pc_ in series:
         ax2.plot(range(4), [max(float(pc_.get(q, float("nan"))), 1e-2) for q in qs], marker="o", label=lab)
     ax2.axhline(20, color="tab:red", ls="--", lw=1, label="target: work p99 ≤ 20 µs")
     ax2.set_xticks(range(4), ["p50", "p99", "p99.9", "max"])
@@ -610,7 +610,7 @@ def render(r: dict[str, Any]) -> str:
         "",
         f"- Date: {r.get('date', '?')} · command: `{r.get('command', '?')}` · commit {m.get('git_commit', '?')}{' (dirty tree)' if m.get('git_dirty') else ''}",
         f"- Machine: {m.get('Model name', '?')}, {m.get('CPU(s)', '?')} CPU(s), {m.get('Hypervisor vendor', 'bare metal') and 'VM (' + str(m.get('Hypervisor vendor')) + ')'}; {m.get('rustc', '')}; {m.get('g++', '')}",
-        f"- Load average before each section: " + ", ".join(f"{k} {v}" for k, v in r.get("load", {}).items()),
+        "- Load average before each section: " + ", ".join(f"{k} {v}" for k, v in r.get("load", {}).items()),
         "- Profiles: Rust `--release` (opt-level 3, codegen-units 4, no `-C target-cpu`); C++ `-O3 -DNDEBUG`, no `-march`.",
         "",
         "![uwml beside its baselines; runtime latencies](bench/benchmarks.png)",

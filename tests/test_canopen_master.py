@@ -19,7 +19,6 @@ import subprocess
 import threading
 import time
 from pathlib import Path
-from typing import Dict, List, Optional
 
 import pytest
 
@@ -49,7 +48,7 @@ def _build() -> Path:
     return release
 
 
-def _hub_command(release: Path) -> List[str]:
+def _hub_command(release: Path) -> list[str]:
     if os.environ.get("UWML_HUB_BIN"):
         return [os.environ["UWML_HUB_BIN"]]
     if VENV_UWML.exists():
@@ -63,7 +62,7 @@ def _hub_command(release: Path) -> List[str]:
     return [str(release / "uwml-vcan")]
 
 
-def _var(name: str, index: int, sub: int, dtype: int, access: str = "rw", default: object = 0) -> "cod.ODVariable":
+def _var(name: str, index: int, sub: int, dtype: int, access: str = "rw", default: object = 0) -> cod.ODVariable:
     v = cod.ODVariable(name, index, sub)
     v.data_type = dtype
     v.access_type = access
@@ -71,14 +70,14 @@ def _var(name: str, index: int, sub: int, dtype: int, access: str = "rw", defaul
     return v
 
 
-def _record(od: "cod.ObjectDictionary", name: str, index: int, members: List["cod.ODVariable"]) -> None:
+def _record(od: cod.ObjectDictionary, name: str, index: int, members: list[cod.ODVariable]) -> None:
     r = cod.ODRecord(name, index)
     for m in members:
         r.add_member(m)
     od.add_object(r)
 
 
-def drive_od(node: int) -> "cod.ObjectDictionary":
+def drive_od(node: int) -> cod.ObjectDictionary:
     """An object dictionary with what the master's boot touches: communication objects, the
     PDO communication and mapping records (RPDO/TPDO 1–4), the CiA 402 objects of docs/canopen.md."""
     U8, U16, U32, I8, I16, I32 = cod.UNSIGNED8, cod.UNSIGNED16, cod.UNSIGNED32, cod.INTEGER8, cod.INTEGER16, cod.INTEGER32
@@ -110,7 +109,7 @@ def drive_od(node: int) -> "cod.ObjectDictionary":
 
 
 class Hub:
-    def __init__(self, cmd: List[str]) -> None:
+    def __init__(self, cmd: list[str]) -> None:
         self.proc = subprocess.Popen(cmd + ["--host", "127.0.0.1", "--port", "0", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         assert self.proc.stdout is not None
         line = self.proc.stdout.readline()
@@ -139,12 +138,12 @@ class Drive:
         self.network.connect(interface="socketcand", host="127.0.0.1", port=port, channel="vcan0", tcp_tune=True)
         self.node = canopen.LocalNode(NODE, drive_od(NODE))
         self.network.add_node(self.node)
-        self.writes: List[tuple] = []
-        self.nmt_seen: List[int] = []
+        self.writes: list[tuple] = []
+        self.nmt_seen: list[int] = []
         self.node.add_write_callback(self._on_write)
         self.node.add_read_callback(self._on_read)
         self.network.subscribe(0, self._on_nmt)
-        self.requests: List[bytes] = []
+        self.requests: list[bytes] = []
         self.network.subscribe(0x600 + NODE, lambda can_id, data, ts: self.requests.append(bytes(data)))
 
     def _on_read(self, index: int, subindex: int, od: object) -> None:
@@ -182,8 +181,8 @@ class Drive:
 def test_rust_master_boots_reads_writes_and_remaps_local_node() -> None:
     release = _build()
     hub = Hub(_hub_command(release))
-    drive: Optional[Drive] = None
-    probe: Optional[subprocess.Popen] = None
+    drive: Drive | None = None
+    probe: subprocess.Popen | None = None
     try:
         drive = Drive(hub.port)
         time.sleep(0.2)  # let the hub's join delay pass before traffic
@@ -194,9 +193,9 @@ def test_rust_master_boots_reads_writes_and_remaps_local_node() -> None:
             text=True,
         )
         out, err = probe.communicate(timeout=120)
-        lines = [json.loads(l) for l in out.splitlines() if l.startswith("{")]
-        checks: Dict[str, bool] = {l["check"]: l["ok"] for l in lines if "check" in l}
-        summary = [l["summary"] for l in lines if "summary" in l]
+        lines = [json.loads(ln) for ln in out.splitlines() if ln.startswith("{")]
+        checks: dict[str, bool] = {ln["check"]: ln["ok"] for ln in lines if "check" in ln}
+        summary = [ln["summary"] for ln in lines if "summary" in ln]
         print(out[-4000:], err[-2000:])
         assert summary and summary[0]["ok"], (summary, err[-2000:])
         assert probe.returncode == 0

@@ -18,8 +18,8 @@ import signal
 import subprocess
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Dict, Iterator, List, Optional
 
 import pytest
 
@@ -58,13 +58,13 @@ def _cargo_bin(name: str, package: str) -> str:
     return str(path)
 
 
-def hub_command() -> List[str]:
+def hub_command() -> list[str]:
     if VENV_UWML.exists() and _linked("vcan"):
         return [str(VENV_UWML), "vcan"]
     return [_cargo_bin("uwml-vcan", "uwml_can")]
 
 
-def plant_command() -> List[str]:
+def plant_command() -> list[str]:
     if VENV_UWML.exists() and _linked("plant"):
         return [str(VENV_UWML), "plant"]
     return [_cargo_bin("uwml-plant", "uwml_firmware_sim")]
@@ -73,9 +73,9 @@ def plant_command() -> List[str]:
 class Proc:
     """A child process whose stderr is collected by a thread; `ready` waits for a line."""
 
-    def __init__(self, cmd: List[str]) -> None:
+    def __init__(self, cmd: list[str]) -> None:
         self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self.lines: List[str] = []
+        self.lines: list[str] = []
         self._cv = threading.Condition()
         for stream in (self.proc.stdout, self.proc.stderr):
             threading.Thread(target=self._pump, args=(stream,), daemon=True).start()
@@ -135,7 +135,7 @@ def test_eds_parses_with_canopen_and_matches_the_drive() -> None:
     assert od[0x2F90].default == 20  # brake engage delay [ms]
 
 
-def _remap(node: "canopen.BaseNode402") -> None:
+def _remap(node: canopen.BaseNode402) -> None:
     """The default layout of docs/canopen.md, through the library's own remap (invalidate, map, validate)."""
     node.tpdo.read()
     node.rpdo.read()
@@ -170,7 +170,7 @@ def _plot(truth: Path, out: Path, title: str) -> None:
     assert out.stat().st_size > 10_000
 
 
-def _truth(path: Path) -> List[Dict[str, str]]:
+def _truth(path: Path) -> list[dict[str, str]]:
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
 
@@ -180,7 +180,7 @@ def test_basenode402_enables_every_drive_in_cst_over_the_hub(hub: Proc, tmp_path
     port = hub.port  # type: ignore[attr-defined]
     plant = Proc(plant_command() + ["--bus", f"socketcand://127.0.0.1:{port}/vcan0", "--truth", str(truth)])
     network = canopen.Network()
-    spy: Optional[can.BusABC] = None
+    spy: can.BusABC | None = None
     try:
         plant.wait_line(r"uwml plant: scenario paper-experiment")
         network.connect(interface="socketcand", host="127.0.0.1", port=port, channel="vcan0", tcp_tune=True)
@@ -232,8 +232,8 @@ def test_basenode402_enables_every_drive_in_cst_over_the_hub(hub: Proc, tmp_path
 
         # TPDOs at the SYNC rate: over ~1 s every SYNC is answered by every node's TPDO1.
         counts = {0x080: 0, 0x181: 0, 0x182: 0, 0x183: 0}
-        q_first: Dict[int, int] = {}
-        q_last: Dict[int, int] = {}
+        q_first: dict[int, int] = {}
+        q_last: dict[int, int] = {}
         # Joint 1 (hip yaw, no gravity) gets 150 ‰ ≈ 29 N·m; 2 and 3 a rough gravity hold.
         nodes[0].rpdo[1]["Target torque"].raw = 150
         nodes[1].rpdo[1]["Target torque"].raw = 600

@@ -17,8 +17,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator, List, Optional
+from typing import Any
 
 import pytest
 
@@ -49,7 +50,7 @@ def _cargo_bins() -> Path:
     return out
 
 
-_BINS: Optional[Path] = None
+_BINS: Path | None = None
 
 
 def bins() -> Path:
@@ -59,7 +60,7 @@ def bins() -> Path:
     return _BINS
 
 
-def hub_command() -> List[str]:
+def hub_command() -> list[str]:
     """`uwml vcan` through the extension when it links the hub, else the standalone binary."""
     if os.environ.get("UWML_HUB_BIN"):
         return [os.environ["UWML_HUB_BIN"]]
@@ -100,7 +101,7 @@ class Hub:
     def uri(self, channel: str = "vcan0") -> str:
         return f"socketcand://127.0.0.1:{self.port}/{channel}"
 
-    def bus(self, channel: str = "vcan0") -> "can.BusABC":
+    def bus(self, channel: str = "vcan0") -> can.BusABC:
         return can.Bus(interface="socketcand", host="127.0.0.1", port=self.port, channel=channel, tcp_tune=True)
 
     def stop(self, sig: int = signal.SIGTERM) -> dict:
@@ -165,16 +166,16 @@ def hub() -> Iterator[Hub]:
         h.kill()
 
 
-def seq_frame(arb_id: int, k: int) -> "can.Message":
+def seq_frame(arb_id: int, k: int) -> can.Message:
     return can.Message(arbitration_id=arb_id, data=list(k.to_bytes(4, "little")) + [0xA5, 0x5A, 0, 0xFF], is_extended_id=False)
 
 
-def seq_of(msg: "can.Message") -> int:
+def seq_of(msg: can.Message) -> int:
     return int.from_bytes(bytes(msg.data[:4]), "little")
 
 
-def recv_n(bus: "can.BusABC", n: int, timeout: float = 20.0) -> List["can.Message"]:
-    out: List[can.Message] = []
+def recv_n(bus: can.BusABC, n: int, timeout: float = 20.0) -> list[can.Message]:
+    out: list[can.Message] = []
     deadline = time.monotonic() + timeout
     while len(out) < n:
         left = deadline - time.monotonic()
@@ -191,7 +192,7 @@ def test_python_can_and_rust_client_exchange_10k_frames_in_order(hub: Hub) -> No
     peer = Peer("echo", "--bus", hub.uri(), "--count", str(n), "--reply-id", "0x181")
     try:
         time.sleep(0.03)  # python-can's own join delay is over; the peer is in raw mode
-        got: List[can.Message] = []
+        got: list[can.Message] = []
         window = 100
         for start in range(0, n, window):
             for k in range(start, start + window):
@@ -249,7 +250,7 @@ def test_no_echo_and_frame_kinds_between_python_can_clients(hub: Hub) -> None:
         for m in sent:
             a.send(m)
         got = recv_n(b, len(sent))
-        for s, g in zip(sent, got):
+        for s, g in zip(sent, got, strict=True):
             assert (g.arbitration_id, bytes(g.data), g.is_extended_id) == (s.arbitration_id, bytes(s.data), s.is_extended_id)
             assert abs(g.timestamp - time.time()) < 60, "frame time stamps are wall-clock seconds"
         assert a.recv(timeout=0.1) is None, "the hub echoed a frame to its sender"
@@ -288,7 +289,7 @@ def test_log_is_read_back_by_python_can(tmp_path: Path) -> None:
         want = [m for ch, m in sent if ch == channel]
         got = [r for r in read if r.channel == channel]
         assert len(got) == len(want)
-        for s_, r in zip(want, got):
+        for s_, r in zip(want, got, strict=True):
             assert (r.arbitration_id, bytes(r.data), r.is_extended_id) == (s_.arbitration_id, bytes(s_.data), s_.is_extended_id)
     stamps = [r.timestamp for r in read]
     assert stamps == sorted(stamps) and abs(stamps[0] - time.time()) < 600

@@ -17,31 +17,31 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import pytest  # noqa: E402
 
-from test_hub import Hub, Peer, can, seq_frame, seq_of  # noqa: E402
+from test_hub import Hub, Peer, seq_frame, seq_of  # noqa: E402
 
 
-def _pct(sorted_us: List[float], p: float) -> float:
+def _pct(sorted_us: list[float], p: float) -> float:
     if not sorted_us:
         return float("nan")
     return sorted_us[min(len(sorted_us) - 1, round((len(sorted_us) - 1) * p))]
 
 
-def _summary(samples_us: List[float]) -> Dict[str, float]:
+def _summary(samples_us: list[float]) -> dict[str, float]:
     s = sorted(samples_us)
     return {"median": _pct(s, 0.5), "p99": _pct(s, 0.99), "p999": _pct(s, 0.999), "max": s[-1] if s else float("nan")}
 
 
-def python_can_round_trips(hub: Hub, frames: int) -> Dict[str, Any]:
+def python_can_round_trips(hub: Hub, frames: int) -> dict[str, Any]:
     """Ping-pong `frames` frames: python-can sends seq k, the Rust peer echoes it on 0x181."""
     bus = hub.bus()
     peer = Peer("echo", "--bus", hub.uri(), "--count", str(frames), "--reply-id", "0x181", "--timeout-s", "600")
-    rtt: List[float] = []
+    rtt: list[float] = []
     bad = 0
     try:
         time.sleep(0.05)  # past the hub's join delay for both clients
@@ -67,7 +67,7 @@ def python_can_round_trips(hub: Hub, frames: int) -> Dict[str, Any]:
     return {"frames": len(rtt), "lost_or_reordered": bad, "rtt_us": _summary(rtt), "samples": rtt}
 
 
-def rust_round_trips(hub: Hub, frames: int) -> Dict[str, Any]:
+def rust_round_trips(hub: Hub, frames: int) -> dict[str, Any]:
     """The baseline: two Rust clients (`ping` ↔ `echo`)."""
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "rtt.txt"
@@ -88,7 +88,7 @@ def rust_round_trips(hub: Hub, frames: int) -> Dict[str, Any]:
     return {"frames": len(rtt), "lost_or_reordered": 0, "rtt_us": _summary(rtt), "samples": rtt}
 
 
-def _plot(res: Dict[str, Any], png: Path) -> None:
+def _plot(res: dict[str, Any], png: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -113,7 +113,7 @@ def _plot(res: Dict[str, Any], png: Path) -> None:
     plt.close(fig)
 
 
-def run_benchmark(frames: int, out_dir: Optional[Path]) -> Dict[str, Any]:
+def run_benchmark(frames: int, out_dir: Path | None) -> dict[str, Any]:
     hub = Hub()
     try:
         res = {"python_can": python_can_round_trips(hub, frames), "rust": rust_round_trips(hub, frames)}

@@ -74,7 +74,7 @@ def test_direct_and_generic_argument_paths_agree_on_every_method(leg: uwml.LegMo
     }
     for name, f in calls.items():
         want = f(np.array(q), np.array(dq), np.array(ddq))
-        for a, b, c in zip(forms(q), forms(dq), forms(ddq)):
+        for a, b, c in zip(forms(q), forms(dq), forms(ddq), strict=True):
             np.testing.assert_array_equal(f(a, b, c), want, err_msg=f"{name} with {type(a).__name__}")
     # An ik round trip through a tuple.
     np.testing.assert_array_equal(leg.ik(tuple(leg.fk(q))), leg.ik(leg.fk(np.array(q))))

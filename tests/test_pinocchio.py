@@ -37,14 +37,14 @@ def _rz(theta: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def _dh_tail(i: int) -> "pin.SE3":
+def _dh_tail(i: int) -> pin.SE3:
     """X_i = Tx(a_i) Rx(α_i): from the rotated joint frame to D-H frame {i}."""
     c, s = math.cos(ALPHA[i]), math.sin(ALPHA[i])
     rx = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
     return pin.SE3(rx, np.array([LENGTHS[i], 0.0, 0.0]))
 
 
-def build_model() -> tuple["pin.Model", int]:
+def build_model() -> tuple[pin.Model, int]:
     """Joint i turns about z of frame {i−1} rotated by the offset: its placement in joint i−1's
     frame is X_{i−1} Rz(offset_i); link i's inertia is given in frame {i} = joint_i · X_i."""
     model = pin.Model()

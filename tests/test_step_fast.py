@@ -331,7 +331,7 @@ def test_property_any_layout_gives_the_torque_of_plain_arrays(seq) -> None:
     ref, a, b = uwml.AstSmcEso(), uwml.AstSmcEso(), uwml.AstSmcEso()
     for args, kinds in seq:
         expected = ref.step(*(np.array(v) for v in args))
-        conv = [_layout(k, v) for k, v in zip(kinds, args)]
+        conv = [_layout(k, v) for k, v in zip(kinds[:5], args, strict=True)]
         out = _layout(kinds[5], (0.0, 0.0, 0.0)) if kinds[5] not in ("list", "tuple") else np.empty(3)
         a.step_into(out, *conv)
         np.testing.assert_array_equal(np.asarray(out), expected)

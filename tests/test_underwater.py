@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from uwml import fit
 
@@ -113,8 +114,9 @@ def test_custom_scenario_from_toml(tmp_path):
 
 
 def test_committed_bench_file_is_the_compiled_one():
-    import uwml
     from pathlib import Path
+
+    import uwml
 
     root = Path(__file__).resolve().parents[1]
     text = (root / "scenarios" / "paper-experiment.bench.toml").read_text()

@@ -5,26 +5,32 @@ re-exports it with a Python-friendly surface. See ``uwml --help`` for the comman
 """
 from __future__ import annotations
 
-from . import _uwml
-from ._uwml import __version__
-from ._uwml import Gait, LegModel, QuinticMove
+from . import _uwml as _uwml  # the extension itself, for uwml._uwml.run_program
 from ._uwml import (
     Afsmc,
     AfsmcParams,
     AstSmcEso,
     AstSmcEsoParams,
     Finding,
+    Gait,
+    LegModel,
+    QuinticMove,
     SimResult,
     Smc,
     SmcEso,
     SmcEsoParams,
     SmcParams,
+    __version__,
+    bench_drive_apply,
+    bench_effects,
+    paper_experiment_bench_toml,
+    read_bench,
     scenarios,
     simulate,
+    simulate_batch,
+    underwater_terms,
     validate_gains,
 )
-from ._uwml import bench_effects, paper_experiment_bench_toml, read_bench, simulate_batch
-from ._uwml import bench_drive_apply, underwater_terms
 
 __all__ = [
     "__version__",

@@ -1,5 +1,5 @@
 # Type stubs of the private extension module, checked by `python -m mypy.stubtest uwml._uwml`.
-from typing import final
+from typing import Any, Literal, final
 
 import numpy as np
 import numpy.typing as npt
@@ -92,7 +92,6 @@ class QuinticMove:
     def sample(self, t: _ArrayLike) -> tuple[_F64, _F64, _F64]: ...
 
 # --- controllers and simulation (crates/uwml_py/src/control.rs, sim.rs) ---
-from typing import Any, Literal
 
 _ObserverInit = Literal["measured", "zero"]
 

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Callable, Dict, List, Optional
+from collections.abc import Callable
 
 # Each subcommand registers (help, configure(parser), run(args) -> int).
 Command = Callable[[argparse.Namespace], int]
-_COMMANDS: Dict[str, tuple] = {}
+_COMMANDS: dict[str, tuple] = {}
 
 
 def command(name: str, help: str) -> Callable:
@@ -42,14 +42,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"uwml {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in _rust_programs():
-        sub.add_parser(name, help=RUST_HELP.get(name, "Rust program") + " (see uwml %s --help)" % name, add_help=False)
+        sub.add_parser(name, help=RUST_HELP.get(name, "Rust program") + f" (see uwml {name} --help)", add_help=False)
     for name, (help_text, configure) in sorted(_COMMANDS.items()):
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_run=configure(p))
     return parser
 
 
-def _rust_programs() -> List[str]:
+def _rust_programs() -> list[str]:
     from . import _uwml
 
     return list(_uwml.programs())
@@ -62,7 +62,7 @@ RUST_HELP = {
 }
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in _rust_programs():
         # Rust programs parse their own arguments (and print their own --help).

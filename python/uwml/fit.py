@@ -21,17 +21,17 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Dict, Iterable, Optional, Tuple, Union
 
 import numpy as np
 
 __all__ = ["read_bench_csv", "fit_seal", "fit_oil", "fit_bench_csv", "seal_torque", "oil_torque"]
 
-PathLike = Union[str, Path]
+PathLike = str | Path
 
 
-def read_bench_csv(path: PathLike) -> Dict[str, np.ndarray]:
+def read_bench_csv(path: PathLike) -> dict[str, np.ndarray]:
     """Read a bench CSV into float64 columns; errors name the file, the row and the column."""
     path = Path(path)
     with path.open(newline="") as f:
@@ -44,13 +44,15 @@ def read_bench_csv(path: PathLike) -> Dict[str, np.ndarray]:
             raise ValueError(
                 f"{path}: missing column(s) {sorted(missing)}; have {reader.fieldnames}"
             )
-        cols: Dict[str, list] = {k: [] for k in reader.fieldnames}
+        cols: dict[str, list] = {k: [] for k in reader.fieldnames}
         for i, row in enumerate(reader, start=2):
             for k in reader.fieldnames:
                 try:
                     v = float(row[k])
                 except (TypeError, ValueError):
-                    raise ValueError(f"{path}: line {i}, column {k!r}: {row[k]!r} is not a number")
+                    raise ValueError(
+                        f"{path}: line {i}, column {k!r}: {row[k]!r} is not a number"
+                    ) from None
                 if not math.isfinite(v):
                     raise ValueError(f"{path}: line {i}, column {k!r}: {v} is not finite")
                 cols[k].append(v)
@@ -84,7 +86,7 @@ def _seal_linear(v, p, w_st, w_eps, alpha_p, rs, tau):
     return coef, float(np.sqrt(np.mean(resid**2)))
 
 
-def _check(v, p, tau) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _check(v, p, tau) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     v, p, tau = (np.asarray(x, dtype=float).ravel() for x in (v, p, tau))
     if not (len(v) == len(p) == len(tau)):
         raise ValueError(f"speed, pressure, torque lengths differ: {len(v)}, {len(p)}, {len(tau)}")
@@ -96,7 +98,7 @@ def _check(v, p, tau) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     return v, p, tau
 
 
-def fit_seal(speed, pressure, torque, *, rounds: int = 7) -> Dict[str, float]:
+def fit_seal(speed, pressure, torque, *, rounds: int = 7) -> dict[str, float]:
     """Fit SealParams to samples (speed [rad/s], pressure [MPa], torque [N·m]).
 
     Grid search over ωSt, ωε (log-spaced), αp and rS, refined ``rounds`` times around the best
@@ -148,13 +150,13 @@ def fit_oil(
     speed,
     pressure,
     torque,
-    temperature: Optional[Iterable[float]] = None,
+    temperature: Iterable[float] | None = None,
     *,
     t_ref_c: float = 2.0,
     gear_ratio: float = 160.0,
     cv: float = 1.8e-2,
     min_speed: float = 1e-3,
-) -> Dict[str, float]:
+) -> dict[str, float]:
     """Fit OilParams to samples; ``temperature`` [°C] optional (then bT is not identifiable and
     is reported as NaN, the data being at one temperature). ``mu_ref`` [Pa·s] follows from the
     fitted coefficient with the given gear ratio and geometric coefficient cv [m³]."""
@@ -192,7 +194,7 @@ def fit_oil(
     }
 
 
-def fit_bench_csv(path: PathLike, model: str) -> Dict[str, float]:
+def fit_bench_csv(path: PathLike, model: str) -> dict[str, float]:
     """Fit ``model`` ("seal" or "oil") to the bench CSV at ``path``."""
     if model not in ("seal", "oil"):
         raise ValueError(f"model = {model!r}: expected 'seal' or 'oil'")

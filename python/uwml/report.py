@@ -6,8 +6,9 @@ decimated for drawing only (every figure states its decimation-free source array
 from __future__ import annotations
 
 import hashlib
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, Dict, Iterable, List, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -79,7 +80,7 @@ def md_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     return "\n".join(lines)
 
 
-def plot_foot(run: Dict[str, Any], path: Path, title: str) -> None:
+def plot_foot(run: dict[str, Any], path: Path, title: str) -> None:
     """Fig. 7 analogue: the foot path (x–z plane, reference and actual) and the foot error."""
     plt = _plt()
     t, foot, ref = run["t"], run["foot"], run["foot_ref"]
@@ -108,7 +109,7 @@ def plot_foot(run: Dict[str, Any], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def plot_joints(run: Dict[str, Any], path: Path, title: str) -> None:
+def plot_joints(run: dict[str, Any], path: Path, title: str) -> None:
     """Fig. 8 analogue: joint positions (reference and actual) and joint errors."""
     plt = _plt()
     t, q, qr = run["t"], run["q"], run["q_ref"]
@@ -135,7 +136,7 @@ def plot_joints(run: Dict[str, Any], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def plot_uncertainty_torque(run: Dict[str, Any], path: Path, title: str) -> None:
+def plot_uncertainty_torque(run: dict[str, Any], path: Path, title: str) -> None:
     """Fig. 9 analogue: x̂3 against the true injected uncertainty, per joint, and the torques."""
     plt = _plt()
     t, x3, x3t, tau = run["t"], run["x3_hat"], run["x3_true"], run["tau"]
@@ -170,14 +171,14 @@ def plot_uncertainty_torque(run: Dict[str, Any], path: Path, title: str) -> None
     plt.close(fig)
 
 
-def plot_l(run: Dict[str, Any], path: Path, title: str) -> None:
+def plot_l(run: dict[str, Any], path: Path, title: str) -> None:
     """Fig. 10 analogue: the adaptive function L_i(t)."""
     plt = _plt()
-    t, l = run["t"], run["L"]
+    t, big_l = run["t"], run["L"]
     s = decimate(len(t))
     fig, ax = plt.subplots(figsize=(8, 4))
     for i in range(3):
-        ax.plot(t[s], l[s, i], lw=0.8, label=f"L{i + 1}")
+        ax.plot(t[s], big_l[s, i], lw=0.8, label=f"L{i + 1}")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("L [1]")
     ax.set_title(title)
@@ -188,10 +189,10 @@ def plot_l(run: Dict[str, Any], path: Path, title: str) -> None:
 
 
 def plot_metric_bars(
-    table: Dict[str, Dict[str, List[float]]],
+    table: dict[str, dict[str, list[float]]],
     path: Path,
     title: str,
-    reference: Optional[Dict[str, Dict[str, List[float]]]] = None,
+    reference: dict[str, dict[str, list[float]]] | None = None,
 ) -> None:
     """Grouped bars of Me, μe, σe per axis and controller (log scale); ``reference`` (Table 7)
     drawn as black ticks where given."""
@@ -218,7 +219,7 @@ def plot_metric_bars(
     plt.close(fig)
 
 
-def plot_foot_errors(runs: Dict[str, Dict[str, Any]], path: Path, title: str, t0: float) -> None:
+def plot_foot_errors(runs: dict[str, dict[str, Any]], path: Path, title: str, t0: float) -> None:
     """Foot error norm per controller over time (Fig. 12b analogue), from ``t0``."""
     plt = _plt()
     fig, ax = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
@@ -239,7 +240,7 @@ def plot_foot_errors(runs: Dict[str, Dict[str, Any]], path: Path, title: str, t0
 
 
 def plot_ablation(
-    ablation: Dict[str, Dict[str, Dict[str, List[float]]]], path: Path, title: str
+    ablation: dict[str, dict[str, dict[str, list[float]]]], path: Path, title: str
 ) -> None:
     """μe (mean over axes) per bench effect alone and controller, log scale."""
     plt = _plt()

@@ -1,4 +1,7 @@
 """Subcommands of ``uwml``; each module registers itself with :func:`uwml.cli.command`."""
-from . import info  # noqa: F401
-from . import compare, reproduce  # noqa: F401
-from . import demo  # noqa: F401
+from . import (  # noqa: F401
+    compare,
+    demo,  # noqa: F401
+    info,  # noqa: F401
+    reproduce,
+)

@@ -17,8 +17,9 @@ import argparse
 import json
 import subprocess
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -47,12 +48,12 @@ EFFECT_WORDS = {
 }
 
 
-def _bench_path() -> Optional[Path]:
+def _bench_path() -> Path | None:
     p = Path(__file__).resolve().parents[3] / "scenarios" / "paper-experiment.bench.toml"
     return p if p.exists() else None
 
 
-def _git_commit_of(path: Path) -> Optional[str]:
+def _git_commit_of(path: Path) -> str | None:
     try:
         r = subprocess.run(
             ["git", "log", "-1", "--format=%H %cI", "--", path.name],
@@ -63,25 +64,25 @@ def _git_commit_of(path: Path) -> Optional[str]:
         return None
 
 
-def _mean_metrics(runs: Sequence[Dict[str, Any]]) -> Dict[str, List[float]]:
+def _mean_metrics(runs: Sequence[dict[str, Any]]) -> dict[str, list[float]]:
     return {m: np.mean([r["metrics"][m] for r in runs], axis=0).tolist() for m in METRICS}
 
 
-def _spread(runs: Sequence[Dict[str, Any]]) -> Dict[str, List[float]]:
+def _spread(runs: Sequence[dict[str, Any]]) -> dict[str, list[float]]:
     return {m: np.std([r["metrics"][m] for r in runs], axis=0).tolist() for m in METRICS}
 
 
-def _order_holds(vals: Dict[str, float]) -> bool:
+def _order_holds(vals: dict[str, float]) -> bool:
     return vals["SMC"] > vals["AFSMC"] > vals["ASTSMC-ESO"]
 
 
-def _order_str(vals: Dict[str, float]) -> str:
+def _order_str(vals: dict[str, float]) -> str:
     names = sorted(RANKED, key=lambda n: -vals[n])
     return " > ".join(names)
 
 
-def explain(metric: str, axis: int, main: Dict[str, Dict[str, List[float]]],
-            ablation: Dict[str, Dict[str, Dict[str, List[float]]]]) -> str:
+def explain(metric: str, axis: int, main: dict[str, dict[str, list[float]]],
+            ablation: dict[str, dict[str, dict[str, list[float]]]]) -> str:
     """Why Table 7's order fails (or holds) for one number, from the ablation."""
     vals = {c: main[c][metric][axis] for c in RANKED}
     per_effect = {e: {c: ablation[e][c][metric][axis] for c in RANKED} for e in ablation}
@@ -114,12 +115,13 @@ def explain(metric: str, axis: int, main: Dict[str, Dict[str, List[float]]],
     return "; ".join(parts)
 
 
-def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: Optional[float] = None,
-                progress: bool = True) -> Dict[str, Any]:
+def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: float | None = None,
+                progress: bool = True) -> dict[str, Any]:
     """Run the comparison and the ablation; write compare.md, compare.json and the plots."""
+    import hashlib
+
     from .. import bench_effects, paper_experiment_bench_toml, read_bench, simulate_batch
     from .. import report as rp
-    import hashlib
 
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -130,7 +132,7 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: Optional[
     derived = read_bench(str(path)) if path else None
     effects = list(bench_effects())
     base = {"scenario": "paper-experiment", "gains": "table6", "duration": duration}
-    runs: List[Dict[str, Any]] = []
+    runs: list[dict[str, Any]] = []
     for c in CONTROLLERS:
         for s in seeds:
             runs.append({**base, "controller": c, "seed": s, "label": ("main", c, s),
@@ -145,10 +147,10 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: Optional[
     results = simulate_batch(runs, record=False, progress=progress)
     sim_wall = time.perf_counter() - start
 
-    main: Dict[str, Dict[str, List[float]]] = {}
-    spread: Dict[str, Dict[str, List[float]]] = {}
-    per_seed: Dict[str, Dict[str, Any]] = {}
-    traces: Dict[str, Dict[str, Any]] = {}
+    main: dict[str, dict[str, list[float]]] = {}
+    spread: dict[str, dict[str, list[float]]] = {}
+    per_seed: dict[str, dict[str, Any]] = {}
+    traces: dict[str, dict[str, Any]] = {}
     for c in CONTROLLERS:
         rs = [r for r in results if r["label"][0] == "main" and r["label"][1] == c]
         main[c] = _mean_metrics(rs)
@@ -156,7 +158,7 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: Optional[
         per_seed[c] = {str(r["seed"]): {m: np.asarray(r["metrics"][m]).tolist() for m in METRICS}
                        for r in rs}
         traces[c] = next(r for r in rs if r["seed"] == seeds[0])
-    ablation: Dict[str, Dict[str, Dict[str, List[float]]]] = {}
+    ablation: dict[str, dict[str, dict[str, list[float]]]] = {}
     for e in effects + ["none"]:
         ablation[e] = {}
         for c in CONTROLLERS:
@@ -168,7 +170,7 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: Optional[
     # Torque diagnostics of the first seed over the metrics window: how often the drive limit
     # clips the command, and the mean step-to-step torque change (a chattering measure).
     limit = derived["joint_torque_limit_nm"] if derived else float("inf")
-    torque_diag: Dict[str, Dict[str, List[float]]] = {}
+    torque_diag: dict[str, dict[str, list[float]]] = {}
     for c, tr in traces.items():
         keep = tr["t"] >= window[0]
         tau = tr["tau"][keep]
@@ -299,7 +301,7 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
         f"{k} on {v} of 9" for k, v in counts.items()) + ".")
     dom = {}
     for c in RANKED:
-        tally: Dict[str, int] = {}
+        tally: dict[str, int] = {}
         for m in METRICS:
             for i in range(3):
                 e = max(effects, key=lambda e: ablation[e][c][m][i])

@@ -19,7 +19,6 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Dict, List, Optional
 
 from ..cli import command
 
@@ -44,11 +43,11 @@ def _wait_port(port: int, timeout: float) -> bool:
     return False
 
 
-def _uwml(*args: str) -> List[str]:
+def _uwml(*args: str) -> list[str]:
     return [sys.executable, "-m", "uwml", *args]
 
 
-def _stop(p: Optional[subprocess.Popen], name: str) -> None:
+def _stop(p: subprocess.Popen | None, name: str) -> None:
     if p is None or p.poll() is not None:
         return
     p.send_signal(signal.SIGTERM)
@@ -87,15 +86,15 @@ def _realtime(p: subprocess.Popen, name: str, prio: int, cpu: int) -> str:
         return f"{name}: normal scheduling ({e})"
 
 
-def _read_csv(path: Path) -> Dict[str, List[str]]:
+def _read_csv(path: Path) -> dict[str, list[str]]:
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
     head = rows[0]
-    cols: Dict[str, List[str]] = {h: [] for h in head}
+    cols: dict[str, list[str]] = {h: [] for h in head}
     for r in rows[1:]:
         if len(r) != len(head):
             continue  # a row cut by a stopped writer
-        for h, v in zip(head, r):
+        for h, v in zip(head, r, strict=True):
             cols[h].append(v)
     return cols
 
@@ -170,7 +169,7 @@ def merge_truth(report: dict, telemetry: Path, truth: Path) -> dict:
     return out
 
 
-def plots(out_dir: Path, merged: dict, telemetry: Path) -> List[Path]:
+def plots(out_dir: Path, merged: dict, telemetry: Path) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -240,7 +239,7 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float, locks
         f.unlink(missing_ok=True)
     code = 1
     hub = plant = rt = None
-    sched: List[str] = []
+    sched: list[str] = []
     logs = {n: open(out_dir / f"{n}.log", "w") for n in ("hub", "plant")}
     try:
         hub = subprocess.Popen(_uwml("vcan", "--host", "127.0.0.1", "--port", str(port)), stdout=logs["hub"], stderr=subprocess.STDOUT)

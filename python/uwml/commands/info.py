@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import argparse
-from typing import Optional, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -41,7 +41,7 @@ def envelope(gait, samples: int = 8001) -> dict[str, np.ndarray]:
     }
 
 
-def report(plot: Optional[str] = None) -> str:
+def report(plot: str | None = None) -> str:
     import uwml
 
     leg = uwml.LegModel()
@@ -92,7 +92,7 @@ def _plot(env: dict[str, np.ndarray], path: str) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    for ax, key, unit in zip(axes, ("q", "dq", "ddq"), ("rad", "rad/s", "rad/s²")):
+    for ax, key, unit in zip(axes, ("q", "dq", "ddq"), ("rad", "rad/s", "rad/s²"), strict=True):
         for j in range(3):
             ax.plot(env["t"], env[key][:, j], label=f"joint {j + 1}")
         ax.set_ylabel(f"{key}_ref [{unit}]")

@@ -30,8 +30,8 @@ FOOT_LIMIT_MM = 1e-2
 
 def run_reproduce(out: Path, duration=None, progress: bool = True) -> dict:
     """Run both scenarios, write the figures and the report; return the summary dict."""
-    from .. import simulate_batch
     from .. import report as rp
+    from .. import simulate_batch
 
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
