@@ -36,7 +36,11 @@ def check(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     # One period from a moving state against the numpy RK4 of the same rigid plant.
     import numpy_baseline as nb
 
-    q0, dq0, tau = np.array([0.3, 0.35, -0.25]), np.array([0.4, -0.8, 1.1]), np.array([5.0, 180.0, 10.0])
+    q0, dq0, tau = (
+        np.array([0.3, 0.35, -0.25]),
+        np.array([0.4, -0.8, 1.1]),
+        np.array([5.0, 180.0, 10.0]),
+    )
     mujoco.mj_resetData(model, data)
     data.qpos[:], data.qvel[:], data.qfrc_applied[:] = q0, dq0, tau
     mujoco.mj_step(model, data, nstep=10)

@@ -36,13 +36,17 @@ DH_ALPHA = np.array([math.pi / 2, 0.0, 0.0])
 DH_OFFSET = np.array([math.pi / 2, 0.0, -math.pi / 2])
 MASS = np.array([10.758, 19.261, 10.375])
 COM = np.array([[0.0, 0.001, -0.017], [-0.154, 0.0, -0.014], [-0.391, 0.0, -0.045]])
-INERTIA = np.array([np.diag([0.044, 0.039, 0.032]), np.diag([0.135, 1.455, 1.375]), np.diag([0.138, 2.437, 2.327])])
+INERTIA = np.array(
+    [np.diag([0.044, 0.039, 0.032]), np.diag([0.135, 1.455, 1.375]), np.diag([0.138, 2.437, 2.327])]
+)
 GRAV = 9.81
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """3-vector cross product: np.cross costs ~10x more on 3-vectors (generic broadcasting)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def frames(q: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
@@ -100,7 +104,12 @@ def dynamics(q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
     cdq = np.zeros(3)
     for i in (2, 1, 0):
         f = forces[i] + f_next
-        n = moments[i] + n_next + cross(pc[i] - origins[i], forces[i]) + cross(origins[i + 1] - origins[i], f_next)
+        n = (
+            moments[i]
+            + n_next
+            + cross(pc[i] - origins[i], forces[i])
+            + cross(origins[i + 1] - origins[i], f_next)
+        )
         cdq[i] = z[i] @ n
         f_next, n_next = f, n
     return m, cdq, g
@@ -144,8 +153,20 @@ def jacobian_terms(q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarra
     r3 = L3 * c23
     jac = np.array([[-c1 * r, -s1 * r2, -s1 * r3], [-s1 * r, c1 * r2, c1 * r3], [0.0, r, L3 * s23]])
     r22, r23, r33 = -r, -L3 * s23, -L3 * s23
-    hx = np.array([[s1 * r, -c1 * r2, -c1 * r3], [-c1 * r2, -s1 * r22, -s1 * r23], [-c1 * r3, -s1 * r23, -s1 * r33]])
-    hy = np.array([[-c1 * r, -s1 * r2, -s1 * r3], [-s1 * r2, c1 * r22, c1 * r23], [-s1 * r3, c1 * r23, c1 * r33]])
+    hx = np.array(
+        [
+            [s1 * r, -c1 * r2, -c1 * r3],
+            [-c1 * r2, -s1 * r22, -s1 * r23],
+            [-c1 * r3, -s1 * r23, -s1 * r33],
+        ]
+    )
+    hy = np.array(
+        [
+            [-c1 * r, -s1 * r2, -s1 * r3],
+            [-s1 * r2, c1 * r22, c1 * r23],
+            [-s1 * r3, c1 * r23, c1 * r33],
+        ]
+    )
     hz = np.array([[0.0, 0.0, 0.0], [0.0, r2, L3 * c23], [0.0, L3 * c23, L3 * c23]])
     jdq = np.array([dq @ hx @ dq, dq @ hy @ dq, dq @ hz @ dq])
     return jac, jdq
@@ -171,10 +192,18 @@ def foot_ref(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     w = 2 * math.pi / TM
     k = S0 / (2 * math.pi)
     if tau <= TM:
-        x, dx, ddx = k * (w * tau - math.sin(w * tau)) - S0 / 2, k * w * (1 - math.cos(w * tau)), k * w * w * math.sin(w * tau)
+        x, dx, ddx = (
+            k * (w * tau - math.sin(w * tau)) - S0 / 2,
+            k * w * (1 - math.cos(w * tau)),
+            k * w * w * math.sin(w * tau),
+        )
     else:
         u = tau - TM
-        x, dx, ddx = S0 - k * (w * u - math.sin(w * u)) - S0 / 2, -k * w * (1 - math.cos(w * u)), -k * w * w * math.sin(w * u)
+        x, dx, ddx = (
+            S0 - k * (w * u - math.sin(w * u)) - S0 / 2,
+            -k * w * (1 - math.cos(w * u)),
+            -k * w * w * math.sin(w * u),
+        )
     if tau <= TM / 2:
         sgn, base = 1.0, Z0
     elif tau <= TM:
@@ -227,7 +256,14 @@ class AstSmcEso:
         self.l = np.zeros(3)
         self.rho = np.zeros(3)
 
-    def step(self, q: np.ndarray, dq: np.ndarray, q_ref: np.ndarray, dq_ref: np.ndarray, ddq_ref: np.ndarray) -> np.ndarray:
+    def step(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        q_ref: np.ndarray,
+        dq_ref: np.ndarray,
+        ddq_ref: np.ndarray,
+    ) -> np.ndarray:
         h, w0 = self.h, self.w0
         mn, cdq, gn = DYNAMICS(q, dq)
         f = cdq + gn
@@ -264,7 +300,9 @@ class AstSmcEso:
         tau = tau_eq + tau_sw
         # 3. Advance the adaptive states (order ueq, rho, l, xi; none reads another's new value).
         self.ueq = self.ueq + h * (beta * sg - self.ueq) / self.tlp
-        self.rho = self.rho + h * np.where(np.abs(delta) > self.delta0, self.gamma * np.abs(delta), 0.0)
+        self.rho = self.rho + h * np.where(
+            np.abs(delta) > self.delta0, self.gamma * np.abs(delta), 0.0
+        )
         self.l = self.l + h * l_dot
         self.xi = self.xi + h * (-beta * sg - k2 * s)
         self.tau_a = tau
@@ -284,14 +322,22 @@ def plant_accel(t: float, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.
     return np.linalg.solve(m, tau - cdq - g - d)
 
 
-def rk4_period(t: float, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, h: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+def rk4_period(
+    t: float, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, h: float, n: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Integrate one control period with `n` RK4 sub-steps, torque held."""
     dt = h / n
     for j in range(n):
         ts = t + j * dt
         k1q, k1v = dq, plant_accel(ts, q, dq, tau)
-        k2q, k2v = dq + 0.5 * dt * k1v, plant_accel(ts + 0.5 * dt, q + 0.5 * dt * k1q, dq + 0.5 * dt * k1v, tau)
-        k3q, k3v = dq + 0.5 * dt * k2v, plant_accel(ts + 0.5 * dt, q + 0.5 * dt * k2q, dq + 0.5 * dt * k2v, tau)
+        k2q, k2v = (
+            dq + 0.5 * dt * k1v,
+            plant_accel(ts + 0.5 * dt, q + 0.5 * dt * k1q, dq + 0.5 * dt * k1v, tau),
+        )
+        k3q, k3v = (
+            dq + 0.5 * dt * k2v,
+            plant_accel(ts + 0.5 * dt, q + 0.5 * dt * k2q, dq + 0.5 * dt * k2v, tau),
+        )
         k4q, k4v = dq + dt * k3v, plant_accel(ts + dt, q + dt * k3q, dq + dt * k3v, tau)
         q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
         dq = dq + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
@@ -339,11 +385,27 @@ def self_check() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=0.5 if quick() else 2.0, help="simulated seconds (default 2; extrapolated to 100 s)")
-    ap.add_argument("--substeps", type=int, default=10, help="RK4 sub-steps per 1 ms period (default 10)")
+    ap.add_argument(
+        "--duration",
+        type=float,
+        default=0.5 if quick() else 2.0,
+        help="simulated seconds (default 2; extrapolated to 100 s)",
+    )
+    ap.add_argument(
+        "--substeps", type=int, default=10, help="RK4 sub-steps per 1 ms period (default 10)"
+    )
     ap.add_argument("--json", action="store_true", help="print one JSON object")
-    ap.add_argument("--compare", action="store_true", help="compare q(t) with uwml.simulate over the same duration")
-    ap.add_argument("--dynamics", choices=("numpy", "pinocchio"), default="numpy", help="M, C q̇, G in numpy (default) or from Pinocchio's Python bindings")
+    ap.add_argument(
+        "--compare",
+        action="store_true",
+        help="compare q(t) with uwml.simulate over the same duration",
+    )
+    ap.add_argument(
+        "--dynamics",
+        choices=("numpy", "pinocchio"),
+        default="numpy",
+        help="M, C q̇, G in numpy (default) or from Pinocchio's Python bindings",
+    )
     args = ap.parse_args()
     self_check()
     global DYNAMICS
@@ -355,7 +417,10 @@ def main() -> None:
 
     ctrl = AstSmcEso(observer_init="measured")
     rng = np.random.default_rng(7)
-    inputs = [(np.array([0.3, 0.3, -0.2]) + 0.01 * rng.uniform(-1, 1, 3), 0.1 * rng.uniform(-1, 1, 3)) for _ in range(64)]
+    inputs = [
+        (np.array([0.3, 0.3, -0.2]) + 0.01 * rng.uniform(-1, 1, 3), 0.1 * rng.uniform(-1, 1, 3))
+        for _ in range(64)
+    ]
     qr, dqr, ddqr = joint_ref(0.5)
     state = {"k": 0}
 
@@ -367,13 +432,18 @@ def main() -> None:
     step = median_ns(one_step, batch=batch, repeats=reps)
     qq, dd = inputs[0]
     tau = np.zeros(3)
-    plant = median_ns(lambda: rk4_period(1.0, qq, dd, tau, 1e-3, args.substeps), batch=max(10, batch // 20), repeats=reps)
+    plant = median_ns(
+        lambda: rk4_period(1.0, qq, dd, tau, 1e-3, args.substeps),
+        batch=max(10, batch // 20),
+        repeats=reps,
+    )
 
     t0 = time.perf_counter()
     res = paper_sim(args.duration, args.substeps)
     wall = time.perf_counter() - t0
     out = {
-        "library": f"numpy {np.__version__}" + (" + Pinocchio Python bindings for M, C q̇, G" if args.dynamics == "pinocchio" else ""),
+        "library": f"numpy {np.__version__}"
+        + (" + Pinocchio Python bindings for M, C q̇, G" if args.dynamics == "pinocchio" else ""),
         "dynamics": args.dynamics,
         "controller_step": step,
         "plant_period": dict(plant, substeps=args.substeps),
@@ -390,7 +460,9 @@ def main() -> None:
 
         ref = uwml.simulate(uwml.AstSmcEso(), scenario="paper-sim", duration=args.duration)
         n = min(len(ref.q), len(res["q"]))
-        out["compare_uwml_max_abs_q_diff_rad"] = float(np.max(np.abs(np.asarray(ref.q)[:n] - res["q"][:n])))
+        out["compare_uwml_max_abs_q_diff_rad"] = float(
+            np.max(np.abs(np.asarray(ref.q)[:n] - res["q"][:n]))
+        )
     if args.json:
         print(json.dumps(out, indent=2))
     else:

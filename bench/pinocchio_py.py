@@ -57,9 +57,24 @@ def main() -> None:
     reps, batch = (21, 500) if quick() else (101, 2000)
     figures = {
         name: median_ns(fn, batch=batch, repeats=reps)
-        for name, fn in [("crba", crba), ("coriolis_matrix", cor), ("gravity", grav), ("mcg", mcg), ("m_nle", m_nle)]
+        for name, fn in [
+            ("crba", crba),
+            ("coriolis_matrix", cor),
+            ("gravity", grav),
+            ("mcg", mcg),
+            ("m_nle", m_nle),
+        ]
     }
-    print(json.dumps({"library": "pinocchio (Python bindings)", "version": pin.__version__, "figures": figures}, indent=2))
+    print(
+        json.dumps(
+            {
+                "library": "pinocchio (Python bindings)",
+                "version": pin.__version__,
+                "figures": figures,
+            },
+            indent=2,
+        )
+    )
 
 
 if __name__ == "__main__":

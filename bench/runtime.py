@@ -62,8 +62,22 @@ def free_port() -> int:
 
 def build() -> None:
     subprocess.run(
-        ["cargo", "build", "--release", "-p", "uwml_can", "-p", "uwml_firmware_sim", "-p", "uwml_rt", "--bins"],
-        cwd=ROOT, check=True, capture_output=True, text=True,
+        [
+            "cargo",
+            "build",
+            "--release",
+            "-p",
+            "uwml_can",
+            "-p",
+            "uwml_firmware_sim",
+            "-p",
+            "uwml_rt",
+            "--bins",
+        ],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
     )
     wake = OUT / "wakeup"
     src = ROOT / "bench" / "cpp" / "wakeup.c"
@@ -112,11 +126,17 @@ def host_wakeup(cycles: int) -> dict[str, Any]:
         ("sched_fifo_80_qos0_spin100", fifo, 0, 100),
     )
     for tag, prefix, qos, spin in variants:
-        log(f"host wake-up lateness ({tag}), {cycles} cycles of 1 ms (no runtime), ~{cycles // 1000} s")
+        log(
+            f"host wake-up lateness ({tag}), {cycles} cycles of 1 ms (no runtime), ~{cycles // 1000} s"
+        )
         load = os.getloadavg()
         lat = CpuLatency(qos)
         try:
-            p = subprocess.run([*prefix, str(OUT / "wakeup"), str(cycles), "1000", str(spin)], capture_output=True, text=True)
+            p = subprocess.run(
+                [*prefix, str(OUT / "wakeup"), str(cycles), "1000", str(spin)],
+                capture_output=True,
+                text=True,
+            )
         finally:
             lat.close()
         if p.returncode != 0:
@@ -150,7 +170,15 @@ def stand_in_realtime(p: subprocess.Popen[bytes], name: str, cpu: int, prio: int
         return f"{name}: normal scheduling ({e})"
 
 
-def chain(gait_s: float, lockstep: bool, tag: str, config: Path, hub_cpu: int, plant_extra: list[str] | None = None, transport: str = "tcp") -> dict[str, Any]:
+def chain(
+    gait_s: float,
+    lockstep: bool,
+    tag: str,
+    config: Path,
+    hub_cpu: int,
+    plant_extra: list[str] | None = None,
+    transport: str = "tcp",
+) -> dict[str, Any]:
     """vcan + plant + rt; returns the rt report plus wall time; every child ended by its pid.
     `transport`: the socketcand protocol over TCP loopback (python-can's, the default) or over
     the hub's Unix-domain socket (`uwml vcan --unix`, `socketcand:///PATH/vcan0`)."""
@@ -172,10 +200,23 @@ def chain(gait_s: float, lockstep: bool, tag: str, config: Path, hub_cpu: int, p
     wall = float("nan")
     two_cpus = (os.cpu_count() or 1) >= 2
     try:
-        procs.append(subprocess.Popen([str(REL / "uwml-vcan"), "--port", str(port), *hub_extra, "--quiet"], stdout=logs["vcan"], stderr=subprocess.STDOUT))
+        procs.append(
+            subprocess.Popen(
+                [str(REL / "uwml-vcan"), "--port", str(port), *hub_extra, "--quiet"],
+                stdout=logs["vcan"],
+                stderr=subprocess.STDOUT,
+            )
+        )
         sched = [stand_in_realtime(procs[-1], "hub", hub_cpu if two_cpus else 0)]
         time.sleep(0.5)
-        plant = [str(REL / "uwml-plant"), "--bus", bus, "--scenario", "paper-experiment", *(plant_extra or [])]
+        plant = [
+            str(REL / "uwml-plant"),
+            "--bus",
+            bus,
+            "--scenario",
+            "paper-experiment",
+            *(plant_extra or []),
+        ]
         if lockstep:
             plant.append("--lockstep")
         procs.append(subprocess.Popen(plant, stdout=logs["plant"], stderr=subprocess.STDOUT))
@@ -183,7 +224,17 @@ def chain(gait_s: float, lockstep: bool, tag: str, config: Path, hub_cpu: int, p
         if plant_extra:
             sched.append(f"plant: {' '.join(plant_extra)}")
         time.sleep(0.5)
-        rt = [str(REL / "uwml-rt"), "--config", str(config), "--bus", bus, "--duration", str(gait_s), "--report", str(report)]
+        rt = [
+            str(REL / "uwml-rt"),
+            "--config",
+            str(config),
+            "--bus",
+            bus,
+            "--duration",
+            str(gait_s),
+            "--report",
+            str(report),
+        ]
         if lockstep:
             # A host stall of a few hundred ms (seen at load 5-6 on this 2-core VM) is not a lost
             # bus in lock-step: wait up to 2 s for a cycle's TPDOs before counting it missed.
@@ -196,7 +247,9 @@ def chain(gait_s: float, lockstep: bool, tag: str, config: Path, hub_cpu: int, p
             rt = prefix + rt
             sched.append(f"rt: {' '.join(prefix)} (lock-step)")
         else:
-            sched.append("rt: its [run] section (SCHED_FIFO, CPU, PM QoS, wake-up): see report host")
+            sched.append(
+                "rt: its [run] section (SCHED_FIFO, CPU, PM QoS, wake-up): see report host"
+            )
         log(f"{tag}: {' '.join(rt)}")
         t0 = time.perf_counter()
         p = subprocess.Popen(rt, stdout=logs["rt"], stderr=subprocess.STDOUT)
@@ -230,11 +283,40 @@ def chain(gait_s: float, lockstep: bool, tag: str, config: Path, hub_cpu: int, p
                     p.wait()
         for f in logs.values():
             f.close()
-    out: dict[str, Any] = {"rt_exit_code": rc, "wall_s": wall, "load_before": load, "load_after": os.getloadavg(), "bus": "socketcand over loopback TCP (uwml-vcan)" if transport == "tcp" else "socketcand over the hub's Unix-domain socket (uwml-vcan --unix)", "config": str(config.relative_to(ROOT)), "simulated_side": sched}
+    out: dict[str, Any] = {
+        "rt_exit_code": rc,
+        "wall_s": wall,
+        "load_before": load,
+        "load_after": os.getloadavg(),
+        "bus": "socketcand over loopback TCP (uwml-vcan)"
+        if transport == "tcp"
+        else "socketcand over the hub's Unix-domain socket (uwml-vcan --unix)",
+        "config": str(config.relative_to(ROOT)),
+        "simulated_side": sched,
+    }
     if report.exists():
         rep = json.loads(report.read_text())
-        out["report"] = {k: rep.get(k) for k in ("total_cycles", "cycles", "missed_cycles", "max_consecutive_missed", "missed_cycle_tolerance", "schedule_slips", "sync_to_tpdo_us", "period_error_us", "compute_us", "bus_load_pct", "outcome", "host")}
-        out["report"]["faults"] = [{k: f.get(k) for k in ("kind", "detected_cycle", "reaction")} for f in rep.get("faults", [])]
+        out["report"] = {
+            k: rep.get(k)
+            for k in (
+                "total_cycles",
+                "cycles",
+                "missed_cycles",
+                "max_consecutive_missed",
+                "missed_cycle_tolerance",
+                "schedule_slips",
+                "sync_to_tpdo_us",
+                "period_error_us",
+                "compute_us",
+                "bus_load_pct",
+                "outcome",
+                "host",
+            )
+        }
+        out["report"]["faults"] = [
+            {k: f.get(k) for k in ("kind", "detected_cycle", "reaction")}
+            for f in rep.get("faults", [])
+        ]
         n = rep.get("total_cycles") or 0
         if n:
             out["wall_per_cycle_us"] = wall * 1e6 / n
@@ -247,25 +329,73 @@ def chain(gait_s: float, lockstep: bool, tag: str, config: Path, hub_cpu: int, p
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     quick = os.environ.get("UWML_BENCH_QUICK", "") not in ("", "0")
-    ap.add_argument("--cycles", type=int, default=10_000 if quick else 100_000, help="cycles of each real-time measurement (default 100000)")
-    ap.add_argument("--hub-cpu", type=int, choices=(0, 1), default=1, help="CPU of the hub (default 1: the runtime's, below its priority)")
-    ap.add_argument("--transport", choices=("tcp", "unix"), default="tcp", help="socketcand over TCP loopback (default) or the hub's Unix-domain socket")
+    ap.add_argument(
+        "--cycles",
+        type=int,
+        default=10_000 if quick else 100_000,
+        help="cycles of each real-time measurement (default 100000)",
+    )
+    ap.add_argument(
+        "--hub-cpu",
+        type=int,
+        choices=(0, 1),
+        default=1,
+        help="CPU of the hub (default 1: the runtime's, below its priority)",
+    )
+    ap.add_argument(
+        "--transport",
+        choices=("tcp", "unix"),
+        default="tcp",
+        help="socketcand over TCP loopback (default) or the hub's Unix-domain socket",
+    )
     ap.add_argument("--skip-host", action="store_true", help="skip the host wake-up measurements")
     ap.add_argument("--json", action="store_true", help="print the JSON object only")
     args = ap.parse_args()
     OUT.mkdir(parents=True, exist_ok=True)
     build()
-    res: dict[str, Any] = {"conditions": {"kernel": os.uname().release, "cpus": os.cpu_count(), "hub_cpu": args.hub_cpu, "transport": args.transport}}
+    res: dict[str, Any] = {
+        "conditions": {
+            "kernel": os.uname().release,
+            "cpus": os.cpu_count(),
+            "hub_cpu": args.hub_cpu,
+            "transport": args.transport,
+        }
+    }
     res["host_wakeup"] = {} if args.skip_host else host_wakeup(args.cycles)
     # The gait duration that gives >= `cycles` cycles in all (approach 3 s + settle 0.5 s before).
     gait_s = max(1.0, args.cycles / 1000.0)
     # The shipped configuration first, briefly (do its strict thresholds hold on this host?), then
     # the timing run with the measurement profile for >= `cycles` cycles.
-    res["realtime_demo_config"] = chain(min(gait_s, 10.0), lockstep=False, tag="realtime_demo", config=DEMO_CONFIG, hub_cpu=args.hub_cpu, transport=args.transport)
+    res["realtime_demo_config"] = chain(
+        min(gait_s, 10.0),
+        lockstep=False,
+        tag="realtime_demo",
+        config=DEMO_CONFIG,
+        hub_cpu=args.hub_cpu,
+        transport=args.transport,
+    )
     widened = ["--sync-timeout-periods", str(BENCH_SYNC_TIMEOUT_PERIODS)]
-    res["realtime"] = chain(gait_s, lockstep=False, tag="realtime", config=BENCH_CONFIG, hub_cpu=args.hub_cpu, plant_extra=widened, transport=args.transport)
-    res["realtime"]["profile"] = "measurement profile: configs/bench-timing.toml (N = 1000, heartbeat consumers 2000 ms) + drives' SYNC timeout 1000 periods; deployment thresholds: configs/demo.toml (N = 3, 300 ms, 3 periods)"
-    res["lockstep"] = chain(gait_s, lockstep=True, tag="lockstep", config=BENCH_CONFIG, hub_cpu=args.hub_cpu, plant_extra=widened, transport=args.transport)
+    res["realtime"] = chain(
+        gait_s,
+        lockstep=False,
+        tag="realtime",
+        config=BENCH_CONFIG,
+        hub_cpu=args.hub_cpu,
+        plant_extra=widened,
+        transport=args.transport,
+    )
+    res["realtime"]["profile"] = (
+        "measurement profile: configs/bench-timing.toml (N = 1000, heartbeat consumers 2000 ms) + drives' SYNC timeout 1000 periods; deployment thresholds: configs/demo.toml (N = 3, 300 ms, 3 periods)"
+    )
+    res["lockstep"] = chain(
+        gait_s,
+        lockstep=True,
+        tag="lockstep",
+        config=BENCH_CONFIG,
+        hub_cpu=args.hub_cpu,
+        plant_extra=widened,
+        transport=args.transport,
+    )
     rep = res["realtime"].get("report") or {}
     res["runtime"] = {
         "work_us": rep.get("compute_us"),
@@ -273,10 +403,18 @@ def main() -> None:
         "period_error_us": rep.get("period_error_us"),
         "missed_cycles": rep.get("missed_cycles"),
         "cycles": rep.get("total_cycles"),
-        "host_wakeup_lateness_us": (res["host_wakeup"].get("sched_fifo_80") or {}).get("lateness_us"),
-        "host_wakeup_lateness_us_qos0": (res["host_wakeup"].get("sched_fifo_80_qos0") or {}).get("lateness_us"),
-        "host_wakeup_lateness_us_qos0_spin100": (res["host_wakeup"].get("sched_fifo_80_qos0_spin100") or {}).get("lateness_us"),
-        "host_wakeup_lateness_us_sched_other": (res["host_wakeup"].get("sched_other") or {}).get("lateness_us"),
+        "host_wakeup_lateness_us": (res["host_wakeup"].get("sched_fifo_80") or {}).get(
+            "lateness_us"
+        ),
+        "host_wakeup_lateness_us_qos0": (res["host_wakeup"].get("sched_fifo_80_qos0") or {}).get(
+            "lateness_us"
+        ),
+        "host_wakeup_lateness_us_qos0_spin100": (
+            res["host_wakeup"].get("sched_fifo_80_qos0_spin100") or {}
+        ).get("lateness_us"),
+        "host_wakeup_lateness_us_sched_other": (res["host_wakeup"].get("sched_other") or {}).get(
+            "lateness_us"
+        ),
         "lockstep_cycle_cost_us": res["lockstep"].get("wall_per_cycle_us"),
         "outcome": rep.get("outcome"),
         "profile": res["realtime"]["profile"],

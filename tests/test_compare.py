@@ -1,4 +1,5 @@
 """``uwml compare`` writes compare.md / compare.json / PNGs, and a rerun gives the same numbers."""
+
 from __future__ import annotations
 
 import json
@@ -7,8 +8,10 @@ from uwml.cli import main
 
 
 def _run(out):
-    assert main(["compare", "--out", str(out), "--seeds", "1,2", "--duration", "8.3",
-                 "--no-progress"]) == 0
+    assert (
+        main(["compare", "--out", str(out), "--seeds", "1,2", "--duration", "8.3", "--no-progress"])
+        == 0
+    )
     return json.loads((out / "compare.json").read_text())
 
 
@@ -24,8 +27,16 @@ def test_compare_writes_files_and_is_reproducible(tmp_path):
     assert len(a["bench_file"]["sha256_compiled_in"]) == 64
     assert a["bench_file"]["sha256_compiled_in"] in md
     # Each effect alone plus the ideal bench.
-    assert set(a["ablation"]) == {"torque", "delay", "quantisation", "velocity_noise",
-                                  "mass_mismatch", "underwater", "rotor_inertia", "none"}
+    assert set(a["ablation"]) == {
+        "torque",
+        "delay",
+        "quantisation",
+        "velocity_noise",
+        "mass_mismatch",
+        "underwater",
+        "rotor_inertia",
+        "none",
+    }
     assert "Table 7" in md and "ablation" in md
     b = _run(tmp_path / "b")
     a.pop("timing")

@@ -1,6 +1,7 @@
 """Controllers through the Python API: parameter sets, replace() validation, an independent
 numpy re-implementation of ASTSMC-ESO (docs/control.md, docs/discretisation.md) stepped side by side with the Rust one,
 the gain validator's findings for Tables 3 and 6, and hypothesis property tests."""
+
 from __future__ import annotations
 
 import math
@@ -137,7 +138,9 @@ class NumpyAstSmcEso:
         f = LEG.coriolis_vector(q, dq) + LEG.gravity(q)
         tau_a = self.prev[0] if p.delay_periods == 0 else self.prev[1]
         if not self.init:
-            self.x = np.zeros((3, 3)) if p.observer_init == "zero" else np.array([q, dq, np.zeros(3)])
+            self.x = (
+                np.zeros((3, 3)) if p.observer_init == "zero" else np.array([q, dq, np.zeros(3)])
+            )
             self.init = True
         else:
             w, h = p.omega0, p.h
@@ -219,7 +222,9 @@ def test_validator_other_conditions_and_other_controllers() -> None:
     assert {("alpha0>5^0.25", j) for j in (1, 2, 3)} <= ids
     assert {("beta0>1", j) for j in (1, 2, 3)} <= ids
     assert uwml.validate_gains(uwml.SmcParams.table6()) == []
-    assert _ids(uwml.validate_gains(uwml.AstSmcEso())) == _ids(uwml.validate_gains(uwml.AstSmcEsoParams.table3()))
+    assert _ids(uwml.validate_gains(uwml.AstSmcEso())) == _ids(
+        uwml.validate_gains(uwml.AstSmcEsoParams.table3())
+    )
 
 
 # ---------------------------------------------------------------- properties
@@ -232,7 +237,11 @@ vec = lambda s: st.lists(s, min_size=3, max_size=3).map(np.array)  # noqa: E731
 @given(
     kind=st.sampled_from(["ast3", "ast6", "smceso", "smc", "afsmc"]),
     limit=st.one_of(st.none(), vec(st.floats(0.5, 1000.0))),
-    steps=st.lists(st.tuples(vec(finite), vec(rates), vec(finite), vec(rates), vec(rates)), min_size=1, max_size=25),
+    steps=st.lists(
+        st.tuples(vec(finite), vec(rates), vec(finite), vec(rates), vec(rates)),
+        min_size=1,
+        max_size=25,
+    ),
 )
 def test_finite_inputs_give_finite_torques_within_tau_max(kind, limit, steps) -> None:  # type: ignore[no-untyped-def]
     params = {
@@ -242,7 +251,13 @@ def test_finite_inputs_give_finite_torques_within_tau_max(kind, limit, steps) ->
         "smc": uwml.SmcParams.table6,
         "afsmc": uwml.AfsmcParams.table6,
     }[kind]().replace(tau_max=limit)
-    ctor = {"ast3": uwml.AstSmcEso, "ast6": uwml.AstSmcEso, "smceso": uwml.SmcEso, "smc": uwml.Smc, "afsmc": uwml.Afsmc}[kind]
+    ctor = {
+        "ast3": uwml.AstSmcEso,
+        "ast6": uwml.AstSmcEso,
+        "smceso": uwml.SmcEso,
+        "smc": uwml.Smc,
+        "afsmc": uwml.Afsmc,
+    }[kind]
     c = ctor(params)  # type: ignore[operator]
     for q, dq, qr, dqr, ddqr in steps:
         tau = c.step(q, dq, qr, dqr, ddqr)

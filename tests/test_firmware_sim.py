@@ -8,6 +8,7 @@ moves. Finally the master vanishes: the drives, on their own clock, quick-stop a
 
 Timing here is the host's, so the checks are tolerance-based counts, never latencies.
 """
+
 from __future__ import annotations
 
 import csv
@@ -50,7 +51,9 @@ def _cargo_bin(name: str, package: str) -> str:
     cargo = shutil.which("cargo")
     path = TARGET / "release" / name
     if cargo is not None and not _BUILT:
-        subprocess.run([cargo, "build", "--release", "--quiet", "-p", package, "--bins"], cwd=ROOT, check=True)
+        subprocess.run(
+            [cargo, "build", "--release", "--quiet", "-p", package, "--bins"], cwd=ROOT, check=True
+        )
         if package == "uwml_firmware_sim":
             _BUILT = True
     if not path.exists():
@@ -96,7 +99,11 @@ class Proc:
                     if m:
                         return m
                 left = end - time.monotonic()
-                if left <= 0 or self.proc.poll() is not None and not any(rx.search(x) for x in self.lines):
+                if (
+                    left <= 0
+                    or self.proc.poll() is not None
+                    and not any(rx.search(x) for x in self.lines)
+                ):
                     raise RuntimeError(f"no line matching {pattern!r}: {self.lines}")
                 self._cv.wait(min(left, 0.1))
 
@@ -162,7 +169,9 @@ def _remap(node: canopen.BaseNode402) -> None:
 def _plot(truth: Path, out: Path, title: str) -> None:
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("plot_truth", ROOT / "firmware_sim" / "tools" / "plot_truth.py")
+    spec = importlib.util.spec_from_file_location(
+        "plot_truth", ROOT / "firmware_sim" / "tools" / "plot_truth.py"
+    )
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -178,13 +187,19 @@ def _truth(path: Path) -> list[dict[str, str]]:
 def test_basenode402_enables_every_drive_in_cst_over_the_hub(hub: Proc, tmp_path: Path) -> None:
     truth = tmp_path / "truth.csv"
     port = hub.port  # type: ignore[attr-defined]
-    plant = Proc(plant_command() + ["--bus", f"socketcand://127.0.0.1:{port}/vcan0", "--truth", str(truth)])
+    plant = Proc(
+        plant_command() + ["--bus", f"socketcand://127.0.0.1:{port}/vcan0", "--truth", str(truth)]
+    )
     network = canopen.Network()
     spy: can.BusABC | None = None
     try:
         plant.wait_line(r"uwml plant: scenario paper-experiment")
-        network.connect(interface="socketcand", host="127.0.0.1", port=port, channel="vcan0", tcp_tune=True)
-        spy = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="vcan0", tcp_tune=True)
+        network.connect(
+            interface="socketcand", host="127.0.0.1", port=port, channel="vcan0", tcp_tune=True
+        )
+        spy = can.Bus(
+            interface="socketcand", host="127.0.0.1", port=port, channel="vcan0", tcp_tune=True
+        )
         time.sleep(0.1)  # the hub holds frames for a new client ~20 ms
         nodes = [canopen.BaseNode402(n, str(EDS)) for n in (1, 2, 3)]
         for node in nodes:
@@ -200,7 +215,11 @@ def test_basenode402_enables_every_drive_in_cst_over_the_hub(hub: Proc, tmp_path
         t_end = time.monotonic() + 5.0
         while booted != {0x701, 0x702, 0x703} and time.monotonic() < t_end:
             msg = spy.recv(0.1)
-            if msg is not None and 0x701 <= msg.arbitration_id <= 0x703 and bytes(msg.data) == b"\x00":
+            if (
+                msg is not None
+                and 0x701 <= msg.arbitration_id <= 0x703
+                and bytes(msg.data) == b"\x00"
+            ):
                 booted.add(msg.arbitration_id)
         assert booted == {0x701, 0x702, 0x703}, booted
         for node in nodes:
@@ -292,13 +311,24 @@ def test_lockstep_cli_disconnect_then_hold(hub: Proc, tmp_path: Path) -> None:
     port = hub.port  # type: ignore[attr-defined]
     plant = Proc(
         plant_command()
-        + ["--bus", f"socketcand://127.0.0.1:{port}/vcan0", "--lockstep", "--truth", str(truth),
-           "--fault", "kind=disconnect,cycle=50", "--hold", "0.5"]
+        + [
+            "--bus",
+            f"socketcand://127.0.0.1:{port}/vcan0",
+            "--lockstep",
+            "--truth",
+            str(truth),
+            "--fault",
+            "kind=disconnect,cycle=50",
+            "--hold",
+            "0.5",
+        ]
     )
     bus = None
     try:
         plant.wait_line(r"uwml plant: scenario paper-experiment")
-        bus = can.Bus(interface="socketcand", host="127.0.0.1", port=port, channel="vcan0", tcp_tune=True)
+        bus = can.Bus(
+            interface="socketcand", host="127.0.0.1", port=port, channel="vcan0", tcp_tune=True
+        )
         time.sleep(0.1)
         for _ in range(80):
             bus.send(can.Message(arbitration_id=0x080, data=b"", is_extended_id=False))
@@ -312,7 +342,10 @@ def test_lockstep_cli_disconnect_then_hold(hub: Proc, tmp_path: Path) -> None:
     assert any("Disconnected" in line for line in plant.lines), plant.lines
     rows = _truth(truth)
     clocks = [r["clock"] for r in rows]
-    assert clocks[:50] == ["sync"] * 50 and clocks[50:] == ["own"] * 500, (clocks.count("sync"), clocks.count("own"))
+    assert clocks[:50] == ["sync"] * 50 and clocks[50:] == ["own"] * 500, (
+        clocks.count("sync"),
+        clocks.count("own"),
+    )
     # Never enabled: every brake held the leg the whole time.
     assert all(r["brake1"] == r["brake2"] == r["brake3"] == "1" for r in rows)
     assert rows[0]["q2_rad"] == rows[-1]["q2_rad"]

@@ -6,6 +6,7 @@ from its first line); every process is terminated when the test ends. The hub is
 client is the cargo-built ``uwml-can-peer`` (built once per pytest run, ``cargo build --profile test``).
 Correctness only: order, loss, byte content, the log; no timing asserts.
 """
+
 from __future__ import annotations
 
 import json
@@ -41,7 +42,9 @@ def _cargo_bins() -> Path:
     if cargo is None:
         if (out / "uwml-can-peer").exists():
             return out
-        pytest.skip("cargo not found and target/debug/uwml-can-peer not built: cannot run the Rust client")
+        pytest.skip(
+            "cargo not found and target/debug/uwml-can-peer not built: cannot run the Rust client"
+        )
     subprocess.run(
         [cargo, "build", "--quiet", "--profile", "test", "-p", "uwml_can", "--bins"],
         cwd=ROOT,
@@ -102,7 +105,9 @@ class Hub:
         return f"socketcand://127.0.0.1:{self.port}/{channel}"
 
     def bus(self, channel: str = "vcan0") -> can.BusABC:
-        return can.Bus(interface="socketcand", host="127.0.0.1", port=self.port, channel=channel, tcp_tune=True)
+        return can.Bus(
+            interface="socketcand", host="127.0.0.1", port=self.port, channel=channel, tcp_tune=True
+        )
 
     def stop(self, sig: int = signal.SIGTERM) -> dict:
         """Signal the hub, wait for it, return its final stats (the JSON line)."""
@@ -134,7 +139,10 @@ class Peer:
     def __init__(self, *args: str) -> None:
         self.err = tempfile.TemporaryFile(mode="w+")
         self.proc = subprocess.Popen(
-            [str(bins() / "uwml-can-peer"), *args], stdout=subprocess.PIPE, stderr=self.err, text=True
+            [str(bins() / "uwml-can-peer"), *args],
+            stdout=subprocess.PIPE,
+            stderr=self.err,
+            text=True,
         )
         assert self.proc.stdout is not None
         line = self.proc.stdout.readline()
@@ -167,7 +175,11 @@ def hub() -> Iterator[Hub]:
 
 
 def seq_frame(arb_id: int, k: int) -> can.Message:
-    return can.Message(arbitration_id=arb_id, data=list(k.to_bytes(4, "little")) + [0xA5, 0x5A, 0, 0xFF], is_extended_id=False)
+    return can.Message(
+        arbitration_id=arb_id,
+        data=list(k.to_bytes(4, "little")) + [0xA5, 0x5A, 0, 0xFF],
+        is_extended_id=False,
+    )
 
 
 def seq_of(msg: can.Message) -> int:
@@ -251,7 +263,11 @@ def test_no_echo_and_frame_kinds_between_python_can_clients(hub: Hub) -> None:
             a.send(m)
         got = recv_n(b, len(sent))
         for s, g in zip(sent, got, strict=True):
-            assert (g.arbitration_id, bytes(g.data), g.is_extended_id) == (s.arbitration_id, bytes(s.data), s.is_extended_id)
+            assert (g.arbitration_id, bytes(g.data), g.is_extended_id) == (
+                s.arbitration_id,
+                bytes(s.data),
+                s.is_extended_id,
+            )
             assert abs(g.timestamp - time.time()) < 60, "frame time stamps are wall-clock seconds"
         assert a.recv(timeout=0.1) is None, "the hub echoed a frame to its sender"
     finally:
@@ -269,7 +285,9 @@ def test_log_is_read_back_by_python_can(tmp_path: Path) -> None:
         time.sleep(0.03)
         sent = []
         for k in range(200):
-            m = can.Message(arbitration_id=0x180 + k % 8, data=bytes([k % 256] * (k % 9)), is_extended_id=False)
+            m = can.Message(
+                arbitration_id=0x180 + k % 8, data=bytes([k % 256] * (k % 9)), is_extended_id=False
+            )
             sent.append(("vcan0", m))
             a.send(m)
         ext = can.Message(arbitration_id=0x12345678, data=[0xDE, 0xAD], is_extended_id=True)
@@ -290,7 +308,11 @@ def test_log_is_read_back_by_python_can(tmp_path: Path) -> None:
         got = [r for r in read if r.channel == channel]
         assert len(got) == len(want)
         for s_, r in zip(want, got, strict=True):
-            assert (r.arbitration_id, bytes(r.data), r.is_extended_id) == (s_.arbitration_id, bytes(s_.data), s_.is_extended_id)
+            assert (r.arbitration_id, bytes(r.data), r.is_extended_id) == (
+                s_.arbitration_id,
+                bytes(s_.data),
+                s_.is_extended_id,
+            )
     stamps = [r.timestamp for r in read]
     assert stamps == sorted(stamps) and abs(stamps[0] - time.time()) < 600
     first = log.read_text().splitlines()[0]
@@ -301,13 +323,18 @@ def test_canopen_library_joins_the_hub(hub: Hub) -> None:
     canopen = pytest.importorskip("canopen")
     watcher = hub.bus()
     net = canopen.Network()
-    net.connect(interface="socketcand", host="127.0.0.1", port=hub.port, channel="vcan0", tcp_tune=True)
+    net.connect(
+        interface="socketcand", host="127.0.0.1", port=hub.port, channel="vcan0", tcp_tune=True
+    )
     try:
         time.sleep(0.03)
         net.nmt.send_command(0x01)  # start all nodes: frame 0x000 [01 00]
         net.sync.transmit()  # SYNC 0x080, no data
         got = recv_n(watcher, 2)
-        assert [(m.arbitration_id, bytes(m.data)) for m in got] == [(0x000, b"\x01\x00"), (0x080, b"")]
+        assert [(m.arbitration_id, bytes(m.data)) for m in got] == [
+            (0x000, b"\x01\x00"),
+            (0x080, b""),
+        ]
     finally:
         net.disconnect()
         watcher.shutdown()
@@ -315,9 +342,16 @@ def test_canopen_library_joins_the_hub(hub: Hub) -> None:
 
 
 def test_refuses_non_loopback_and_bad_arguments() -> None:
-    r = subprocess.run(hub_command() + ["--host", "0.0.0.0", "--port", "0"], capture_output=True, text=True, timeout=20)
+    r = subprocess.run(
+        hub_command() + ["--host", "0.0.0.0", "--port", "0"],
+        capture_output=True,
+        text=True,
+        timeout=20,
+    )
     assert r.returncode == 1 and "--allow-non-loopback" in r.stderr, r.stderr
-    r = subprocess.run(hub_command() + ["--cycle-us", "0"], capture_output=True, text=True, timeout=20)
+    r = subprocess.run(
+        hub_command() + ["--cycle-us", "0"], capture_output=True, text=True, timeout=20
+    )
     assert r.returncode == 2 and "--cycle-us" in r.stderr and "µs" in r.stderr, r.stderr
     r = subprocess.run(hub_command() + ["--help"], capture_output=True, text=True, timeout=20)
     assert r.returncode == 0 and "socketcand" in r.stdout

@@ -8,6 +8,7 @@ Run it (10^5 frames, figures printed, JSON and PNG written):
 or as an opt-in test: ``UWML_BENCH=1 .venv/bin/python -m pytest -s tests/test_hub_bench.py``.
 Timing is noisy on a shared 2-core machine: the figures are measurements, not asserts.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -34,13 +35,28 @@ def _pct(sorted_us: list[float], p: float) -> float:
 
 def _summary(samples_us: list[float]) -> dict[str, float]:
     s = sorted(samples_us)
-    return {"median": _pct(s, 0.5), "p99": _pct(s, 0.99), "p999": _pct(s, 0.999), "max": s[-1] if s else float("nan")}
+    return {
+        "median": _pct(s, 0.5),
+        "p99": _pct(s, 0.99),
+        "p999": _pct(s, 0.999),
+        "max": s[-1] if s else float("nan"),
+    }
 
 
 def python_can_round_trips(hub: Hub, frames: int) -> dict[str, Any]:
     """Ping-pong `frames` frames: python-can sends seq k, the Rust peer echoes it on 0x181."""
     bus = hub.bus()
-    peer = Peer("echo", "--bus", hub.uri(), "--count", str(frames), "--reply-id", "0x181", "--timeout-s", "600")
+    peer = Peer(
+        "echo",
+        "--bus",
+        hub.uri(),
+        "--count",
+        str(frames),
+        "--reply-id",
+        "0x181",
+        "--timeout-s",
+        "600",
+    )
     rtt: list[float] = []
     bad = 0
     try:
@@ -71,10 +87,31 @@ def rust_round_trips(hub: Hub, frames: int) -> dict[str, Any]:
     """The baseline: two Rust clients (`ping` ↔ `echo`)."""
     with tempfile.TemporaryDirectory() as d:
         path = Path(d) / "rtt.txt"
-        echo = Peer("echo", "--bus", hub.uri(), "--count", str(frames), "--reply-id", "0x182", "--timeout-s", "600")
+        echo = Peer(
+            "echo",
+            "--bus",
+            hub.uri(),
+            "--count",
+            str(frames),
+            "--reply-id",
+            "0x182",
+            "--timeout-s",
+            "600",
+        )
         ping = Peer(
-            "ping", "--bus", hub.uri(), "--count", str(frames), "--id", "0x202", "--reply-id", "0x182",
-            "--samples", str(path), "--timeout-s", "600",
+            "ping",
+            "--bus",
+            hub.uri(),
+            "--count",
+            str(frames),
+            "--id",
+            "0x202",
+            "--reply-id",
+            "0x182",
+            "--samples",
+            str(path),
+            "--timeout-s",
+            "600",
         )
         try:
             line = ping.wait(timeout=600)
@@ -102,7 +139,11 @@ def _plot(res: dict[str, Any], png: Path) -> None:
             continue
         q = 1.0 - np.arange(s.size) / s.size
         r = res[key]["rtt_us"]
-        ax.loglog(s, q, label=f"{label}: median {r['median']:.0f} µs, p99 {r['p99']:.0f} µs, max {r['max']:.0f} µs")
+        ax.loglog(
+            s,
+            q,
+            label=f"{label}: median {r['median']:.0f} µs, p99 {r['p99']:.0f} µs, max {r['max']:.0f} µs",
+        )
     ax.set_xlabel("round trip through the hub [µs]")
     ax.set_ylabel("fraction of round trips ≥ x")
     ax.set_title(f"uwml vcan on loopback: {res['python_can']['frames']} round trips each")
@@ -116,33 +157,52 @@ def _plot(res: dict[str, Any], png: Path) -> None:
 def run_benchmark(frames: int, out_dir: Path | None) -> dict[str, Any]:
     hub = Hub()
     try:
-        res = {"python_can": python_can_round_trips(hub, frames), "rust": rust_round_trips(hub, frames)}
+        res = {
+            "python_can": python_can_round_trips(hub, frames),
+            "rust": rust_round_trips(hub, frames),
+        }
         res["hub"] = hub.stop()
     finally:
         hub.kill()
     print(f"hub round trips ({frames} frames each way, none lost or reordered):")
     for key, label in (("python_can", "python-can <-> Rust"), ("rust", "Rust <-> Rust (baseline)")):
         r = res[key]["rtt_us"]
-        print(f"  {label:26s} median {r['median']:8.1f} µs  p99 {r['p99']:8.1f} µs  p99.9 {r['p999']:8.1f} µs  max {r['max']:9.1f} µs")
+        print(
+            f"  {label:26s} median {r['median']:8.1f} µs  p99 {r['p99']:8.1f} µs  p99.9 {r['p999']:8.1f} µs  max {r['max']:9.1f} µs"
+        )
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         _plot(res, out_dir / "hub_rtt.png")
-        slim = {k: ({kk: vv for kk, vv in v.items() if kk != "samples"} if isinstance(v, dict) else v) for k, v in res.items()}
+        slim = {
+            k: ({kk: vv for kk, vv in v.items() if kk != "samples"} if isinstance(v, dict) else v)
+            for k, v in res.items()
+        }
         (out_dir / "hub_rtt.json").write_text(json.dumps(slim, indent=2))
         print(f"  wrote {out_dir / 'hub_rtt.json'} and {out_dir / 'hub_rtt.png'}")
     return res
 
 
-@pytest.mark.skipif(os.environ.get("UWML_BENCH") != "1", reason="benchmark: set UWML_BENCH=1 to run (10^5 frames, ~1 min)")
+@pytest.mark.skipif(
+    os.environ.get("UWML_BENCH") != "1",
+    reason="benchmark: set UWML_BENCH=1 to run (10^5 frames, ~1 min)",
+)
 def test_hub_round_trip_benchmark_1e5() -> None:
-    res = run_benchmark(frames=int(os.environ.get("UWML_BENCH_FRAMES", "100000")), out_dir=Path("out/bench"))
+    res = run_benchmark(
+        frames=int(os.environ.get("UWML_BENCH_FRAMES", "100000")), out_dir=Path("out/bench")
+    )
     assert res["python_can"]["lost_or_reordered"] == 0
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--frames", type=int, default=100_000, help="round trips per pair (default 100000)")
-    ap.add_argument("--out", type=Path, default=Path("out/bench"), help="directory for hub_rtt.json/png")
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--frames", type=int, default=100_000, help="round trips per pair (default 100000)"
+    )
+    ap.add_argument(
+        "--out", type=Path, default=Path("out/bench"), help="directory for hub_rtt.json/png"
+    )
     a = ap.parse_args()
     if a.frames < 1:
         ap.error("--frames: at least 1")

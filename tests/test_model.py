@@ -1,5 +1,6 @@
 """Python API of the leg model and trajectories (docs/api.md): shapes and dtypes, identities seen
 from Python, array-like inputs, and the error paths (ValueError naming the argument)."""
+
 from __future__ import annotations
 
 import math
@@ -27,7 +28,9 @@ def test_reference_values_and_types(leg: uwml.LegModel) -> None:
     assert m.shape == (3, 3) and m.dtype == np.float64
     assert g.shape == (3,) and g.dtype == np.float64
     np.testing.assert_allclose(g, [0.0, 163.230, 2.4748], atol=5e-4)
-    np.testing.assert_allclose([m[0, 0], m[1, 1], m[2, 2], m[1, 2]], [11.1855, 14.6799, 4.5128, 4.1834], atol=5e-5)
+    np.testing.assert_allclose(
+        [m[0, 0], m[1, 1], m[2, 2], m[1, 2]], [11.1855, 14.6799, 4.5128, 4.1834], atol=5e-5
+    )
     assert leg.jacobian(Q0).shape == (3, 3)
     assert leg.coriolis_matrix(Q0, np.ones(3)).shape == (3, 3)
     assert leg.fk(Q0).shape == (3,)
@@ -59,8 +62,14 @@ def test_direct_and_generic_argument_paths_agree_on_every_method(leg: uwml.LegMo
     q, dq, ddq = [0.31, -0.42, 0.27], [0.5, -0.25, 0.125], [1.5, 0.75, -2.0]
 
     def forms(v: list) -> list:
-        return [np.array(v), tuple(v), list(v), np.array(v).view(_Sub), np.array(v).repeat(2)[::2],
-                np.array(v, dtype=np.longdouble)]
+        return [
+            np.array(v),
+            tuple(v),
+            list(v),
+            np.array(v).view(_Sub),
+            np.array(v).repeat(2)[::2],
+            np.array(v, dtype=np.longdouble),
+        ]
 
     calls = {
         "fk": lambda a, b, c: leg.fk(a),
@@ -75,7 +84,9 @@ def test_direct_and_generic_argument_paths_agree_on_every_method(leg: uwml.LegMo
     for name, f in calls.items():
         want = f(np.array(q), np.array(dq), np.array(ddq))
         for a, b, c in zip(forms(q), forms(dq), forms(ddq), strict=True):
-            np.testing.assert_array_equal(f(a, b, c), want, err_msg=f"{name} with {type(a).__name__}")
+            np.testing.assert_array_equal(
+                f(a, b, c), want, err_msg=f"{name} with {type(a).__name__}"
+            )
     # An ik round trip through a tuple.
     np.testing.assert_array_equal(leg.ik(tuple(leg.fk(q))), leg.ik(leg.fk(np.array(q))))
 
@@ -92,7 +103,9 @@ def test_direct_and_generic_argument_paths_agree_on_every_method(leg: uwml.LegMo
         (None, "q"),
     ],
 )
-def test_bad_joint_vectors_name_the_argument(leg: uwml.LegModel, bad: object, fragment: str) -> None:
+def test_bad_joint_vectors_name_the_argument(
+    leg: uwml.LegModel, bad: object, fragment: str
+) -> None:
     with pytest.raises(ValueError) as e:
         leg.fk(bad)
     assert str(e.value).startswith("q"), str(e.value)
@@ -119,7 +132,9 @@ def test_each_argument_is_named(leg: uwml.LegModel) -> None:
         ([0.0, 0.6, float("nan")], "p[2] = NaN is not finite"),
     ],
 )
-def test_ik_outside_the_workspace_is_a_value_error(leg: uwml.LegModel, p: list, fragment: str) -> None:
+def test_ik_outside_the_workspace_is_a_value_error(
+    leg: uwml.LegModel, p: list, fragment: str
+) -> None:
     with pytest.raises(ValueError) as e:
         leg.ik(p)
     assert fragment in str(e.value)
@@ -133,16 +148,22 @@ def test_identities_from_python(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) 
     np.testing.assert_array_equal(m, m.T)
     assert np.all(np.linalg.eigvalsh(m) > 0)
     c = leg.coriolis_matrix(q, dq)
-    np.testing.assert_allclose(c @ dq, leg.coriolis_vector(q, dq), atol=1e-12 * max(1.0, np.abs(c).max()))
+    np.testing.assert_allclose(
+        c @ dq, leg.coriolis_vector(q, dq), atol=1e-12 * max(1.0, np.abs(c).max())
+    )
     tau = leg.inverse_dynamics(q, dq, ddq)
-    np.testing.assert_allclose(tau, m @ ddq + c @ dq + leg.gravity(q), rtol=0, atol=1e-11 * max(1.0, np.abs(tau).max()))
+    np.testing.assert_allclose(
+        tau, m @ ddq + c @ dq + leg.gravity(q), rtol=0, atol=1e-11 * max(1.0, np.abs(tau).max())
+    )
     h = 1e-6
     mdot = (leg.mass_matrix(q + h * dq) - leg.mass_matrix(q - h * dq)) / (2 * h)
     n = mdot - 2 * c
     assert np.abs(n + n.T).max() < 1e-6 * max(1.0, np.abs(c).max())
     # p̈ = J q̈ + J̇ q̇ against central differences of J.
     jd = (leg.jacobian(q + h * dq) - leg.jacobian(q - h * dq)) / (2 * h) @ dq
-    np.testing.assert_allclose(leg.jacobian_dot_qdot(q, dq), jd, atol=1e-6 * max(1.0, np.abs(jd).max()))
+    np.testing.assert_allclose(
+        leg.jacobian_dot_qdot(q, dq), jd, atol=1e-6 * max(1.0, np.abs(jd).max())
+    )
 
 
 @settings(max_examples=300, deadline=None)
@@ -276,7 +297,9 @@ def test_custom_leg_keywords() -> None:
     tiny = np.zeros((3, 3, 3)) + 1e-9 * np.eye(3)
     point = uwml.LegModel(inertias=tiny)
     point_heavy = uwml.LegModel(inertias=tiny, masses=paper.masses * 1.5)
-    np.testing.assert_allclose(point_heavy.mass_matrix(Q0), 1.5 * point.mass_matrix(Q0), rtol=1e-7, atol=1e-8)
+    np.testing.assert_allclose(
+        point_heavy.mass_matrix(Q0), 1.5 * point.mass_matrix(Q0), rtol=1e-7, atol=1e-8
+    )
     offset = uwml.LegModel(lengths=[0.1, 0.66, 0.85], coms=paper.coms + 0.01)
     q = offset.ik(offset.fk(Q0))
     np.testing.assert_allclose(q, Q0, atol=1e-12)

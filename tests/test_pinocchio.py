@@ -7,6 +7,7 @@ frames {i} — never from uwml's own kinematics. M (crba), C (computeCoriolisMat
 compared at ≥ 1000 random states in the norm of docs/conventions.md:
 ‖Δ‖∞ ≤ 1e-9 · max(1, ‖ref‖∞).
 """
+
 from __future__ import annotations
 
 import math

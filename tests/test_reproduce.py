@@ -1,4 +1,5 @@
 """``uwml reproduce`` writes its report and figures (short run; the full run checks the bounds)."""
+
 from __future__ import annotations
 
 import json

@@ -1,5 +1,6 @@
 """`uwml rt` and `uwml demo` from Python: configuration errors, the report's fields of docs/api.md from a
 lock-step run over the hub with real processes, and the demo's truth merge."""
+
 from __future__ import annotations
 
 import json
@@ -39,10 +40,19 @@ def test_rt_is_a_linked_program():
 @pytest.mark.parametrize(
     "edit,needle",
     [
-        (("tau_max_nm = [384.0, 384.0, 384.0]", "tau_max_nm = [384.0, -5.0, 384.0]"), "limits.tau_max_nm[1]: joint 2: -5 N·m is outside the allowed range (0, 10000] N·m"),
-        (("kind = \"astsmc-eso\"", "kind = \"pid\""), "controller.kind"),
-        (("period_us = 1000", "period_us = 10"), "run.period_us: 10 µs is outside the allowed range 250–10000 µs"),
-        (("efficiency = 0.80", "efficiency = 1.5"), "drives.drive[0].efficiency: 1.5 (fraction): allowed (0, 1]"),
+        (
+            ("tau_max_nm = [384.0, 384.0, 384.0]", "tau_max_nm = [384.0, -5.0, 384.0]"),
+            "limits.tau_max_nm[1]: joint 2: -5 N·m is outside the allowed range (0, 10000] N·m",
+        ),
+        (('kind = "astsmc-eso"', 'kind = "pid"'), "controller.kind"),
+        (
+            ("period_us = 1000", "period_us = 10"),
+            "run.period_us: 10 µs is outside the allowed range 250–10000 µs",
+        ),
+        (
+            ("efficiency = 0.80", "efficiency = 1.5"),
+            "drives.drive[0].efficiency: 1.5 (fraction): allowed (0, 1]",
+        ),
         (("node = 3\n", "node = 300\n"), "drives.drive[2].node"),
         (("depth_m = 0.0", "depth_m = -1.0"), "environment.depth_m"),
         (("max_torque_permille = 2000", "max_torque_permille = 100"), "limits.tau_max_nm[0]"),
@@ -74,15 +84,35 @@ def _free_port() -> int:
 def test_lockstep_over_the_hub_with_processes(tmp_path):
     port = _free_port()
     bus = f"socketcand://127.0.0.1:{port}/vcan0"
-    hub = subprocess.Popen(uwml_cmd("vcan", "--port", str(port)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    hub = subprocess.Popen(
+        uwml_cmd("vcan", "--port", str(port)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     plant = None
     try:
         assert demo._wait_port(port, 10)
-        plant = subprocess.Popen(uwml_cmd("plant", "--bus", bus, "--lockstep", "--truth", str(tmp_path / "truth.csv")), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        plant = subprocess.Popen(
+            uwml_cmd("plant", "--bus", bus, "--lockstep", "--truth", str(tmp_path / "truth.csv")),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         time.sleep(0.5)
         rep = tmp_path / "r.json"
-        r = run_rt("--config", str(CONFIG), "--bus", bus, "--lockstep", "--duration", "1", "--report", str(rep),
-                   "--telemetry", str(tmp_path / "t.csv"), "--bus-log", str(tmp_path / "bus.log"), timeout=120)
+        r = run_rt(
+            "--config",
+            str(CONFIG),
+            "--bus",
+            bus,
+            "--lockstep",
+            "--duration",
+            "1",
+            "--report",
+            str(rep),
+            "--telemetry",
+            str(tmp_path / "t.csv"),
+            "--bus-log",
+            str(tmp_path / "bus.log"),
+            timeout=120,
+        )
         assert r.returncode == 0, r.stderr + r.stdout
     finally:
         for p in (plant, hub):
@@ -90,7 +120,16 @@ def test_lockstep_over_the_hub_with_processes(tmp_path):
                 p.terminate()
                 p.wait(timeout=10)
     j = json.loads(rep.read_text())
-    for key in ("cycles", "missed_cycles", "foot_error_mm", "joint_error_rad_max", "sync_to_tpdo_us", "period_error_us", "bus_load_pct", "faults"):
+    for key in (
+        "cycles",
+        "missed_cycles",
+        "foot_error_mm",
+        "joint_error_rad_max",
+        "sync_to_tpdo_us",
+        "period_error_us",
+        "bus_load_pct",
+        "faults",
+    ):
         assert key in j
     for key in ("p50", "p99", "p999", "max"):
         assert key in j["sync_to_tpdo_us"] and key in j["period_error_us"]
@@ -130,7 +169,11 @@ def test_merge_truth_maps_sync_rows_to_cycles(tmp_path):
         f = leg.fk(qq)
         tr.append(f"{n},{n * 1e-3},{qq[0]},{qq[1]},{qq[2]},{f[0]},{f[1]},{f[2]},sync")
     (tmp_path / "tr.csv").write_text("\n".join(tr) + "\n")
-    m = demo.merge_truth({"sync_offset": off, "foot_error_mm": None, "joint_error_rad_max": None}, tmp_path / "t.csv", tmp_path / "tr.csv")
+    m = demo.merge_truth(
+        {"sync_offset": off, "foot_error_mm": None, "joint_error_rad_max": None},
+        tmp_path / "t.csv",
+        tmp_path / "tr.csv",
+    )
     assert m["gait_cycles_compared"] == 10
     assert abs(m["joint_error_rad_max"][0] - 9e-4) < 1e-12
     assert m["joint_error_rad_max"][1] == 0.0
@@ -142,16 +185,39 @@ def test_sigint_gives_a_clean_braked_stop(tmp_path):
 
     port = _free_port()
     bus = f"socketcand://127.0.0.1:{port}/vcan0"
-    hub = subprocess.Popen(uwml_cmd("vcan", "--port", str(port)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    hub = subprocess.Popen(
+        uwml_cmd("vcan", "--port", str(port)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     plant = rt = None
     truth = tmp_path / "truth.csv"
     rep = tmp_path / "r.json"
     try:
         assert demo._wait_port(port, 10)
-        plant = subprocess.Popen(uwml_cmd("plant", "--bus", bus, "--lockstep", "--truth", str(truth)), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        plant = subprocess.Popen(
+            uwml_cmd("plant", "--bus", bus, "--lockstep", "--truth", str(truth)),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         time.sleep(0.5)
-        rt = subprocess.Popen(uwml_cmd("rt", "--config", str(CONFIG), "--bus", bus, "--lockstep", "--duration", "600", "--report", str(rep),
-                                       "--telemetry", str(tmp_path / "t.csv")), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        rt = subprocess.Popen(
+            uwml_cmd(
+                "rt",
+                "--config",
+                str(CONFIG),
+                "--bus",
+                bus,
+                "--lockstep",
+                "--duration",
+                "600",
+                "--report",
+                str(rep),
+                "--telemetry",
+                str(tmp_path / "t.csv"),
+            ),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         # Wait until the gait runs (telemetry rows in phase 2), then interrupt.
         t_end = time.monotonic() + 60
         while time.monotonic() < t_end:
@@ -173,7 +239,12 @@ def test_sigint_gives_a_clean_braked_stop(tmp_path):
     rows = demo._read_csv(truth)
     # At the end every brake is locked and the leg has not moved over the last second.
     assert all(rows[f"brake{i}"][-1] == "1" for i in (1, 2, 3))
-    q = np.array([[float(rows[f"q{i}_rad"][n]) for i in (1, 2, 3)] for n in range(len(rows["k"]) - 1000, len(rows["k"]))])
+    q = np.array(
+        [
+            [float(rows[f"q{i}_rad"][n]) for i in (1, 2, 3)]
+            for n in range(len(rows["k"]) - 1000, len(rows["k"]))
+        ]
+    )
     assert np.abs(q - q[0]).max() < 0.01
 
 
@@ -196,6 +267,10 @@ def test_merge_truth_aligns_on_the_reported_positions(tmp_path):
         f = leg.fk(q)
         tr.append(f"{r},{r * 1e-3},{q[0]},{q[1]},{q[2]},{f[0]},{f[1]},{f[2]},sync")
     (tmp_path / "tr.csv").write_text("\n".join(tr) + "\n")
-    m = demo.merge_truth({"sync_offset": off, "foot_error_mm": None, "joint_error_rad_max": None}, tmp_path / "t.csv", tmp_path / "tr.csv")
+    m = demo.merge_truth(
+        {"sync_offset": off, "foot_error_mm": None, "joint_error_rad_max": None},
+        tmp_path / "t.csv",
+        tmp_path / "tr.csv",
+    )
     assert {a["shift_rows"] for a in m["truth_alignment"]} == {1}
     assert max(m["foot_error_mm"]["max"]) < 1e-9

@@ -1,5 +1,6 @@
 """uwml.simulate (docs/scenarios.md, docs/api.md): the paper-sim bounds, the SimResult arrays and
 metrics (recomputed here from the arrays), scenario run options, errors, and the GIL release."""
+
 from __future__ import annotations
 
 import sys
@@ -59,16 +60,27 @@ def test_metrics_match_the_arrays(paper_sim: uwml.SimResult) -> None:
     np.testing.assert_allclose(m["mu_e"], e.mean(axis=0), rtol=1e-9)
     np.testing.assert_allclose(m["sigma_e"], e.std(axis=0), rtol=1e-7)
     wins = r.window_metrics()
-    assert [(x["t0"], x["t1"]) for x in wins] == [(2, 100), (2, 20), (20, 40), (40, 60), (60, 80), (80, 100)]
+    assert [(x["t0"], x["t1"]) for x in wins] == [
+        (2, 100),
+        (2, 20),
+        (20, 40),
+        (40, 60),
+        (60, 80),
+        (80, 100),
+    ]
     for x in wins:
         sel = (r.t >= x["t0"]) & (r.t <= x["t1"])
-        np.testing.assert_allclose(x["joint_err_max"], np.abs(r.q_ref - r.q)[sel].max(axis=0), rtol=1e-12)
+        np.testing.assert_allclose(
+            x["joint_err_max"], np.abs(r.q_ref - r.q)[sel].max(axis=0), rtol=1e-12
+        )
         np.testing.assert_allclose(x["tau_peak"], np.abs(r.tau)[sel].max(axis=0), rtol=1e-12)
 
 
 def test_scenario_imposes_run_options_but_keeps_gains() -> None:
     # a measured-init, limited, delayed controller still runs paper-sim as the scenario says
-    p = uwml.AstSmcEsoParams.table3().replace(observer_init="measured", tau_max=[1.0, 1.0, 1.0], delay_periods=1)
+    p = uwml.AstSmcEsoParams.table3().replace(
+        observer_init="measured", tau_max=[1.0, 1.0, 1.0], delay_periods=1
+    )
     r = uwml.simulate(uwml.AstSmcEso(p), duration=1.0)
     assert np.abs(r.tau).max() > 1.0  # no limit in paper-sim
     np.testing.assert_array_equal(r.x3_hat[0], np.zeros(3))  # zero init
@@ -134,7 +146,9 @@ def test_gil_is_released_while_simulating() -> None:
 
 def test_unknown_effect_in_a_scenario_file_names_the_file_and_the_effect(tmp_path) -> None:
     f = tmp_path / "bad.toml"
-    f.write_text('[scenario]\nbase = "paper-experiment"\neffects = ["delay", "bogus"]\nduration_s = 1.0\n')
+    f.write_text(
+        '[scenario]\nbase = "paper-experiment"\neffects = ["delay", "bogus"]\nduration_s = 1.0\n'
+    )
     with pytest.raises(ValueError) as e:
         uwml.simulate(uwml.AstSmcEso(uwml.AstSmcEsoParams.table6()), scenario=str(f))
     msg = str(e.value)

@@ -5,6 +5,7 @@ Both must give exactly the torques of `step()` (same core call), accept the same
 cases — float64 arrays, tuples, lists — and anything else through the generic conversion),
 raise the same errors naming the argument, and leave the controller untouched when `out` is
 unusable. No timing here (benchmarks: bench/python/)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -176,7 +177,9 @@ LAYOUTS = {
     "fortran-2d-row": lambda v: np.asfortranarray(v.reshape(1, 3))[0],
     "int-list": lambda v: [int(round(x * 10)) for x in v],
     "float-subclass-tuple": lambda v: tuple(type("F", (float,), {})(x) for x in v),
-    "__float__-objects": lambda v: tuple(type("N", (), {"__float__": lambda s, x=x: float(x)})() for x in v),
+    "__float__-objects": lambda v: tuple(
+        type("N", (), {"__float__": lambda s, x=x: float(x)})() for x in v
+    ),
     "bool-array": lambda v: v > 0,
 }
 
@@ -253,7 +256,9 @@ def test_every_bad_out_is_refused_before_the_step() -> None:
         None,
     ]
     for out in bad_type:
-        with pytest.raises(TypeError, match=r"^out: expected a float64 numpy array of shape \(3,\)"):
+        with pytest.raises(
+            TypeError, match=r"^out: expected a float64 numpy array of shape \(3,\)"
+        ):
             ctrl.step_into(out, *args)
     for out in (np.empty(2), np.empty(0)):
         with pytest.raises(ValueError, match=r"^out: expected shape \(3,\)"):
@@ -273,7 +278,9 @@ def test_every_bad_out_is_refused_before_the_step() -> None:
         np.testing.assert_array_equal(ctrl.step(*_inputs(k)), ref.step(*_inputs(k)))
 
 
-@pytest.mark.parametrize("make_out", [_unaligned, lambda v: np.empty(3).view(_Sub), lambda v: np.empty(6)[::-2]])
+@pytest.mark.parametrize(
+    "make_out", [_unaligned, lambda v: np.empty(3).view(_Sub), lambda v: np.empty(6)[::-2]]
+)
 def test_out_of_any_writeable_float64_layout_receives_the_torque(make_out) -> None:
     ctrl, ref = uwml.Afsmc(), uwml.Afsmc()
     out = make_out(np.zeros(3))
@@ -326,13 +333,21 @@ def _layout(kind: str, v: tuple[float, float, float]):
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.tuples(st.tuples(vec, vec, vec, vec, vec), st.lists(strided, min_size=6, max_size=6)), min_size=1, max_size=6))
+@given(
+    st.lists(
+        st.tuples(st.tuples(vec, vec, vec, vec, vec), st.lists(strided, min_size=6, max_size=6)),
+        min_size=1,
+        max_size=6,
+    )
+)
 def test_property_any_layout_gives_the_torque_of_plain_arrays(seq) -> None:
     ref, a, b = uwml.AstSmcEso(), uwml.AstSmcEso(), uwml.AstSmcEso()
     for args, kinds in seq:
         expected = ref.step(*(np.array(v) for v in args))
         conv = [_layout(k, v) for k, v in zip(kinds[:5], args, strict=True)]
-        out = _layout(kinds[5], (0.0, 0.0, 0.0)) if kinds[5] not in ("list", "tuple") else np.empty(3)
+        out = (
+            _layout(kinds[5], (0.0, 0.0, 0.0)) if kinds[5] not in ("list", "tuple") else np.empty(3)
+        )
         a.step_into(out, *conv)
         np.testing.assert_array_equal(np.asarray(out), expected)
         np.testing.assert_array_equal(np.array(b.step_tuple(*conv)), expected)

@@ -1,4 +1,5 @@
 """Fitting the parametric seal/oil models to bench CSVs; batch determinism; bench file access."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -8,7 +9,9 @@ from hypothesis import strategies as st
 
 from uwml import fit
 
-DEFAULT_SEAL = dict(tc0=2.0, kp=0.3, ts_ratio=1.5, w_stribeck=0.02, w_eps=0.01, bf0=1.0, alpha_p=0.017)
+DEFAULT_SEAL = dict(
+    tc0=2.0, kp=0.3, ts_ratio=1.5, w_stribeck=0.02, w_eps=0.01, bf0=1.0, alpha_p=0.017
+)
 
 
 def _grid():
@@ -23,8 +26,13 @@ def test_fit_seal_recovers_the_defaults_from_noisy_synthetic_bench(tmp_path):
     rng = np.random.default_rng(1)
     tau = fit.seal_torque(v, p, **DEFAULT_SEAL) + rng.normal(0, 0.02, v.shape)
     csv = tmp_path / "seal.csv"
-    np.savetxt(csv, np.column_stack([v, p, tau]), delimiter=",",
-               header="speed_rad_s,pressure_mpa,torque_nm", comments="")
+    np.savetxt(
+        csv,
+        np.column_stack([v, p, tau]),
+        delimiter=",",
+        header="speed_rad_s,pressure_mpa,torque_nm",
+        comments="",
+    )
     r = fit.fit_bench_csv(csv, "seal")
     assert r["rms_nm"] < 0.03
     assert r["tc0"] == pytest.approx(2.0, rel=0.05)
@@ -41,8 +49,13 @@ def test_fit_oil_recovers_pressure_and_temperature_dependence(tmp_path):
     rng = np.random.default_rng(2)
     tau = fit.oil_torque(v, p, t, k, 0.017, 0.077) * (1 + rng.normal(0, 0.01, v.shape))
     csv = tmp_path / "oil.csv"
-    np.savetxt(csv, np.column_stack([v, p, t, tau]), delimiter=",",
-               header="speed_rad_s,pressure_mpa,temperature_c,torque_nm", comments="")
+    np.savetxt(
+        csv,
+        np.column_stack([v, p, t, tau]),
+        delimiter=",",
+        header="speed_rad_s,pressure_mpa,temperature_c,torque_nm",
+        comments="",
+    )
     r = fit.fit_bench_csv(csv, "oil")
     assert r["mu_ref"] == pytest.approx(0.12, rel=0.02)
     assert r["alpha_p"] == pytest.approx(0.017, abs=1e-3)
@@ -82,7 +95,13 @@ def _batch():
 def test_simulate_batch_same_seed_same_numbers_and_errors_named():
     simulate_batch = _batch()
     runs = [
-        {"controller": "SMC", "scenario": "paper-experiment", "duration": 9.0, "seed": s, "label": s}
+        {
+            "controller": "SMC",
+            "scenario": "paper-experiment",
+            "duration": 9.0,
+            "seed": s,
+            "label": s,
+        }
         for s in (1, 1, 2)
     ]
     out = simulate_batch(runs, progress=False, record=False)
@@ -101,8 +120,10 @@ def test_simulate_batch_same_seed_same_numbers_and_errors_named():
 def test_custom_scenario_from_toml(tmp_path):
     simulate_batch = _batch()
     f = tmp_path / "s.toml"
-    f.write_text('[scenario]\nbase = "paper-experiment"\nduration_s = 9.0\n'
-                 'metrics_window_s = [8.0, 9.0]\neffects = ["delay"]\n')
+    f.write_text(
+        '[scenario]\nbase = "paper-experiment"\nduration_s = 9.0\n'
+        'metrics_window_s = [8.0, 9.0]\neffects = ["delay"]\n'
+    )
     (o,) = simulate_batch([{"controller": "SMC", "scenario": str(f)}], progress=False)
     assert o["metrics_window"] == (8.0, 9.0)
     assert o["t"].shape == (9000,)
@@ -129,9 +150,12 @@ _finite = st.floats(-3.0, 3.0, allow_nan=False)
 
 
 @settings(max_examples=200, deadline=None)
-@given(q=st.lists(st.floats(-3.2, 3.2), min_size=3, max_size=3),
-       dq=st.lists(_finite, min_size=3, max_size=3),
-       p=st.floats(0.0, 120.0), t=st.floats(-5.0, 80.0))
+@given(
+    q=st.lists(st.floats(-3.2, 3.2), min_size=3, max_size=3),
+    dq=st.lists(_finite, min_size=3, max_size=3),
+    p=st.floats(0.0, 120.0),
+    t=st.floats(-5.0, 80.0),
+)
 def test_bounded_inputs_give_finite_bounded_torques(q, dq, p, t):
     import uwml
 
@@ -163,8 +187,13 @@ def test_drive_output_is_finite_on_the_grid_and_within_the_limit(tau):
 @given(seed=st.integers(0, 2**63 - 1))
 def test_same_seed_gives_identical_runs(seed):
     simulate_batch = _batch()
-    run = {"controller": "ASTSMC-ESO", "gains": "table6", "scenario": "paper-experiment",
-           "duration": 0.3, "seed": seed}
+    run = {
+        "controller": "ASTSMC-ESO",
+        "gains": "table6",
+        "scenario": "paper-experiment",
+        "duration": 0.3,
+        "seed": seed,
+    }
     a, b = simulate_batch([run, run], progress=False)
     for k in ("q", "dq", "tau", "tau_applied", "x3_hat"):
         assert np.array_equal(a[k], b[k])
@@ -187,7 +216,9 @@ def test_simulate_batch_sweeps_parameter_sets_and_matches_simulate():
     base = uwml.AstSmcEsoParams.table3()
     sets = [base, base.replace(omega0=40.0)]
     out = uwml.simulate_batch(
-        [{"controller": p, "scenario": "paper-sim-uw", "duration": 2.5} for p in sets], progress=False)
+        [{"controller": p, "scenario": "paper-sim-uw", "duration": 2.5} for p in sets],
+        progress=False,
+    )
     assert out[0]["controller"] == "ASTSMC-ESO"
     assert not np.array_equal(out[0]["x3_hat"], out[1]["x3_hat"])
     single = uwml.simulate(uwml.AstSmcEso(base), "paper-sim-uw", duration=2.5)

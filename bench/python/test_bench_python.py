@@ -79,7 +79,11 @@ def test_simulate_paper_sim(benchmark):
     duration = 20.0 if QUICK else 100.0
     benchmark.extra_info["duration_s"] = duration
     res = benchmark.pedantic(
-        uwml.simulate, args=(uwml.AstSmcEso(), "paper-sim"), kwargs={"duration": duration}, rounds=1 if QUICK else 3, iterations=1
+        uwml.simulate,
+        args=(uwml.AstSmcEso(), "paper-sim"),
+        kwargs={"duration": duration},
+        rounds=1 if QUICK else 3,
+        iterations=1,
     )
     assert len(res.t) == round(duration / 1e-3)
 
@@ -91,7 +95,11 @@ def _batch(threads: int, benchmark) -> None:
     runs = [{"scenario": "paper-sim", "duration": duration, "seed": i} for i in range(n_runs)]
     benchmark.extra_info.update({"runs": n_runs, "duration_s": duration, "threads": threads})
     out = benchmark.pedantic(
-        uwml.simulate_batch, args=(runs,), kwargs={"record": False, "progress": False, "threads": threads}, rounds=1 if QUICK else 3, iterations=1
+        uwml.simulate_batch,
+        args=(runs,),
+        kwargs={"record": False, "progress": False, "threads": threads},
+        rounds=1 if QUICK else 3,
+        iterations=1,
     )
     assert len(out) == n_runs
     # CPU seconds per wall second of one more batch: ≈ the thread count when the threads really

@@ -3,6 +3,7 @@
 The numerical work runs in Rust (the private extension module ``uwml._uwml``); this package
 re-exports it with a Python-friendly surface. See ``uwml --help`` for the command line.
 """
+
 from __future__ import annotations
 
 from . import _uwml as _uwml  # the extension itself, for uwml._uwml.run_program

@@ -224,7 +224,12 @@ class AstSmcEso:
     """ASTSMC-ESO on the paper's rigid nominal model (default Table 3)."""
     def __new__(cls, params: AstSmcEsoParams | None = None) -> AstSmcEso: ...
     def step(
-        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+        self,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
     ) -> _F64: ...
     def step_into(
         self,
@@ -236,7 +241,12 @@ class AstSmcEso:
         ddq_ref: _ArrayLike,
     ) -> None: ...
     def step_tuple(
-        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+        self,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
     ) -> tuple[float, float, float]: ...
     def reset(self) -> None: ...
     @property
@@ -251,7 +261,12 @@ class SmcEso:
     """SMC-ESO on the paper's rigid nominal model (default SmcEsoParams.table6())."""
     def __new__(cls, params: SmcEsoParams | None = None) -> SmcEso: ...
     def step(
-        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+        self,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
     ) -> _F64: ...
     def step_into(
         self,
@@ -263,7 +278,12 @@ class SmcEso:
         ddq_ref: _ArrayLike,
     ) -> None: ...
     def step_tuple(
-        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+        self,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
     ) -> tuple[float, float, float]: ...
     def reset(self) -> None: ...
     @property
@@ -276,7 +296,12 @@ class Smc:
     """SMC with boundary layer (default Table 6)."""
     def __new__(cls, params: SmcParams | None = None) -> Smc: ...
     def step(
-        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+        self,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
     ) -> _F64: ...
     def step_into(
         self,
@@ -288,7 +313,12 @@ class Smc:
         ddq_ref: _ArrayLike,
     ) -> None: ...
     def step_tuple(
-        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+        self,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
     ) -> tuple[float, float, float]: ...
     def reset(self) -> None: ...
     @property
@@ -299,7 +329,12 @@ class Afsmc:
     """AFSMC (default Table 6)."""
     def __new__(cls, params: AfsmcParams | None = None) -> Afsmc: ...
     def step(
-        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+        self,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
     ) -> _F64: ...
     def step_into(
         self,
@@ -311,7 +346,12 @@ class Afsmc:
         ddq_ref: _ArrayLike,
     ) -> None: ...
     def step_tuple(
-        self, q: _ArrayLike, dq: _ArrayLike, q_ref: _ArrayLike, dq_ref: _ArrayLike, ddq_ref: _ArrayLike
+        self,
+        q: _ArrayLike,
+        dq: _ArrayLike,
+        q_ref: _ArrayLike,
+        dq_ref: _ArrayLike,
+        ddq_ref: _ArrayLike,
     ) -> tuple[float, float, float]: ...
     def reset(self) -> None: ...
     @property

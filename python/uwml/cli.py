@@ -4,6 +4,7 @@ Subcommands implemented in Python (analysis, plots) live in this package; the Ru
 (``vcan``, ``plant``, ``rt``) are linked into the extension module and run through
 ``uwml._uwml.run_program`` with the GIL released (see docs/architecture.md).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -42,7 +43,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"uwml {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in _rust_programs():
-        sub.add_parser(name, help=RUST_HELP.get(name, "Rust program") + f" (see uwml {name} --help)", add_help=False)
+        sub.add_parser(
+            name,
+            help=RUST_HELP.get(name, "Rust program") + f" (see uwml {name} --help)",
+            add_help=False,
+        )
     for name, (help_text, configure) in sorted(_COMMANDS.items()):
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_run=configure(p))

@@ -17,6 +17,7 @@ CSV — columns ``speed_rad_s``, ``pressure_mpa``, ``torque_nm`` and, for oil, o
 Both return a dict of the fitted parameters (names and units as in the core) and the RMS
 residual [N·m]. numpy only.
 """
+
 from __future__ import annotations
 
 import csv
@@ -67,7 +68,7 @@ def seal_torque(v, p, tc0, kp, ts_ratio, w_stribeck, w_eps, bf0, alpha_p):
     v = np.asarray(v, dtype=float)
     p = np.asarray(p, dtype=float)
     tc = tc0 + kp * p
-    return (tc + (ts_ratio - 1.0) * tc * np.exp(-(v / w_stribeck) ** 2)) * np.tanh(v / w_eps) + (
+    return (tc + (ts_ratio - 1.0) * tc * np.exp(-((v / w_stribeck) ** 2))) * np.tanh(v / w_eps) + (
         bf0 * np.exp(alpha_p * p) * v
     )
 
@@ -79,7 +80,7 @@ def oil_torque(v, p, t_c, coefficient, alpha_p, b_temp, t_ref_c=2.0):
 
 
 def _seal_linear(v, p, w_st, w_eps, alpha_p, rs, tau):
-    shape = (1.0 + (rs - 1.0) * np.exp(-(v / w_st) ** 2)) * np.tanh(v / w_eps)
+    shape = (1.0 + (rs - 1.0) * np.exp(-((v / w_st) ** 2))) * np.tanh(v / w_eps)
     a = np.column_stack([shape, p * shape, np.exp(alpha_p * p) * v])
     coef, *_ = np.linalg.lstsq(a, tau, rcond=None)
     resid = tau - a @ coef
@@ -166,8 +167,10 @@ def fit_oil(
         raise ValueError(f"temperature length {len(t)} differs from speed length {len(v)}")
     use = (np.abs(v) > min_speed) & (tau * v > 0)
     if use.sum() < 4:
-        raise ValueError(f"only {int(use.sum())} samples with |speed| > {min_speed} rad/s and "
-                         "torque of the sign of the speed; at least 4 are needed")
+        raise ValueError(
+            f"only {int(use.sum())} samples with |speed| > {min_speed} rad/s and "
+            "torque of the sign of the speed; at least 4 are needed"
+        )
     y = np.log(tau[use] / v[use])
     cols = [np.ones(use.sum()), p[use]]
     varies_t = t is not None and np.ptp(t[use]) > 1e-9

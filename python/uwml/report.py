@@ -3,6 +3,7 @@
 Plots use matplotlib's non-interactive Agg backend and are written as PNG; long traces are
 decimated for drawing only (every figure states its decimation-free source arrays in the report).
 """
+
 from __future__ import annotations
 
 import hashlib

@@ -11,6 +11,7 @@ results.
 Every run is deterministic for its seed, so a rerun writes the same numbers (the wall times are
 kept apart, under ``timing``).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,8 +34,16 @@ AXES = ("x", "y", "z")
 # Table 7 of the paper [mm].
 TABLE7 = {
     "SMC": {"Me": [17.90, 22.76, 21.15], "mu_e": [6.42, 6.52, 6.17], "sigma_e": [4.25, 6.05, 5.78]},
-    "AFSMC": {"Me": [8.94, 14.67, 13.73], "mu_e": [2.79, 4.32, 3.44], "sigma_e": [2.01, 3.91, 3.04]},
-    "ASTSMC-ESO": {"Me": [5.92, 8.28, 6.26], "mu_e": [1.42, 1.96, 1.54], "sigma_e": [0.91, 1.49, 1.28]},
+    "AFSMC": {
+        "Me": [8.94, 14.67, 13.73],
+        "mu_e": [2.79, 4.32, 3.44],
+        "sigma_e": [2.01, 3.91, 3.04],
+    },
+    "ASTSMC-ESO": {
+        "Me": [5.92, 8.28, 6.26],
+        "mu_e": [1.42, 1.96, 1.54],
+        "sigma_e": [0.91, 1.49, 1.28],
+    },
 }
 EFFECT_WORDS = {
     "torque": "drive torque limit and 1 ‰ command resolution",
@@ -57,7 +66,10 @@ def _git_commit_of(path: Path) -> str | None:
     try:
         r = subprocess.run(
             ["git", "log", "-1", "--format=%H %cI", "--", path.name],
-            cwd=path.parent, capture_output=True, text=True, timeout=10,
+            cwd=path.parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
         )
         return r.stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
@@ -81,8 +93,12 @@ def _order_str(vals: dict[str, float]) -> str:
     return " > ".join(names)
 
 
-def explain(metric: str, axis: int, main: dict[str, dict[str, list[float]]],
-            ablation: dict[str, dict[str, dict[str, list[float]]]]) -> str:
+def explain(
+    metric: str,
+    axis: int,
+    main: dict[str, dict[str, list[float]]],
+    ablation: dict[str, dict[str, dict[str, list[float]]]],
+) -> str:
     """Why Table 7's order fails (or holds) for one number, from the ablation."""
     vals = {c: main[c][metric][axis] for c in RANKED}
     per_effect = {e: {c: ablation[e][c][metric][axis] for c in RANKED} for e in ablation}
@@ -93,8 +109,10 @@ def explain(metric: str, axis: int, main: dict[str, dict[str, list[float]]],
     parts = []
     base = per_effect.get("none")
     if base is not None:
-        parts.append(f"ideal bench: {_order_str(base)} "
-                     f"({', '.join(f'{c} {base[c]:.3g}' for c in RANKED)} mm)")
+        parts.append(
+            f"ideal bench: {_order_str(base)} "
+            f"({', '.join(f'{c} {base[c]:.3g}' for c in RANKED)} mm)"
+        )
     doms = sorted(set(dominant.values()), key=lambda e: real.index(e))
     for e in doms:
         who = [c for c in RANKED if dominant[c] == e]
@@ -103,20 +121,28 @@ def explain(metric: str, axis: int, main: dict[str, dict[str, list[float]]],
             f"dominant for {', '.join(who)}: {e} ({EFFECT_WORDS[e]}) alone gives "
             f"{', '.join(f'{c} {pe[c]:.3g}' for c in RANKED)} mm, order {_order_str(pe)}"
         )
-    parts.append("effects that alone keep Table 7's order: " + (", ".join(keep) if keep else "none"))
+    parts.append(
+        "effects that alone keep Table 7's order: " + (", ".join(keep) if keep else "none")
+    )
     if not _order_holds(vals):
         # Which pair breaks, and which effects alone break it the same way.
         pairs = [("SMC", "AFSMC"), ("AFSMC", "ASTSMC-ESO")]
         for hi, lo in pairs:
             if not vals[hi] > vals[lo]:
                 same = [e for e in real if not per_effect[e][hi] > per_effect[e][lo]]
-                parts.append(f"{hi} ≤ {lo} here; alone, {', '.join(same) if same else 'no effect'} "
-                             f"also give{'s' if len(same) == 1 else ''} {hi} ≤ {lo}")
+                parts.append(
+                    f"{hi} ≤ {lo} here; alone, {', '.join(same) if same else 'no effect'} "
+                    f"also give{'s' if len(same) == 1 else ''} {hi} ≤ {lo}"
+                )
     return "; ".join(parts)
 
 
-def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: float | None = None,
-                progress: bool = True) -> dict[str, Any]:
+def run_compare(
+    out: Path,
+    seeds: Sequence[int] = (1, 2, 3),
+    duration: float | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
     """Run the comparison and the ablation; write compare.md, compare.json and the plots."""
     import hashlib
 
@@ -135,15 +161,30 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: float | N
     runs: list[dict[str, Any]] = []
     for c in CONTROLLERS:
         for s in seeds:
-            runs.append({**base, "controller": c, "seed": s, "label": ("main", c, s),
-                         "record": s == seeds[0]})
+            runs.append(
+                {
+                    **base,
+                    "controller": c,
+                    "seed": s,
+                    "label": ("main", c, s),
+                    "record": s == seeds[0],
+                }
+            )
     # Effects without a random stage are seed-independent: run them once (first seed). Velocity
     # noise is the only random stage, so it runs on every seed.
     for e in effects + ["none"]:
         for c in CONTROLLERS:
-            for s in (seeds if e == "velocity_noise" else seeds[:1]):
-                runs.append({**base, "controller": c, "seed": s, "effects": [e],
-                             "label": ("ablation", e, c, s), "record": False})
+            for s in seeds if e == "velocity_noise" else seeds[:1]:
+                runs.append(
+                    {
+                        **base,
+                        "controller": c,
+                        "seed": s,
+                        "effects": [e],
+                        "label": ("ablation", e, c, s),
+                        "record": False,
+                    }
+                )
     results = simulate_batch(runs, record=False, progress=progress)
     sim_wall = time.perf_counter() - start
 
@@ -155,15 +196,19 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: float | N
         rs = [r for r in results if r["label"][0] == "main" and r["label"][1] == c]
         main[c] = _mean_metrics(rs)
         spread[c] = _spread(rs)
-        per_seed[c] = {str(r["seed"]): {m: np.asarray(r["metrics"][m]).tolist() for m in METRICS}
-                       for r in rs}
+        per_seed[c] = {
+            str(r["seed"]): {m: np.asarray(r["metrics"][m]).tolist() for m in METRICS} for r in rs
+        }
         traces[c] = next(r for r in rs if r["seed"] == seeds[0])
     ablation: dict[str, dict[str, dict[str, list[float]]]] = {}
     for e in effects + ["none"]:
         ablation[e] = {}
         for c in CONTROLLERS:
-            rs = [r for r in results if r["label"][0] == "ablation" and r["label"][1] == e
-                  and r["label"][2] == c]
+            rs = [
+                r
+                for r in results
+                if r["label"][0] == "ablation" and r["label"][1] == e and r["label"][2] == c
+            ]
             ablation[e][c] = _mean_metrics(rs)
 
     window = traces[CONTROLLERS[0]]["metrics_window"]
@@ -177,32 +222,50 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: float | N
         ta = tr["tau_applied"][keep]
         torque_diag[c] = {
             "saturated_fraction": np.mean(np.abs(tau) >= limit - 1e-9, axis=0).tolist()
-            if len(tau) else [float("nan")] * 3,
+            if len(tau)
+            else [float("nan")] * 3,
             "mean_abs_dtau_nm": np.mean(np.abs(np.diff(ta, axis=0)), axis=0).tolist()
-            if len(ta) > 1 else [float("nan")] * 3,
+            if len(ta) > 1
+            else [float("nan")] * 3,
             "peak_abs_tau_nm": np.max(np.abs(tau), axis=0).tolist()
-            if len(tau) else [float("nan")] * 3,
+            if len(tau)
+            else [float("nan")] * 3,
         }
     ranking = []
     for m in METRICS:
         for i, a in enumerate(AXES):
             vals = {c: main[c][m][i] for c in RANKED}
             holds = _order_holds(vals)
-            ranking.append({
-                "metric": m, "axis": a, "holds": holds,
-                "emulated_mm": vals, "table7_mm": {c: TABLE7[c][m][i] for c in RANKED},
-                "emulated_order": _order_str(vals),
-                "explanation": explain(m, i, main, ablation),
-            })
+            ranking.append(
+                {
+                    "metric": m,
+                    "axis": a,
+                    "holds": holds,
+                    "emulated_mm": vals,
+                    "table7_mm": {c: TABLE7[c][m][i] for c in RANKED},
+                    "emulated_order": _order_str(vals),
+                    "explanation": explain(m, i, main, ablation),
+                }
+            )
 
     # Plots.
-    rp.plot_metric_bars(main, out / "compare_metrics.png",
-                        "paper-experiment (emulated), mean over seeds; black ticks: Table 7",
-                        reference=TABLE7)
-    rp.plot_foot_errors(traces, out / "compare_foot_error.png",
-                        f"paper-experiment foot error, seed {seeds[0]}", window[0])
-    rp.plot_ablation(ablation, out / "compare_ablation.png",
-                     "ablation: each bench effect alone (mean over seeds where random)")
+    rp.plot_metric_bars(
+        main,
+        out / "compare_metrics.png",
+        "paper-experiment (emulated), mean over seeds; black ticks: Table 7",
+        reference=TABLE7,
+    )
+    rp.plot_foot_errors(
+        traces,
+        out / "compare_foot_error.png",
+        f"paper-experiment foot error, seed {seeds[0]}",
+        window[0],
+    )
+    rp.plot_ablation(
+        ablation,
+        out / "compare_ablation.png",
+        "ablation: each bench effect alone (mean over seeds where random)",
+    )
     wall = time.perf_counter() - start
 
     doc = {
@@ -218,15 +281,17 @@ def run_compare(out: Path, seeds: Sequence[int] = (1, 2, 3), duration: float | N
             "last_commit": _git_commit_of(path) if path else None,
             "derived": derived,
         },
-        "controllers": {c: {"mean": main[c], "std_over_seeds": spread[c], "per_seed": per_seed[c]}
-                        for c in CONTROLLERS},
+        "controllers": {
+            c: {"mean": main[c], "std_over_seeds": spread[c], "per_seed": per_seed[c]}
+            for c in CONTROLLERS
+        },
         "table7": TABLE7,
         "ranking": ranking,
         "ranking_holds_count": int(sum(r["holds"] for r in ranking)),
         "ablation": ablation,
         "torque_diagnostics": torque_diag,
         "ablation_note": "effects without a random stage run on the first seed only (their "
-                         "result does not depend on the seed); velocity_noise on every seed",
+        "result does not depend on the seed); velocity_noise on every seed",
         "timing": {"wall_s": wall, "simulation_wall_s": sim_wall, "runs": len(runs)},
     }
     md = _markdown(doc, main, spread, ablation, effects)  # adds the pairwise summary to doc
@@ -242,7 +307,7 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
     lines = [
         "# uwml compare — the paper's experiment (Section 6), emulated",
         "",
-        f"Scenario `paper-experiment`: start on the path, observer_init = \"measured\", Table 6 "
+        f'Scenario `paper-experiment`: start on the path, observer_init = "measured", Table 6 '
         f"gains, {doc['duration_s']:g} s, metrics over {doc['metrics_window_s'][0]:g}–"
         f"{doc['metrics_window_s'][1]:g} s, seeds {doc['seeds']}.",
         "",
@@ -280,9 +345,23 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
         f"Torque over the metrics window (seed {doc['seeds'][0]}): fraction of steps at the drive "
         "limit, mean |Δτ| between consecutive periods (chattering), peak |τ|:",
         "",
-        rp.md_table(["controller", "at limit [joints 1, 2, 3]", "mean step change of τ [N·m]", "peak of abs τ [N·m]"],
-                    [[c, rp.vec(d["saturated_fraction"]), rp.vec(d["mean_abs_dtau_nm"]),
-                      rp.vec(d["peak_abs_tau_nm"], 4)] for c, d in doc["torque_diagnostics"].items()]),
+        rp.md_table(
+            [
+                "controller",
+                "at limit [joints 1, 2, 3]",
+                "mean step change of τ [N·m]",
+                "peak of abs τ [N·m]",
+            ],
+            [
+                [
+                    c,
+                    rp.vec(d["saturated_fraction"]),
+                    rp.vec(d["mean_abs_dtau_nm"]),
+                    rp.vec(d["peak_abs_tau_nm"], 4),
+                ]
+                for c, d in doc["torque_diagnostics"].items()
+            ],
+        ),
         "",
         "SMC-ESO (docs/control.md: SMC's Table 6 gains, λr multiplying sign(s) without a boundary layer) "
         "chatters by design; where its switching torque exceeds the drive limit its error is set "
@@ -295,10 +374,15 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
     ]
     # Pairwise summary over the nine numbers, and each controller's most frequent dominant effect.
     pairs = [("SMC", "AFSMC"), ("AFSMC", "ASTSMC-ESO"), ("SMC", "ASTSMC-ESO")]
-    counts = {f"{a} > {b}": sum(r["emulated_mm"][a] > r["emulated_mm"][b] for r in doc["ranking"])
-              for a, b in pairs}
-    lines.append("Pairwise, over the nine numbers: " + "; ".join(
-        f"{k} on {v} of 9" for k, v in counts.items()) + ".")
+    counts = {
+        f"{a} > {b}": sum(r["emulated_mm"][a] > r["emulated_mm"][b] for r in doc["ranking"])
+        for a, b in pairs
+    }
+    lines.append(
+        "Pairwise, over the nine numbers: "
+        + "; ".join(f"{k} on {v} of 9" for k, v in counts.items())
+        + "."
+    )
     dom = {}
     for c in RANKED:
         tally: dict[str, int] = {}
@@ -307,26 +391,38 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
                 e = max(effects, key=lambda e: ablation[e][c][m][i])
                 tally[e] = tally.get(e, 0) + 1
         dom[c] = max(tally, key=tally.get)
-    lines.append("Largest single effect (most often over the nine numbers): " + "; ".join(
-        f"{c}: {e} ({EFFECT_WORDS[e]})" for c, e in dom.items()) + ".")
+    lines.append(
+        "Largest single effect (most often over the nine numbers): "
+        + "; ".join(f"{c}: {e} ({EFFECT_WORDS[e]})" for c, e in dom.items())
+        + "."
+    )
     lines.append("")
     doc["pairwise_counts"] = counts
     doc["dominant_effect"] = dom
     rows = []
     for r in doc["ranking"]:
         e = r["emulated_mm"]
-        rows.append([
-            f"{METRIC_NAMES[r['metric']]},{r['axis']}",
-            "yes" if r["holds"] else "**no**",
-            r["emulated_order"],
-            ", ".join(f"{c} {rp.fmt(e[c])}" for c in RANKED),
-        ])
-    lines.append(rp.md_table(["number", "holds", "emulated order (worst first)", "emulated [mm]"],
-                             rows))
-    lines += ["", "Why, from the ablation (each effect alone; numbers are the same metric and axis):", ""]
+        rows.append(
+            [
+                f"{METRIC_NAMES[r['metric']]},{r['axis']}",
+                "yes" if r["holds"] else "**no**",
+                r["emulated_order"],
+                ", ".join(f"{c} {rp.fmt(e[c])}" for c in RANKED),
+            ]
+        )
+    lines.append(
+        rp.md_table(["number", "holds", "emulated order (worst first)", "emulated [mm]"], rows)
+    )
+    lines += [
+        "",
+        "Why, from the ablation (each effect alone; numbers are the same metric and axis):",
+        "",
+    ]
     for r in doc["ranking"]:
-        lines.append(f"- **{METRIC_NAMES[r['metric']]},{r['axis']}** "
-                     f"({'holds' if r['holds'] else 'does not hold'}): {r['explanation']}.")
+        lines.append(
+            f"- **{METRIC_NAMES[r['metric']]},{r['axis']}** "
+            f"({'holds' if r['holds'] else 'does not hold'}): {r['explanation']}."
+        )
     lines += [
         "",
         "Magnitude: the emulated errors are far below Table 7's (see the table above). The "
@@ -348,14 +444,18 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
                 f"- {c}: the full bench ({rp.fmt(full)} mm) is better than {worst} alone "
                 f"({rp.fmt(w)} mm): the effects interact (e.g. the true inertia and damping that "
                 "other effects add lower the loop's bandwidth and restore phase margin against "
-                "the delay), so single-effect figures rank sensitivities and do not add up.")
+                "the delay), so single-effect figures rank sensitivities and do not add up."
+            )
     lines.append("")
     rows = []
     for e in effects + ["none"]:
-        rows.append([f"{e}", EFFECT_WORDS[e]] +
-                    [rp.fmt(float(np.mean(ablation[e][c]["mu_e"]))) for c in CONTROLLERS])
-    rows.append(["all", "the full bench"] +
-                [rp.fmt(float(np.mean(main[c]["mu_e"]))) for c in CONTROLLERS])
+        rows.append(
+            [f"{e}", EFFECT_WORDS[e]]
+            + [rp.fmt(float(np.mean(ablation[e][c]["mu_e"]))) for c in CONTROLLERS]
+        )
+    rows.append(
+        ["all", "the full bench"] + [rp.fmt(float(np.mean(main[c]["mu_e"]))) for c in CONTROLLERS]
+    )
     lines.append(rp.md_table(["effect", "what", *CONTROLLERS], rows))
     lines += [
         "",
@@ -369,12 +469,19 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
     return "\n".join(lines)
 
 
-@command("compare", "compare SMC, AFSMC, SMC-ESO, ASTSMC-ESO on paper-experiment: DIR/compare.md, compare.json, PNGs")
+@command(
+    "compare",
+    "compare SMC, AFSMC, SMC-ESO, ASTSMC-ESO on paper-experiment: DIR/compare.md, compare.json, PNGs",
+)
 def configure(parser: argparse.ArgumentParser):
     parser.add_argument("--out", required=True, type=Path, help="output directory")
     parser.add_argument("--seeds", default="1,2,3", help="comma-separated seeds (default 1,2,3)")
-    parser.add_argument("--duration", type=float, default=None,
-                        help="override the scenario's 40 s (quick looks only)")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="override the scenario's 40 s (quick looks only)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     def run(args: argparse.Namespace) -> int:
@@ -387,11 +494,15 @@ def configure(parser: argparse.ArgumentParser):
         doc = run_compare(args.out, seeds, args.duration, progress=not args.no_progress)
         for c, v in doc["controllers"].items():
             m = v["mean"]
-            print(f"{c:>11}: Me {np.round(m['Me'], 4)} mu_e {np.round(m['mu_e'], 4)} "
-                  f"sigma_e {np.round(m['sigma_e'], 4)} mm")
-        print(f"Table 7 ranking holds on {doc['ranking_holds_count']} of 9 numbers; bench sha256 "
-              f"{doc['bench_file']['sha256_compiled_in'][:16]}…; wrote {args.out / 'compare.md'} "
-              f"in {doc['timing']['wall_s']:.1f} s")
+            print(
+                f"{c:>11}: Me {np.round(m['Me'], 4)} mu_e {np.round(m['mu_e'], 4)} "
+                f"sigma_e {np.round(m['sigma_e'], 4)} mm"
+            )
+        print(
+            f"Table 7 ranking holds on {doc['ranking_holds_count']} of 9 numbers; bench sha256 "
+            f"{doc['bench_file']['sha256_compiled_in'][:16]}…; wrote {args.out / 'compare.md'} "
+            f"in {doc['timing']['wall_s']:.1f} s"
+        )
         return 0
 
     return run

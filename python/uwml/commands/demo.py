@@ -7,6 +7,7 @@ true trajectory into ``DIR/report.json`` (the foot error of docs/api.md is the t
 candump log ``DIR/bus.log``, draws PNG plots of tracking and timing and prints a summary.
 Every process it starts is stopped again, whatever happens.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -125,7 +126,11 @@ def merge_truth(report: dict, telemetry: Path, truth: Path) -> dict:
     phase = np.array([int(p) for p in tel["phase"]])
     state = np.array([int(s) for s in tel["state"]])
     qref = np.array([[float(tel[f"q_ref{j}"][i]) for j in (1, 2, 3)] for i in range(len(cyc))])
-    qmeas = np.array([[float(tel[f"q{j}"][i]) for j in (1, 2, 3)] for i in range(len(cyc))]) if "q1" in tel else None
+    qmeas = (
+        np.array([[float(tel[f"q{j}"][i]) for j in (1, 2, 3)] for i in range(len(cyc))])
+        if "q1" in tel
+        else None
+    )
     gait = (phase == 2) & (state == 0)
     rows = cyc[gait] + off  # index into the SYNC rows, before alignment
     shifts = np.zeros(len(rows), dtype=int)
@@ -143,7 +148,13 @@ def merge_truth(report: dict, telemetry: Path, truth: Path) -> dict:
                 if err < best_err - 1e-12:
                     best, best_err = d, err
             shifts[sl] = best
-            alignment.append({"from_cycle": int(cyc[gait][b0]), "shift_rows": int(best), "mean_abs_q_diff_rad": float(best_err)})
+            alignment.append(
+                {
+                    "from_cycle": int(cyc[gait][b0]),
+                    "shift_rows": int(best),
+                    "mean_abs_q_diff_rad": float(best_err),
+                }
+            )
     idx = rows + shifts
     ok = (idx >= 0) & (idx < len(sync_rows))
     idx = idx[ok]
@@ -165,7 +176,12 @@ def merge_truth(report: dict, telemetry: Path, truth: Path) -> dict:
     out["joint_error_rad_max_measured"] = report.get("joint_error_rad_max")
     out["gait_cycles_compared"] = int(len(idx))
     out["truth_alignment"] = alignment
-    out["_plot"] = {"t": (cyc[gait][ok] * 1e-3).tolist(), "e_mm": e_mm.tolist(), "foot_true": foot_true[idx].tolist(), "foot_ref": foot_ref.tolist()}
+    out["_plot"] = {
+        "t": (cyc[gait][ok] * 1e-3).tolist(),
+        "e_mm": e_mm.tolist(),
+        "foot_true": foot_true[idx].tolist(),
+        "foot_ref": foot_ref.tolist(),
+    }
     return out
 
 
@@ -187,7 +203,10 @@ def plots(out_dir: Path, merged: dict, telemetry: Path) -> list[Path]:
     ax[0].plot(ft[:, 0], ft[:, 2], "C0", lw=1, label="true foot (plant)")
     ax[0].set_xlabel("x [m]")
     ax[0].set_ylabel("z [m]")
-    ax[0].set_title("Foot path over the gait, ASTSMC-ESO over CANopen at 1 kHz" + (" (lock-step)" if merged.get("lockstep") else ""))
+    ax[0].set_title(
+        "Foot path over the gait, ASTSMC-ESO over CANopen at 1 kHz"
+        + (" (lock-step)" if merged.get("lockstep") else "")
+    )
     ax[0].legend()
     for j, a in enumerate("xyz"):
         ax[1].plot(t, e[:, j], lw=0.8, label=f"|e_{a}|")
@@ -226,7 +245,9 @@ def plots(out_dir: Path, merged: dict, telemetry: Path) -> list[Path]:
     return files
 
 
-def run_demo(out_dir: Path, config: Path, duration: float, timeout: float, lockstep: bool = False) -> int:
+def run_demo(
+    out_dir: Path, config: Path, duration: float, timeout: float, lockstep: bool = False
+) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     port = _free_port()
     bus = f"socketcand://127.0.0.1:{port}/vcan0"
@@ -242,20 +263,44 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float, locks
     sched: list[str] = []
     logs = {n: open(out_dir / f"{n}.log", "w") for n in ("hub", "plant")}
     try:
-        hub = subprocess.Popen(_uwml("vcan", "--host", "127.0.0.1", "--port", str(port)), stdout=logs["hub"], stderr=subprocess.STDOUT)
+        hub = subprocess.Popen(
+            _uwml("vcan", "--host", "127.0.0.1", "--port", str(port)),
+            stdout=logs["hub"],
+            stderr=subprocess.STDOUT,
+        )
         sched = [_realtime(hub, "hub", 70, cpu=1)]
         if not _wait_port(port, 10):
             print("uwml demo: the hub did not come up", file=sys.stderr)
             return 1
         ls = ["--lockstep"] if lockstep else []
-        plant = subprocess.Popen(_uwml("plant", "--bus", bus, "--truth", str(truth), *ls), stdout=logs["plant"], stderr=subprocess.STDOUT)
+        plant = subprocess.Popen(
+            _uwml("plant", "--bus", bus, "--truth", str(truth), *ls),
+            stdout=logs["plant"],
+            stderr=subprocess.STDOUT,
+        )
         sched.append(_realtime(plant, "plant", 70, cpu=0))
         time.sleep(0.5)
-        print(f"uwml demo: hub on 127.0.0.1:{port}, plant (paper-experiment) and runtime (Table 6 ASTSMC-ESO) starting")
-        rt = subprocess.Popen(_uwml(
-            "rt", "--config", str(config), "--bus", bus, "--duration", str(duration),
-            "--report", str(rt_report), "--telemetry", str(telemetry), "--bus-log", str(bus_log), *ls,
-        ))
+        print(
+            f"uwml demo: hub on 127.0.0.1:{port}, plant (paper-experiment) and runtime (Table 6 ASTSMC-ESO) starting"
+        )
+        rt = subprocess.Popen(
+            _uwml(
+                "rt",
+                "--config",
+                str(config),
+                "--bus",
+                bus,
+                "--duration",
+                str(duration),
+                "--report",
+                str(rt_report),
+                "--telemetry",
+                str(telemetry),
+                "--bus-log",
+                str(bus_log),
+                *ls,
+            )
+        )
         try:
             code = rt.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
@@ -276,7 +321,10 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float, locks
     except RuntimeError as e:
         # No gait under control (a fault during the approach): keep the runtime's figures.
         (out_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
-        print(f"uwml demo: {e}; the runtime's report is in {out_dir / 'report.json'}; faults: {report['faults']}", file=sys.stderr)
+        print(
+            f"uwml demo: {e}; the runtime's report is in {out_dir / 'report.json'}; faults: {report['faults']}",
+            file=sys.stderr,
+        )
         return 1
     files = plots(out_dir, merged, telemetry)
     merged.pop("_plot")
@@ -285,31 +333,54 @@ def run_demo(out_dir: Path, config: Path, duration: float, timeout: float, locks
     fe = merged["foot_error_mm"]
     bl = merged["bus_load_pct"]
     print("uwml demo summary")
-    print(f"  gait cycles {merged['cycles']} (compared with the truth: {merged['gait_cycles_compared']}), "
-          f"missed {merged['missed_cycles']} of {merged['total_cycles']}, N = {merged['missed_cycle_tolerance']}, faults {len(merged['faults'])}")
+    print(
+        f"  gait cycles {merged['cycles']} (compared with the truth: {merged['gait_cycles_compared']}), "
+        f"missed {merged['missed_cycles']} of {merged['total_cycles']}, N = {merged['missed_cycle_tolerance']}, faults {len(merged['faults'])}"
+    )
     print("  true foot error max  [mm] " + " ".join(f"{x:.4f}" for x in fe["max"]))
     print("  true foot error mean [mm] " + " ".join(f"{x:.4f}" for x in fe["mean"]))
     for k in ("sync_to_tpdo_us", "period_error_us"):
         p = merged[k]
-        print(f"  {k:<16} p50 {p['p50']:.0f}  p99 {p['p99']:.0f}  p99.9 {p['p999']:.0f}  max {p['max']:.0f}")
-    print(f"  bus load cyclic_worst {bl['cyclic_worst']:.1f} %, window_worst {bl['window_worst']:.1f} %, mean {bl['mean']:.1f} %")
+        print(
+            f"  {k:<16} p50 {p['p50']:.0f}  p99 {p['p99']:.0f}  p99.9 {p['p999']:.0f}  max {p['max']:.0f}"
+        )
+    print(
+        f"  bus load cyclic_worst {bl['cyclic_worst']:.1f} %, window_worst {bl['window_worst']:.1f} %, mean {bl['mean']:.1f} %"
+    )
     print(f"  host: {merged['host']}")
     print(f"  simulated side: {'; '.join(sched)}")
     print(f"  files: {out_dir / 'report.json'}, {bus_log}, " + ", ".join(str(f) for f in files))
     if code != 0:
-        print(f"uwml demo: the runtime ended with exit code {code} (3 = a fault; see faults above)", file=sys.stderr)
+        print(
+            f"uwml demo: the runtime ended with exit code {code} (3 = a fault; see faults above)",
+            file=sys.stderr,
+        )
     return 0 if code == 0 else int(code)
 
 
-@command("demo", "run hub, simulated drives and the 1 kHz runtime end to end in real time; report, bus log, plots")
+@command(
+    "demo",
+    "run hub, simulated drives and the 1 kHz runtime end to end in real time; report, bus log, plots",
+)
 def configure(parser: argparse.ArgumentParser):
-    parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory (default out/demo)")
-    parser.add_argument("--config", type=Path, default=REPO / "configs" / "demo.toml", help="runtime configuration")
-    parser.add_argument("--duration", type=float, default=8.0, help="gait duration [s] (default one gait, 8 s)")
-    parser.add_argument("--timeout", type=float, default=120.0, help="give up after this many seconds")
-    parser.add_argument("--lockstep", action="store_true",
-                        help="plant and runtime in lock-step (no wall-clock pacing): results independent of host load; "
-                        "the timing figures are then not real-time figures")
+    parser.add_argument(
+        "--out", type=Path, default=Path("out/demo"), help="output directory (default out/demo)"
+    )
+    parser.add_argument(
+        "--config", type=Path, default=REPO / "configs" / "demo.toml", help="runtime configuration"
+    )
+    parser.add_argument(
+        "--duration", type=float, default=8.0, help="gait duration [s] (default one gait, 8 s)"
+    )
+    parser.add_argument(
+        "--timeout", type=float, default=120.0, help="give up after this many seconds"
+    )
+    parser.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="plant and runtime in lock-step (no wall-clock pacing): results independent of host load; "
+        "the timing figures are then not real-time figures",
+    )
 
     def run(args: argparse.Namespace) -> int:
         if not (0 < args.duration <= 3600):

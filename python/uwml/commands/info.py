@@ -1,4 +1,5 @@
 """``uwml info``: the leg model at the paper's start pose and the trajectory's envelope."""
+
 from __future__ import annotations
 
 import argparse
@@ -48,10 +49,14 @@ def report(plot: str | None = None) -> str:
     gait = uwml.Gait()
     q = np.array(START_Q)
     out: list[str] = []
-    out.append(f"uwml {uwml.__version__} — underwater mechanical leg (docs/conventions.md, Tables 1–2)")
+    out.append(
+        f"uwml {uwml.__version__} — underwater mechanical leg (docs/conventions.md, Tables 1–2)"
+    )
     out.append("")
-    out.append(f"  D-H lengths L1, L2, L3 = {_vec(leg.lengths, '{:.3f}')} m; "
-               f"masses = {_vec(leg.masses, '{:.3f}')} kg; g = {leg.g} m/s²")
+    out.append(
+        f"  D-H lengths L1, L2, L3 = {_vec(leg.lengths, '{:.3f}')} m; "
+        f"masses = {_vec(leg.masses, '{:.3f}')} kg; g = {leg.g} m/s²"
+    )
     out.append("")
     out.append("Paper start pose (Section 5.1)")
     out.append(f"  q        = [ {_vec(q)} ]  rad")
@@ -105,9 +110,13 @@ def _plot(env: dict[str, np.ndarray], path: str) -> None:
     plt.close(fig)
 
 
-@command("info", "print the leg model at the paper's start pose and the gait's joint-space envelope")
+@command(
+    "info", "print the leg model at the paper's start pose and the gait's joint-space envelope"
+)
 def configure(parser: argparse.ArgumentParser):
-    parser.add_argument("--plot", metavar="PNG", help="also plot q_ref, dq_ref, ddq_ref over one period")
+    parser.add_argument(
+        "--plot", metavar="PNG", help="also plot q_ref, dq_ref, ddq_ref over one period"
+    )
 
     def run(args: argparse.Namespace) -> int:
         print(report(plot=args.plot))

@@ -5,6 +5,7 @@ PNG figures analogous to the paper's Figs. 7–10 for each, and ``DIR/report.md`
 per condition window and the acceptance check (max joint error ≤ 1e-5 rad, max foot error
 ≤ 1e-2 mm per axis over the metrics window).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -46,7 +47,7 @@ def run_reproduce(out: Path, duration=None, progress: bool = True) -> dict:
     lines = [
         "# uwml reproduce — the paper's Section 5",
         "",
-        "ASTSMC-ESO with Table 3 (ω0 = 60, observer_init = \"zero\"), fixed step h = 1 ms, RK4 plant "
+        'ASTSMC-ESO with Table 3 (ω0 = 60, observer_init = "zero"), fixed step h = 1 ms, RK4 plant '
         "with 10 sub-steps (docs/discretisation.md). `paper-sim`: the rigid leg with conditions (38) on [20, 40] s "
         "and (39) on [60, 80] s. `paper-sim-uw`: the same plus the underwater terms of "
         "docs/disturbances.md (1000 m, 2 °C; added mass in the plant and in Mn; the controller "
@@ -75,9 +76,16 @@ def run_reproduce(out: Path, duration=None, progress: bool = True) -> dict:
         ok = bool(np.all(jmax <= JOINT_LIMIT_RAD) and np.all(me <= FOOT_LIMIT_MM))
         # Estimation quality of the ESO (Fig. 9): RMS of x̂3 − x3_true after the first 2 s.
         keep = (run["t"] >= 2.0) & np.all(np.isfinite(run["x3_true"]), axis=1)
-        est_rms = np.sqrt(np.mean((run["x3_hat"][keep] - run["x3_true"][keep]) ** 2, axis=0)) \
-            if keep.any() else np.full(3, np.nan)
-        true_rms = np.sqrt(np.mean(run["x3_true"][keep] ** 2, axis=0)) if keep.any() else np.full(3, np.nan)
+        est_rms = (
+            np.sqrt(np.mean((run["x3_hat"][keep] - run["x3_true"][keep]) ** 2, axis=0))
+            if keep.any()
+            else np.full(3, np.nan)
+        )
+        true_rms = (
+            np.sqrt(np.mean(run["x3_true"][keep] ** 2, axis=0))
+            if keep.any()
+            else np.full(3, np.nan)
+        )
         lines += [
             f"## `{name}`",
             "",
@@ -97,18 +105,31 @@ def run_reproduce(out: Path, duration=None, progress: bool = True) -> dict:
         for w in run["windows"]:
             if w["n"] == 0:
                 continue
-            rows.append([
-                f"{w['t0']:g}–{w['t1']:g} s",
-                CONDITIONS.get((w["t0"], w["t1"]), ""),
-                rp.vec(w["joint_err_max"]),
-                rp.vec(w["Me"]),
-                rp.vec(w["mu_e"]),
-                rp.vec(w["sigma_e"]),
-                rp.vec(w["tau_peak"], 4),
-            ])
-        lines.append(rp.md_table(
-            ["window", "condition", "max joint error [rad]", "Me [mm]", "μe [mm]", "σe [mm]",
-             "peak τ [N·m]"], rows))
+            rows.append(
+                [
+                    f"{w['t0']:g}–{w['t1']:g} s",
+                    CONDITIONS.get((w["t0"], w["t1"]), ""),
+                    rp.vec(w["joint_err_max"]),
+                    rp.vec(w["Me"]),
+                    rp.vec(w["mu_e"]),
+                    rp.vec(w["sigma_e"]),
+                    rp.vec(w["tau_peak"], 4),
+                ]
+            )
+        lines.append(
+            rp.md_table(
+                [
+                    "window",
+                    "condition",
+                    "max joint error [rad]",
+                    "Me [mm]",
+                    "μe [mm]",
+                    "σe [mm]",
+                    "peak τ [N·m]",
+                ],
+                rows,
+            )
+        )
         lines += ["", "Figures (analogues of the paper's Figs. 7–10):", ""]
         lines += [f"![{f}]({f})" for f in files]
         lines.append("")
@@ -133,20 +154,31 @@ def run_reproduce(out: Path, duration=None, progress: bool = True) -> dict:
     return summary
 
 
-@command("reproduce", "reproduce the paper's Section 5 (paper-sim, paper-sim-uw): PNG figures and DIR/report.md")
+@command(
+    "reproduce",
+    "reproduce the paper's Section 5 (paper-sim, paper-sim-uw): PNG figures and DIR/report.md",
+)
 def configure(parser: argparse.ArgumentParser):
     parser.add_argument("--out", required=True, type=Path, help="output directory")
-    parser.add_argument("--duration", type=float, default=None,
-                        help="override the scenarios' 100 s (for quick looks; the acceptance "
-                             "figures need the full run)")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="override the scenarios' 100 s (for quick looks; the acceptance "
+        "figures need the full run)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     def run(args: argparse.Namespace) -> int:
         s = run_reproduce(args.out, args.duration, progress=not args.no_progress)
         for name, r in s["scenarios"].items():
-            print(f"{name}: joint err max {r['joint_err_max_rad']} rad, foot Me {r['Me_mm']} mm, "
-                  f"acceptance {'met' if r['acceptance_met'] else 'NOT met'}")
+            print(
+                f"{name}: joint err max {r['joint_err_max_rad']} rad, foot Me {r['Me_mm']} mm, "
+                f"acceptance {'met' if r['acceptance_met'] else 'NOT met'}"
+            )
         print(f"wrote {args.out / 'report.md'} in {s['wall_s']:.1f} s")
-        return 0 if all(r["acceptance_met"] for r in s["scenarios"].values()) or args.duration else 1
+        return (
+            0 if all(r["acceptance_met"] for r in s["scenarios"].values()) or args.duration else 1
+        )
 
     return run
