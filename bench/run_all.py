@@ -1011,7 +1011,8 @@ def plot(r: dict[str, Any], path: Path) -> bool:
         ),
     ]
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 5.5), gridspec_kw={"width_ratios": [3, 2]})
-    labels, vals, colors, y = [], [], [], 0
+    labels, vals, colors = [], [], []
+    y = 0.0
     yt = []
     for title, items in groups:
         for name, v in items:

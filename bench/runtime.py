@@ -119,7 +119,7 @@ def host_wakeup(cycles: int) -> dict[str, Any]:
     fifo = ["chrt", "-f", "80"]
     if (os.cpu_count() or 1) >= 2:
         fifo = ["taskset", "-c", "1", *fifo]
-    variants = (
+    variants: tuple[tuple[str, list[str], int | None, int], ...] = (
         ("sched_other", [], None, 0),
         ("sched_fifo_80", fifo, None, 0),
         ("sched_fifo_80_qos0", fifo, 0, 0),

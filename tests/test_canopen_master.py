@@ -20,11 +20,17 @@ import subprocess
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
-can = pytest.importorskip("can")
-canopen = pytest.importorskip("canopen")
+# Optional test dependencies: skipped when missing, fully typed for mypy.
+if TYPE_CHECKING:
+    import can
+    import canopen
+else:
+    can = pytest.importorskip("can")
+    canopen = pytest.importorskip("canopen")
 from canopen import objectdictionary as cod  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -84,7 +90,7 @@ def _var(
     v = cod.ODVariable(name, index, sub)
     v.data_type = dtype
     v.access_type = access
-    v.default = default
+    v.default = default  # type: ignore[assignment]  # canopen annotates int | None; str and bytes work
     return v
 
 

@@ -5,6 +5,8 @@ the gain validator's findings for Tables 3 and 6, and hypothesis property tests.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -132,7 +134,7 @@ class NumpyAstSmcEso:
         self.rho = np.zeros(3)
         self.prev = [np.zeros(3), np.zeros(3)]
 
-    def step(self, q, dq, qr, dqr, ddqr):  # type: ignore[no-untyped-def]
+    def step(self, q, dq, qr, dqr, ddqr):
         p = self.p
         m = LEG.mass_matrix(q)
         f = LEG.coriolis_vector(q, dq) + LEG.gravity(q)
@@ -243,14 +245,15 @@ vec = lambda s: st.lists(s, min_size=3, max_size=3).map(np.array)  # noqa: E731
         max_size=25,
     ),
 )
-def test_finite_inputs_give_finite_torques_within_tau_max(kind, limit, steps) -> None:  # type: ignore[no-untyped-def]
-    params = {
+def test_finite_inputs_give_finite_torques_within_tau_max(kind, limit, steps) -> None:
+    params_of: dict[str, Callable[[], Any]] = {
         "ast3": uwml.AstSmcEsoParams.table3,
         "ast6": uwml.AstSmcEsoParams.table6,
         "smceso": uwml.SmcEsoParams.table6,
         "smc": uwml.SmcParams.table6,
         "afsmc": uwml.AfsmcParams.table6,
-    }[kind]().replace(tau_max=limit)
+    }
+    params = params_of[kind]().replace(tau_max=limit)
     ctor = {
         "ast3": uwml.AstSmcEso,
         "ast6": uwml.AstSmcEso,
@@ -258,7 +261,7 @@ def test_finite_inputs_give_finite_torques_within_tau_max(kind, limit, steps) ->
         "smc": uwml.Smc,
         "afsmc": uwml.Afsmc,
     }[kind]
-    c = ctor(params)  # type: ignore[operator]
+    c = ctor(params)
     for q, dq, qr, dqr, ddqr in steps:
         tau = c.step(q, dq, qr, dqr, ddqr)
         assert np.all(np.isfinite(tau))

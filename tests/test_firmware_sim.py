@@ -21,11 +21,17 @@ import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import pytest
 
-can = pytest.importorskip("can")
-canopen = pytest.importorskip("canopen")
+# Optional test dependencies: skipped when missing, fully typed for mypy.
+if TYPE_CHECKING:
+    import can
+    import canopen
+else:
+    can = pytest.importorskip("can")
+    canopen = pytest.importorskip("canopen")
 
 ROOT = Path(__file__).resolve().parent.parent
 EDS = ROOT / "firmware_sim" / "elmo_gold_twitter.eds"
@@ -83,7 +89,7 @@ class Proc:
         for stream in (self.proc.stdout, self.proc.stderr):
             threading.Thread(target=self._pump, args=(stream,), daemon=True).start()
 
-    def _pump(self, stream) -> None:  # type: ignore[no-untyped-def]
+    def _pump(self, stream) -> None:
         for line in stream:
             with self._cv:
                 self.lines.append(line.rstrip("\n"))
@@ -128,7 +134,9 @@ def hub() -> Iterator[Proc]:
 
 
 def test_eds_parses_with_canopen_and_matches_the_drive() -> None:
-    od = canopen.import_od(str(EDS), 3)
+    # The dictionary's entries are looked up by number and name: typed as what they are at run
+    # time, not as canopen's union of variable, record and array.
+    od: Any = canopen.import_od(str(EDS), 3)
     assert od[0x1000].default == 0x00020192
     assert od[0x1018][1].default == 0x9A  # Elmo's vendor id
     assert od[0x1014].default == 0x83  # $NODEID + 0x80
@@ -211,7 +219,7 @@ def test_basenode402_enables_every_drive_in_cst_over_the_hub(hub: Proc, tmp_path
             pass
         for node in nodes:
             node.nmt.state = "RESET"
-        booted = set()
+        booted: set[int] = set()
         t_end = time.monotonic() + 5.0
         while booted != {0x701, 0x702, 0x703} and time.monotonic() < t_end:
             msg = spy.recv(0.1)

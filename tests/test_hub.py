@@ -20,11 +20,15 @@ import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pytest
 
-can = pytest.importorskip("can")
+# Optional test dependencies: skipped when missing, fully typed for mypy.
+if TYPE_CHECKING:
+    import can
+else:
+    can = pytest.importorskip("can")
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGET = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))

@@ -107,7 +107,7 @@ def test_bad_joint_vectors_name_the_argument(
     leg: uwml.LegModel, bad: object, fragment: str
 ) -> None:
     with pytest.raises(ValueError) as e:
-        leg.fk(bad)
+        leg.fk(bad)  # type: ignore[arg-type]  # the refusal under test
     assert str(e.value).startswith("q"), str(e.value)
     assert fragment in str(e.value)
 

@@ -11,13 +11,18 @@ compared at ≥ 1000 random states in the norm of docs/conventions.md:
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
 
 import uwml
 
-pin = pytest.importorskip("pinocchio")
+# Optional test dependencies: skipped when missing, fully typed for mypy.
+if TYPE_CHECKING:
+    import pinocchio as pin
+else:
+    pin = pytest.importorskip("pinocchio")
 
 # docs/conventions.md (written out here on purpose, independent of the Rust constants).
 LENGTHS = (0.0, 0.66, 0.85)

@@ -90,7 +90,7 @@ def test_scenario_imposes_run_options_but_keeps_gains() -> None:
 
 
 @pytest.mark.parametrize("ctor", [uwml.Smc, uwml.Afsmc, uwml.SmcEso])
-def test_baselines_and_nan_columns(ctor) -> None:  # type: ignore[no-untyped-def]
+def test_baselines_and_nan_columns(ctor) -> None:
     r = uwml.simulate(ctor(), duration=3.0)
     assert r.controller == ctor.__name__
     assert np.all(np.isnan(r.L))

@@ -8,6 +8,9 @@ unusable. No timing here (benchmarks: bench/python/)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -76,7 +79,12 @@ def test_inputs_of_every_form_give_the_same_torque(convert) -> None:
 @pytest.mark.parametrize("form", ["array", "tuple", "list"])
 def test_bad_inputs_name_the_argument(method: str, form: str) -> None:
     ctrl = uwml.AstSmcEso()
-    conv = {"array": np.array, "tuple": tuple, "list": list}[form]
+    forms: dict[str, Callable[[list[float]], Any]] = {
+        "array": np.array,
+        "tuple": tuple,
+        "list": list,
+    }
+    conv = forms[form]
     args = [conv([float(x) for x in v]) for v in (Q, DQ, Q_REF, DQ_REF, DDQ_REF)]
     call = getattr(ctrl, method)
     pre = (np.empty(3),) if method == "step_into" else ()
@@ -106,7 +114,7 @@ def test_bad_out_is_refused_before_the_step() -> None:
     with pytest.raises(TypeError, match="out"):
         ctrl.step_into(np.empty(3, dtype=np.int64), *args)
     with pytest.raises(TypeError, match="out"):
-        ctrl.step_into([0.0, 0.0, 0.0], *args)
+        ctrl.step_into([0.0, 0.0, 0.0], *args)  # type: ignore[arg-type]  # the refusal under test
     with pytest.raises(ValueError, match=r"out: expected shape \(3,\)"):
         ctrl.step_into(np.empty(4), *args)
     ro = np.empty(3)
@@ -259,7 +267,7 @@ def test_every_bad_out_is_refused_before_the_step() -> None:
         with pytest.raises(
             TypeError, match=r"^out: expected a float64 numpy array of shape \(3,\)"
         ):
-            ctrl.step_into(out, *args)
+            ctrl.step_into(out, *args)  # type: ignore[arg-type]  # the refusal under test
     for out in (np.empty(2), np.empty(0)):
         with pytest.raises(ValueError, match=r"^out: expected shape \(3,\)"):
             ctrl.step_into(out, *args)
@@ -271,7 +279,7 @@ def test_every_bad_out_is_refused_before_the_step() -> None:
     # a refused out leaves it untouched, and a bad input with a good out leaves out untouched
     out = np.full(3, 7.0)
     with pytest.raises(ValueError, match="ddq_ref"):
-        ctrl.step_into(out, *args[:4], [0.0, np.nan, 0.0])
+        ctrl.step_into(out, *args[:4], [0.0, np.nan, 0.0])  # type: ignore[call-arg]  # 5 inputs: args[:4] is a list
     np.testing.assert_array_equal(out, 7.0)
     # none of it advanced the controller
     for k in range(3):
@@ -313,7 +321,7 @@ def test_the_fast_path_keeps_reference_counts() -> None:
     for _ in range(200):
         ctrl.step_tuple(tup, lst, arr, tup, lst)
         ctrl.step_into(out, arr, tup, lst, arr, tup)
-        ctrl.step(lst, arr, tup, lst, slow)
+        ctrl.step(lst, arr, tup, lst, slow)  # type: ignore[arg-type]  # objects with __float__, on purpose
     assert [sys.getrefcount(o) for o in objs] == before
 
 

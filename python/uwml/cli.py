@@ -13,13 +13,14 @@ from collections.abc import Callable
 
 # Each subcommand registers (help, configure(parser), run(args) -> int).
 Command = Callable[[argparse.Namespace], int]
-_COMMANDS: dict[str, tuple] = {}
+Configure = Callable[[argparse.ArgumentParser], Command]
+_COMMANDS: dict[str, tuple[str, Configure]] = {}
 
 
-def command(name: str, help: str) -> Callable:
+def command(name: str, help: str) -> Callable[[Configure], Configure]:
     """Register a subcommand: decorate a function ``configure(parser) -> run``."""
 
-    def deco(configure: Callable[[argparse.ArgumentParser], Command]) -> Callable:
+    def deco(configure: Configure) -> Configure:
         _COMMANDS[name] = (help, configure)
         return configure
 

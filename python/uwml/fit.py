@@ -24,15 +24,18 @@ import csv
 import math
 from collections.abc import Iterable
 from pathlib import Path
+from typing import cast
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = ["read_bench_csv", "fit_seal", "fit_oil", "fit_bench_csv", "seal_torque", "oil_torque"]
 
 PathLike = str | Path
+_F64 = npt.NDArray[np.float64]
 
 
-def read_bench_csv(path: PathLike) -> dict[str, np.ndarray]:
+def read_bench_csv(path: PathLike) -> dict[str, _F64]:
     """Read a bench CSV into float64 columns; errors name the file, the row and the column."""
     path = Path(path)
     with path.open(newline="") as f:
@@ -45,7 +48,7 @@ def read_bench_csv(path: PathLike) -> dict[str, np.ndarray]:
             raise ValueError(
                 f"{path}: missing column(s) {sorted(missing)}; have {reader.fieldnames}"
             )
-        cols: dict[str, list] = {k: [] for k in reader.fieldnames}
+        cols: dict[str, list[float]] = {k: [] for k in reader.fieldnames}
         for i, row in enumerate(reader, start=2):
             for k in reader.fieldnames:
                 try:
@@ -63,32 +66,58 @@ def read_bench_csv(path: PathLike) -> dict[str, np.ndarray]:
     return out
 
 
-def seal_torque(v, p, tc0, kp, ts_ratio, w_stribeck, w_eps, bf0, alpha_p):
-    """The seal model [N·m] at speed ``v`` [rad/s] and pressure ``p`` [MPa] (numpy-vectorised)."""
+def seal_torque(
+    v: npt.ArrayLike,
+    p: npt.ArrayLike,
+    tc0: float,
+    kp: float,
+    ts_ratio: float,
+    w_stribeck: float,
+    w_eps: float,
+    bf0: float,
+    alpha_p: float,
+) -> _F64:
+    """The seal model [N·m] at speed ``v`` [rad/s] and pressure ``p`` [MPa] (numpy-vectorised:
+    an array, or a numpy scalar for scalar inputs)."""
     v = np.asarray(v, dtype=float)
     p = np.asarray(p, dtype=float)
     tc = tc0 + kp * p
-    return (tc + (ts_ratio - 1.0) * tc * np.exp(-((v / w_stribeck) ** 2))) * np.tanh(v / w_eps) + (
+    out = (tc + (ts_ratio - 1.0) * tc * np.exp(-((v / w_stribeck) ** 2))) * np.tanh(v / w_eps) + (
         bf0 * np.exp(alpha_p * p) * v
     )
+    return cast(_F64, out)
 
 
-def oil_torque(v, p, t_c, coefficient, alpha_p, b_temp, t_ref_c=2.0):
-    """The oil model [N·m]: ``coefficient`` = N² cv μref [N·m·s/rad] at ``t_ref_c``."""
+def oil_torque(
+    v: npt.ArrayLike,
+    p: npt.ArrayLike,
+    t_c: npt.ArrayLike,
+    coefficient: float,
+    alpha_p: float,
+    b_temp: float,
+    t_ref_c: float = 2.0,
+) -> _F64:
+    """The oil model [N·m]: ``coefficient`` = N² cv μref [N·m·s/rad] at ``t_ref_c``
+    (numpy-vectorised like :func:`seal_torque`)."""
     v = np.asarray(v, dtype=float)
-    return coefficient * np.exp(alpha_p * np.asarray(p) - b_temp * (np.asarray(t_c) - t_ref_c)) * v
+    out = coefficient * np.exp(alpha_p * np.asarray(p) - b_temp * (np.asarray(t_c) - t_ref_c)) * v
+    return cast(_F64, out)
 
 
-def _seal_linear(v, p, w_st, w_eps, alpha_p, rs, tau):
+def _seal_linear(
+    v: _F64, p: _F64, w_st: float, w_eps: float, alpha_p: float, rs: float, tau: _F64
+) -> tuple[_F64, float]:
     shape = (1.0 + (rs - 1.0) * np.exp(-((v / w_st) ** 2))) * np.tanh(v / w_eps)
     a = np.column_stack([shape, p * shape, np.exp(alpha_p * p) * v])
     coef, *_ = np.linalg.lstsq(a, tau, rcond=None)
     resid = tau - a @ coef
-    return coef, float(np.sqrt(np.mean(resid**2)))
+    return cast(_F64, coef), float(np.sqrt(np.mean(resid**2)))
 
 
-def _check(v, p, tau) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    v, p, tau = (np.asarray(x, dtype=float).ravel() for x in (v, p, tau))
+def _check(
+    speed: npt.ArrayLike, pressure: npt.ArrayLike, torque: npt.ArrayLike
+) -> tuple[_F64, _F64, _F64]:
+    v, p, tau = (np.asarray(x, dtype=float).ravel() for x in (speed, pressure, torque))
     if not (len(v) == len(p) == len(tau)):
         raise ValueError(f"speed, pressure, torque lengths differ: {len(v)}, {len(p)}, {len(tau)}")
     if len(v) < 8:
@@ -99,7 +128,9 @@ def _check(v, p, tau) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return v, p, tau
 
 
-def fit_seal(speed, pressure, torque, *, rounds: int = 7) -> dict[str, float]:
+def fit_seal(
+    speed: npt.ArrayLike, pressure: npt.ArrayLike, torque: npt.ArrayLike, *, rounds: int = 7
+) -> dict[str, float]:
     """Fit SealParams to samples (speed [rad/s], pressure [MPa], torque [N·m]).
 
     Grid search over ωSt, ωε (log-spaced), αp and rS, refined ``rounds`` times around the best
@@ -113,7 +144,7 @@ def fit_seal(speed, pressure, torque, *, rounds: int = 7) -> dict[str, float]:
         "alpha_p": np.linspace(0.0, 0.05, 11),
         "ts_ratio": np.linspace(1.0, 3.0, 9),
     }
-    best = None
+    best: tuple[float, float, float, float, float, _F64] | None = None
     for r in range(max(1, rounds)):
         for w_st in grids["w_stribeck"]:
             for w_eps in grids["w_eps"]:
@@ -133,6 +164,7 @@ def fit_seal(speed, pressure, torque, *, rounds: int = 7) -> dict[str, float]:
             "alpha_p": np.clip(np.linspace(ap - 0.005 * shrink, ap + 0.005 * shrink, 7), 0.0, 0.05),
             "ts_ratio": np.clip(np.linspace(rs - 0.25 * shrink, rs + 0.25 * shrink, 7), 1.0, 5.0),
         }
+    assert best is not None
     rms, w_st, w_eps, ap, rs, coef = best
     return {
         "tc0": float(coef[0]),
@@ -148,9 +180,9 @@ def fit_seal(speed, pressure, torque, *, rounds: int = 7) -> dict[str, float]:
 
 
 def fit_oil(
-    speed,
-    pressure,
-    torque,
+    speed: npt.ArrayLike,
+    pressure: npt.ArrayLike,
+    torque: npt.ArrayLike,
     temperature: Iterable[float] | None = None,
     *,
     t_ref_c: float = 2.0,
@@ -173,8 +205,8 @@ def fit_oil(
         )
     y = np.log(tau[use] / v[use])
     cols = [np.ones(use.sum()), p[use]]
-    varies_t = t is not None and np.ptp(t[use]) > 1e-9
-    if varies_t:
+    varies_t = t is not None and bool(np.ptp(t[use]) > 1e-9)
+    if t is not None and varies_t:
         cols.append(-(t[use] - t_ref_c))
     a = np.column_stack(cols)
     coef, *_ = np.linalg.lstsq(a, y, rcond=None)

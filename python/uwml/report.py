@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -17,7 +18,7 @@ AXES = ("x", "y", "z")
 JOINTS = ("joint 1", "joint 2", "joint 3")
 
 
-def _plt():
+def _plt() -> ModuleType:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -37,7 +38,7 @@ def decimate(n: int, max_points: int = 8000) -> slice:
     return slice(0, n, step)
 
 
-def envelope(t: np.ndarray, y: np.ndarray, max_points: int = 4000):
+def envelope(t: np.ndarray, y: np.ndarray, max_points: int = 4000) -> tuple[np.ndarray, np.ndarray]:
     """Decimate a spiky signal for drawing without losing its peaks: per bucket, the minimum and
     the maximum (in time order). ``y`` is 1-D."""
     n = len(t)

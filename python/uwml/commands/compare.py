@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..cli import command
+from ..cli import Command, command
 
 CONTROLLERS = ("SMC", "AFSMC", "SMC-ESO", "ASTSMC-ESO")
 RANKED = ("SMC", "AFSMC", "ASTSMC-ESO")  # Table 7's order, worst first
@@ -231,7 +231,7 @@ def run_compare(
             if len(tau)
             else [float("nan")] * 3,
         }
-    ranking = []
+    ranking: list[dict[str, Any]] = []
     for m in METRICS:
         for i, a in enumerate(AXES):
             vals = {c: main[c][m][i] for c in RANKED}
@@ -300,7 +300,13 @@ def run_compare(
     return doc
 
 
-def _markdown(doc, main, spread, ablation, effects) -> str:
+def _markdown(
+    doc: dict[str, Any],
+    main: dict[str, Any],
+    spread: dict[str, Any],
+    ablation: dict[str, Any],
+    effects: list[str],
+) -> str:
     from .. import report as rp
 
     b = doc["bench_file"]
@@ -390,7 +396,7 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
             for i in range(3):
                 e = max(effects, key=lambda e: ablation[e][c][m][i])
                 tally[e] = tally.get(e, 0) + 1
-        dom[c] = max(tally, key=tally.get)
+        dom[c] = max(tally, key=lambda e: tally[e])
     lines.append(
         "Largest single effect (most often over the nine numbers): "
         + "; ".join(f"{c}: {e} ({EFFECT_WORDS[e]})" for c, e in dom.items())
@@ -473,7 +479,7 @@ def _markdown(doc, main, spread, ablation, effects) -> str:
     "compare",
     "compare SMC, AFSMC, SMC-ESO, ASTSMC-ESO on paper-experiment: DIR/compare.md, compare.json, PNGs",
 )
-def configure(parser: argparse.ArgumentParser):
+def configure(parser: argparse.ArgumentParser) -> Command:
     parser.add_argument("--out", required=True, type=Path, help="output directory")
     parser.add_argument("--seeds", default="1,2,3", help="comma-separated seeds (default 1,2,3)")
     parser.add_argument(

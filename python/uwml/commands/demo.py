@@ -20,8 +20,9 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
-from ..cli import command
+from ..cli import Command, command
 
 REPO = Path(__file__).resolve().parents[3]
 
@@ -48,7 +49,7 @@ def _uwml(*args: str) -> list[str]:
     return [sys.executable, "-m", "uwml", *args]
 
 
-def _stop(p: subprocess.Popen | None, name: str) -> None:
+def _stop(p: subprocess.Popen[bytes] | None, name: str) -> None:
     if p is None or p.poll() is not None:
         return
     p.send_signal(signal.SIGTERM)
@@ -60,7 +61,7 @@ def _stop(p: subprocess.Popen | None, name: str) -> None:
         p.wait(timeout=5)
 
 
-def _realtime(p: subprocess.Popen, name: str, prio: int, cpu: int) -> str:
+def _realtime(p: subprocess.Popen[bytes], name: str, prio: int, cpu: int) -> str:
     """SCHED_FIFO for a child that stands in for hardware (hub = the wire, plant = the drives).
 
     On a real bench the drives do not share the motion controller's CPUs; here they do, so
@@ -100,7 +101,7 @@ def _read_csv(path: Path) -> dict[str, list[str]]:
     return cols
 
 
-def merge_truth(report: dict, telemetry: Path, truth: Path) -> dict:
+def merge_truth(report: dict[str, Any], telemetry: Path, truth: Path) -> dict[str, Any]:
     """Foot and joint errors of the TRUE plant state over the gait (docs/api.md).
 
     Which row of the plant's true trajectory belongs to the runtime's cycle k: the plant writes
@@ -185,7 +186,7 @@ def merge_truth(report: dict, telemetry: Path, truth: Path) -> dict:
     return out
 
 
-def plots(out_dir: Path, merged: dict, telemetry: Path) -> list[Path]:
+def plots(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -310,8 +311,8 @@ def run_demo(
         _stop(rt, "runtime")
         _stop(plant, "plant")
         _stop(hub, "hub")
-        for f in logs.values():
-            f.close()
+        for log in logs.values():
+            log.close()
     if not rt_report.exists():
         print(f"uwml demo: the runtime wrote no report (exit {code})", file=sys.stderr)
         return 1
@@ -362,7 +363,7 @@ def run_demo(
     "demo",
     "run hub, simulated drives and the 1 kHz runtime end to end in real time; report, bus log, plots",
 )
-def configure(parser: argparse.ArgumentParser):
+def configure(parser: argparse.ArgumentParser) -> Command:
     parser.add_argument(
         "--out", type=Path, default=Path("out/demo"), help="output directory (default out/demo)"
     )

@@ -4,17 +4,21 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..cli import command
+from ..cli import Command, command
+
+if TYPE_CHECKING:
+    import uwml
 
 #: The paper's initial state (Section 5.1, `paper-sim` of docs/scenarios.md).
 START_Q = (0.294, 0.158, -0.105)
 JOINTS = ("q1 hip yaw", "q2 hip pitch", "q3 knee pitch")
 
 
-def _vec(v: Sequence[float], fmt: str = "{:+10.4f}") -> str:
+def _vec(v: Sequence[float] | np.ndarray, fmt: str = "{:+10.4f}") -> str:
     return " ".join(fmt.format(x) for x in v)
 
 
@@ -27,7 +31,7 @@ def _matrix(name: str, m: np.ndarray, unit: str, fmt: str = "{:+10.4f}") -> list
     return lines
 
 
-def envelope(gait, samples: int = 8001) -> dict[str, np.ndarray]:
+def envelope(gait: uwml.Gait, samples: int = 8001) -> dict[str, np.ndarray]:
     """min/max over one period of q_ref, dq_ref, ddq_ref (each shape (2, 3): rows min, max)."""
     t = np.linspace(0.0, gait.period, samples)
     q, dq, ddq = gait.sample(t)
@@ -113,7 +117,7 @@ def _plot(env: dict[str, np.ndarray], path: str) -> None:
 @command(
     "info", "print the leg model at the paper's start pose and the gait's joint-space envelope"
 )
-def configure(parser: argparse.ArgumentParser):
+def configure(parser: argparse.ArgumentParser) -> Command:
     parser.add_argument(
         "--plot", metavar="PNG", help="also plot q_ref, dq_ref, ddq_ref over one period"
     )

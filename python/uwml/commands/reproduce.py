@@ -12,10 +12,11 @@ import argparse
 import json
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ..cli import command
+from ..cli import Command, command
 
 SCENARIOS = ("paper-sim", "paper-sim-uw")
 CONDITIONS = {
@@ -29,7 +30,9 @@ JOINT_LIMIT_RAD = 1e-5
 FOOT_LIMIT_MM = 1e-2
 
 
-def run_reproduce(out: Path, duration=None, progress: bool = True) -> dict:
+def run_reproduce(
+    out: Path, duration: float | None = None, progress: bool = True
+) -> dict[str, Any]:
     """Run both scenarios, write the figures and the report; return the summary dict."""
     from .. import report as rp
     from .. import simulate_batch
@@ -54,7 +57,10 @@ def run_reproduce(out: Path, duration=None, progress: bool = True) -> dict:
         "compensates τfn = 0.9 τf, τsn = 0.9 τs, τwn = drag + buoyancy).",
         "",
     ]
-    summary = {"scenarios": {}, "limits": {"joint_rad": JOINT_LIMIT_RAD, "foot_mm": FOOT_LIMIT_MM}}
+    summary: dict[str, Any] = {
+        "scenarios": {},
+        "limits": {"joint_rad": JOINT_LIMIT_RAD, "foot_mm": FOOT_LIMIT_MM},
+    }
     for run in runs:
         name = run["scenario"]
         t0, t1 = run["metrics_window"]
@@ -158,7 +164,7 @@ def run_reproduce(out: Path, duration=None, progress: bool = True) -> dict:
     "reproduce",
     "reproduce the paper's Section 5 (paper-sim, paper-sim-uw): PNG figures and DIR/report.md",
 )
-def configure(parser: argparse.ArgumentParser):
+def configure(parser: argparse.ArgumentParser) -> Command:
     parser.add_argument("--out", required=True, type=Path, help="output directory")
     parser.add_argument(
         "--duration",
