@@ -90,10 +90,12 @@ class Proc:
             threading.Thread(target=self._pump, args=(stream,), daemon=True).start()
 
     def _pump(self, stream) -> None:
-        for line in stream:
-            with self._cv:
-                self.lines.append(line.rstrip("\n"))
-                self._cv.notify_all()
+        # The pipe is closed here at end of file, so no file object outlives the child.
+        with stream:
+            for line in stream:
+                with self._cv:
+                    self.lines.append(line.rstrip("\n"))
+                    self._cv.notify_all()
 
     def wait_line(self, pattern: str, timeout: float = 60.0) -> re.Match:
         end = time.monotonic() + timeout
@@ -200,6 +202,7 @@ def test_basenode402_enables_every_drive_in_cst_over_the_hub(hub: Proc, tmp_path
     )
     network = canopen.Network()
     spy: can.BusABC | None = None
+    nodes: list[canopen.BaseNode402] = []
     try:
         plant.wait_line(r"uwml plant: scenario paper-experiment")
         network.connect(
@@ -291,6 +294,11 @@ def test_basenode402_enables_every_drive_in_cst_over_the_hub(hub: Proc, tmp_path
         network.sync.stop()
         time.sleep(0.5)
     finally:
+        # Also when an assertion failed above: python-can's periodic threads must stop before
+        # the socket closes, or they die on a closed descriptor.
+        for node in nodes:
+            node.rpdo[1].stop()
+        network.sync.stop()
         if spy is not None:
             spy.shutdown()
         network.disconnect()

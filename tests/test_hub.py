@@ -101,7 +101,9 @@ class Hub:
         if not m:
             self.proc.kill()
             self.proc.wait(timeout=20)
-            raise RuntimeError(f"hub did not start: {line!r} {_read_all(self.err)}")
+            err = _read_all(self.err)
+            _close(self.proc, self.err)
+            raise RuntimeError(f"hub did not start: {line!r} {err}")
         self.port = int(m.group(1))
         self.output = ""
 
@@ -121,6 +123,7 @@ class Hub:
         assert self.proc.stdout is not None
         out = self.proc.stdout.read()
         self.output = out + _read_all(self.err)
+        _close(self.proc, self.err)
         assert self.proc.returncode == 0, self.output
         m = re.search(r"^uwml vcan stats: (\{.*\})$", out, re.M)
         assert m, self.output
@@ -130,11 +133,20 @@ class Hub:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait(timeout=20)
+        _close(self.proc, self.err)
 
 
 def _read_all(f: Any) -> str:
     f.seek(0)
     return str(f.read())
+
+
+def _close(proc: subprocess.Popen[str], err: Any) -> None:
+    """Close the child's stdout pipe and its stderr file (idempotent): a file object left open
+    is a ResourceWarning, which fails the run."""
+    if proc.stdout is not None:
+        proc.stdout.close()
+    err.close()
 
 
 class Peer:
@@ -153,20 +165,25 @@ class Peer:
         if not line.startswith("peer: ready"):
             self.proc.kill()
             self.proc.wait(timeout=20)
-            raise RuntimeError(f"peer did not start: {line!r} {_read_all(self.err)}")
+            err = _read_all(self.err)
+            _close(self.proc, self.err)
+            raise RuntimeError(f"peer did not start: {line!r} {err}")
 
     def wait(self, timeout: float = 30) -> str:
         """Wait for the exit; its stdout after the ready line (it prints only a few lines)."""
         self.proc.wait(timeout=timeout)
         assert self.proc.stdout is not None
         out = self.proc.stdout.read()
-        assert self.proc.returncode == 0, out + _read_all(self.err)
+        err = _read_all(self.err)
+        _close(self.proc, self.err)
+        assert self.proc.returncode == 0, out + err
         return out
 
     def kill(self) -> None:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait(timeout=20)
+        _close(self.proc, self.err)
 
 
 @pytest.fixture
