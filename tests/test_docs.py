@@ -4,6 +4,7 @@ to documents outside the repository.
 - docs/equations.md: every ``file::Item`` (or ``file::Type::method``) in its table names a file
   that exists and defines that item (a Rust ``fn``/``struct``/``enum``/``const``/``trait``/``type``
   or a Python ``def``/``class``), so the map cannot rot when code moves;
+- every relative Markdown link in docs/, README.md and BENCHMARKS.md points at a file that exists;
 - ``git grep`` finds none of the patterns of references to files outside the repository.
 """
 
@@ -73,6 +74,19 @@ def test_equation_map_references_exist() -> None:
                 if re.search(rf"\b{re.escape(owner)}\b", text) is None:
                     missing.append(f"{paper}: {file} does not mention {owner!r}")
     assert not missing, "docs/equations.md is out of date:\n" + "\n".join(missing)
+
+
+def test_relative_links_in_the_docs_resolve() -> None:
+    pages = [*sorted((ROOT / "docs").glob("*.md")), ROOT / "README.md", ROOT / "BENCHMARKS.md"]
+    broken = []
+    for page in pages:
+        for m in re.finditer(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", page.read_text(encoding="utf-8")):
+            target = m.group(1)
+            if "://" in target or target.startswith("mailto:"):
+                continue
+            if not (page.parent / target).exists():
+                broken.append(f"{page.relative_to(ROOT)}: {target}")
+    assert not broken, "broken links:\n" + "\n".join(broken)
 
 
 # Strict: once the Rust sources and CHANGELOG.md no longer carry such references this test
