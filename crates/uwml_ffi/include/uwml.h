@@ -321,6 +321,11 @@ typedef struct UwmlAstSmcEsoParams {
      Actuation delay in control periods, 0 or 1 (docs/discretisation.md).
      */
     uint8_t delay_periods;
+    /*
+     Explicit tail padding (ignored; the presets write zeros), so a PLC mirror of the struct
+     has the same size without relying on its compiler's packing.
+     */
+    uint8_t _reserved[6];
 } UwmlAstSmcEsoParams;
 
 /*
@@ -388,6 +393,10 @@ typedef struct UwmlDiagnostics {
      1 if the last step refused a non-finite input (zero torque, no state moved).
      */
     uint8_t input_fault;
+    /*
+     Explicit tail padding (zeros), for PLC mirrors of the struct.
+     */
+    uint8_t _reserved[4];
 } UwmlDiagnostics;
 
 /*
@@ -430,6 +439,10 @@ typedef struct UwmlSmcEsoParams {
      Actuation delay in control periods, 0 or 1.
      */
     uint8_t delay_periods;
+    /*
+     Explicit tail padding (ignored).
+     */
+    uint8_t _reserved[6];
 } UwmlSmcEsoParams;
 
 /*
@@ -476,6 +489,10 @@ typedef struct UwmlSmcParams {
      Actuation delay in control periods, 0 or 1.
      */
     uint8_t delay_periods;
+    /*
+     Explicit tail padding (ignored).
+     */
+    uint8_t _reserved[7];
 } UwmlSmcParams;
 
 /*
@@ -526,6 +543,10 @@ typedef struct UwmlAfsmcParams {
      Actuation delay in control periods, 0 or 1.
      */
     uint8_t delay_periods;
+    /*
+     Explicit tail padding (ignored).
+     */
+    uint8_t _reserved[7];
 } UwmlAfsmcParams;
 
 /*

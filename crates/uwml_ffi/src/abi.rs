@@ -67,6 +67,8 @@ pub struct UwmlDiagnostics {
     pub saturated: [u8; 3],
     /// 1 if the last step refused a non-finite input (zero torque, no state moved).
     pub input_fault: u8,
+    /// Explicit tail padding (zeros), for PLC mirrors of the struct.
+    pub _reserved: [u8; 4],
 }
 
 /// What a state's words hold. `repr(C)` so the magic word is at offset 0 whatever `C` is.
@@ -471,6 +473,7 @@ unsafe fn diagnostics<C: FfiController>(s: *const Slot<C>, out: *mut UwmlDiagnos
         underwater_terms: slot.terms,
         saturated: o.saturated.map(u8::from),
         input_fault: u8::from(o.input_fault),
+        _reserved: [0; 4],
     };
     // SAFETY: non-null, writable by contract.
     unsafe { core::ptr::write(out, d) };

@@ -47,6 +47,9 @@ pub struct UwmlAstSmcEsoParams {
     pub observer_init: u8,
     /// Actuation delay in control periods, 0 or 1 (docs/discretisation.md).
     pub delay_periods: u8,
+    /// Explicit tail padding (ignored; the presets write zeros), so a PLC mirror of the struct
+    /// has the same size without relying on its compiler's packing.
+    pub _reserved: [u8; 6],
 }
 
 /// SMC-ESO parameters, eqs. (17)–(19) (docs/control.md).
@@ -71,6 +74,8 @@ pub struct UwmlSmcEsoParams {
     pub observer_init: u8,
     /// Actuation delay in control periods, 0 or 1.
     pub delay_periods: u8,
+    /// Explicit tail padding (ignored).
+    pub _reserved: [u8; 6],
 }
 
 /// SMC parameters with a boundary layer, eq. (40) (docs/control.md).
@@ -91,6 +96,8 @@ pub struct UwmlSmcParams {
     pub tau_max: [f64; 3],
     /// Actuation delay in control periods, 0 or 1.
     pub delay_periods: u8,
+    /// Explicit tail padding (ignored).
+    pub _reserved: [u8; 7],
 }
 
 /// AFSMC parameters, eqs. (41)–(44) (docs/control.md).
@@ -113,6 +120,8 @@ pub struct UwmlAfsmcParams {
     pub tau_max: [f64; 3],
     /// Actuation delay in control periods, 0 or 1.
     pub delay_periods: u8,
+    /// Explicit tail padding (ignored).
+    pub _reserved: [u8; 7],
 }
 
 /// `double[3]` with `INFINITY` per joint -> the core's `Option<Vec3>`: all infinite = `None`
@@ -203,6 +212,7 @@ impl CParams for UwmlAstSmcEsoParams {
             tau_max: tau_max_to_c(&p.tau_max),
             observer_init: observer_to_c(p.observer_init),
             delay_periods: p.delay_periods,
+            _reserved: [0; 6],
         }
     }
 }
@@ -233,6 +243,7 @@ impl CParams for UwmlSmcEsoParams {
             tau_max: tau_max_to_c(&p.tau_max),
             observer_init: observer_to_c(p.observer_init),
             delay_periods: p.delay_periods,
+            _reserved: [0; 6],
         }
     }
 }
@@ -259,6 +270,7 @@ impl CParams for UwmlSmcParams {
             delta: p.delta,
             tau_max: tau_max_to_c(&p.tau_max),
             delay_periods: p.delay_periods,
+            _reserved: [0; 7],
         }
     }
 }
@@ -287,6 +299,7 @@ impl CParams for UwmlAfsmcParams {
             theta_max: p.theta_max,
             tau_max: tau_max_to_c(&p.tau_max),
             delay_periods: p.delay_periods,
+            _reserved: [0; 7],
         }
     }
 }

@@ -26,3 +26,17 @@ fn states_hold_the_rust_slots_with_u64_alignment() {
     assert!(align_of::<UwmlAstSmcEso>() <= 8);
     assert_eq!(align_of::<UwmlAstSmcEso>(), align_of::<u64>());
 }
+
+#[test]
+fn parameter_structs_have_no_implicit_padding() {
+    // Field bytes (f64 = 8, u8 = 1) equal the struct size: a PLC STRUCT with the same fields
+    // in the same order (docs/plc.md) has the same layout whatever its packing rule.
+    assert_eq!(size_of::<UwmlAstSmcEsoParams>(), (2 + 13 * 3) * 8 + 2 + 6);
+    assert_eq!(size_of::<UwmlSmcEsoParams>(), (2 + 5 * 3) * 8 + 2 + 6);
+    assert_eq!(size_of::<UwmlSmcParams>(), (1 + 5 * 3) * 8 + 1 + 7);
+    assert_eq!(size_of::<UwmlAfsmcParams>(), (1 + 6 * 3) * 8 + 1 + 7);
+    assert_eq!(
+        size_of::<UwmlDiagnostics>(),
+        (21 + 2 + 1) * 8 + 4 + 4 + 3 + 1 + 4
+    );
+}
