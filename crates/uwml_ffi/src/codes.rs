@@ -56,6 +56,9 @@ pub const UWML_E_TEMPERATURE: i32 = 8;
 pub const UWML_E_CYCLE_TIME: i32 = 9;
 /// An internal consistency check failed (a bug: please report it).
 pub const UWML_E_INTERNAL: i32 = 10;
+/// The library's ABI major version differs from the header's (reported by the IEC 61131-3
+/// block, which checks `uwml_abi_version()` at enable).
+pub const UWML_E_ABI_VERSION: i32 = 11;
 
 /// `h` outside (0, 1] s.
 pub const UWML_E_PARAM_H: i32 = 100;
@@ -144,6 +147,7 @@ pub(crate) fn message(code: i32) -> &'static core::ffi::CStr {
         UWML_E_TEMPERATURE => c"temperature_c [degC] must be finite and in [-5, 80]",
         UWML_E_CYCLE_TIME => c"the task cycle time differs from the controller period h",
         UWML_E_INTERNAL => c"internal error (please report)",
+        UWML_E_ABI_VERSION => c"the library's ABI major version differs from the header's",
         UWML_E_PARAM_H => c"h [s] must be finite, > 0 and <= 1",
         UWML_E_PARAM_OMEGA0 => c"omega0 [rad/s] must be finite and > 0",
         UWML_E_PARAM_DELAY_PERIODS => c"delay_periods [control periods] must be 0 or 1",

@@ -20,8 +20,8 @@
 //! impossible by construction instead — the ABI code does no slice indexing, no `unwrap`, no
 //! arithmetic that can overflow (clippy's `indexing_slicing`, `unwrap_used`, `expect_used` and
 //! `panic` lints are denied below), and the core's step neither fails nor allocates. The
-//! freestanding check build (`freestanding/`, run by scripts/check_ffi.sh) is built with
-//! `panic = "abort"` and default features off, so even a panic the compiler could not rule out
+//! freestanding check build (scripts/check_ffi.sh: default features off, `panic = "abort"`)
+//! is built that way, so even a panic the compiler could not rule out
 //! would stop the program rather than unwind into C.
 #![no_std]
 #![deny(missing_docs)]
@@ -44,3 +44,18 @@ pub mod params;
 pub use abi::*;
 pub use codes::*;
 pub use params::*;
+
+/// Without std (the freestanding build) the library is its own final artefact (staticlib,
+/// cdylib) and needs a panic handler. It is never reached: the ABI cannot panic by construction
+/// (above), and the freestanding build uses `panic = "abort"`.
+#[cfg(all(not(feature = "std"), not(test)))]
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo) -> ! {
+    loop {}
+}
+
+/// The host target's precompiled `core` references an unwinding personality routine even with
+/// `panic = "abort"`, where it is never called; freestanding only.
+#[cfg(all(not(feature = "std"), not(test)))]
+#[no_mangle]
+pub extern "C" fn rust_eh_personality() {}
