@@ -144,6 +144,12 @@
 #define UWML_E_INTERNAL 10
 
 /*
+ The library's ABI major version differs from the header's (reported by the IEC 61131-3
+ block, which checks `uwml_abi_version()` at enable).
+ */
+#define UWML_E_ABI_VERSION 11
+
+/*
  `h` outside (0, 1] s.
  */
 #define UWML_E_PARAM_H 100
