@@ -18,16 +18,47 @@ use uwml_core::control::{
     SmcEso, SmcEsoParams, SmcParams,
 };
 use uwml_core::leg::{LegParams, RigidLeg};
-use uwml_core::math::Vec3;
+use uwml_core::dynamics::NominalDynamics;
+use uwml_core::math::{Mat3, Vec3};
 use uwml_core::traj::Gait;
 use uwml_core::underwater::{
     Environment, NominalSplit, Terms, UnderwaterNominal, UnderwaterParams,
 };
 
-/// The nominal model every ABI controller compensates: the paper leg's rigid model (Table 2)
-/// plus the underwater terms selected by `*_set_underwater` (none after `init`, where the model
-/// is exactly the rigid one: the paper-sim controller, bit for bit).
-pub(crate) type Model = UnderwaterNominal<RigidLeg>;
+/// The nominal model every ABI controller compensates: the paper leg's rigid model (Table 2),
+/// or that model plus the underwater terms selected by `*_set_underwater`. After `init` it is
+/// the rigid one, the paper-sim controller's model, bit for bit. An enum rather than
+/// `UnderwaterNominal` with no terms so the rigid step inlines the rigid model exactly as the
+/// Rust controller `AstSmcEso<RigidLeg>` does (the wrapper's call cost ~15 % of the step).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Model {
+    /// The rigid paper leg only.
+    Rigid(RigidLeg),
+    /// The rigid paper leg plus nominal underwater terms (docs/disturbances.md).
+    Underwater(UnderwaterNominal<RigidLeg>),
+}
+
+impl NominalDynamics for Model {
+    fn mass_matrix(&self, q: &Vec3) -> Mat3 {
+        match self {
+            Model::Rigid(m) => NominalDynamics::mass_matrix(m, q),
+            Model::Underwater(m) => m.mass_matrix(q),
+        }
+    }
+    fn bias(&self, q: &Vec3, dq: &Vec3) -> Vec3 {
+        match self {
+            Model::Rigid(m) => m.bias(q, dq),
+            Model::Underwater(m) => m.bias(q, dq),
+        }
+    }
+    #[inline(always)]
+    fn mass_and_bias(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        match self {
+            Model::Rigid(m) => m.mass_and_bias(q, dq),
+            Model::Underwater(m) => m.mass_and_bias(q, dq),
+        }
+    }
+}
 
 /// Words of `UwmlAstSmcEso` (8 bytes each). Fixed for ABI major version 1.
 pub const UWML_ASTSMC_ESO_WORDS: usize = 1536;
@@ -140,14 +171,20 @@ fn model(mask: u32, env: Environment) -> Result<Model, i32> {
     if mask & !UWML_TERMS_ALL != 0 {
         return Err(UWML_E_TERMS);
     }
-    UnderwaterNominal::new(
+    // The operating point is validated even when no term uses it, so it is always in range.
+    let uw = UnderwaterNominal::new(
         RigidLeg::new(LegParams::paper()),
         UnderwaterParams::DEFAULT,
         NominalSplit::DEFAULT,
         terms_of(mask),
         env,
     )
-    .map_err(|e| param_code(e.field))
+    .map_err(|e| param_code(e.field))?;
+    Ok(if mask == 0 {
+        Model::Rigid(uw.rigid)
+    } else {
+        Model::Underwater(uw)
+    })
 }
 
 const NAN3: Vec3 = [f64::NAN; 3];
@@ -324,11 +361,13 @@ unsafe fn step<C: FfiController>(
             UWML_E_NOT_INITIALISED
         };
     };
-    // SAFETY: all five non-null, three readable doubles each by contract.
+    // SAFETY: all five non-null, three readable, f64-aligned doubles each by contract, not
+    // written during the call (the caller's inputs); `[f64; 3]` has f64's alignment. The
+    // measurement is borrowed in place (no copy), the reference copied into its struct.
     let (qv, dqv, r) = unsafe {
         (
-            read3(q),
-            read3(dq),
+            &*q.cast::<Vec3>(),
+            &*dq.cast::<Vec3>(),
             Reference {
                 q: read3(q_ref),
                 dq: read3(dq_ref),
@@ -336,7 +375,7 @@ unsafe fn step<C: FfiController>(
             },
         )
     };
-    slot.ctrl.step_into(&qv, &dqv, &r, &mut slot.out);
+    slot.ctrl.step_into(qv, dqv, &r, &mut slot.out);
     slot.steps = slot.steps.wrapping_add(1);
     let code = if slot.out.input_fault {
         UWML_E_INPUT_NOT_FINITE
@@ -1080,6 +1119,32 @@ pub unsafe extern "C" fn uwml_afsmc_diagnostics(
 ) -> i32 {
     // SAFETY: forwarded contract.
     unsafe { diagnostics::<Afsmc<Model>>(c.cast(), out) }
+}
+
+/// Rust-side access to the core controller inside an initialised state, so tests and benchmarks
+/// can place it in a chosen state (e.g. an adaptive gain at its floor) before stepping it
+/// through the ABI. Not part of the C ABI. `None` if `c` was not initialised by its `init`.
+pub fn astsmc_eso_controller(c: &mut UwmlAstSmcEso) -> Option<&mut AstSmcEso<Model>> {
+    // SAFETY: `c` is a valid, exclusive reference to a state of this controller's size.
+    unsafe { slot_mut::<AstSmcEso<Model>>((c as *mut UwmlAstSmcEso).cast()) }.map(|s| &mut s.ctrl)
+}
+
+/// As [`astsmc_eso_controller`], for SMC-ESO.
+pub fn smc_eso_controller(c: &mut UwmlSmcEso) -> Option<&mut SmcEso<Model>> {
+    // SAFETY: as in `astsmc_eso_controller`.
+    unsafe { slot_mut::<SmcEso<Model>>((c as *mut UwmlSmcEso).cast()) }.map(|s| &mut s.ctrl)
+}
+
+/// As [`astsmc_eso_controller`], for SMC.
+pub fn smc_controller(c: &mut UwmlSmc) -> Option<&mut Smc<Model>> {
+    // SAFETY: as in `astsmc_eso_controller`.
+    unsafe { slot_mut::<Smc<Model>>((c as *mut UwmlSmc).cast()) }.map(|s| &mut s.ctrl)
+}
+
+/// As [`astsmc_eso_controller`], for AFSMC.
+pub fn afsmc_controller(c: &mut UwmlAfsmc) -> Option<&mut Afsmc<Model>> {
+    // SAFETY: as in `astsmc_eso_controller`.
+    unsafe { slot_mut::<Afsmc<Model>>((c as *mut UwmlAfsmc).cast()) }.map(|s| &mut s.ctrl)
 }
 
 /// Size in bytes of the Rust slot of each controller (for the tests and the report).

@@ -8,6 +8,7 @@ use uwml_core::control::{
 
 /// A replay case: its file name, the ABI controller id (1 ASTSMC-ESO, 2 SMC-ESO, 3 SMC,
 /// 4 AFSMC) and the parameters.
+#[allow(dead_code)] // `id` is read by the recorder (examples/record.rs), not by the tests
 pub struct Case {
     pub name: &'static str,
     pub id: u32,
