@@ -23,7 +23,15 @@ use uwml_core::leg::{LegParams, RigidLeg};
 use uwml_core::math::Vec3;
 use uwml_ffi::*;
 
-type StepFn<S> = unsafe extern "C" fn(*mut S, *const f64, *const f64, *const f64, *const f64, *const f64, *mut f64) -> i32;
+type StepFn<S> = unsafe extern "C" fn(
+    *mut S,
+    *const f64,
+    *const f64,
+    *const f64,
+    *const f64,
+    *const f64,
+    *mut f64,
+) -> i32;
 
 /// Inputs of one step: q, dq, q_ref, dq_ref, ddq_ref.
 #[derive(Clone, Copy)]
@@ -88,21 +96,57 @@ const INF3: [f64; 3] = [f64::INFINITY; 3];
 
 /// Every (controller, path) with its description.
 const PATHS: &[(&str, &str, &str)] = &[
-    ("astsmc_eso", "observer_init", "first step after init/reset: x̂ initialised, no observer advance"),
-    ("astsmc_eso", "gain_falling", "δ > 0: l̇ < 0 (L falling), abs(δ) ≤ δ0 (ρ frozen, the dead zone of (36)), no limit"),
-    ("astsmc_eso", "gain_rising", "δ < 0: l̇ > 0 (L rising), abs(δ) ≤ δ0, no limit"),
-    ("astsmc_eso", "rho_adapting", "abs(δ) > δ0: second layer ρ̇ = γ abs(δ) active (outside the dead zone)"),
-    ("astsmc_eso", "gain_at_floor", "l0 + l < ε: L held at ε, L̇ = 0"),
-    ("astsmc_eso", "limit_active", "tau_max = 1 N·m: every joint clipped, anti-windup gates"),
-    ("astsmc_eso", "limit_inactive", "tau_max finite but not reached: limit branch, nothing clipped"),
-    ("astsmc_eso", "input_fault", "a NaN input: refused, zero torque"),
+    (
+        "astsmc_eso",
+        "observer_init",
+        "first step after init/reset: x̂ initialised, no observer advance",
+    ),
+    (
+        "astsmc_eso",
+        "gain_falling",
+        "δ > 0: l̇ < 0 (L falling), abs(δ) ≤ δ0 (ρ frozen, the dead zone of (36)), no limit",
+    ),
+    (
+        "astsmc_eso",
+        "gain_rising",
+        "δ < 0: l̇ > 0 (L rising), abs(δ) ≤ δ0, no limit",
+    ),
+    (
+        "astsmc_eso",
+        "rho_adapting",
+        "abs(δ) > δ0: second layer ρ̇ = γ abs(δ) active (outside the dead zone)",
+    ),
+    (
+        "astsmc_eso",
+        "gain_at_floor",
+        "l0 + l < ε: L held at ε, L̇ = 0",
+    ),
+    (
+        "astsmc_eso",
+        "limit_active",
+        "tau_max = 1 N·m: every joint clipped, anti-windup gates",
+    ),
+    (
+        "astsmc_eso",
+        "limit_inactive",
+        "tau_max finite but not reached: limit branch, nothing clipped",
+    ),
+    (
+        "astsmc_eso",
+        "input_fault",
+        "a NaN input: refused, zero torque",
+    ),
     ("smc_eso", "observer_init", "first step after init"),
     ("smc_eso", "nominal", "observer advance, sign(s), no limit"),
     ("smc_eso", "limit_active", "tau_max = 1 N·m"),
     ("smc", "inside_layer", "abs(s) < δ: sat(s/δ) linear"),
     ("smc", "outside_layer", "abs(s) > δ: sat(s/δ) = ±1"),
     ("smc", "limit_active", "tau_max = 1 N·m"),
-    ("afsmc", "nominal", "fuzzy rule evaluation, adaptation inside the projection bound"),
+    (
+        "afsmc",
+        "nominal",
+        "fuzzy rule evaluation, adaptation inside the projection bound",
+    ),
     ("afsmc", "limit_active", "tau_max = 1 N·m"),
 ];
 
@@ -116,23 +160,50 @@ fn prepare(ctrl: &str, path: &str) -> (Prepared, Inputs) {
                 "limit_inactive" => [1e6; 3],
                 _ => INF3,
             };
-            let mut c = boxed(UwmlAstSmcEso { _opaque: [0; UWML_ASTSMC_ESO_WORDS] });
+            let mut c = boxed(UwmlAstSmcEso {
+                _opaque: [0; UWML_ASTSMC_ESO_WORDS],
+            });
             // SAFETY: valid pointers.
-            assert_eq!(unsafe { uwml_astsmc_eso_init(&mut *c, &ast_params(tau_max)) }, UWML_OK);
+            assert_eq!(
+                unsafe { uwml_astsmc_eso_init(&mut *c, &ast_params(tau_max)) },
+                UWML_OK
+            );
             if path != "observer_init" {
                 let mut tau = [0.0; 3];
                 let i = NOMINAL.0;
                 // SAFETY: valid pointers.
                 unsafe {
-                    uwml_astsmc_eso_step(&mut *c, i[0].as_ptr(), i[1].as_ptr(), i[2].as_ptr(), i[3].as_ptr(), i[4].as_ptr(), tau.as_mut_ptr());
+                    uwml_astsmc_eso_step(
+                        &mut *c,
+                        i[0].as_ptr(),
+                        i[1].as_ptr(),
+                        i[2].as_ptr(),
+                        i[3].as_ptr(),
+                        i[4].as_ptr(),
+                        tau.as_mut_ptr(),
+                    );
                 }
                 let st = &mut astsmc_eso_controller(&mut c).unwrap().state;
                 match path {
-                    "gain_falling" => { st.ueq = [0.0; 3]; st.l = [0.0; 3]; }
-                    "gain_rising" => { st.ueq = [40.0, 40.0, 80.0]; st.l = [0.0; 3]; }
-                    "rho_adapting" => { st.ueq = [300.0, 300.0, 600.0]; st.rho = [1.0; 3]; }
-                    "gain_at_floor" => { st.l = [-0.45; 3]; st.ueq = [0.01; 3]; }
-                    "limit_active" => { st.ueq = [0.0; 3]; }
+                    "gain_falling" => {
+                        st.ueq = [0.0; 3];
+                        st.l = [0.0; 3];
+                    }
+                    "gain_rising" => {
+                        st.ueq = [40.0, 40.0, 80.0];
+                        st.l = [0.0; 3];
+                    }
+                    "rho_adapting" => {
+                        st.ueq = [300.0, 300.0, 600.0];
+                        st.rho = [1.0; 3];
+                    }
+                    "gain_at_floor" => {
+                        st.l = [-0.45; 3];
+                        st.ueq = [0.01; 3];
+                    }
+                    "limit_active" => {
+                        st.ueq = [0.0; 3];
+                    }
                     "limit_inactive" | "input_fault" => {}
                     _ => panic!("unknown path {path}"),
                 }
@@ -143,27 +214,51 @@ fn prepare(ctrl: &str, path: &str) -> (Prepared, Inputs) {
             (Prepared::Ast(c), inputs)
         }
         "smc_eso" => {
-            let mut c = boxed(UwmlSmcEso { _opaque: [0; UWML_SMC_ESO_WORDS] });
+            let mut c = boxed(UwmlSmcEso {
+                _opaque: [0; UWML_SMC_ESO_WORDS],
+            });
             let mut p = std::mem::MaybeUninit::<UwmlSmcEsoParams>::uninit();
             // SAFETY: valid pointers.
-            let mut p = unsafe { uwml_smc_eso_params_table6(p.as_mut_ptr()); p.assume_init() };
-            if path == "limit_active" { p.tau_max = one; }
+            let mut p = unsafe {
+                uwml_smc_eso_params_table6(p.as_mut_ptr());
+                p.assume_init()
+            };
+            if path == "limit_active" {
+                p.tau_max = one;
+            }
             // SAFETY: valid pointers.
             assert_eq!(unsafe { uwml_smc_eso_init(&mut *c, &p) }, UWML_OK);
             if path != "observer_init" {
                 let mut tau = [0.0; 3];
                 let i = NOMINAL.0;
                 // SAFETY: valid pointers.
-                unsafe { uwml_smc_eso_step(&mut *c, i[0].as_ptr(), i[1].as_ptr(), i[2].as_ptr(), i[3].as_ptr(), i[4].as_ptr(), tau.as_mut_ptr()); }
+                unsafe {
+                    uwml_smc_eso_step(
+                        &mut *c,
+                        i[0].as_ptr(),
+                        i[1].as_ptr(),
+                        i[2].as_ptr(),
+                        i[3].as_ptr(),
+                        i[4].as_ptr(),
+                        tau.as_mut_ptr(),
+                    );
+                }
             }
             (Prepared::SmcEso(c), inputs)
         }
         "smc" => {
-            let mut c = boxed(UwmlSmc { _opaque: [0; UWML_SMC_WORDS] });
+            let mut c = boxed(UwmlSmc {
+                _opaque: [0; UWML_SMC_WORDS],
+            });
             let mut p = std::mem::MaybeUninit::<UwmlSmcParams>::uninit();
             // SAFETY: valid pointers.
-            let mut p = unsafe { uwml_smc_params_table6(p.as_mut_ptr()); p.assume_init() };
-            if path == "limit_active" { p.tau_max = one; }
+            let mut p = unsafe {
+                uwml_smc_params_table6(p.as_mut_ptr());
+                p.assume_init()
+            };
+            if path == "limit_active" {
+                p.tau_max = one;
+            }
             // SAFETY: valid pointers.
             assert_eq!(unsafe { uwml_smc_init(&mut *c, &p) }, UWML_OK);
             if path == "inside_layer" {
@@ -174,11 +269,18 @@ fn prepare(ctrl: &str, path: &str) -> (Prepared, Inputs) {
             (Prepared::Smc(c), inputs)
         }
         "afsmc" => {
-            let mut c = boxed(UwmlAfsmc { _opaque: [0; UWML_AFSMC_WORDS] });
+            let mut c = boxed(UwmlAfsmc {
+                _opaque: [0; UWML_AFSMC_WORDS],
+            });
             let mut p = std::mem::MaybeUninit::<UwmlAfsmcParams>::uninit();
             // SAFETY: valid pointers.
-            let mut p = unsafe { uwml_afsmc_params_table6(p.as_mut_ptr()); p.assume_init() };
-            if path == "limit_active" { p.tau_max = one; }
+            let mut p = unsafe {
+                uwml_afsmc_params_table6(p.as_mut_ptr());
+                p.assume_init()
+            };
+            if path == "limit_active" {
+                p.tau_max = one;
+            }
             // SAFETY: valid pointers.
             assert_eq!(unsafe { uwml_afsmc_init(&mut *c, &p) }, UWML_OK);
             (Prepared::Afsmc(c), inputs)
@@ -196,7 +298,15 @@ fn repeat<S: Copy>(template: &S, work: &mut S, step: StepFn<S>, i: &Inputs, n: u
         *work = *template;
         // SAFETY: valid pointers.
         acc |= unsafe {
-            step(work, i.0[0].as_ptr(), i.0[1].as_ptr(), i.0[2].as_ptr(), i.0[3].as_ptr(), i.0[4].as_ptr(), tau.as_mut_ptr())
+            step(
+                work,
+                i.0[0].as_ptr(),
+                i.0[1].as_ptr(),
+                i.0[2].as_ptr(),
+                i.0[3].as_ptr(),
+                i.0[4].as_ptr(),
+                tau.as_mut_ptr(),
+            )
         };
         black_box(&tau);
     }
@@ -219,17 +329,31 @@ fn count(ctrl: &str, path: &str, n: usize) {
     let (t, i) = prepare(ctrl, path);
     let mut w = t.clone();
     let rc = match (&t, &mut w) {
-        (Prepared::Ast(t), Prepared::Ast(w)) => repeat_words(&t._opaque, &mut w._opaque, uwml_astsmc_eso_step, &i, n),
-        (Prepared::SmcEso(t), Prepared::SmcEso(w)) => repeat_words(&t._opaque, &mut w._opaque, uwml_smc_eso_step, &i, n),
-        (Prepared::Smc(t), Prepared::Smc(w)) => repeat_words(&t._opaque, &mut w._opaque, uwml_smc_step, &i, n),
-        (Prepared::Afsmc(t), Prepared::Afsmc(w)) => repeat_words(&t._opaque, &mut w._opaque, uwml_afsmc_step, &i, n),
+        (Prepared::Ast(t), Prepared::Ast(w)) => {
+            repeat_words(&t._opaque, &mut w._opaque, uwml_astsmc_eso_step, &i, n)
+        }
+        (Prepared::SmcEso(t), Prepared::SmcEso(w)) => {
+            repeat_words(&t._opaque, &mut w._opaque, uwml_smc_eso_step, &i, n)
+        }
+        (Prepared::Smc(t), Prepared::Smc(w)) => {
+            repeat_words(&t._opaque, &mut w._opaque, uwml_smc_step, &i, n)
+        }
+        (Prepared::Afsmc(t), Prepared::Afsmc(w)) => {
+            repeat_words(&t._opaque, &mut w._opaque, uwml_afsmc_step, &i, n)
+        }
         _ => unreachable!(),
     };
     println!("{ctrl} {path}: {n} steps, rc {rc}");
 }
 
 /// `repeat` on the raw words (the state types are not `Copy`; their words are).
-fn repeat_words<const W: usize, S>(t: &[u64; W], w: &mut [u64; W], step: StepFn<S>, i: &Inputs, n: usize) -> i32 {
+fn repeat_words<const W: usize, S>(
+    t: &[u64; W],
+    w: &mut [u64; W],
+    step: StepFn<S>,
+    i: &Inputs,
+    n: usize,
+) -> i32 {
     // SAFETY: `S` is the `repr(C)` struct whose only field is `[u64; W]`, so the cast is layout-exact.
     let step: StepFn<[u64; W]> = unsafe { std::mem::transmute(step) };
     repeat(t, w, step, i, n)
@@ -238,7 +362,16 @@ fn repeat_words<const W: usize, S>(t: &[u64; W], w: &mut [u64; W], step: StepFn<
 /// Random valid states: for ASTSMC-ESO the integrators and observer; inputs random.
 fn random_run(ctrl: &str, n: usize, mut timing: Option<&mut Vec<f64>>) {
     let mut r = Rng(0x9E37_79B9_7F4A_7C15);
-    let (mut t, _) = prepare(ctrl, if ctrl == "smc" { "outside_layer" } else if ctrl == "afsmc" || ctrl == "smc_eso" { "nominal" } else { "gain_falling" });
+    let (mut t, _) = prepare(
+        ctrl,
+        if ctrl == "smc" {
+            "outside_layer"
+        } else if ctrl == "afsmc" || ctrl == "smc_eso" {
+            "nominal"
+        } else {
+            "gain_falling"
+        },
+    );
     let mut tau = [0.0; 3];
     for _ in 0..n {
         let i = random_inputs(&mut r);
@@ -254,7 +387,17 @@ fn random_run(ctrl: &str, n: usize, mut timing: Option<&mut Vec<f64>>) {
                 st.applied.prev1 = r.vec(-100.0, 100.0);
                 t0 = Instant::now();
                 // SAFETY: valid pointers.
-                unsafe { uwml_astsmc_eso_step(&mut **c, i.0[0].as_ptr(), i.0[1].as_ptr(), i.0[2].as_ptr(), i.0[3].as_ptr(), i.0[4].as_ptr(), tau.as_mut_ptr()) }
+                unsafe {
+                    uwml_astsmc_eso_step(
+                        &mut **c,
+                        i.0[0].as_ptr(),
+                        i.0[1].as_ptr(),
+                        i.0[2].as_ptr(),
+                        i.0[3].as_ptr(),
+                        i.0[4].as_ptr(),
+                        tau.as_mut_ptr(),
+                    )
+                }
             }
             Prepared::SmcEso(c) => {
                 let st = &mut smc_eso_controller(c).unwrap().state;
@@ -262,12 +405,32 @@ fn random_run(ctrl: &str, n: usize, mut timing: Option<&mut Vec<f64>>) {
                 st.applied.prev1 = r.vec(-100.0, 100.0);
                 t0 = Instant::now();
                 // SAFETY: valid pointers.
-                unsafe { uwml_smc_eso_step(&mut **c, i.0[0].as_ptr(), i.0[1].as_ptr(), i.0[2].as_ptr(), i.0[3].as_ptr(), i.0[4].as_ptr(), tau.as_mut_ptr()) }
+                unsafe {
+                    uwml_smc_eso_step(
+                        &mut **c,
+                        i.0[0].as_ptr(),
+                        i.0[1].as_ptr(),
+                        i.0[2].as_ptr(),
+                        i.0[3].as_ptr(),
+                        i.0[4].as_ptr(),
+                        tau.as_mut_ptr(),
+                    )
+                }
             }
             Prepared::Smc(c) => {
                 t0 = Instant::now();
                 // SAFETY: valid pointers.
-                unsafe { uwml_smc_step(&mut **c, i.0[0].as_ptr(), i.0[1].as_ptr(), i.0[2].as_ptr(), i.0[3].as_ptr(), i.0[4].as_ptr(), tau.as_mut_ptr()) }
+                unsafe {
+                    uwml_smc_step(
+                        &mut **c,
+                        i.0[0].as_ptr(),
+                        i.0[1].as_ptr(),
+                        i.0[2].as_ptr(),
+                        i.0[3].as_ptr(),
+                        i.0[4].as_ptr(),
+                        tau.as_mut_ptr(),
+                    )
+                }
             }
             Prepared::Afsmc(c) => {
                 let st = &mut afsmc_controller(c).unwrap().state;
@@ -278,7 +441,17 @@ fn random_run(ctrl: &str, n: usize, mut timing: Option<&mut Vec<f64>>) {
                 }
                 t0 = Instant::now();
                 // SAFETY: valid pointers.
-                unsafe { uwml_afsmc_step(&mut **c, i.0[0].as_ptr(), i.0[1].as_ptr(), i.0[2].as_ptr(), i.0[3].as_ptr(), i.0[4].as_ptr(), tau.as_mut_ptr()) }
+                unsafe {
+                    uwml_afsmc_step(
+                        &mut **c,
+                        i.0[0].as_ptr(),
+                        i.0[1].as_ptr(),
+                        i.0[2].as_ptr(),
+                        i.0[3].as_ptr(),
+                        i.0[4].as_ptr(),
+                        tau.as_mut_ptr(),
+                    )
+                }
             }
         };
         let dt = t0.elapsed().as_secs_f64();
@@ -298,7 +471,12 @@ fn pct(v: &mut [f64], p: f64) -> f64 {
 
 fn timing(n: usize) {
     // Clock overhead: an empty Instant pair.
-    let mut e: Vec<f64> = (0..100_000).map(|_| { let t = Instant::now(); t.elapsed().as_secs_f64() }).collect();
+    let mut e: Vec<f64> = (0..100_000)
+        .map(|_| {
+            let t = Instant::now();
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
     let overhead = pct(&mut e, 0.5);
     println!("clock overhead (median of an empty Instant pair): {:.0} ns (included in the figures below)", overhead * 1e9);
     println!("| controller | steps | median | p99 | p99.9 | max |");
@@ -308,19 +486,52 @@ fn timing(n: usize) {
         random_run(ctrl, n, Some(&mut v));
         let (m, p99, p999) = (pct(&mut v, 0.5), pct(&mut v, 0.99), pct(&mut v, 0.999));
         let max = v.last().copied().unwrap_or(0.0);
-        println!("| {ctrl} | {n} | {:.0} ns | {:.0} ns | {:.0} ns | {:.1} us |", m * 1e9, p99 * 1e9, p999 * 1e9, max * 1e6);
+        println!(
+            "| {ctrl} | {n} | {:.0} ns | {:.0} ns | {:.0} ns | {:.1} us |",
+            m * 1e9,
+            p99 * 1e9,
+            p999 * 1e9,
+            max * 1e6
+        );
     }
     // ABI vs Rust on the paper-sim inputs.
-    let p = AstSmcEsoParams { observer_init: ObserverInit::Zero, ..AstSmcEsoParams::table3() };
+    let p = AstSmcEsoParams {
+        observer_init: ObserverInit::Zero,
+        ..AstSmcEsoParams::table3()
+    };
     let mut recs = Vec::new();
     let mut rust = AstSmcEso::new(p, RigidLeg::new(LegParams::paper())).unwrap();
-    let mut o = ControlOutput { tau: [0.0; 3], tau_unlimited: [0.0; 3], s: [0.0; 3], x_hat: [[0.0; 3]; 3], l_gain: [0.0; 3], saturated: [false; 3], input_fault: false };
-    paper_loop::run(10_000, p.h, |q, dq, qr, dqr, ddqr| {
-        rust.step_into(q, dq, &Reference { q: *qr, dq: *dqr, ddq: *ddqr }, &mut o);
-        o.tau
-    }, |r| recs.push(*r));
+    let mut o = ControlOutput {
+        tau: [0.0; 3],
+        tau_unlimited: [0.0; 3],
+        s: [0.0; 3],
+        x_hat: [[0.0; 3]; 3],
+        l_gain: [0.0; 3],
+        saturated: [false; 3],
+        input_fault: false,
+    };
+    paper_loop::run(
+        10_000,
+        p.h,
+        |q, dq, qr, dqr, ddqr| {
+            rust.step_into(
+                q,
+                dq,
+                &Reference {
+                    q: *qr,
+                    dq: *dqr,
+                    ddq: *ddqr,
+                },
+                &mut o,
+            );
+            o.tau
+        },
+        |r| recs.push(*r),
+    );
     let cp = UwmlAstSmcEsoParams::from_core(&p);
-    let mut c = boxed(UwmlAstSmcEso { _opaque: [0; UWML_ASTSMC_ESO_WORDS] });
+    let mut c = boxed(UwmlAstSmcEso {
+        _opaque: [0; UWML_ASTSMC_ESO_WORDS],
+    });
     let step_abi: StepFn<UwmlAstSmcEso> = black_box(uwml_astsmc_eso_step);
     let (mut ta, mut tr) = (Vec::new(), Vec::new());
     for _ in 0..41 {
@@ -330,14 +541,28 @@ fn timing(n: usize) {
         let mut tau = [0.0; 3];
         for r in &recs {
             // SAFETY: valid pointers.
-            unsafe { step_abi(&mut *c, r.q.as_ptr(), r.dq.as_ptr(), r.q_ref.as_ptr(), r.dq_ref.as_ptr(), r.ddq_ref.as_ptr(), tau.as_mut_ptr()) };
+            unsafe {
+                step_abi(
+                    &mut *c,
+                    r.q.as_ptr(),
+                    r.dq.as_ptr(),
+                    r.q_ref.as_ptr(),
+                    r.dq_ref.as_ptr(),
+                    r.ddq_ref.as_ptr(),
+                    tau.as_mut_ptr(),
+                )
+            };
             black_box(&tau);
         }
         ta.push(t0.elapsed().as_secs_f64() / recs.len() as f64);
         rust.reset();
         let t0 = Instant::now();
         for r in &recs {
-            let rf = Reference { q: r.q_ref, dq: r.dq_ref, ddq: r.ddq_ref };
+            let rf = Reference {
+                q: r.q_ref,
+                dq: r.dq_ref,
+                ddq: r.ddq_ref,
+            };
             black_box(&mut rust).step_into(&r.q, &r.dq, &rf, &mut o);
             black_box(&o.tau);
         }
@@ -351,7 +576,11 @@ fn timing(n: usize) {
 /// inside it (`--toggle-collect='*rust_step*'`).
 #[inline(never)]
 fn rust_step(c: &mut AstSmcEso<RigidLeg>, i: &Inputs, o: &mut ControlOutput) {
-    let r = Reference { q: i.0[2], dq: i.0[3], ddq: i.0[4] };
+    let r = Reference {
+        q: i.0[2],
+        dq: i.0[3],
+        ddq: i.0[4],
+    };
     c.step_into(&i.0[0], &i.0[1], &r, o);
 }
 
@@ -359,7 +588,15 @@ fn rust_step(c: &mut AstSmcEso<RigidLeg>, i: &Inputs, o: &mut ControlOutput) {
 fn count_rust(n: usize) {
     let p = AstSmcEsoParams::table3();
     let mut c = AstSmcEso::new(p, RigidLeg::new(LegParams::paper())).unwrap();
-    let mut o = ControlOutput { tau: [0.0; 3], tau_unlimited: [0.0; 3], s: [0.0; 3], x_hat: [[0.0; 3]; 3], l_gain: [0.0; 3], saturated: [false; 3], input_fault: false };
+    let mut o = ControlOutput {
+        tau: [0.0; 3],
+        tau_unlimited: [0.0; 3],
+        s: [0.0; 3],
+        x_hat: [[0.0; 3]; 3],
+        l_gain: [0.0; 3],
+        saturated: [false; 3],
+        input_fault: false,
+    };
     rust_step(&mut c, &NOMINAL, &mut o);
     c.state.ueq = [0.0; 3];
     c.state.l = [0.0; 3];

@@ -17,8 +17,8 @@ use uwml_core::control::{
     Afsmc, AfsmcParams, AstSmcEso, AstSmcEsoParams, ControlOutput, Controller, Reference, Smc,
     SmcEso, SmcEsoParams, SmcParams,
 };
-use uwml_core::leg::{LegParams, RigidLeg};
 use uwml_core::dynamics::NominalDynamics;
+use uwml_core::leg::{LegParams, RigidLeg};
 use uwml_core::math::{Mat3, Vec3};
 use uwml_core::traj::Gait;
 use uwml_core::underwater::{
@@ -30,6 +30,9 @@ use uwml_core::underwater::{
 /// the rigid one, the paper-sim controller's model, bit for bit. An enum rather than
 /// `UnderwaterNominal` with no terms so the rigid step inlines the rigid model exactly as the
 /// Rust controller `AstSmcEso<RigidLeg>` does (the wrapper's call cost ~15 % of the step).
+// No boxing of the large variant (clippy's suggestion): there is no allocator, and the state's
+// fixed size is the point.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Model {
     /// The rigid paper leg only.
