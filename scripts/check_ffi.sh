@@ -67,6 +67,18 @@ LD_LIBRARY_PATH=target/release "$out/header_check_so" | sed 's/^/(shared library
 cargo run --quiet --release -p uwml_ffi --example record -- "$out/replay_data" 100000 >/dev/null
 "$out/replay" "$out"/replay_data/*.bin
 
+# Short WCET check (the full table is crates/uwml_ffi/bench.sh): instructions of one ASTSMC-ESO
+# step on its worst enumerated path, callgrind differencing 100 and 200 steps. Reported only.
+if command -v valgrind >/dev/null; then
+  cargo build --quiet --release -p uwml_ffi --example wcet
+  ic() { valgrind --tool=callgrind --callgrind-out-file=/dev/null --toggle-collect=uwml_astsmc_eso_step \
+    target/release/examples/wcet count astsmc_eso limit_inactive "$1" 2>&1 >/dev/null | awk '/Collected/ {print $4}'; }
+  a=$(ic 100); b=$(ic 200)
+  echo "check_ffi: ASTSMC-ESO step, path limit_inactive: $(( (b - a) / 100 )) instructions (callgrind)"
+else
+  echo "check_ffi: valgrind not installed: instruction count skipped"
+fi
+
 # 4. freestanding
 CARGO_TARGET_DIR=target/ffi_freestanding cargo build --quiet --release -p uwml_ffi \
   --no-default-features --config 'profile.release.panic="abort"'

@@ -36,6 +36,33 @@ VAR_INPUT
     p : POINTER TO UwmlAstSmcEsoParams;
 END_VAR
 END_METHOD
+METHOD ParamsTable3 : DINT
+VAR_INPUT
+    out : POINTER TO UwmlAstSmcEsoParams;
+END_VAR
+END_METHOD
+
+METHOD ParamsTable6 : DINT
+VAR_INPUT
+    out : POINTER TO UwmlAstSmcEsoParams;
+END_VAR
+END_METHOD
+
+METHOD Reset : BOOL
+VAR_INPUT
+    c : POINTER TO UwmlAstSmcEso;
+END_VAR
+END_METHOD
+
+METHOD SetUnderwater : DINT
+VAR_INPUT
+    c : POINTER TO UwmlAstSmcEso;
+    terms : UDINT;
+    pressure_mpa : LREAL;
+    temperature_c : LREAL;
+END_VAR
+END_METHOD
+
 METHOD Diagnostics : DINT
 VAR_INPUT
     c : POINTER TO UwmlAstSmcEso;
@@ -107,5 +134,50 @@ IF ipUwml <> 0 THEN
     uwml_astsmc_eso_diagnostics := ipUwml.Diagnostics(c, out);
 ELSE
     uwml_astsmc_eso_diagnostics := UWML_E_NULL;
+END_IF
+END_FUNCTION
+
+FUNCTION uwml_astsmc_eso_params_table3 : DINT
+VAR_INPUT
+    out : POINTER TO UwmlAstSmcEsoParams;
+END_VAR
+IF ipUwml <> 0 THEN
+    uwml_astsmc_eso_params_table3 := ipUwml.ParamsTable3(out);
+ELSE
+    uwml_astsmc_eso_params_table3 := UWML_E_NULL;
+END_IF
+END_FUNCTION
+
+FUNCTION uwml_astsmc_eso_params_table6 : DINT
+VAR_INPUT
+    out : POINTER TO UwmlAstSmcEsoParams;
+END_VAR
+IF ipUwml <> 0 THEN
+    uwml_astsmc_eso_params_table6 := ipUwml.ParamsTable6(out);
+ELSE
+    uwml_astsmc_eso_params_table6 := UWML_E_NULL;
+END_IF
+END_FUNCTION
+
+FUNCTION uwml_astsmc_eso_reset : BOOL
+VAR_INPUT
+    c : POINTER TO UwmlAstSmcEso;
+END_VAR
+IF ipUwml <> 0 THEN
+    uwml_astsmc_eso_reset := ipUwml.Reset(c);
+END_IF
+END_FUNCTION
+
+FUNCTION uwml_astsmc_eso_set_underwater : DINT
+VAR_INPUT
+    c : POINTER TO UwmlAstSmcEso;
+    terms : UDINT;
+    pressure_mpa : LREAL;
+    temperature_c : LREAL;
+END_VAR
+IF ipUwml <> 0 THEN
+    uwml_astsmc_eso_set_underwater := ipUwml.SetUnderwater(c, terms, pressure_mpa, temperature_c);
+ELSE
+    uwml_astsmc_eso_set_underwater := UWML_E_NULL;
 END_IF
 END_FUNCTION
