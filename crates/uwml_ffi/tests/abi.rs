@@ -431,3 +431,121 @@ fn presets_are_the_core_tables() {
     assert_eq!(p.tau_max, [f64::INFINITY; 3]);
     assert_eq!(p.observer_init, UWML_OBSERVER_INIT_MEASURED);
 }
+
+#[test]
+fn the_baselines_validate_change_and_report_the_same_way() {
+    let mut tau = [0.0; 3];
+    let mut d = core::mem::MaybeUninit::<UwmlDiagnostics>::uninit();
+    // SAFETY (test): valid pointers to boxed states and locals only.
+    unsafe {
+        let mut c = Box::new(UwmlSmcEso {
+            _opaque: [0; UWML_SMC_ESO_WORDS],
+        });
+        let mut p = core::mem::MaybeUninit::<UwmlSmcEsoParams>::uninit();
+        uwml_smc_eso_params_table3(p.as_mut_ptr());
+        let mut p = p.assume_init();
+        p.delta = [-1.0; 3];
+        assert_eq!(uwml_smc_eso_init(&mut *c, &p), UWML_E_PARAM_DELTA);
+        p.delta = [0.0; 3];
+        assert_eq!(uwml_smc_eso_init(&mut *c, &p), UWML_OK);
+        assert_eq!(
+            uwml_smc_eso_step(
+                &mut *c,
+                Q.as_ptr(),
+                DQ.as_ptr(),
+                QR.as_ptr(),
+                Z.as_ptr(),
+                Z.as_ptr(),
+                tau.as_mut_ptr()
+            ),
+            UWML_OK
+        );
+        p.lambda2 = [20.0; 3];
+        assert_eq!(uwml_smc_eso_set_params(&mut *c, &p), UWML_OK);
+        assert_eq!(
+            uwml_smc_eso_set_underwater(&mut *c, UWML_TERM_SEAL | UWML_TERM_OIL, 10.1, 2.0),
+            UWML_OK
+        );
+        assert_eq!(
+            uwml_smc_eso_step(
+                &mut *c,
+                Q.as_ptr(),
+                DQ.as_ptr(),
+                QR.as_ptr(),
+                Z.as_ptr(),
+                Z.as_ptr(),
+                tau.as_mut_ptr()
+            ),
+            UWML_OK
+        );
+        assert_eq!(uwml_smc_eso_diagnostics(&*c, d.as_mut_ptr()), UWML_OK);
+        let dd = d.assume_init();
+        assert_eq!(
+            (dd.steps, dd.underwater_terms),
+            (2, UWML_TERM_SEAL | UWML_TERM_OIL)
+        );
+        assert!(dd.x_hat[0].iter().all(|x| x.is_finite()) && dd.l_gain[0].is_nan());
+        uwml_smc_eso_reset(&mut *c);
+
+        let mut c = Box::new(UwmlSmc {
+            _opaque: [0; UWML_SMC_WORDS],
+        });
+        let mut p = core::mem::MaybeUninit::<UwmlSmcParams>::uninit();
+        uwml_smc_params_table6(p.as_mut_ptr());
+        let mut p = p.assume_init();
+        p.lambda_r[1] = f64::NAN;
+        assert_eq!(uwml_smc_init(&mut *c, &p), UWML_E_PARAM_LAMBDA_R);
+        p.lambda_r[1] = 180.0;
+        p.delta = [0.0; 3];
+        assert_eq!(uwml_smc_init(&mut *c, &p), UWML_E_PARAM_DELTA);
+        p.delta = [0.1; 3];
+        assert_eq!(uwml_smc_init(&mut *c, &p), UWML_OK);
+        assert_eq!(
+            uwml_smc_step(
+                &mut *c,
+                Q.as_ptr(),
+                DQ.as_ptr(),
+                QR.as_ptr(),
+                Z.as_ptr(),
+                Z.as_ptr(),
+                tau.as_mut_ptr()
+            ),
+            UWML_OK
+        );
+        assert_eq!(uwml_smc_diagnostics(&*c, d.as_mut_ptr()), UWML_OK);
+        assert!(d.assume_init().x_hat[0][0].is_nan(), "SMC has no observer");
+
+        let mut c = Box::new(UwmlAfsmc {
+            _opaque: [0; UWML_AFSMC_WORDS],
+        });
+        let mut p = core::mem::MaybeUninit::<UwmlAfsmcParams>::uninit();
+        uwml_afsmc_params_table6(p.as_mut_ptr());
+        let mut p = p.assume_init();
+        p.widths[2] = 0.0;
+        assert_eq!(uwml_afsmc_init(&mut *c, &p), UWML_E_PARAM_WIDTHS);
+        p.widths[2] = 0.2;
+        p.theta_max[0] = -1.0;
+        assert_eq!(uwml_afsmc_init(&mut *c, &p), UWML_E_PARAM_THETA_MAX);
+        p.theta_max[0] = 500.0;
+        assert_eq!(uwml_afsmc_init(&mut *c, &p), UWML_OK);
+        assert_eq!(
+            uwml_afsmc_step(
+                &mut *c,
+                Q.as_ptr(),
+                DQ.as_ptr(),
+                QR.as_ptr(),
+                Z.as_ptr(),
+                Z.as_ptr(),
+                tau.as_mut_ptr()
+            ),
+            UWML_OK
+        );
+        let mut got = core::mem::MaybeUninit::<UwmlAfsmcParams>::uninit();
+        assert_eq!(uwml_afsmc_get_params(&*c, got.as_mut_ptr()), UWML_OK);
+        assert_eq!(got.assume_init(), p);
+        assert_eq!(
+            uwml_afsmc_set_underwater(&mut *c, UWML_TERMS_ALL, -1.0, 2.0),
+            UWML_E_PRESSURE
+        );
+    }
+}
