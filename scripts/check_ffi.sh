@@ -45,6 +45,10 @@ print(" ".join(sorted(n for n in names if not n.startswith(ok) and n not in ("UW
 PY
 )
 if [ -n "$bad" ]; then echo "check_ffi: header identifiers without the uwml prefix: $bad" >&2; exit 1; fi
+# ASCII only: MSVC (TwinCAT C++ modules) warns on non-ASCII source under non-UTF-8 code pages.
+if LC_ALL=C grep -nP '[^\x00-\x7F]' "$ffi/include/uwml.h" | head -3 | grep .; then
+  echo "check_ffi: non-ASCII characters in the header (from the Rust doc comments)" >&2; exit 1
+fi
 echo "check_ffi: header current (cbindgen $CBINDGEN_VERSION), every exported identifier prefixed"
 
 # 2.-3. build, compile, run

@@ -45,23 +45,23 @@
 #define UWML_ABI_VERSION ((UWML_ABI_VERSION_MAJOR << 16) | UWML_ABI_VERSION_MINOR)
 
 /*
- `observer_init`: initialise the observer as `x̂ = (q, q̇, 0)` from the first measurement
+ `observer_init`: initialise the observer as `x_hat = (q, dq/dt, 0)` from the first measurement
  (hardware; docs/discretisation.md).
  */
 #define UWML_OBSERVER_INIT_MEASURED 0
 
 /*
- `observer_init`: initialise the observer as `x̂ = 0` (the paper's simulation, Section 5.1).
+ `observer_init`: initialise the observer as `x_hat = 0` (the paper's simulation, Section 5.1).
  */
 #define UWML_OBSERVER_INIT_ZERO 1
 
 /*
- Underwater term bit: Morison drag of links 2–3 (part of τw, eq. 3; docs/disturbances.md).
+ Underwater term bit: Morison drag of links 2-3 (part of tauw, eq. 3; docs/disturbances.md).
  */
 #define UWML_TERM_DRAG 1
 
 /*
- Underwater term bit: buoyancy of links 2–3 (part of τw).
+ Underwater term bit: buoyancy of links 2-3 (part of tauw).
  */
 #define UWML_TERM_BUOYANCY 2
 
@@ -71,12 +71,12 @@
 #define UWML_TERM_ADDED_MASS 4
 
 /*
- Underwater term bit: dynamic seal resistance τf.
+ Underwater term bit: dynamic seal resistance tauf.
  */
 #define UWML_TERM_SEAL 8
 
 /*
- Underwater term bit: compensation-oil viscous resistance τs.
+ Underwater term bit: compensation-oil viscous resistance taus.
  */
 #define UWML_TERM_OIL 16
 
@@ -128,7 +128,7 @@
 #define UWML_E_PRESSURE 7
 
 /*
- Oil temperature outside [−5, 80] °C (or not finite).
+ Oil temperature outside [-5, 80] degC (or not finite).
  */
 #define UWML_E_TEMPERATURE 8
 
@@ -165,7 +165,7 @@
 #define UWML_E_PARAM_DELAY_PERIODS 102
 
 /*
- `tau_max`: a joint's limit is not > 0 (NaN, zero, negative or −∞); +∞ means no limit.
+ `tau_max`: a joint's limit is not > 0 (NaN, zero, negative or -inf); +inf means no limit.
  */
 #define UWML_E_PARAM_TAU_MAX 103
 
@@ -180,7 +180,7 @@
 #define UWML_E_PARAM_K10 105
 
 /*
- `k20` not finite and > 0 [1/s²].
+ `k20` not finite and > 0 [1/s^2].
  */
 #define UWML_E_PARAM_K20 106
 
@@ -190,7 +190,7 @@
 #define UWML_E_PARAM_ALPHA0 107
 
 /*
- `beta0` not finite and > 0 [rad/s³].
+ `beta0` not finite and > 0 [rad/s^3].
  */
 #define UWML_E_PARAM_BETA0 108
 
@@ -250,12 +250,12 @@
 #define UWML_E_PARAM_WIDTHS 119
 
 /*
- `theta_max` not finite and > 0 [N·m].
+ `theta_max` not finite and > 0 [N.m].
  */
 #define UWML_E_PARAM_THETA_MAX 120
 
 /*
- ASTSMC-ESO parameters, eqs. (13)–(36) (docs/control.md). Units as in the core's
+ ASTSMC-ESO parameters, eqs. (13)-(36) (docs/control.md). Units as in the core's
  `AstSmcEsoParams`.
  */
 typedef struct UwmlAstSmcEsoParams {
@@ -264,11 +264,11 @@ typedef struct UwmlAstSmcEsoParams {
      */
     double h;
     /*
-     ESO bandwidth `ω0` [rad/s] (9) (the paper: 60).
+     ESO bandwidth `omega0` [rad/s] (9) (the paper: 60).
      */
     double omega0;
     /*
-     Sliding-surface slope `λ1` (15) [1/s].
+     Sliding-surface slope `lambda1` (15) [1/s].
      */
     double lambda1[3];
     /*
@@ -276,15 +276,15 @@ typedef struct UwmlAstSmcEsoParams {
      */
     double k10[3];
     /*
-     Integral linear gain `k20` (21) [1/s²].
+     Integral linear gain `k20` (21) [1/s^2].
      */
     double k20[3];
     /*
-     Super-twisting gain `α0` (21) [rad^½/s^3/2].
+     Super-twisting gain `alpha0` (21) [rad^0.5/s^1.5].
      */
     double alpha0[3];
     /*
-     Integral switching gain `β0` (21) [rad/s³].
+     Integral switching gain `beta0` (21) [rad/s^3].
      */
     double beta0[3];
     /*
@@ -300,23 +300,23 @@ typedef struct UwmlAstSmcEsoParams {
      */
     double l0[3];
     /*
-     First-layer adaptation rate `ρ0` (33) [1/s].
+     First-layer adaptation rate `rho0` (33) [1/s].
      */
     double rho0[3];
     /*
-     Second-layer adaptation gain `γ` (34) [1/s²].
+     Second-layer adaptation gain `gamma` (34) [1/s^2].
      */
     double gamma[3];
     /*
-     Dead zone `δ0` of (36) [1], >= 0.
+     Dead zone `delta0` of (36) [1], >= 0.
      */
     double delta0[3];
     /*
-     `ε` of (35), the floor of `L` [1].
+     `epsilon` of (35), the floor of `L` [1].
      */
     double epsilon[3];
     /*
-     Symmetric torque limit per joint [N·m]; `INFINITY` = no limit on that joint.
+     Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
      */
     double tau_max[3];
     /*
@@ -352,23 +352,23 @@ typedef struct UwmlAstSmcEso {
  */
 typedef struct UwmlDiagnostics {
     /*
-     Torque command after the limit [N·m] (what the last step wrote).
+     Torque command after the limit [N.m] (what the last step wrote).
      */
     double tau[3];
     /*
-     Torque before the limit [N·m].
+     Torque before the limit [N.m].
      */
     double tau_unlimited[3];
     /*
-     Sliding variable `s = e2 + λ1 e1` (15) [rad/s].
+     Sliding variable `s = e2 + lambda1 e1` (15) [rad/s].
      */
     double s[3];
     /*
-     Observer state after its update, rows `x̂1` [rad], `x̂2` [rad/s], `x̂3` [rad/s²].
+     Observer state after its update, rows `x_hat1` [rad], `x_hat2` [rad/s], `x_hat3` [rad/s^2].
      */
     double x_hat[3][3];
     /*
-     Adaptive function `L = max(l0 + l, ε)` (32) [1].
+     Adaptive function `L = max(l0 + l, epsilon)` (32) [1].
      */
     double l_gain[3];
     /*
@@ -376,7 +376,7 @@ typedef struct UwmlDiagnostics {
      */
     double pressure_mpa;
     /*
-     Operating point of the underwater terms: oil temperature [°C].
+     Operating point of the underwater terms: oil temperature [degC].
      */
     double temperature_c;
     /*
@@ -406,7 +406,7 @@ typedef struct UwmlDiagnostics {
 } UwmlDiagnostics;
 
 /*
- SMC-ESO parameters, eqs. (17)–(19) (docs/control.md).
+ SMC-ESO parameters, eqs. (17)-(19) (docs/control.md).
  */
 typedef struct UwmlSmcEsoParams {
     /*
@@ -414,27 +414,27 @@ typedef struct UwmlSmcEsoParams {
      */
     double h;
     /*
-     ESO bandwidth `ω0` [rad/s] (9).
+     ESO bandwidth `omega0` [rad/s] (9).
      */
     double omega0;
     /*
-     Sliding-surface slope `λ1` (15) [1/s].
+     Sliding-surface slope `lambda1` (15) [1/s].
      */
     double lambda1[3];
     /*
-     Linear reaching gain `λ2` (19) [1/s].
+     Linear reaching gain `lambda2` (19) [1/s].
      */
     double lambda2[3];
     /*
-     Switching gain `λr` (19) [rad/s²].
+     Switching gain `lambdar` (19) [rad/s^2].
      */
     double lambda_r[3];
     /*
-     Boundary layer `δ` [rad/s]: 0 = `sign(s)` as (19), > 0 = `sat(s/δ)`.
+     Boundary layer `delta` [rad/s]: 0 = `sign(s)` as (19), > 0 = `sat(s/delta)`.
      */
     double delta[3];
     /*
-     Symmetric torque limit per joint [N·m]; `INFINITY` = no limit on that joint.
+     Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
      */
     double tau_max[3];
     /*
@@ -472,23 +472,23 @@ typedef struct UwmlSmcParams {
      */
     double h;
     /*
-     Sliding-surface slope `λ1` [1/s].
+     Sliding-surface slope `lambda1` [1/s].
      */
     double lambda1[3];
     /*
-     Linear gain `λ2` [N·m·s/rad].
+     Linear gain `lambda2` [N.m.s/rad].
      */
     double lambda2[3];
     /*
-     Switching gain `λr` [N·m].
+     Switching gain `lambdar` [N.m].
      */
     double lambda_r[3];
     /*
-     Boundary-layer thickness `δ` [rad/s], > 0.
+     Boundary-layer thickness `delta` [rad/s], > 0.
      */
     double delta[3];
     /*
-     Symmetric torque limit per joint [N·m]; `INFINITY` = no limit on that joint.
+     Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
      */
     double tau_max[3];
     /*
@@ -514,7 +514,7 @@ typedef struct UwmlSmc {
 } UwmlSmc;
 
 /*
- AFSMC parameters, eqs. (41)–(44) (docs/control.md).
+ AFSMC parameters, eqs. (41)-(44) (docs/control.md).
  */
 typedef struct UwmlAfsmcParams {
     /*
@@ -522,15 +522,15 @@ typedef struct UwmlAfsmcParams {
      */
     double h;
     /*
-     Sliding-surface slope `λ1` [1/s].
+     Sliding-surface slope `lambda1` [1/s].
      */
     double lambda1[3];
     /*
-     Linear gain `λ2` [N·m·s/rad].
+     Linear gain `lambda2` [N.m.s/rad].
      */
     double lambda2[3];
     /*
-     Adaptation gain `Γ` (43).
+     Adaptation gain `Gamma` (43).
      */
     double gamma[3];
     /*
@@ -538,11 +538,11 @@ typedef struct UwmlAfsmcParams {
      */
     double widths[3];
     /*
-     Projection bound on every fuzzy weight [N·m].
+     Projection bound on every fuzzy weight [N.m].
      */
     double theta_max[3];
     /*
-     Symmetric torque limit per joint [N·m]; `INFINITY` = no limit on that joint.
+     Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
      */
     double tau_max[3];
     /*
@@ -603,8 +603,8 @@ int32_t uwml_astsmc_eso_init(struct UwmlAstSmcEso *c, const struct UwmlAstSmcEso
 
 /*
  One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
- reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s²] in, torque `tau` [N·m]
- out — each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
+ reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+ out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
  `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
  `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
  (zero on every error).
@@ -653,11 +653,11 @@ int32_t uwml_astsmc_eso_get_params(const struct UwmlAstSmcEso *c, struct UwmlAst
 
 /*
  Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
- and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ≈ 1000 m)
- and oil temperature [°C] in [−5, 80] (docs/disturbances.md). The controller state is
+ and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
+ and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
  kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
  `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
- critical but bounded (a few µs): call it between steps when depth or temperature
+ critical but bounded (a few us): call it between steps when depth or temperature
  changed.
 
  # Safety
@@ -709,8 +709,8 @@ int32_t uwml_smc_eso_init(struct UwmlSmcEso *c, const struct UwmlSmcEsoParams *p
 
 /*
  One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
- reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s²] in, torque `tau` [N·m]
- out — each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
+ reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+ out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
  `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
  `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
  (zero on every error).
@@ -758,11 +758,11 @@ int32_t uwml_smc_eso_get_params(const struct UwmlSmcEso *c, struct UwmlSmcEsoPar
 
 /*
  Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
- and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ≈ 1000 m)
- and oil temperature [°C] in [−5, 80] (docs/disturbances.md). The controller state is
+ and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
+ and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
  kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
  `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
- critical but bounded (a few µs): call it between steps when depth or temperature
+ critical but bounded (a few us): call it between steps when depth or temperature
  changed.
 
  # Safety
@@ -814,8 +814,8 @@ int32_t uwml_smc_init(struct UwmlSmc *c, const struct UwmlSmcParams *p);
 
 /*
  One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
- reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s²] in, torque `tau` [N·m]
- out — each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
+ reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+ out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
  `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
  `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
  (zero on every error).
@@ -863,11 +863,11 @@ int32_t uwml_smc_get_params(const struct UwmlSmc *c, struct UwmlSmcParams *out);
 
 /*
  Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
- and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ≈ 1000 m)
- and oil temperature [°C] in [−5, 80] (docs/disturbances.md). The controller state is
+ and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
+ and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
  kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
  `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
- critical but bounded (a few µs): call it between steps when depth or temperature
+ critical but bounded (a few us): call it between steps when depth or temperature
  changed.
 
  # Safety
@@ -919,8 +919,8 @@ int32_t uwml_afsmc_init(struct UwmlAfsmc *c, const struct UwmlAfsmcParams *p);
 
 /*
  One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
- reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s²] in, torque `tau` [N·m]
- out — each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
+ reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+ out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
  `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
  `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
  (zero on every error).
@@ -968,11 +968,11 @@ int32_t uwml_afsmc_get_params(const struct UwmlAfsmc *c, struct UwmlAfsmcParams 
 
 /*
  Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
- and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ≈ 1000 m)
- and oil temperature [°C] in [−5, 80] (docs/disturbances.md). The controller state is
+ and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
+ and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
  kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
  `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
- critical but bounded (a few µs): call it between steps when depth or temperature
+ critical but bounded (a few us): call it between steps when depth or temperature
  changed.
 
  # Safety
@@ -994,7 +994,7 @@ int32_t uwml_afsmc_diagnostics(const struct UwmlAfsmc *c, struct UwmlDiagnostics
 
 /*
  The paper's reference gait at `t` [s] (eq. 37 through the inverse kinematics,
- docs/scenarios.md): `q` [rad], `dq` [rad/s], `ddq` [rad/s²], three `double` each. Returns 0,
+ docs/scenarios.md): `q` [rad], `dq` [rad/s], `ddq` [rad/s^2], three `double` each. Returns 0,
  `UWML_E_NULL`, or `UWML_E_INPUT_NOT_FINITE` when `t` is not finite or the path leaves the
  inverse kinematics' branch (never for a finite `t`); outputs untouched on error.
 
@@ -1005,7 +1005,7 @@ int32_t uwml_paper_reference(double t, double *q, double *dq, double *ddq);
 
 /*
  The paper leg's rigid dynamics (Table 2, eq. 3 without disturbances): inertia `m` (nine
- `double`, row-major) [kg·m²] and bias `C(q, q̇) q̇ + G(q)` [N·m] at `q` [rad], `dq` [rad/s] —
+ `double`, row-major) [kg.m^2] and bias `C(q, dq/dt) dq/dt + G(q)` [N.m] at `q` [rad], `dq` [rad/s] --
  what a C test plant integrates. Returns 0, `UWML_E_NULL` or `UWML_E_INPUT_NOT_FINITE`.
 
  # Safety

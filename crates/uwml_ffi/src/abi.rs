@@ -77,19 +77,19 @@ pub const UWML_AFSMC_WORDS: usize = 1536;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UwmlDiagnostics {
-    /// Torque command after the limit [N·m] (what the last step wrote).
+    /// Torque command after the limit [N.m] (what the last step wrote).
     pub tau: [f64; 3],
-    /// Torque before the limit [N·m].
+    /// Torque before the limit [N.m].
     pub tau_unlimited: [f64; 3],
-    /// Sliding variable `s = e2 + λ1 e1` (15) [rad/s].
+    /// Sliding variable `s = e2 + lambda1 e1` (15) [rad/s].
     pub s: [f64; 3],
-    /// Observer state after its update, rows `x̂1` [rad], `x̂2` [rad/s], `x̂3` [rad/s²].
+    /// Observer state after its update, rows `x_hat1` [rad], `x_hat2` [rad/s], `x_hat3` [rad/s^2].
     pub x_hat: [[f64; 3]; 3],
-    /// Adaptive function `L = max(l0 + l, ε)` (32) [1].
+    /// Adaptive function `L = max(l0 + l, epsilon)` (32) [1].
     pub l_gain: [f64; 3],
     /// Operating point of the underwater terms: pressure [MPa].
     pub pressure_mpa: f64,
-    /// Operating point of the underwater terms: oil temperature [°C].
+    /// Operating point of the underwater terms: oil temperature [degC].
     pub temperature_c: f64,
     /// Steps since `init` (wraps at 2^64).
     pub steps: u64,
@@ -204,7 +204,7 @@ fn initial_output() -> ControlOutput {
     }
 }
 
-/// `x · 0` is 0 for finite x and NaN otherwise (as the core's input check).
+/// `x . 0` is 0 for finite x and NaN otherwise (as the core's input check).
 #[inline(always)]
 fn finite3(v: &Vec3) -> bool {
     (v[0] * 0.0 + v[1] * 0.0) + v[2] * 0.0 == 0.0
@@ -578,8 +578,8 @@ pub unsafe extern "C" fn uwml_astsmc_eso_init(
 }
 
 /// One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
-/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s²] in, torque `tau` [N·m]
-/// out — each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
+/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+/// out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
 /// `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
 /// `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
 /// (zero on every error).
@@ -643,11 +643,11 @@ pub unsafe extern "C" fn uwml_astsmc_eso_get_params(
 }
 
 /// Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
-/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ≈ 1000 m)
-/// and oil temperature [°C] in [−5, 80] (docs/disturbances.md). The controller state is
+/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
+/// and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
 /// kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
 /// `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
-/// critical but bounded (a few µs): call it between steps when depth or temperature
+/// critical but bounded (a few us): call it between steps when depth or temperature
 /// changed.
 ///
 /// # Safety
@@ -730,8 +730,8 @@ pub unsafe extern "C" fn uwml_smc_eso_init(c: *mut UwmlSmcEso, p: *const UwmlSmc
 }
 
 /// One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
-/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s²] in, torque `tau` [N·m]
-/// out — each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
+/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+/// out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
 /// `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
 /// `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
 /// (zero on every error).
@@ -795,11 +795,11 @@ pub unsafe extern "C" fn uwml_smc_eso_get_params(
 }
 
 /// Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
-/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ≈ 1000 m)
-/// and oil temperature [°C] in [−5, 80] (docs/disturbances.md). The controller state is
+/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
+/// and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
 /// kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
 /// `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
-/// critical but bounded (a few µs): call it between steps when depth or temperature
+/// critical but bounded (a few us): call it between steps when depth or temperature
 /// changed.
 ///
 /// # Safety
@@ -882,8 +882,8 @@ pub unsafe extern "C" fn uwml_smc_init(c: *mut UwmlSmc, p: *const UwmlSmcParams)
 }
 
 /// One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
-/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s²] in, torque `tau` [N·m]
-/// out — each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
+/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+/// out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
 /// `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
 /// `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
 /// (zero on every error).
@@ -941,11 +941,11 @@ pub unsafe extern "C" fn uwml_smc_get_params(c: *const UwmlSmc, out: *mut UwmlSm
 }
 
 /// Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
-/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ≈ 1000 m)
-/// and oil temperature [°C] in [−5, 80] (docs/disturbances.md). The controller state is
+/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
+/// and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
 /// kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
 /// `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
-/// critical but bounded (a few µs): call it between steps when depth or temperature
+/// critical but bounded (a few us): call it between steps when depth or temperature
 /// changed.
 ///
 /// # Safety
@@ -1025,8 +1025,8 @@ pub unsafe extern "C" fn uwml_afsmc_init(c: *mut UwmlAfsmc, p: *const UwmlAfsmcP
 }
 
 /// One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
-/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s²] in, torque `tau` [N·m]
-/// out — each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
+/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+/// out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
 /// `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
 /// `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
 /// (zero on every error).
@@ -1090,11 +1090,11 @@ pub unsafe extern "C" fn uwml_afsmc_get_params(
 }
 
 /// Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
-/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ≈ 1000 m)
-/// and oil temperature [°C] in [−5, 80] (docs/disturbances.md). The controller state is
+/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
+/// and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
 /// kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
 /// `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
-/// critical but bounded (a few µs): call it between steps when depth or temperature
+/// critical but bounded (a few us): call it between steps when depth or temperature
 /// changed.
 ///
 /// # Safety
@@ -1161,7 +1161,7 @@ pub fn slot_sizes() -> [usize; 4] {
 }
 
 /// The paper's reference gait at `t` [s] (eq. 37 through the inverse kinematics,
-/// docs/scenarios.md): `q` [rad], `dq` [rad/s], `ddq` [rad/s²], three `double` each. Returns 0,
+/// docs/scenarios.md): `q` [rad], `dq` [rad/s], `ddq` [rad/s^2], three `double` each. Returns 0,
 /// `UWML_E_NULL`, or `UWML_E_INPUT_NOT_FINITE` when `t` is not finite or the path leaves the
 /// inverse kinematics' branch (never for a finite `t`); outputs untouched on error.
 ///
@@ -1195,7 +1195,7 @@ pub unsafe extern "C" fn uwml_paper_reference(
 }
 
 /// The paper leg's rigid dynamics (Table 2, eq. 3 without disturbances): inertia `m` (nine
-/// `double`, row-major) [kg·m²] and bias `C(q, q̇) q̇ + G(q)` [N·m] at `q` [rad], `dq` [rad/s] —
+/// `double`, row-major) [kg.m^2] and bias `C(q, dq/dt) dq/dt + G(q)` [N.m] at `q` [rad], `dq` [rad/s] --
 /// what a C test plant integrates. Returns 0, `UWML_E_NULL` or `UWML_E_INPUT_NOT_FINITE`.
 ///
 /// # Safety

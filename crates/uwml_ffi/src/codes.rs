@@ -12,21 +12,21 @@ pub const UWML_ABI_VERSION_MINOR: u32 = 0;
 /// `(major << 16) | minor`, what [`uwml_abi_version`] returns.
 pub const UWML_ABI_VERSION: u32 = (UWML_ABI_VERSION_MAJOR << 16) | UWML_ABI_VERSION_MINOR;
 
-/// `observer_init`: initialise the observer as `x̂ = (q, q̇, 0)` from the first measurement
+/// `observer_init`: initialise the observer as `x_hat = (q, dq/dt, 0)` from the first measurement
 /// (hardware; docs/discretisation.md).
 pub const UWML_OBSERVER_INIT_MEASURED: u8 = 0;
-/// `observer_init`: initialise the observer as `x̂ = 0` (the paper's simulation, Section 5.1).
+/// `observer_init`: initialise the observer as `x_hat = 0` (the paper's simulation, Section 5.1).
 pub const UWML_OBSERVER_INIT_ZERO: u8 = 1;
 
-/// Underwater term bit: Morison drag of links 2–3 (part of τw, eq. 3; docs/disturbances.md).
+/// Underwater term bit: Morison drag of links 2-3 (part of tauw, eq. 3; docs/disturbances.md).
 pub const UWML_TERM_DRAG: u32 = 1;
-/// Underwater term bit: buoyancy of links 2–3 (part of τw).
+/// Underwater term bit: buoyancy of links 2-3 (part of tauw).
 pub const UWML_TERM_BUOYANCY: u32 = 2;
 /// Underwater term bit: added mass MA(q) in the nominal inertia Mn.
 pub const UWML_TERM_ADDED_MASS: u32 = 4;
-/// Underwater term bit: dynamic seal resistance τf.
+/// Underwater term bit: dynamic seal resistance tauf.
 pub const UWML_TERM_SEAL: u32 = 8;
-/// Underwater term bit: compensation-oil viscous resistance τs.
+/// Underwater term bit: compensation-oil viscous resistance taus.
 pub const UWML_TERM_OIL: u32 = 16;
 /// Every underwater term (what the `paper-sim-uw` scenario's controller compensates).
 pub const UWML_TERMS_ALL: u32 = 31;
@@ -49,7 +49,7 @@ pub const UWML_E_OBSERVER_INIT: i32 = 5;
 pub const UWML_E_TERMS: i32 = 6;
 /// Pressure outside [0, 120] MPa (or not finite).
 pub const UWML_E_PRESSURE: i32 = 7;
-/// Oil temperature outside [−5, 80] °C (or not finite).
+/// Oil temperature outside [-5, 80] degC (or not finite).
 pub const UWML_E_TEMPERATURE: i32 = 8;
 /// The measured task cycle time differs from the controller period `h` by more than the
 /// tolerance (reported by the IEC 61131-3 block `FB_UwmlAstSmcEso`, never by the C functions).
@@ -66,17 +66,17 @@ pub const UWML_E_PARAM_H: i32 = 100;
 pub const UWML_E_PARAM_OMEGA0: i32 = 101;
 /// `delay_periods` not 0 or 1.
 pub const UWML_E_PARAM_DELAY_PERIODS: i32 = 102;
-/// `tau_max`: a joint's limit is not > 0 (NaN, zero, negative or −∞); +∞ means no limit.
+/// `tau_max`: a joint's limit is not > 0 (NaN, zero, negative or -inf); +inf means no limit.
 pub const UWML_E_PARAM_TAU_MAX: i32 = 103;
 /// `lambda1` not finite and > 0 [1/s] on some joint.
 pub const UWML_E_PARAM_LAMBDA1: i32 = 104;
 /// `k10` not finite and > 0 [1/s].
 pub const UWML_E_PARAM_K10: i32 = 105;
-/// `k20` not finite and > 0 [1/s²].
+/// `k20` not finite and > 0 [1/s^2].
 pub const UWML_E_PARAM_K20: i32 = 106;
 /// `alpha0` not finite and > 0.
 pub const UWML_E_PARAM_ALPHA0: i32 = 107;
-/// `beta0` not finite and > 0 [rad/s³].
+/// `beta0` not finite and > 0 [rad/s^3].
 pub const UWML_E_PARAM_BETA0: i32 = 108;
 /// `t_lp` not finite and > 0 [s].
 pub const UWML_E_PARAM_T_LP: i32 = 109;
@@ -100,7 +100,7 @@ pub const UWML_E_PARAM_LAMBDA_R: i32 = 117;
 pub const UWML_E_PARAM_DELTA: i32 = 118;
 /// `widths` not finite and > 0 [rad/s].
 pub const UWML_E_PARAM_WIDTHS: i32 = 119;
-/// `theta_max` not finite and > 0 [N·m].
+/// `theta_max` not finite and > 0 [N.m].
 pub const UWML_E_PARAM_THETA_MAX: i32 = 120;
 
 /// The code of a parameter the core's validation named (by its API field name).

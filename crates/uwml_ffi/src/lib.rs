@@ -17,7 +17,7 @@
 //! foreign one).
 //!
 //! No panic can cross the ABI: `catch_unwind` does not exist in `no_std`, so panics are made
-//! impossible by construction instead — the ABI code does no slice indexing, no `unwrap`, no
+//! impossible by construction instead -- the ABI code does no slice indexing, no `unwrap`, no
 //! arithmetic that can overflow (clippy's `indexing_slicing`, `unwrap_used`, `expect_used` and
 //! `panic` lints are denied below), and the core's step neither fails nor allocates. The
 //! freestanding check build (scripts/check_ffi.sh: default features off, `panic = "abort"`)

@@ -8,24 +8,24 @@ use crate::codes::*;
 use uwml_core::control::{AfsmcParams, AstSmcEsoParams, ObserverInit, SmcEsoParams, SmcParams};
 use uwml_core::math::Vec3;
 
-/// ASTSMC-ESO parameters, eqs. (13)–(36) (docs/control.md). Units as in the core's
+/// ASTSMC-ESO parameters, eqs. (13)-(36) (docs/control.md). Units as in the core's
 /// `AstSmcEsoParams`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UwmlAstSmcEsoParams {
     /// Control period `h` [s], in (0, 1] (the paper: 1e-3).
     pub h: f64,
-    /// ESO bandwidth `ω0` [rad/s] (9) (the paper: 60).
+    /// ESO bandwidth `omega0` [rad/s] (9) (the paper: 60).
     pub omega0: f64,
-    /// Sliding-surface slope `λ1` (15) [1/s].
+    /// Sliding-surface slope `lambda1` (15) [1/s].
     pub lambda1: [f64; 3],
     /// Linear gain `k10` (21) [1/s].
     pub k10: [f64; 3],
-    /// Integral linear gain `k20` (21) [1/s²].
+    /// Integral linear gain `k20` (21) [1/s^2].
     pub k20: [f64; 3],
-    /// Super-twisting gain `α0` (21) [rad^½/s^3/2].
+    /// Super-twisting gain `alpha0` (21) [rad^0.5/s^1.5].
     pub alpha0: [f64; 3],
-    /// Integral switching gain `β0` (21) [rad/s³].
+    /// Integral switching gain `beta0` (21) [rad/s^3].
     pub beta0: [f64; 3],
     /// Low-pass time constant `Tlp` of (31) [s].
     pub t_lp: [f64; 3],
@@ -33,15 +33,15 @@ pub struct UwmlAstSmcEsoParams {
     pub a: [f64; 3],
     /// Initial adaptive value `l0` (32) [1].
     pub l0: [f64; 3],
-    /// First-layer adaptation rate `ρ0` (33) [1/s].
+    /// First-layer adaptation rate `rho0` (33) [1/s].
     pub rho0: [f64; 3],
-    /// Second-layer adaptation gain `γ` (34) [1/s²].
+    /// Second-layer adaptation gain `gamma` (34) [1/s^2].
     pub gamma: [f64; 3],
-    /// Dead zone `δ0` of (36) [1], >= 0.
+    /// Dead zone `delta0` of (36) [1], >= 0.
     pub delta0: [f64; 3],
-    /// `ε` of (35), the floor of `L` [1].
+    /// `epsilon` of (35), the floor of `L` [1].
     pub epsilon: [f64; 3],
-    /// Symmetric torque limit per joint [N·m]; `INFINITY` = no limit on that joint.
+    /// Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
     pub tau_max: [f64; 3],
     /// `UWML_OBSERVER_INIT_MEASURED` or `UWML_OBSERVER_INIT_ZERO`.
     pub observer_init: u8,
@@ -52,23 +52,23 @@ pub struct UwmlAstSmcEsoParams {
     pub _reserved: [u8; 6],
 }
 
-/// SMC-ESO parameters, eqs. (17)–(19) (docs/control.md).
+/// SMC-ESO parameters, eqs. (17)-(19) (docs/control.md).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UwmlSmcEsoParams {
     /// Control period `h` [s], in (0, 1].
     pub h: f64,
-    /// ESO bandwidth `ω0` [rad/s] (9).
+    /// ESO bandwidth `omega0` [rad/s] (9).
     pub omega0: f64,
-    /// Sliding-surface slope `λ1` (15) [1/s].
+    /// Sliding-surface slope `lambda1` (15) [1/s].
     pub lambda1: [f64; 3],
-    /// Linear reaching gain `λ2` (19) [1/s].
+    /// Linear reaching gain `lambda2` (19) [1/s].
     pub lambda2: [f64; 3],
-    /// Switching gain `λr` (19) [rad/s²].
+    /// Switching gain `lambdar` (19) [rad/s^2].
     pub lambda_r: [f64; 3],
-    /// Boundary layer `δ` [rad/s]: 0 = `sign(s)` as (19), > 0 = `sat(s/δ)`.
+    /// Boundary layer `delta` [rad/s]: 0 = `sign(s)` as (19), > 0 = `sat(s/delta)`.
     pub delta: [f64; 3],
-    /// Symmetric torque limit per joint [N·m]; `INFINITY` = no limit on that joint.
+    /// Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
     pub tau_max: [f64; 3],
     /// `UWML_OBSERVER_INIT_MEASURED` or `UWML_OBSERVER_INIT_ZERO`.
     pub observer_init: u8,
@@ -84,15 +84,15 @@ pub struct UwmlSmcEsoParams {
 pub struct UwmlSmcParams {
     /// Control period `h` [s], in (0, 1].
     pub h: f64,
-    /// Sliding-surface slope `λ1` [1/s].
+    /// Sliding-surface slope `lambda1` [1/s].
     pub lambda1: [f64; 3],
-    /// Linear gain `λ2` [N·m·s/rad].
+    /// Linear gain `lambda2` [N.m.s/rad].
     pub lambda2: [f64; 3],
-    /// Switching gain `λr` [N·m].
+    /// Switching gain `lambdar` [N.m].
     pub lambda_r: [f64; 3],
-    /// Boundary-layer thickness `δ` [rad/s], > 0.
+    /// Boundary-layer thickness `delta` [rad/s], > 0.
     pub delta: [f64; 3],
-    /// Symmetric torque limit per joint [N·m]; `INFINITY` = no limit on that joint.
+    /// Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
     pub tau_max: [f64; 3],
     /// Actuation delay in control periods, 0 or 1.
     pub delay_periods: u8,
@@ -100,23 +100,23 @@ pub struct UwmlSmcParams {
     pub _reserved: [u8; 7],
 }
 
-/// AFSMC parameters, eqs. (41)–(44) (docs/control.md).
+/// AFSMC parameters, eqs. (41)-(44) (docs/control.md).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UwmlAfsmcParams {
     /// Control period `h` [s], in (0, 1].
     pub h: f64,
-    /// Sliding-surface slope `λ1` [1/s].
+    /// Sliding-surface slope `lambda1` [1/s].
     pub lambda1: [f64; 3],
-    /// Linear gain `λ2` [N·m·s/rad].
+    /// Linear gain `lambda2` [N.m.s/rad].
     pub lambda2: [f64; 3],
-    /// Adaptation gain `Γ` (43).
+    /// Adaptation gain `Gamma` (43).
     pub gamma: [f64; 3],
     /// Gaussian widths `wi` of (44) [rad/s].
     pub widths: [f64; 3],
-    /// Projection bound on every fuzzy weight [N·m].
+    /// Projection bound on every fuzzy weight [N.m].
     pub theta_max: [f64; 3],
-    /// Symmetric torque limit per joint [N·m]; `INFINITY` = no limit on that joint.
+    /// Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
     pub tau_max: [f64; 3],
     /// Actuation delay in control periods, 0 or 1.
     pub delay_periods: u8,
@@ -126,7 +126,7 @@ pub struct UwmlAfsmcParams {
 
 /// `double[3]` with `INFINITY` per joint -> the core's `Option<Vec3>`: all infinite = `None`
 /// (no limit; the same step as the Rust API's), otherwise infinite joints get `f64::MAX`, which
-/// clips nothing finite. NaN, ≤ 0 and −∞ are left for the core's check to refuse.
+/// clips nothing finite. NaN, <= 0 and -inf are left for the core's check to refuse.
 fn tau_max_to_core(t: &[f64; 3]) -> Option<Vec3> {
     let inf = |x: f64| x == f64::INFINITY;
     if inf(t[0]) && inf(t[1]) && inf(t[2]) {
