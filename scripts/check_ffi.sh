@@ -24,7 +24,8 @@ LIBS=(-lm -lpthread -ldl)
 cbindgen=$(command -v cbindgen || echo "${CARGO_HOME:-$HOME/.cargo}/bin/cbindgen")
 if ! "$cbindgen" --version 2>/dev/null | grep -qx "cbindgen $CBINDGEN_VERSION"; then
   echo "check_ffi: installing cbindgen $CBINDGEN_VERSION"
-  cargo install --quiet --locked cbindgen --version "$CBINDGEN_VERSION"
+  # --debug: a tool run once per check needs no optimised build, and compiles in far less time.
+  cargo install --quiet --locked --debug cbindgen --version "$CBINDGEN_VERSION"
   cbindgen="${CARGO_HOME:-$HOME/.cargo}/bin/cbindgen"
 fi
 (cd "$ffi" && "$cbindgen" --quiet --config cbindgen.toml --crate uwml_ffi --output "../../$out/uwml.h.fresh")
