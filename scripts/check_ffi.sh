@@ -108,4 +108,5 @@ for f in "$ffi"/st/*.st; do
   if ! "$py" -m blark parse "$f" >"$out/blark.log" 2>&1; then cat "$out/blark.log" >&2; exit 1; fi
 done
 echo "check_ffi: $(ls "$ffi"/st/*.st | wc -l) Structured Text files parse (blark $BLARK_VERSION)"
+python3 "$ffi/st/check_mirror.py" "$ffi/include/uwml.h" "$ffi/st/UwmlTypes.st"
 echo "check_ffi: all green"
