@@ -21,8 +21,9 @@
 //! arithmetic that can overflow (clippy's `indexing_slicing`, `unwrap_used`, `expect_used` and
 //! `panic` lints are denied below), and the core's step neither fails nor allocates. The
 //! freestanding check build (scripts/check_ffi.sh: default features off, `panic = "abort"`)
-//! is built that way, so even a panic the compiler could not rule out
-//! would stop the program rather than unwind into C.
+//! is built that way, and the check counts the calls into `core::panicking` in its linked image:
+//! none. In hosted builds a panic reaching an `extern "C"` function would abort the process
+//! (Rust's rule since 1.81), so it could never unwind into C either.
 #![no_std]
 #![deny(missing_docs)]
 #![deny(unsafe_op_in_unsafe_fn)]
