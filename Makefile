@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd demo bench fmt clean
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd ffi ffi-bench demo bench fmt clean
 
 all: test
 
@@ -61,13 +61,23 @@ lint-py: venv
 nostd:
 	./scripts/check_nostd.sh
 
+# The C ABI (crates/uwml_ffi): header staleness against the pinned cbindgen, C99/C++11 compiles,
+# the C harnesses and the bit-exact replay, the freestanding build's symbols, the ST parse (blark).
+ffi: venv
+	./scripts/check_ffi.sh
+
+# Per-path instruction counts, 10^6 random states and ABI-vs-Rust timing (~1 min); writes
+# crates/uwml_ffi/BENCH.md. Not part of `make test` (check_ffi.sh runs a short version).
+ffi-bench:
+	$(MAKE) -C crates/uwml_ffi bench
+
 stubtest: dev
 	$(PY) -m mypy.stubtest uwml._uwml --allowlist tests/stubtest-allowlist.txt
 
 py-test: dev
 	$(PY) -m pytest -q $(PYTEST_ARGS) tests
 
-test: venv rust-test lint nostd dev stubtest py-test
+test: venv rust-test lint nostd ffi dev stubtest py-test
 	@echo "make test: all green"
 
 demo: dev
