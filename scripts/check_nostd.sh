@@ -1,21 +1,33 @@
 #!/usr/bin/env bash
-# Host-side proof that uwml_core is no_std and uses no alloc (bare-metal targets cannot be
-# installed offline here): (1) link it into a freestanding #![no_std] #![no_main] binary with no
-# libc start files and no allocator; (2) check the dependency graph with default features off
-# has no std/alloc feature path.
+# Host-side proof that uwml_core and uwml_canopen (with uwml_can_core under it) are no_std and
+# use no alloc (bare-metal targets cannot be installed offline here): for each, (1) link it into
+# a freestanding #![no_std] #![no_main] binary with no libc start files and no allocator; (2)
+# check the dependency graph with default features off has no std/alloc feature path; (3) check
+# the sources do not name alloc (a `std::` path would not build without std).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-dir=crates/uwml_core/nostd_check
-CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}/nostd_check" cargo rustc --quiet --release \
-  --manifest-path "$dir/Cargo.toml" -- -C link-arg=-nostartfiles -C link-arg=-nostdlib
-tree=$(cargo tree --manifest-path "$dir/Cargo.toml" -e features --prefix none)
-if grep -Eq 'feature "(std|alloc)"' <<<"$tree"; then
-  echo "uwml_core pulls in std/alloc with default features off:" >&2
-  grep -E 'feature "(std|alloc)"' <<<"$tree" >&2
-  exit 1
-fi
-if grep -rnE 'extern crate (alloc|std)|alloc::' crates/uwml_core/src | grep -vE '^[^:]+:[0-9]+:\s*//' ; then
-  echo "uwml_core source mentions alloc/std outside the std feature" >&2
-  exit 1
-fi
-echo "no_std check: uwml_core links into a freestanding no_std binary; no std/alloc features"
+
+# check CRATE DIR SRC_DIRS...: DIR holds the freestanding binary's manifest.
+check() {
+  local crate=$1 dir=$2
+  shift 2
+  CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-target}/nostd_check" cargo rustc --quiet --release \
+    --manifest-path "$dir/Cargo.toml" -- -C link-arg=-nostartfiles -C link-arg=-nostdlib
+  local tree
+  tree=$(cargo tree --manifest-path "$dir/Cargo.toml" -e features --prefix none)
+  if grep -Eq 'feature "(std|alloc)"' <<<"$tree"; then
+    echo "$crate pulls in std/alloc with default features off:" >&2
+    grep -E 'feature "(std|alloc)"' <<<"$tree" >&2
+    exit 1
+  fi
+  # Built without std, a `std::` path would not compile; `alloc` could (with `extern crate`),
+  # so the sources must not name it (or pull std in by hand) outside comments.
+  if grep -rnE 'extern crate (alloc|std)|alloc::' "$@" --include='*.rs' | grep -vE '^[^:]+:[0-9]+:\s*//'; then
+    echo "$crate source mentions alloc/std outside the std feature" >&2
+    exit 1
+  fi
+  echo "no_std check: $crate links into a freestanding no_std binary; no std/alloc features"
+}
+
+check uwml_core crates/uwml_core/nostd_check crates/uwml_core/src
+check uwml_canopen crates/uwml_canopen/nostd_check crates/uwml_canopen/src crates/uwml_can_core/src

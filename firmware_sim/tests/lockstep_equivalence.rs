@@ -232,7 +232,7 @@ fn lockstep_over_mem_equals_pure_simulation() {
 
 #[test]
 fn lockstep_over_the_hub_equals_pure_simulation() {
-    let mut hub = uwml_can::hub::Hub::bind(uwml_can::hub::HubConfig {
+    let mut hub = uwml_vcan::hub::Hub::bind(uwml_vcan::hub::HubConfig {
         port: 0,
         quiet: true,
         ..Default::default()

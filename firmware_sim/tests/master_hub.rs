@@ -11,13 +11,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use uwml_can::hub::{Hub, HubConfig};
 use uwml_can::CanBus;
 use uwml_canopen::cob::NodeId;
 use uwml_canopen::drive::{DriveConfig, MasterConfig, Scaling, TorqueBasis};
 use uwml_canopen::ds402::State402;
 use uwml_canopen::master::{Actions, BootOptions, BootPhase, Event, Master};
 use uwml_firmware_sim::plant::{run, PlantOptions, PlantSim};
+use uwml_vcan::hub::{Hub, HubConfig};
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     let i = ((sorted.len() as f64 - 1.0) * p).round() as usize;

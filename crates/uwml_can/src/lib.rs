@@ -1,23 +1,28 @@
-//! CAN frames, the `CanBus` trait and its backends, selected by URI with [`open`]:
-//! `socketcan://IFACE` (Linux SocketCAN), `socketcand://HOST:PORT/CHANNEL` (a socketcand server,
-//! e.g. the `uwml vcan` hub) and `mem://NAME` (in-process, deterministic, for lock-step tests).
-//! [`timing`] has the worst-case bus-time accounting; [`socketcand`] the protocol parser and
-//! formatter. See docs/can.md.
-
-#![warn(missing_docs)]
+//! CAN bus backends, selected by URI with [`open`]: `socketcan://IFACE` (Linux SocketCAN),
+//! `socketcand://HOST:PORT/CHANNEL` (a socketcand server, e.g. the `uwml vcan` hub of
+//! `uwml_vcan`) and `mem://NAME` (in-process, deterministic, for lock-step tests).
+//!
+//! The frame, the [`CanBus`] trait, its errors, [`MemBus`] and the frame-time arithmetic are
+//! defined in the dependency-free `uwml_can_core` and re-exported here under the same paths
+//! (`uwml_can::Frame`, `uwml_can::mem::MemBus`, `uwml_can::timing::frame_time_ns`), so users of
+//! the backends need one crate. [`socketcand`] has the protocol parser and formatter (used by
+//! the client here and the hub). See docs/can.md.
+//!
+//! Unsafe code: the crate calls poll(2) and socket(2) through libc, which std does not offer;
+//! those calls are in [`sys`] (the only module allowed unsafe code), each with a SAFETY comment.
+#![deny(unsafe_code)]
+#![deny(missing_docs)]
 // Units are written in brackets after a description ("timestamp [µs]"), as on `Frame`; rustdoc
 // would take them for links.
 #![allow(rustdoc::broken_intra_doc_links)]
 
 pub mod bus;
-pub mod frame;
-pub mod hub;
-pub mod mem;
+pub use uwml_can_core::{frame, mem, timing};
 pub mod socketcan_bus;
 pub mod socketcand;
 pub mod socketcand_client;
-mod sys;
-pub mod timing;
+#[allow(unsafe_code)]
+pub mod sys;
 
 pub use bus::{open, BusError, BusErrorKind, BusStats, BusUri, CanBus};
 pub use frame::{Frame, FrameError};

@@ -34,13 +34,16 @@ pub const MAX_PENDING: usize = 64 * 1024;
 /// python-can and the real daemon speak) or a Unix-domain stream socket (`uwml vcan --unix`, a
 /// local-only transport whose write hands the bytes to the peer without a network stack).
 #[derive(Debug)]
-pub(crate) enum Stream {
+pub enum Stream {
+    /// A TCP connection.
     Tcp(TcpStream),
+    /// A Unix-domain stream socket.
     Unix(UnixStream),
 }
 
 impl Stream {
-    pub(crate) fn set_nonblocking(&self, on: bool) -> io::Result<()> {
+    /// Switch the socket to non-blocking (`true`) or blocking mode.
+    pub fn set_nonblocking(&self, on: bool) -> io::Result<()> {
         match self {
             Stream::Tcp(s) => s.set_nonblocking(on),
             Stream::Unix(s) => s.set_nonblocking(on),

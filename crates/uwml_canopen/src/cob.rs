@@ -17,7 +17,7 @@ impl core::fmt::Display for InvalidNodeId {
     }
 }
 
-impl std::error::Error for InvalidNodeId {}
+impl core::error::Error for InvalidNodeId {}
 
 impl NodeId {
     /// A node id; 1–127.

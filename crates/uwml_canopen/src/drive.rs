@@ -193,7 +193,7 @@ impl Scaling {
         let saturated = p.abs() > max;
         let p = p.clamp(-max, max);
         TorqueCommand {
-            permille: p.round() as i16,
+            permille: round_half_away(p) as i16,
             saturated,
             non_finite: false,
         }
@@ -215,6 +215,21 @@ impl Scaling {
     pub fn velocity_rad_s(&self, counts_per_s: i32) -> f64 {
         self.direction * f64::from(counts_per_s) * core::f64::consts::TAU
             / self.counts_per_joint_rev
+    }
+}
+
+/// `x.round()` (half away from zero) without std, exact for |x| < 2^52 (here |x| ≤ 32767):
+/// the fraction `x − trunc(x)` is exact in binary floating point, so comparing it with ½
+/// decides as std's `round` does, bit for bit.
+fn round_half_away(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    let frac = x - t;
+    if frac >= 0.5 {
+        t + 1.0
+    } else if frac <= -0.5 {
+        t - 1.0
+    } else {
+        t
     }
 }
 
@@ -267,7 +282,7 @@ impl core::fmt::Display for ScalingError {
     }
 }
 
-impl std::error::Error for ScalingError {}
+impl core::error::Error for ScalingError {}
 
 /// Largest counts per revolution accepted (what an i32 position can count) [count].
 pub const MAX_COUNTS_PER_REV: f64 = 2_147_483_647.0;
@@ -408,3 +423,26 @@ pub const DEFAULT_MASTER_NODE: NodeId = match NodeId::new(127) {
     Ok(n) => n,
     Err(_) => panic!("127 is a valid node id"),
 };
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn round_half_away_is_std_round() {
+        // The target torque is `round(p) as i16`: the no_std rounding must give the same i16.
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999999999999994,
+            32766.5,
+        ];
+        xs.extend((0..20_000).map(|i| (i as f64 - 10_000.0) * 0.137 + 1e-9 * i as f64));
+        for x in xs {
+            assert_eq!(super::round_half_away(x), x.round(), "{x}");
+        }
+    }
+}

@@ -4,7 +4,7 @@
 
 use crate::cob::{self, NodeId};
 use crate::frame_of;
-use uwml_can::Frame;
+use uwml_can_core::Frame;
 
 /// Error class, from the high byte(s) of the error code (CiA 301 table 21).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -140,7 +140,7 @@ impl core::fmt::Display for EmcyError {
     }
 }
 
-impl std::error::Error for EmcyError {}
+impl core::error::Error for EmcyError {}
 
 impl Emcy {
     /// Decode 8 data bytes. Never panics.

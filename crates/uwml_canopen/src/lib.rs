@@ -59,6 +59,13 @@
 //! (statusword/controlword, the transition table with the standard's numbers, modes),
 //! [`drive402`] (the master-side 402 controller), [`drive`] (configuration as data) and, with
 //! the `config` feature, [`config`] (TOML with errors naming key, unit and range).
+//!
+//! # Features
+//!
+//! `std` (default) and `config` (default; TOML, implies `std`). Without default features the
+//! crate is `no_std` and uses no allocator: everything above except [`config`] is available
+//! (scripts/check_nostd.sh links it into a freestanding binary).
+#![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 // Units are written in brackets, `[µs]`, `[ms]`, `[‰]`: not intra-doc links.
@@ -78,7 +85,7 @@ pub mod pdo;
 pub mod sdo;
 pub mod sdo_client;
 
-pub use uwml_can::Frame;
+pub use uwml_can_core::Frame;
 
 /// A standard data frame from an id known to be ≤ 0x7FF and ≤ 8 bytes (callers guarantee both;
 /// longer data is cut at 8 so this never panics).

@@ -16,7 +16,7 @@ use crate::nmt::{Heartbeat, NmtCommand, NmtState};
 use crate::pdo::{self, PdoDir, RemapSequence};
 use crate::sdo::AbortCode;
 use crate::sdo_client::{Outcome, SdoClient, SdoError, StartError, Step};
-use uwml_can::Frame;
+use uwml_can_core::Frame;
 
 /// Capacity of [`Actions::frames`].
 pub const MAX_FRAMES: usize = 64;
@@ -184,7 +184,7 @@ impl core::fmt::Display for BootError {
     }
 }
 
-impl std::error::Error for BootError {}
+impl core::error::Error for BootError {}
 
 /// What the master reports.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -2,7 +2,7 @@
 
 use crate::cob::{self, NodeId};
 use crate::frame_of;
-use uwml_can::Frame;
+use uwml_can_core::Frame;
 
 /// NMT command specifier (byte 0 of an NMT frame on 0x000).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

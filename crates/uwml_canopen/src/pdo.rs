@@ -81,7 +81,7 @@ impl core::fmt::Display for PdoError {
     }
 }
 
-impl std::error::Error for PdoError {}
+impl core::error::Error for PdoError {}
 
 /// Index of the communication parameter object of PDO `num` (1–4).
 pub fn comm_index(dir: PdoDir, num: u8) -> Result<u16, PdoError> {

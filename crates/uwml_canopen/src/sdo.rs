@@ -244,7 +244,7 @@ impl core::fmt::Display for SdoCodecError {
     }
 }
 
-impl std::error::Error for SdoCodecError {}
+impl core::error::Error for SdoCodecError {}
 
 /// Data of an initiate frame: expedited (≤ 4 bytes inline) or segmented (size announced).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -9,7 +9,7 @@
 use crate::cob::{self, NodeId};
 use crate::frame_of;
 use crate::sdo::{AbortCode, Initiate, SdoRequest, SdoResponse, Segment};
-use uwml_can::Frame;
+use uwml_can_core::Frame;
 
 /// Capacity of a client's transfer buffer [byte]; longer uploads abort with 0x0504_0005.
 pub const SDO_BUFFER: usize = 256;
@@ -58,7 +58,7 @@ impl core::fmt::Display for SdoError {
     }
 }
 
-impl std::error::Error for SdoError {}
+impl core::error::Error for SdoError {}
 
 /// A request could not be started.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -83,7 +83,7 @@ impl core::fmt::Display for StartError {
     }
 }
 
-impl std::error::Error for StartError {}
+impl core::error::Error for StartError {}
 
 /// A finished transfer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

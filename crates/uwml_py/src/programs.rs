@@ -10,10 +10,10 @@ use pyo3::prelude::*;
 const PROGRAMS: &[&str] = &["vcan", "plant", "rt"];
 
 fn dispatch(name: &str, args: &[String]) -> Option<i32> {
-    // Each program crate adds its arm here: `"vcan" => Some(uwml_can::hub::cli_main(args)),`
+    // Each program crate adds its arm here: `"vcan" => Some(uwml_vcan::hub::cli_main(args)),`
     let _ = args;
     match name {
-        "vcan" => Some(uwml_can::hub::cli_main(args)),
+        "vcan" => Some(uwml_vcan::hub::cli_main(args)),
         "plant" => Some(uwml_firmware_sim::cli_main(args)),
         "rt" => Some(uwml_rt::cli_main(args)),
         _ => None,

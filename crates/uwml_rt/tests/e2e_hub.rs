@@ -8,10 +8,10 @@ use std::os::unix::net::UnixStream;
 
 /// Start a hub on a free loopback port in a thread; returns its URI and the stop handle.
 fn hub() -> (String, UnixStream, std::thread::JoinHandle<()>) {
-    let cfg = uwml_can::hub::HubConfig::from_args(&s(&["--host", "127.0.0.1", "--port", "0"]))
+    let cfg = uwml_vcan::hub::HubConfig::from_args(&s(&["--host", "127.0.0.1", "--port", "0"]))
         .unwrap()
         .unwrap();
-    let mut h = uwml_can::hub::Hub::bind(cfg).unwrap();
+    let mut h = uwml_vcan::hub::Hub::bind(cfg).unwrap();
     let port = h.local_addr().port();
     let (rx, tx) = UnixStream::pair().unwrap();
     let j = std::thread::spawn(move || {

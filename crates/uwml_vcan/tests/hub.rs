@@ -8,8 +8,8 @@ use std::os::unix::net::UnixStream;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use uwml_can::hub::{Hub, HubConfig, HubStats};
 use uwml_can::{CanBus, Frame, SocketcandBus};
+use uwml_vcan::hub::{Hub, HubConfig, HubStats};
 
 struct Running {
     addr: SocketAddr,
@@ -370,7 +370,7 @@ fn refuses_non_loopback_and_bad_arguments() {
     .unwrap()
     .unwrap();
     assert_eq!((c.port, c.window_us), (0, 10_000));
-    assert_eq!(uwml_can::hub::cli_main(&args(&["--port", "99999"])), 2);
+    assert_eq!(uwml_vcan::hub::cli_main(&args(&["--port", "99999"])), 2);
 }
 
 #[test]
@@ -524,7 +524,7 @@ fn five_clients_at_1khz_default_layout() {
     drop((master, logger));
     let s = hub.stop();
     let (_, load) = &s.channels[0];
-    // SYNC + 3 × 8 B + 3 × 4 B = 745 µs per 1 ms cycle, exactly (CANOPEN.md).
+    // SYNC + 3 × 8 B + 3 × 4 B = 745 µs per 1 ms cycle, exactly (docs/canopen.md).
     assert!((load.cyclic_worst - 0.745).abs() < 1e-9, "{load:?}");
     assert_eq!(load.frames, u64::from(CYCLES) * 7);
     latency_us.sort_by(f64::total_cmp);

@@ -2,5 +2,5 @@
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    std::process::exit(uwml_can::hub::cli_main(&args));
+    std::process::exit(uwml_vcan::hub::cli_main(&args));
 }

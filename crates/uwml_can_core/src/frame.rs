@@ -1,4 +1,4 @@
-//! The CAN frame shared by every backend, the CANopen master and the simulated drives.
+//! The CAN frame shared by every backend, the CANopen master and the simulated drives (`no_std`).
 
 /// A classical CAN 2.0 data frame (no CAN FD).
 ///
@@ -45,7 +45,7 @@ impl core::fmt::Display for FrameError {
     }
 }
 
-impl std::error::Error for FrameError {}
+impl core::error::Error for FrameError {}
 
 impl Frame {
     /// A standard (11-bit) data frame.

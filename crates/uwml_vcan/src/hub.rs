@@ -2,7 +2,7 @@
 //! frame to every other raw-mode client on the same channel (no echo), in one total order.
 //!
 //! One thread, one poll(2) loop: frames are relayed in the order the hub reads them, which is the
-//! bus order every client sees. The pitfalls of CANOPEN.md "A virtual bus without kernel CAN" are
+//! bus order every client sees. The pitfalls of docs/can.md (a virtual bus without kernel CAN) are
 //! handled here:
 //! - `< hi >` is written alone, right after accept; each `< ok >` is written alone too;
 //! - frames for a client that just entered raw mode are held for `join_delay` (20 ms) after its
@@ -12,7 +12,7 @@
 //!   client in one poll round) reach each receiver in one `write`;
 //! - standard ids as 3 hex digits, extended as 8; an empty frame as `< frame 080 T  >`.
 //!
-//! Bus time is accounted per channel with worst-case stuffing ([`crate::timing::BusLoad`]): per
+//! Bus time is accounted per channel with worst-case stuffing ([`crate::load::BusLoad`]): per
 //! 1 ms cycle (bounded by SYNC 0x080, or wall-clock ms without SYNC) and per 100 ms window;
 //! overloaded cycles are reported on stderr as they happen and counted in the final stats. A
 //! candump-format log of all traffic (`(sec.usec) CHANNEL 123#DEADBEEF`) is written on request.
@@ -26,11 +26,13 @@ use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::PathBuf;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use crate::frame::Frame;
-use crate::socketcand::{self, Message, Parser};
-use crate::socketcand_client::Stream;
-use crate::sys::{self, PollFd, POLLHUPERR, POLLIN, POLLOUT};
-use crate::timing::{BusLoad, CycleClock, LoadReport, DEFAULT_BITRATE};
+use uwml_can::socketcand::{self, Message, Parser};
+use uwml_can::socketcand_client::Stream;
+use uwml_can::sys::{self, PollFd, POLLHUPERR, POLLIN, POLLOUT};
+use uwml_can::timing::DEFAULT_BITRATE;
+use uwml_can::Frame;
+
+use crate::load::{BusLoad, CycleClock, LoadReport};
 
 /// The default TCP port of `uwml vcan` (socketcand's own default is 29536 as well).
 pub const DEFAULT_PORT: u16 = 29536;
