@@ -12,12 +12,13 @@
 //! sampled from the feedback of t_k and sent.
 
 use std::collections::VecDeque;
+use uwml_canopen::sdo::AbortCode;
 
 use uwml_can::Frame;
 
 use crate::cia402::{statusword_bits, transition, Command, State402};
 use crate::od::{decode_int, Access, ObjectDictionary};
-use crate::sdo::{abort, OdAccess, SdoServer};
+use crate::sdo::{OdAccess, SdoServer};
 
 /// Scaling and hardware of one joint's drive train (configuration, not state).
 ///
@@ -139,46 +140,11 @@ impl DriveParams {
     }
 }
 
-/// NMT states (CiA 301) with their heartbeat codes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum NmtState {
-    /// Initialising (before the boot-up message).
-    Initialising,
-    /// Pre-operational (0x7F): SDO, no PDO.
-    PreOperational,
-    /// Operational (0x05): SDO and PDO.
-    Operational,
-    /// Stopped (0x04): NMT and heartbeat only.
-    Stopped,
-}
-
-impl NmtState {
-    /// The state byte of the heartbeat.
-    pub fn code(self) -> u8 {
-        match self {
-            NmtState::Initialising => 0x00,
-            NmtState::PreOperational => 0x7F,
-            NmtState::Operational => 0x05,
-            NmtState::Stopped => 0x04,
-        }
-    }
-}
-
-/// EMCY error codes the drive raises (CiA 301 / CiA 402 classes).
-pub mod emcy {
-    /// Communication error (SYNC lost).
-    pub const COMMUNICATION: u16 = 0x8100;
-    /// Recovered from bus-off.
-    pub const BUS_OFF_RECOVERED: u16 = 0x8140;
-    /// Heartbeat or life guard error.
-    pub const HEARTBEAT: u16 = 0x8130;
-    /// PDO not processed because of a length error.
-    pub const PDO_LENGTH: u16 = 0x8210;
-    /// RPDO timeout (missed setpoints beyond 0x2F75, or the RPDO event timer).
-    pub const RPDO_TIMEOUT: u16 = 0x8250;
-    /// Elmo-specific (Elmo code in byte 3): the default injected drive fault.
-    pub const ELMO: u16 = 0xFF00;
-}
+/// The EMCY error codes the drive raises: the table of `uwml_canopen` (one for both sides).
+pub use uwml_canopen::emcy::codes as emcy;
+/// The NMT states (CiA 301), the master's type; a drive starts in `BootUp` (initialising, before
+/// its boot-up message).
+pub use uwml_canopen::nmt::NmtState;
 
 #[derive(Clone, Debug, Default)]
 struct Consumer {
@@ -329,7 +295,7 @@ impl Drive {
             params,
             od,
             sdo: SdoServer::default(),
-            nmt: NmtState::Initialising,
+            nmt: NmtState::BootUp,
             now_us: 0,
             next_hb_us: 0,
             consumers: Default::default(),
@@ -533,7 +499,7 @@ impl Drive {
         self.missed_setpoints = 0;
         self.emcy_queue.clear();
         self.rebuild_consumers();
-        self.nmt = NmtState::Initialising;
+        self.nmt = NmtState::BootUp;
         self.send(0x700 + u32::from(self.node), &[0x00]); // boot-up
         self.set_nmt(NmtState::PreOperational);
         let hb = self.od.int(0x1017, 0) as u64;
@@ -544,7 +510,7 @@ impl Drive {
     /// Handle a frame received at `now_us`.
     pub fn on_frame(&mut self, now_us: u64, f: &Frame) {
         self.advance(now_us);
-        if self.inj.bus_off || f.extended || f.rtr || self.nmt == NmtState::Initialising {
+        if self.inj.bus_off || f.extended || f.rtr || self.nmt == NmtState::BootUp {
             return;
         }
         let id = f.id;
@@ -582,7 +548,7 @@ impl Drive {
     /// SDO timeouts, inhibit times, brake timing, delayed TPDOs.
     pub fn poll(&mut self, now_us: u64) {
         self.advance(now_us);
-        if self.nmt == NmtState::Initialising {
+        if self.nmt == NmtState::BootUp {
             return;
         }
         let hb_ms = self.od.int(0x1017, 0) as u64;
@@ -1188,25 +1154,25 @@ impl Drive {
     /// Validation and side effects of a write to (index, sub) with `data` (already checked for
     /// existence, access and length when it comes from SDO).
     fn write_object(&mut self, index: u16, sub: u8, data: &[u8]) -> Result<(), u32> {
-        let entry = self.od.get(index, sub).ok_or(abort::NO_OBJECT)?;
+        let entry = self.od.get(index, sub).ok_or(AbortCode::NoObject.code())?;
         let dt = entry.data_type;
         let v = decode_int(dt, data);
         if dt.size().is_some() {
             if let Some(lo) = entry.low {
                 if v < lo {
-                    return Err(abort::VALUE_TOO_LOW);
+                    return Err(AbortCode::ValueTooLow.code());
                 }
             }
             if let Some(hi) = entry.high {
                 if v > hi {
-                    return Err(abort::VALUE_TOO_HIGH);
+                    return Err(AbortCode::ValueTooHigh.code());
                 }
             }
         }
         match index {
             0x1003 => {
                 if v != 0 {
-                    return Err(abort::VALUE_RANGE);
+                    return Err(AbortCode::ValueRange.code());
                 }
                 for s in 1..=8 {
                     self.od.set_int(0x1003, s, 0);
@@ -1215,12 +1181,12 @@ impl Drive {
             0x1005 => {
                 // This drive consumes SYNC only (bit 30 = producer) with an 11-bit id.
                 if v as u32 & 0x6000_0000 != 0 {
-                    return Err(abort::VALUE_RANGE);
+                    return Err(AbortCode::ValueRange.code());
                 }
             }
             0x1014 => {
                 if v as u32 & 0x2000_0000 != 0 {
-                    return Err(abort::VALUE_RANGE);
+                    return Err(AbortCode::ValueRange.code());
                 }
             }
             0x1016 => {
@@ -1230,7 +1196,7 @@ impl Drive {
                     for s in 1..=4u8 {
                         let o = self.od.int(0x1016, s) as u32;
                         if s != sub && (o & 0xFFFF) > 0 && ((o >> 16) & 0xFF) as u8 == node {
-                            return Err(abort::PARAM_INCOMPATIBLE);
+                            return Err(AbortCode::ParameterIncompatibility.code());
                         }
                     }
                 }
@@ -1244,20 +1210,20 @@ impl Drive {
                 let supported = self.od.int(0x6502, 0) as u32;
                 let ok = v == 0 || ((1..=32).contains(&v) && supported & (1 << (v - 1)) != 0);
                 if !ok {
-                    return Err(abort::VALUE_RANGE);
+                    return Err(AbortCode::ValueRange.code());
                 }
                 if self.state == State402::OperationEnabled && v != self.od.int(0x6061, 0) {
-                    return Err(abort::DEVICE_STATE);
+                    return Err(AbortCode::CannotStoreDeviceState.code());
                 }
             }
             0x6075 | 0x6076 => {
                 if v <= 0 {
-                    return Err(abort::VALUE_TOO_LOW);
+                    return Err(AbortCode::ValueTooLow.code());
                 }
             }
             0x2F01 => {
                 if data.len() > 32 {
-                    return Err(abort::LENGTH_TOO_HIGH);
+                    return Err(AbortCode::LengthTooHigh.code());
                 }
             }
             _ => {}
@@ -1279,15 +1245,15 @@ impl Drive {
             1 => {
                 let new = v as u32;
                 if new & 0x2000_0000 != 0 {
-                    return Err(abort::VALUE_RANGE); // 29-bit PDOs not supported
+                    return Err(AbortCode::ValueRange.code()); // 29-bit PDOs not supported
                 }
                 let old = self.od.int(index, 1) as u32;
                 // The CAN-ID of a valid PDO may not change: invalidate it first (CiA 301).
                 if valid && new & 0x8000_0000 == 0 && (new & 0x7FF) != (old & 0x7FF) {
-                    return Err(abort::VALUE_RANGE);
+                    return Err(AbortCode::ValueRange.code());
                 }
                 if new & 0x7FF == 0 {
-                    return Err(abort::VALUE_RANGE);
+                    return Err(AbortCode::ValueRange.code());
                 }
             }
             2 => {
@@ -1297,12 +1263,12 @@ impl Drive {
                     matches!(v, 1 | 254 | 255)
                 };
                 if !ok {
-                    return Err(abort::VALUE_RANGE);
+                    return Err(AbortCode::ValueRange.code());
                 }
             }
             3 => {
                 if is_tpdo && valid {
-                    return Err(abort::VALUE_RANGE);
+                    return Err(AbortCode::ValueRange.code());
                 }
             }
             _ => {}
@@ -1318,25 +1284,25 @@ impl Drive {
             index - 0x1600 + 0x1400
         };
         if self.od.int(comm, 1) as u32 & 0x8000_0000 == 0 {
-            return Err(abort::UNSUPPORTED_ACCESS); // remap only while the PDO is invalid
+            return Err(AbortCode::UnsupportedAccess.code()); // remap only while the PDO is invalid
         }
         if sub == 0 {
             if v > 8 {
-                return Err(abort::VALUE_TOO_HIGH);
+                return Err(AbortCode::ValueTooHigh.code());
             }
             let mut bits = 0u32;
             for s in 1..=v as u8 {
                 let m = self.od.int(index, s) as u32;
                 self.check_map_entry(is_tpdo, m)
-                    .map_err(|_| abort::PARAM_INCOMPATIBLE)?;
+                    .map_err(|_| AbortCode::ParameterIncompatibility.code())?;
                 bits += m & 0xFF;
             }
             if bits > 64 {
-                return Err(abort::MAPPING_TOO_LONG);
+                return Err(AbortCode::MappingTooLong.code());
             }
         } else {
             if self.od.int(index, 0) != 0 {
-                return Err(abort::UNSUPPORTED_ACCESS); // entries change only with sub0 = 0
+                return Err(AbortCode::UnsupportedAccess.code()); // entries change only with sub0 = 0
             }
             if v != 0 {
                 self.check_map_entry(is_tpdo, v as u32)?;
@@ -1347,17 +1313,17 @@ impl Drive {
 
     fn check_map_entry(&self, is_tpdo: bool, m: u32) -> Result<(), u32> {
         let (idx, sub, bits) = ((m >> 16) as u16, (m >> 8) as u8, m & 0xFF);
-        let e = self.od.get(idx, sub).ok_or(abort::NO_OBJECT)?;
+        let e = self.od.get(idx, sub).ok_or(AbortCode::NoObject.code())?;
         let access_ok = if is_tpdo {
             e.access.readable()
         } else {
             e.access.writable()
         };
         if !e.pdo_mappable || !access_ok {
-            return Err(abort::NOT_MAPPABLE);
+            return Err(AbortCode::NotMappable.code());
         }
         if e.data_type.size().map(|s| s as u32 * 8) != Some(bits) {
-            return Err(abort::PARAM_INCOMPATIBLE);
+            return Err(AbortCode::ParameterIncompatibility.code());
         }
         Ok(())
     }
@@ -1366,24 +1332,30 @@ impl Drive {
 impl OdAccess for Drive {
     fn sdo_read(&mut self, index: u16, sub: u8) -> Result<Vec<u8>, u32> {
         if !self.od.has_index(index) {
-            return Err(abort::NO_OBJECT);
+            return Err(AbortCode::NoObject.code());
         }
         self.refresh_live();
-        let e = self.od.get(index, sub).ok_or(abort::NO_SUB_INDEX)?;
+        let e = self
+            .od
+            .get(index, sub)
+            .ok_or(AbortCode::NoSubIndex.code())?;
         if !e.access.readable() {
-            return Err(abort::WRITE_ONLY);
+            return Err(AbortCode::WriteOnly.code());
         }
         Ok(e.value.clone())
     }
 
     fn sdo_check_write(&mut self, index: u16, sub: u8) -> Result<(), u32> {
         if !self.od.has_index(index) {
-            return Err(abort::NO_OBJECT);
+            return Err(AbortCode::NoObject.code());
         }
-        let e = self.od.get(index, sub).ok_or(abort::NO_SUB_INDEX)?;
+        let e = self
+            .od
+            .get(index, sub)
+            .ok_or(AbortCode::NoSubIndex.code())?;
         match e.access {
             Access::Rw | Access::Wo => Ok(()),
-            Access::Ro | Access::Const => Err(abort::READ_ONLY),
+            Access::Ro | Access::Const => Err(AbortCode::ReadOnly.code()),
         }
     }
 
@@ -1393,13 +1365,16 @@ impl OdAccess for Drive {
 
     fn sdo_write(&mut self, index: u16, sub: u8, data: &[u8]) -> Result<(), u32> {
         self.sdo_check_write(index, sub)?;
-        let e = self.od.get(index, sub).ok_or(abort::NO_SUB_INDEX)?;
+        let e = self
+            .od
+            .get(index, sub)
+            .ok_or(AbortCode::NoSubIndex.code())?;
         if let Some(n) = e.data_type.size() {
             if data.len() > n {
-                return Err(abort::LENGTH_TOO_HIGH);
+                return Err(AbortCode::LengthTooHigh.code());
             }
             if data.len() < n {
-                return Err(abort::LENGTH_TOO_LOW);
+                return Err(AbortCode::LengthTooLow.code());
             }
         }
         self.write_object(index, sub, data)

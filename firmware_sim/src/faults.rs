@@ -114,7 +114,7 @@ fn build(fields: &[(String, Val)], origin: &str) -> Result<Fault, String> {
     };
     let kind = match kind_s.as_str() {
         "drive_fault" => FaultKind::DriveFault {
-            code: int("code", 1, 0xFFFF, "")?.unwrap_or(0xFF00) as u16,
+            code: int("code", 1, 0xFFFF, "")?.unwrap_or(uwml_canopen::emcy::codes::ELMO.into()) as u16,
             elmo_code: int("elmo_code", 0, 255, "")?.unwrap_or(0) as u8,
         },
         "drop_tpdo" => FaultKind::DropTpdo,

@@ -5,50 +5,7 @@
 //! (for COB-ID 0x580+n) come out; the object dictionary is reached through [`OdAccess`], so
 //! the drive decides what a write means (PDO remap rules, 402 mode checks, limits).
 
-/// CiA 301 SDO abort codes used by the server, as `u32` values of the master's
-/// [`uwml_canopen::sdo::AbortCode`] (one table of codes for both sides).
-pub mod abort {
-    use uwml_canopen::sdo::AbortCode;
-
-    /// Toggle bit not alternated.
-    pub const TOGGLE: u32 = AbortCode::ToggleBit.code();
-    /// SDO protocol timed out.
-    pub const TIMEOUT: u32 = AbortCode::Timeout.code();
-    /// Client/server command specifier not valid or unknown.
-    pub const BAD_COMMAND: u32 = AbortCode::InvalidCommand.code();
-    /// Unsupported access to an object.
-    pub const UNSUPPORTED_ACCESS: u32 = AbortCode::UnsupportedAccess.code();
-    /// Attempt to read a write-only object.
-    pub const WRITE_ONLY: u32 = AbortCode::WriteOnly.code();
-    /// Attempt to write a read-only object.
-    pub const READ_ONLY: u32 = AbortCode::ReadOnly.code();
-    /// Object does not exist in the object dictionary.
-    pub const NO_OBJECT: u32 = AbortCode::NoObject.code();
-    /// Object cannot be mapped to the PDO.
-    pub const NOT_MAPPABLE: u32 = AbortCode::NotMappable.code();
-    /// The number and length of the objects to be mapped would exceed the PDO length.
-    pub const MAPPING_TOO_LONG: u32 = AbortCode::MappingTooLong.code();
-    /// General parameter incompatibility.
-    pub const PARAM_INCOMPATIBLE: u32 = AbortCode::ParameterIncompatibility.code();
-    /// Data type does not match, length of service parameter does not match.
-    pub const TYPE_MISMATCH: u32 = AbortCode::TypeLengthMismatch.code();
-    /// Length of service parameter too high.
-    pub const LENGTH_TOO_HIGH: u32 = AbortCode::LengthTooHigh.code();
-    /// Length of service parameter too low.
-    pub const LENGTH_TOO_LOW: u32 = AbortCode::LengthTooLow.code();
-    /// Sub-index does not exist.
-    pub const NO_SUB_INDEX: u32 = AbortCode::NoSubIndex.code();
-    /// Invalid value for parameter (download only).
-    pub const VALUE_RANGE: u32 = AbortCode::ValueRange.code();
-    /// Value of parameter written too high.
-    pub const VALUE_TOO_HIGH: u32 = AbortCode::ValueTooHigh.code();
-    /// Value of parameter written too low.
-    pub const VALUE_TOO_LOW: u32 = AbortCode::ValueTooLow.code();
-    /// General error.
-    pub const GENERAL: u32 = AbortCode::General.code();
-    /// Data cannot be transferred or stored because of the present device state.
-    pub const DEVICE_STATE: u32 = AbortCode::CannotStoreDeviceState.code();
-}
+use uwml_canopen::sdo::AbortCode;
 
 /// The object dictionary as the SDO server sees it. Errors are CiA 301 abort codes.
 pub trait OdAccess {
@@ -187,21 +144,21 @@ impl SdoServer {
                     ..
                 } = std::mem::replace(&mut self.state, State::Idle)
                 else {
-                    return Some(abort_frame(0, 0, abort::BAD_COMMAND));
+                    return Some(abort_frame(0, 0, AbortCode::InvalidCommand.code()));
                 };
                 let t = (cmd >> 4) & 1;
                 if t != toggle {
-                    return Some(abort_frame(index, sub, abort::TOGGLE));
+                    return Some(abort_frame(index, sub, AbortCode::ToggleBit.code()));
                 }
                 let n = usize::from((cmd >> 1) & 0x07);
                 buf.extend_from_slice(&req[1..8 - n]);
                 let last = cmd & 1 != 0;
                 if let Some(s) = size {
                     if buf.len() > s {
-                        return Some(abort_frame(index, sub, abort::LENGTH_TOO_HIGH));
+                        return Some(abort_frame(index, sub, AbortCode::LengthTooHigh.code()));
                     }
                     if last && buf.len() < s {
-                        return Some(abort_frame(index, sub, abort::LENGTH_TOO_LOW));
+                        return Some(abort_frame(index, sub, AbortCode::LengthTooLow.code()));
                     }
                 }
                 if last {
@@ -256,11 +213,11 @@ impl SdoServer {
                     ..
                 } = std::mem::replace(&mut self.state, State::Idle)
                 else {
-                    return Some(abort_frame(0, 0, abort::BAD_COMMAND));
+                    return Some(abort_frame(0, 0, AbortCode::InvalidCommand.code()));
                 };
                 let t = (cmd >> 4) & 1;
                 if t != toggle {
-                    return Some(abort_frame(index, sub, abort::TOGGLE));
+                    return Some(abort_frame(index, sub, AbortCode::ToggleBit.code()));
                 }
                 let chunk = (data.len() - pos).min(7);
                 let last = pos + chunk == data.len();
@@ -288,7 +245,7 @@ impl SdoServer {
             // Block transfers (5, 6) and reserved (7) are not supported.
             _ => {
                 self.state = State::Idle;
-                Some(abort_frame(index, sub, abort::BAD_COMMAND))
+                Some(abort_frame(index, sub, AbortCode::InvalidCommand.code()))
             }
         }
     }
@@ -312,7 +269,7 @@ impl SdoServer {
         };
         if now_us.saturating_sub(since) >= self.timeout_us {
             self.state = State::Idle;
-            return Some(abort_frame(index, sub, abort::TIMEOUT));
+            return Some(abort_frame(index, sub, AbortCode::Timeout.code()));
         }
         None
     }
@@ -330,12 +287,12 @@ mod tests {
             self.0
                 .get(&(i, s))
                 .map(|v| v.0.clone())
-                .ok_or(abort::NO_OBJECT)
+                .ok_or(AbortCode::NoObject.code())
         }
         fn sdo_check_write(&mut self, i: u16, s: u8) -> Result<(), u32> {
             match self.0.get(&(i, s)) {
-                None => Err(abort::NO_OBJECT),
-                Some((_, false)) => Err(abort::READ_ONLY),
+                None => Err(AbortCode::NoObject.code()),
+                Some((_, false)) => Err(AbortCode::ReadOnly.code()),
                 Some(_) => Ok(()),
             }
         }
@@ -398,7 +355,7 @@ mod tests {
         let r = s
             .on_request(0, &[0x70, 0, 0, 0, 0, 0, 0, 0], &mut od)
             .unwrap();
-        assert_eq!(r, abort_frame(0x1008, 0, abort::TOGGLE));
+        assert_eq!(r, abort_frame(0x1008, 0, AbortCode::ToggleBit.code()));
     }
 
     #[test]
@@ -425,7 +382,7 @@ mod tests {
             .unwrap();
         assert_eq!(
             s.on_request(0, b"\x00abcdefg", &mut od).unwrap(),
-            abort_frame(0x2F01, 0, abort::LENGTH_TOO_HIGH)
+            abort_frame(0x2F01, 0, AbortCode::LengthTooHigh.code())
         );
         // Stalled transfer: the server aborts after its timeout.
         s.on_request(100, &[0x21, 0x01, 0x2F, 0, 20, 0, 0, 0], &mut od)
@@ -433,22 +390,22 @@ mod tests {
         assert_eq!(s.poll(100 + s.timeout_us - 1), None);
         assert_eq!(
             s.poll(100 + s.timeout_us),
-            Some(abort_frame(0x2F01, 0, abort::TIMEOUT))
+            Some(abort_frame(0x2F01, 0, AbortCode::Timeout.code()))
         );
         // Segment without a transfer; block download; read-only target.
         assert_eq!(
             s.on_request(0, &[0x00; 8], &mut od).unwrap(),
-            abort_frame(0, 0, abort::BAD_COMMAND)
+            abort_frame(0, 0, AbortCode::InvalidCommand.code())
         );
         assert_eq!(
             s.on_request(0, &[0xC6, 0x01, 0x2F, 0, 0, 0, 0, 0], &mut od)
                 .unwrap(),
-            abort_frame(0x2F01, 0, abort::BAD_COMMAND)
+            abort_frame(0x2F01, 0, AbortCode::InvalidCommand.code())
         );
         assert_eq!(
             s.on_request(0, &[0x2F, 0x08, 0x10, 0, 1, 0, 0, 0], &mut od)
                 .unwrap(),
-            abort_frame(0x1008, 0, abort::READ_ONLY)
+            abort_frame(0x1008, 0, AbortCode::ReadOnly.code())
         );
         assert_eq!(s.on_request(0, &[0x40, 0x08, 0x10], &mut od), None);
     }

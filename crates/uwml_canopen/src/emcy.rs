@@ -58,10 +58,13 @@ impl EmcyClass {
     }
 }
 
-/// Well-known monitoring codes of CANOPEN.md.
+/// The error codes the master, the runtime and the simulated drives name (CiA 301 table 21,
+/// docs/canopen.md): one table for the three.
 pub mod codes {
     /// Error reset / no error.
     pub const RESET: u16 = 0x0000;
+    /// Generic communication error (the drive's SYNC watchdog: SYNC lost).
+    pub const COMMUNICATION: u16 = 0x8100;
     /// CAN overrun (objects lost).
     pub const CAN_OVERRUN: u16 = 0x8110;
     /// CAN in error passive mode.
@@ -70,7 +73,9 @@ pub mod codes {
     pub const HEARTBEAT: u16 = 0x8130;
     /// Recovered from bus off.
     pub const BUS_OFF_RECOVERED: u16 = 0x8140;
-    /// RPDO timeout.
+    /// PDO not processed because of a length error.
+    pub const PDO_LENGTH: u16 = 0x8210;
+    /// RPDO timeout (missed setpoints beyond 0x2F75, or the RPDO event timer).
     pub const RPDO_TIMEOUT: u16 = 0x8250;
     /// Elmo-specific error; the Elmo code is in byte 3.
     pub const ELMO: u16 = 0xFF00;

@@ -226,8 +226,8 @@ pub struct FaultRecord {
     pub detail: u32,
 }
 
-/// EMCY error code of a heartbeat (life guard) event (CiA 301, class 0x8130).
-pub const EMCY_HEARTBEAT: u16 = 0x8130;
+/// EMCY error code of a heartbeat (life guard) event (CiA 301, 0x8130): the master's table.
+pub const EMCY_HEARTBEAT: u16 = uwml_canopen::emcy::codes::HEARTBEAT;
 
 /// Whether an EMCY code reports a recoverable communication condition rather than a drive
 /// fault: the 0x81xx class (CAN overrun 0x8110, error passive 0x8120, bus-off recovered 0x8140,
@@ -235,7 +235,7 @@ pub const EMCY_HEARTBEAT: u16 = 0x8130;
 /// stop, its statusword (fault, quick stop) triggers the reaction. 0x8130 (heartbeat / life
 /// guard) is not in the class: it means the drive lost the master and stopped.
 pub fn emcy_is_warning(code: u16) -> bool {
-    code & 0xFF00 == 0x8100 && code != EMCY_HEARTBEAT
+    code & 0xFF00 == uwml_canopen::emcy::codes::COMMUNICATION && code != EMCY_HEARTBEAT
 }
 
 /// The supervisor: parameters plus its small state. Allocation-free, never fails.
