@@ -7,7 +7,7 @@
 //! ([`Drive::joint_torque_nm`], [`Drive::brake_locked`]) and writes the measured joint state
 //! ([`Drive::set_feedback`]). Nothing here reads a clock, so a run is replayable.
 //!
-//! Order at SYNC k (CANOPEN.md "Timing semantics"): the RPDOs latched before SYNC k are
+//! Order at SYNC k (docs/canopen.md "Timing semantics"): the RPDOs latched before SYNC k are
 //! applied, the drive's output for [t_k, t_k+1] is fixed, then the synchronous TPDOs are
 //! sampled from the feedback of t_k and sent.
 
@@ -24,7 +24,7 @@ use crate::sdo::{OdAccess, SdoServer};
 ///
 /// Joint torque = `gear_ratio × efficiency × kt_nm_per_a × I`, with the motor current
 /// `I = 0x6071 / 1000 × 0x6075 / 1000` [A]: on the Gold line the torque per mille is relative to
-/// the rated current (CANOPEN.md, "Elmo particulars"). The defaults are the committed bench file
+/// the rated current (docs/canopen.md, "Elmo particulars"). The defaults are the committed bench file
 /// `scenarios/paper-experiment.bench.toml` ([`DriveParams::from_bench`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DriveParams {
@@ -260,7 +260,7 @@ pub struct Drive {
     events: Vec<DriveEvent>,
 }
 
-/// The drives' default SYNC-loss timeout [SYNC periods] (CANOPEN.md).
+/// The drives' default SYNC-loss timeout [SYNC periods] (docs/canopen.md).
 pub const DEFAULT_SYNC_TIMEOUT_PERIODS: u32 = 3;
 /// The widest SYNC-loss timeout a drive accepts [SYNC periods].
 pub const MAX_SYNC_TIMEOUT_PERIODS: u32 = 10_000;
@@ -416,7 +416,7 @@ impl Drive {
 
     /// SYNC periods (0x1006) without a SYNC after which the drive takes its communication
     /// error reaction (0x6007, EMCY 0x8100). CiA 301 leaves the SYNC-loss timeout to the vendor;
-    /// the default 3 is CANOPEN.md's. A timing measurement on a host that stalls for tens of ms
+    /// the default 3 is that of docs/canopen.md. A timing measurement on a host that stalls for tens of ms
     /// widens it (bench profile, `uwml plant --sync-timeout-periods`), so a stall is counted as
     /// missed cycles instead of ending the run. Allowed 1–[`MAX_SYNC_TIMEOUT_PERIODS`].
     pub fn set_sync_timeout_periods(&mut self, periods: u32) -> Result<(), String> {

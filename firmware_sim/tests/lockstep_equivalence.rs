@@ -1,7 +1,7 @@
 //! Lock-step over `mem://` and over the `uwml vcan` hub equals the pure simulation of the same
 //! scenario (`paper-experiment`, all bench effects: per-mille torque resolution and limit,
 //! position and velocity counts, seeded velocity noise, one period of delay, mass mismatch,
-//! underwater terms, rotor inertia) to ≤ 1e-9 in the norm of SPEC §1 over a full gait (8 s).
+//! underwater terms, rotor inertia) to ≤ 1e-9 in the norm of docs/conventions.md over a full gait (8 s).
 //!
 //! The master here is the smallest one that closes the loop: SDO enable, then per cycle SYNC →
 //! three TPDO1 (position, velocity counts) → the core's ASTSMC-ESO (Table 6) → three RPDO1

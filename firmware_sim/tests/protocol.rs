@@ -207,7 +207,7 @@ fn sdo_server_timeout_aborts() {
 #[test]
 fn remap_procedure_then_sync_tpdo_bytes() {
     let (mut r, _) = Rig::new("fw-remap", &opts(&[1], "paper-experiment"));
-    // CANOPEN.md: invalidate COB-ID, set type, count 0, entries, count, validate COB-ID.
+    // docs/canopen.md: invalidate COB-ID, set type, count 0, entries, count, validate COB-ID.
     let steps: [(u16, u8, Vec<u8>); 6] = [
         (0x1800, 1, 0x8000_0181u32.to_le_bytes().to_vec()),
         (0x1800, 2, vec![1]),

@@ -6,7 +6,7 @@ pub use uwml_can_core::bus::{BusError, BusErrorKind, BusStats, CanBus};
 #[cfg(test)]
 use crate::Frame;
 
-/// A parsed bus URI (docs/can.md).
+/// A parsed bus URI (docs/api.md).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum BusUri {
     /// `socketcan://IFACE`: a Linux SocketCAN interface.
@@ -134,7 +134,7 @@ impl BusUri {
     }
 }
 
-/// Open the bus named by `uri` (docs/can.md): `socketcan://IFACE`, `socketcand://HOST:PORT/CHANNEL`
+/// Open the bus named by `uri` (docs/api.md): `socketcan://IFACE`, `socketcand://HOST:PORT/CHANNEL`
 /// or `mem://NAME`; also `socketcand:///PATH/CHANNEL` (a `uwml vcan --unix PATH` hub).
 pub fn open(uri: &str) -> Result<Box<dyn CanBus + Send>, BusError> {
     match BusUri::parse(uri)? {

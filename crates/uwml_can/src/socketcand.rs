@@ -1,7 +1,7 @@
 //! The socketcand ASCII protocol (raw mode): a streaming parser that never panics, and the
 //! formatter. Shared by the `socketcand://` client and the `uwml vcan` hub.
 //!
-//! Every message is `< … >` with space-separated words and no newline (CANOPEN.md "A virtual bus
+//! Every message is `< … >` with space-separated words and no newline (docs/can.md "A virtual bus
 //! without kernel CAN"):
 //! - server → client: `< hi >`, `< ok >`, `< frame ID SEC.USEC DATA >` (DATA contiguous
 //!   upper-case hex; an empty frame has two spaces: `< frame 080 12.000000  >`), `< echo >`,

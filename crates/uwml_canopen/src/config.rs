@@ -37,7 +37,7 @@
 //! direction = 1
 //! offset_rad = 0.0
 //!
-//! [pdo.tpdo2]                 # the layout; omitted PDOs keep CANOPEN.md's default
+//! [pdo.tpdo2]                 # the layout; omitted PDOs keep the default of docs/canopen.md
 //! transmission_type = 255
 //! inhibit_100us = 10
 //! map = ["0x6041:00/16"]

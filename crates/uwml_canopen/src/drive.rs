@@ -68,7 +68,7 @@ pub struct PdoLayout {
 }
 
 impl Default for PdoLayout {
-    /// CANOPEN.md's default: RPDO1 (type 1) = controlword + target torque; TPDO1 (type 1) =
+    /// The default of docs/canopen.md: RPDO1 (type 1) = controlword + target torque; TPDO1 (type 1) =
     /// position actual + velocity actual; TPDO2 = statusword alone, event-driven (255) with a
     /// 1 ms inhibit time; everything else disabled — also RPDO2/TPDO2's Elmo binary-interpreter
     /// default, which must not stay active during control.
@@ -127,7 +127,7 @@ pub enum TorqueBasis {
 
 /// Conversion between joint units (rad, rad/s, N·m) and drive units (counts, counts/s, ‰).
 ///
-/// Joint torque = gear × η × Kt × I (CANOPEN.md); joint angle = direction × counts × 2π /
+/// Joint torque = gear × η × Kt × I (docs/canopen.md); joint angle = direction × counts × 2π /
 /// counts_per_joint_rev + offset. The velocity methods here use the same count; a velocity
 /// measured by another sensor (the bench: motor-side resolver through the gear) is scaled by
 /// [`DriveConfig::velocity_counts_per_joint_rev`] / [`DriveConfig::velocity_rad_s`].
@@ -332,7 +332,7 @@ pub struct MasterConfig {
     pub master_heartbeat_ms: u16,
     /// SYNC period 0x1006 [µs].
     pub sync_period_us: u32,
-    /// Consecutive missed cycles tolerated before "lost feedback" (N, CANOPEN.md; default 3).
+    /// Consecutive missed cycles tolerated before "lost feedback" (N, docs/canopen.md; default 3).
     pub missed_cycle_tolerance: u16,
     /// Default SDO response timeout [µs].
     pub sdo_timeout_us: u64,
@@ -355,7 +355,7 @@ impl MasterConfig {
 }
 
 impl Scaling {
-    /// The leg's joint defaults where CANOPEN.md fixes them (gear 160, Gold's 0x6075 = 0x6076 =
+    /// The leg's joint defaults where docs/canopen.md fixes them (gear 160, Gold's 0x6075 = 0x6076 =
     /// 1000, ‰ relative to rated current) with the motor data given: Kt [N·m/A], encoder counts
     /// per motor revolution, efficiency.
     pub fn leg_joint(kt_nm_per_a: f64, counts_per_motor_rev: f64, efficiency: f64) -> Scaling {
@@ -375,7 +375,7 @@ impl Scaling {
 }
 
 impl DriveConfig {
-    /// A drive with the defaults of CANOPEN.md: default PDO layout, heartbeat 100 ms (consumed
+    /// A drive with the defaults of docs/canopen.md: default PDO layout, heartbeat 100 ms (consumed
     /// by the master with 300 ms), the master's heartbeat consumed by the drive with 300 ms,
     /// 0x6007 = 3 (quick stop on lost connection), 0x605A = 2 (quick stop ramp, then switch on
     /// disabled), no 0x2F75, CST support checked.

@@ -312,7 +312,7 @@ impl SdoWrite {
 }
 
 /// The remap procedure of one PDO as at most 14 SDO writes, in order (CiA 301 §7.4.8 / the
-/// "remap in pre-operational" recipe of CANOPEN.md):
+/// "remap in pre-operational" recipe of docs/canopen.md):
 /// 1. invalidate: comm sub 1 = COB-ID | bit 31;
 /// 2. comm sub 2 = transmission type; sub 3 = inhibit, sub 5 = event timer when given;
 /// 3. mapping sub 0 = 0 (deactivate the mapping so entries may be written);

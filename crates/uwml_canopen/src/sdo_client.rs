@@ -14,7 +14,7 @@ use uwml_can_core::Frame;
 /// Capacity of a client's transfer buffer [byte]; longer uploads abort with 0x0504_0005.
 pub const SDO_BUFFER: usize = 256;
 
-/// Default response timeout [µs] (CANOPEN.md: 100 ms).
+/// Default response timeout [µs] (docs/canopen.md: 100 ms).
 pub const DEFAULT_TIMEOUT_US: u64 = 100_000;
 
 /// Who aborted a transfer.

@@ -103,7 +103,7 @@ fn nmt_reset_boot_up_configuration_and_remap_byte_exact() {
         w(0x2B, 0x6072, 0, 1000), // max torque 1000 ‰
     ];
     assert_eq!(&sdo[..8], &config);
-    // The remap of RPDO1 (controlword + target torque, type 1), CANOPEN.md's procedure.
+    // The remap of RPDO1 (controlword + target torque, type 1), the procedure of docs/canopen.md.
     let rpdo1 = [
         w(0x23, 0x1400, 1, 0x8000_0201), // invalidate
         w(0x2F, 0x1400, 2, 1),           // transmission type 1 (every SYNC)

@@ -38,7 +38,7 @@ pose to the gait start, the gait, then a braked stop. SIGINT/SIGTERM stop the le
   --bus URI            socketcan://IFACE | socketcand://HOST:PORT/CHANNEL | mem://NAME
   --lockstep           no wall-clock pacing: each cycle waits for the TPDOs of its SYNC
   --duration S         gait duration [s] (default: trajectory.gait_cycles × 8 s)
-  --report FILE        write the JSON report (SPEC §10)
+  --report FILE        write the JSON report (docs/api.md)
   --check              validate the configuration and read back every drive; moves nothing
   --telemetry FILE     per-cycle CSV (t, q, dq, q_ref, tau, x3_hat, L, state, timing)
   --bus-log FILE       candump-format log of every frame sent and received
@@ -175,8 +175,8 @@ pub fn nominal_model(cfg: &RtConfig) -> Result<UnderwaterNominal<LegParams>, Str
         temperature_c: cfg.environment.oil_temperature_c,
     };
     let terms = if cfg.controller.underwater_nominal {
-        // The paper's nominal model has no added mass (SPEC §8); drag, buoyancy, seal and oil
-        // are compensated with the default nominal/true split of DISTURBANCES.md.
+        // The paper's nominal model has no added mass (docs/scenarios.md); drag, buoyancy, seal and oil
+        // are compensated with the default nominal/true split of docs/disturbances.md.
         Terms {
             added_mass: false,
             ..Terms::ALL
@@ -469,7 +469,7 @@ fn run(a: &Args) -> Result<i32, String> {
 }
 
 /// The compute deadline after SYNC [µs]: the RPDOs must be on the wire before the next SYNC;
-/// with their worst-case wire time and a margin of one heartbeat frame (CANOPEN.md: about 650 µs
+/// with their worst-case wire time and a margin of one heartbeat frame (docs/canopen.md: about 650 µs
 /// for three 4-byte RPDOs at 1 ms).
 pub fn default_deadline_us(period_us: u32, rpdo_wire_us: u32) -> u32 {
     // Margin: one 1-byte frame (65 µs, a heartbeat) that may sit in front of the RPDOs.
@@ -536,7 +536,7 @@ mod tests {
 
     #[test]
     fn deadline_from_layout() {
-        // Three 4-byte RPDOs: 285 µs → 1000 − 285 − 65 = 650 µs (CANOPEN.md).
+        // Three 4-byte RPDOs: 285 µs → 1000 − 285 − 65 = 650 µs (docs/canopen.md).
         assert_eq!(default_deadline_us(1000, 285), 650);
         assert_eq!(bus_iface("socketcand://127.0.0.1:29536/vcan0"), "vcan0");
         assert_eq!(bus_iface("socketcan://can0"), "can0");

@@ -35,13 +35,13 @@ impl std::error::Error for ConfigError {}
 /// The controller run by the loop.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ControllerKind {
-    /// ASTSMC-ESO (the paper's, SPEC §4).
+    /// ASTSMC-ESO (the paper's, docs/control.md).
     AstSmcEso,
-    /// SMC-ESO (SPEC §4, last paragraph).
+    /// SMC-ESO (docs/control.md, last paragraph of ASTSMC-ESO).
     SmcEso,
-    /// SMC with boundary layer (SPEC §5).
+    /// SMC with boundary layer (docs/control.md).
     Smc,
-    /// Adaptive fuzzy SMC (SPEC §5).
+    /// Adaptive fuzzy SMC (docs/control.md).
     Afsmc,
 }
 
@@ -485,7 +485,7 @@ impl RtConfig {
             }
         }
         // The bus applies a setpoint at the next SYNC: a controller assuming no delay would
-        // compensate the wrong torque in its observer (SPEC §6).
+        // compensate the wrong torque in its observer (docs/discretisation.md).
         c.int(t, "controller", "delay_periods", "periods", 1, 1, Some(1))?;
         let omega0 = match t.get("omega0") {
             None => None,

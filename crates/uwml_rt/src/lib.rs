@@ -8,7 +8,7 @@
 //! - [`cli`]: `uwml rt` itself.
 //! - [`link`]: what a cycle needs from the CANopen master (the `DriveLink` trait).
 //! - [`runtime`]: the cyclic loop on absolute deadlines or in lock-step.
-//! - [`report`]: the exit summary and the JSON report of SPEC §10.
+//! - [`report`]: the exit summary and the JSON report of docs/api.md.
 //! - [`supervisor`]: the safety supervisor, a pure state machine stepped once per cycle.
 //! - [`stats`]: timing percentiles and bus-load accounting, allocation-free per cycle.
 //! - [`telemetry`]: telemetry CSV and candump-format bus log, written off the cycle.

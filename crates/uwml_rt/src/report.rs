@@ -1,4 +1,4 @@
-//! The run report: printed at exit and written to `--report` as the JSON of SPEC §10.
+//! The run report: printed at exit and written to `--report` as the JSON of docs/api.md.
 
 use std::fmt::Write as _;
 
@@ -14,7 +14,7 @@ pub struct FaultEntry {
     pub injected_cycle: Option<u64>,
     /// What was done: `"quick_stop"` or `"none_reachable"` (disconnect).
     pub reaction: &'static str,
-    /// The CANOPEN.md bound for this kind [cycles].
+    /// The bound of docs/canopen.md for this kind [cycles].
     pub bound_cycles: u32,
 }
 
@@ -115,7 +115,7 @@ fn pct(p: &Percentiles) -> String {
 }
 
 impl Report {
-    /// The JSON of SPEC §10 (plus the fields that make it self-explaining).
+    /// The JSON of docs/api.md (plus the fields that make it self-explaining).
     pub fn to_json(&self) -> String {
         let mut s = String::new();
         s.push_str("{\n");

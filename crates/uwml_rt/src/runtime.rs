@@ -66,7 +66,7 @@ thread_local! {
 const LOCKSTEP_MISSED_WAIT: Duration = Duration::from_millis(2);
 
 fn is_cyclic(f: &Frame) -> bool {
-    // CANOPEN.md's cyclic frames: SYNC, RPDO1 (type 1) and TPDO1 (type 1).
+    // The cyclic frames of docs/canopen.md: SYNC, RPDO1 (type 1) and TPDO1 (type 1).
     !f.extended
         && (f.id == 0x080 || (0x181..=0x1FF).contains(&f.id) || (0x201..=0x27F).contains(&f.id))
 }
@@ -223,7 +223,7 @@ pub fn run_loop(
         }
         let sent_ns = monotonic_ns();
         compute_hist.add(sent_ns.saturating_sub(tpdo_ns) as f64 / 1000.0);
-        // The RPDOs must be on the wire before the next SYNC (CANOPEN.md).
+        // The RPDOs must be on the wire before the next SYNC (docs/canopen.md).
         late_send = !opts.lockstep
             && sent_ns + u64::from(link.rpdo_wire_us()) * 1000 > t0 + (k + 1) * period_ns;
 

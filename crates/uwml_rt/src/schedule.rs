@@ -1,7 +1,7 @@
 //! What the leg is asked to do at cycle k: the approach move, a short rest, the gait, then rest.
 //!
 //! Cycle k is SYNC k of the cyclic phase, t_k = k h. The approach is a quintic joint-space move
-//! from the pose measured at boot to q_ref(0) (SPEC §7: anything that moves hardware starts with
+//! from the pose measured at boot to q_ref(0) (docs/scenarios.md: anything that moves hardware starts with
 //! one; it is excluded from the tracking metrics), the gait is eq. (37) through IK, started at
 //! its own t = 0 after the rest so the reference is continuous with zero velocity at the joins.
 

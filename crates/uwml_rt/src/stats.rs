@@ -2,14 +2,14 @@
 //!
 //! Percentiles come from fixed histograms with 1 µs bins (0–20 ms, larger values clamp into the
 //! last bin but the exact maximum is kept), so an unbounded run costs a constant 160 kB and no
-//! per-cycle allocation. Bus time uses worst-case bit stuffing (CANOPEN.md "Bus budget").
+//! per-cycle allocation. Bus time uses worst-case bit stuffing (docs/canopen.md "Bus budget").
 
 /// Bins of a latency histogram: 1 µs each, 0 … 19 999 µs.
 pub const HIST_BINS: usize = 20_000;
 
 /// Worst-case-stuffed transmission time of a classical CAN data frame at 1 Mbit/s [µs]
 /// (one bit = 1 µs): `47 + 8n + ⌊(34 + 8n − 1)/4⌋` bits for an 11-bit id (Davis et al. 2007),
-/// `67 + 8n + ⌊(54 + 8n − 1)/4⌋` for a 29-bit id. Gives CANOPEN.md's 55/65/75/95/135 µs.
+/// `67 + 8n + ⌊(54 + 8n − 1)/4⌋` for a 29-bit id. Gives the 55/65/75/95/135 µs.
 pub fn frame_time_us(len: u8, extended: bool) -> u32 {
     let n = u32::from(len.min(8));
     if extended {
@@ -220,7 +220,7 @@ mod tests {
             .map(|&n| frame_time_us(n, false))
             .collect();
         assert_eq!(t, vec![55, 65, 75, 95, 135]);
-        // SYNC + 3 × RPDO(4 B) + 3 × TPDO(8 B) = 745 µs (CANOPEN.md).
+        // SYNC + 3 × RPDO(4 B) + 3 × TPDO(8 B) = 745 µs (docs/canopen.md).
         assert_eq!(
             frame_time_us(0, false) + 3 * frame_time_us(4, false) + 3 * frame_time_us(8, false),
             745

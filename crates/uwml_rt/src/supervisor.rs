@@ -6,7 +6,7 @@
 //! quick stop. It owns no clock and does no I/O, so every path is unit-tested by feeding it
 //! observations (STYLE.md "time is an argument").
 //!
-//! Gravity safety (CANOPEN.md "Timing semantics and faults"): zero torque drops the leg, so no
+//! Gravity safety (docs/canopen.md "Timing semantics and faults"): zero torque drops the leg, so no
 //! path ever commands "torque off". A missed cycle holds the last torque; a fault commands a quick
 //! stop, in which the drive ramps its torque down and engages its holding brake; a drive in fault
 //! is already disabled with its brake engaged. Reaction latencies are bounded per fault kind; the
@@ -14,7 +14,7 @@
 
 use uwml_core::math::Vec3;
 
-/// Why the supervisor left normal operation (CANOPEN.md report `kind`).
+/// Why the supervisor left normal operation (docs/canopen.md report `kind`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum FaultKind {
     /// A drive reported a fault (statusword fault / fault reaction) or sent an EMCY.
@@ -35,7 +35,7 @@ pub enum FaultKind {
 }
 
 impl FaultKind {
-    /// The report name of SPEC §10 / CANOPEN.md.
+    /// The report name of docs/api.md / docs/canopen.md.
     pub fn as_str(self) -> &'static str {
         match self {
             FaultKind::DriveFault => "drive_fault",
@@ -139,7 +139,7 @@ impl SupervisorState {
 pub enum Command {
     /// Step the controller on this cycle's measurement and send its (limited) torque.
     Control,
-    /// Do not step the controller; send the last torque again (missed-cycle hold, CANOPEN.md).
+    /// Do not step the controller; send the last torque again (missed-cycle hold, docs/canopen.md).
     HoldLast,
     /// Send quick stop (controlword 0x02) to every drive, keeping the last torque in the RPDO
     /// so a drive that has not yet switched holds the leg until its brake is engaged.
@@ -442,7 +442,7 @@ impl Supervisor {
     }
 }
 
-/// Latency bound of CANOPEN.md for a fault kind, in cycles counted from injection.
+/// Latency bound of docs/canopen.md for a fault kind, in cycles counted from injection.
 /// `n` is the missed-cycle tolerance, `consumer_cycles` the heartbeat consumer time in cycles.
 pub fn latency_bound_cycles(kind: FaultKind, n: u32, consumer_cycles: u32) -> u32 {
     match kind {

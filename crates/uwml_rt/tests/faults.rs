@@ -1,7 +1,7 @@
 //! One lock-step test per fault kind: the runtime and the simulated drives (paper-experiment
 //! bench) over mem://, a fault injected during the gait. Each asserts the reaction (the kind the
 //! supervisor names and the quick stop / brakes), its latency counted from the injection against
-//! the bound of CANOPEN.md, and that the leg is held: every joint within 0.01 rad over 2 s of
+//! the bound of docs/canopen.md, and that the leg is held: every joint within 0.01 rad over 2 s of
 //! plant time after the safe state (from the plant's true trajectory, not the measurement).
 mod common;
 use common::*;
