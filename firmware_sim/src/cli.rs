@@ -8,8 +8,8 @@ use std::sync::Arc;
 use uwml_core::bench::{bench_scenario, BenchParams, BenchSetup, Effects};
 use uwml_core::scenario::{by_name, BenchModel, Scenario, SCENARIOS};
 
+use crate::bus_sim::{run, DriveBusOptions, DriveBusSim, Truth};
 use crate::faults::{self, Fault};
-use crate::plant::{run, PlantOptions, PlantSim, Truth};
 
 const USAGE: &str =
     "usage: uwml plant --bus URI [--nodes 1,2,3] [--scenario NAME|FILE] [--faults FILE]
@@ -44,7 +44,7 @@ pub struct Args {
     /// Bus URI.
     pub bus: String,
     /// Plant options.
-    pub plant: PlantOptions,
+    pub plant: DriveBusOptions,
     /// Truth file.
     pub truth: Option<PathBuf>,
     /// Lock-step.
@@ -296,7 +296,7 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
     }
     Ok(Some(Args {
         bus,
-        plant: PlantOptions {
+        plant: DriveBusOptions {
             nodes,
             scenario,
             seed,
@@ -324,7 +324,7 @@ pub fn cli_main(args: &[String]) -> i32 {
             return 2;
         }
     };
-    let mut sim = match PlantSim::new(&a.plant) {
+    let mut sim = match DriveBusSim::new(&a.plant) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("uwml plant: {e}");
@@ -432,7 +432,7 @@ mod tests {
             a.plant.scenario.bench,
             uwml_core::scenario::BenchModel::Bench(_)
         ));
-        assert!(PlantSim::new(&a.plant).is_ok());
+        assert!(DriveBusSim::new(&a.plant).is_ok());
         let dir = std::env::temp_dir().join(format!("uwml-plant-sc-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let f = dir.join("s.toml");

@@ -21,7 +21,7 @@ use uwml_core::scenario::{by_name, BenchModel};
 use uwml_core::sim::{run_scenario, with_run_options, ReferenceSource};
 use uwml_core::traj::Gait;
 use uwml_core::underwater::{Terms, UnderwaterNominal, UnderwaterParams};
-use uwml_firmware_sim::plant::{run, PlantOptions, PlantSim, TruthRow};
+use uwml_firmware_sim::bus_sim::{run, DriveBusOptions, DriveBusSim, TruthRow};
 
 const CYCLES: u64 = 8000; // one gait period T = 8 s at 1 kHz
 
@@ -139,14 +139,14 @@ fn master(bus: &mut dyn CanBus) -> Vec<[f64; 6]> {
 
 fn plant_thread(uri: String, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<Vec<TruthRow>> {
     std::thread::spawn(move || {
-        let opts = PlantOptions {
+        let opts = DriveBusOptions {
             nodes: vec![1, 2, 3],
             scenario: *by_name("paper-experiment").unwrap(),
             seed: 1,
             faults: Vec::new(),
             brake_engage_ms: None,
         };
-        let mut sim = PlantSim::new(&opts).unwrap();
+        let mut sim = DriveBusSim::new(&opts).unwrap();
         sim.keep_rows = true;
         let bus = uwml_can::open(&uri).unwrap();
         run(bus, &mut sim, true, None, 2.0, &stop).unwrap();

@@ -16,7 +16,7 @@ use uwml_canopen::cob::NodeId;
 use uwml_canopen::drive::{DriveConfig, MasterConfig, Scaling, TorqueBasis};
 use uwml_canopen::ds402::State402;
 use uwml_canopen::master::{Actions, BootOptions, BootPhase, Event, Master};
-use uwml_firmware_sim::plant::{run, PlantOptions, PlantSim};
+use uwml_firmware_sim::bus_sim::{run, DriveBusOptions, DriveBusSim};
 use uwml_vcan::hub::{Hub, HubConfig};
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -43,14 +43,14 @@ fn rust_master_ten_thousand_cycles_over_the_hub() {
     let plant_stop = Arc::clone(&stop);
     let plant_uri = uri.clone();
     let plant_thread = std::thread::spawn(move || {
-        let opts = PlantOptions {
+        let opts = DriveBusOptions {
             nodes: vec![1, 2, 3],
             scenario: *uwml_core::scenario::by_name("paper-experiment").unwrap(),
             seed: 1,
             faults: Vec::new(),
             brake_engage_ms: None,
         };
-        let mut sim = PlantSim::new(&opts).unwrap();
+        let mut sim = DriveBusSim::new(&opts).unwrap();
         let bus = uwml_can::open(&plant_uri).unwrap();
         let end = run(bus, &mut sim, true, None, 2.0, &plant_stop);
         (end, sim.physics.k, sim.physics.x.q)

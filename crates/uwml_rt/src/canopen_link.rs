@@ -11,7 +11,7 @@ use uwml_core::math::Vec3;
 
 use crate::link::{DriveCheck, DriveLink, Feedback, LinkError};
 use crate::rtos::monotonic_ns;
-use crate::supervisor::{Command, DriveState};
+use crate::supervisor::{DriveState, SafetyAction};
 
 /// Frames remembered per cycle for the bus log and the load accounting.
 const LOG_CAP: usize = 256;
@@ -578,8 +578,8 @@ impl DriveLink for CanopenLink {
         }
     }
 
-    fn send(&mut self, command: Command, tau: &Vec3) -> Result<(), LinkError> {
-        if command == Command::QuickStop {
+    fn send(&mut self, command: SafetyAction, tau: &Vec3) -> Result<(), LinkError> {
+        if command == SafetyAction::QuickStop {
             self.master.quick_stop_all();
         }
         let mut t4 = [0.0; 4];

@@ -7,7 +7,7 @@ use uwml_core::leg::LegParams;
 use uwml_core::math::Vec3;
 
 use crate::schedule::{Phase, Schedule};
-use crate::supervisor::{Command, Observation, Supervisor};
+use crate::supervisor::{Observation, SafetyAction, Supervisor};
 
 /// Test hook of the unit-conversion path: make joint `joint` (0–2) of the measured position
 /// NaN at cycle `cycle`. The bus carries integers, so a non-finite measurement can only appear
@@ -78,7 +78,7 @@ impl ErrorStats {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CycleResult {
     /// The supervisor's command.
-    pub command: Command,
+    pub command: SafetyAction,
     /// Torque to put into the RPDOs [N·m] (limited, finite).
     pub tau: Vec3,
     /// Phase of the schedule.
@@ -163,7 +163,7 @@ impl CycleCore {
         let (phase, reference) = self.schedule.at(o.cycle);
         let command = self.supervisor.step(o);
         let mut output = None;
-        if command == Command::Control {
+        if command == SafetyAction::Control {
             let out = self.controller.step(&o.q, &o.dq, &reference);
             // A refused input (non-finite) gives zero torque in the controller; never send that:
             // hold the last torque (the supervisor already caught non-finite measurements).
@@ -276,7 +276,7 @@ mod tests {
         let mut c = core();
         let q = [0.294, 0.158, -0.105];
         let r = c.step(&Observation::nominal(0, q, [0.0; 3]));
-        assert_eq!(r.command, Command::Control);
+        assert_eq!(r.command, SafetyAction::Control);
         assert!(r.output.is_some());
         assert!(r.tau[1] > 100.0 && r.tau[1] <= 400.0);
         let tau0 = r.tau;
@@ -285,7 +285,7 @@ mod tests {
             feedback_complete: false,
             ..Observation::nominal(1, q, [0.0; 3])
         });
-        assert_eq!((r.command, r.tau), (Command::HoldLast, tau0));
+        assert_eq!((r.command, r.tau), (SafetyAction::HoldLast, tau0));
         assert!(r.output.is_none());
         // NaN through the hook: quick stop in the same cycle, torque held (never zero).
         let mut qn = q;
@@ -295,7 +295,7 @@ mod tests {
             ..Observation::nominal(2, qn, [0.0; 3])
         };
         let r = c.step(&o);
-        assert_eq!(r.command, Command::QuickStop);
+        assert_eq!(r.command, SafetyAction::QuickStop);
         assert_eq!(r.tau, tau0);
         assert_eq!(c.supervisor().fault().unwrap().kind, FaultKind::NonFinite);
     }

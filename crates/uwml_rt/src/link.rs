@@ -8,7 +8,7 @@ use std::time::Instant;
 use uwml_can::Frame;
 use uwml_core::math::Vec3;
 
-use crate::supervisor::{Command, DriveState};
+use crate::supervisor::{DriveState, SafetyAction};
 
 /// The link failed in a way the loop cannot continue from (boot, or a lost connection).
 #[derive(Clone, Debug, PartialEq)]
@@ -88,7 +88,7 @@ pub trait DriveLink {
 
     /// Send this cycle's RPDOs: the command as a controlword (Control/HoldLast: enable
     /// operation; QuickStop: quick stop) and the torque [N·m].
-    fn send(&mut self, command: Command, tau: &Vec3) -> Result<(), LinkError>;
+    fn send(&mut self, command: SafetyAction, tau: &Vec3) -> Result<(), LinkError>;
 
     /// Hand every frame sent or received since the last call to `f(time_us, frame, sent)`
     /// (bus log and bus-load accounting). Must not allocate.

@@ -12,7 +12,9 @@ use crate::link::{DriveLink, LinkError};
 use crate::report::{FaultEntry, Report};
 use crate::rtos::{monotonic_ns, realtime_us, sleep_until_ns_hybrid, stop_requested};
 use crate::stats::{BusLoad, Histogram};
-use crate::supervisor::{latency_bound_cycles, Command, FaultKind, Observation, SupervisorState};
+use crate::supervisor::{
+    latency_bound_cycles, FaultKind, Observation, SafetyAction, SupervisorState,
+};
 use crate::telemetry::{Recorder, Row};
 
 /// How to run the loop.
@@ -216,7 +218,7 @@ pub fn run_loop(
             stop_requested: stop_requested(stop) || k >= opts.run_cycles,
         };
         let res = core.step(&obs);
-        if !disconnected && res.command != Command::None {
+        if !disconnected && res.command != SafetyAction::None {
             if let Err(LinkError::Disconnected(_)) = link.send(res.command, &res.tau) {
                 disconnected = true;
             }

@@ -134,9 +134,10 @@ impl SupervisorState {
     }
 }
 
-/// What the cycle sends.
+/// What the supervisor tells the cycle to send (not to be confused with the CiA 402
+/// controlword commands, `uwml_canopen::ds402::Command`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Command {
+pub enum SafetyAction {
     /// Step the controller on this cycle's measurement and send its (limited) torque.
     Control,
     /// Do not step the controller; send the last torque again (missed-cycle hold, docs/canopen.md).
@@ -147,6 +148,10 @@ pub enum Command {
     /// Nothing can be sent (bus disconnected): the drives stop themselves on their own clocks.
     None,
 }
+
+/// The old name of [`SafetyAction`].
+#[deprecated(note = "renamed `SafetyAction` (`Command` is the CiA 402 controlword's)")]
+pub type Command = SafetyAction;
 
 /// The supervisor's parameters (validated by the configuration).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -303,7 +308,13 @@ impl Supervisor {
         matches!(self.state, SupervisorState::Safe { .. })
     }
 
-    fn raise(&mut self, kind: FaultKind, node: Option<u8>, detail: u32, cycle: u64) -> Command {
+    fn raise(
+        &mut self,
+        kind: FaultKind,
+        node: Option<u8>,
+        detail: u32,
+        cycle: u64,
+    ) -> SafetyAction {
         if self.fault.is_none() {
             self.fault = Some(FaultRecord {
                 kind,
@@ -316,14 +327,14 @@ impl Supervisor {
         if kind == FaultKind::Disconnect && self.bus_gone {
             // Nothing reaches the drives any more; their own SYNC/heartbeat timeouts stop them.
             self.state = SupervisorState::Safe { fault: Some(kind) };
-            return Command::None;
+            return SafetyAction::None;
         }
         self.state = SupervisorState::Stopping { fault: Some(kind) };
-        Command::QuickStop
+        SafetyAction::QuickStop
     }
 
     /// Step once: decide this cycle's command from its observation.
-    pub fn step(&mut self, o: &Observation) -> Command {
+    pub fn step(&mut self, o: &Observation) -> SafetyAction {
         let missed = !o.feedback_complete || o.late_send;
         if missed {
             self.missed_total += 1;
@@ -342,16 +353,16 @@ impl Supervisor {
         match self.state {
             SupervisorState::Safe { .. } => {
                 if self.fault.map(|f| f.kind) == Some(FaultKind::Disconnect) || o.disconnected {
-                    Command::None
+                    SafetyAction::None
                 } else {
                     // Keep commanding quick stop: a drive that recovers must not re-enable.
-                    Command::QuickStop
+                    SafetyAction::QuickStop
                 }
             }
             SupervisorState::Stopping { fault } => {
                 if o.disconnected {
                     self.state = SupervisorState::Safe { fault };
-                    return Command::None;
+                    return SafetyAction::None;
                 }
                 if o.drives.iter().all(|d| d.is_safe()) {
                     if let Some(f) = self.fault.as_mut() {
@@ -359,7 +370,7 @@ impl Supervisor {
                     }
                     self.state = SupervisorState::Safe { fault };
                 }
-                Command::QuickStop
+                SafetyAction::QuickStop
             }
             SupervisorState::Running | SupervisorState::Holding { .. } => {
                 self.step_active(o, missed)
@@ -367,7 +378,7 @@ impl Supervisor {
         }
     }
 
-    fn step_active(&mut self, o: &Observation, missed: bool) -> Command {
+    fn step_active(&mut self, o: &Observation, missed: bool) -> SafetyAction {
         let k = o.cycle;
         // Order: the most direct evidence first, so the report names the cause, not a
         // consequence (a drive fault also stops its TPDOs from making sense).
@@ -404,7 +415,7 @@ impl Supervisor {
         if o.stop_requested {
             self.stop_cycle.get_or_insert(k);
             self.state = SupervisorState::Stopping { fault: None };
-            return Command::QuickStop;
+            return SafetyAction::QuickStop;
         }
         if missed {
             let run = match self.state {
@@ -423,7 +434,7 @@ impl Supervisor {
                 return self.raise(kind, None, run, k);
             }
             self.state = SupervisorState::Holding { missed: run };
-            return Command::HoldLast;
+            return SafetyAction::HoldLast;
         }
         if !o.finite {
             return self.raise(FaultKind::NonFinite, None, 0, k);
@@ -438,7 +449,7 @@ impl Supervisor {
             }
         }
         self.state = SupervisorState::Running;
-        Command::Control
+        SafetyAction::Control
     }
 }
 
@@ -475,7 +486,7 @@ mod tests {
     fn nominal_cycles_control() {
         let mut s = Supervisor::new(params());
         for k in 0..100 {
-            assert_eq!(s.step(&nominal(k)), Command::Control);
+            assert_eq!(s.step(&nominal(k)), SafetyAction::Control);
         }
         assert_eq!(s.state(), SupervisorState::Running);
         assert!(s.fault().is_none());
@@ -490,24 +501,24 @@ mod tests {
                 feedback_complete: false,
                 ..nominal(k)
             };
-            assert_eq!(s.step(&o), Command::HoldLast, "cycle {k}");
+            assert_eq!(s.step(&o), SafetyAction::HoldLast, "cycle {k}");
             assert_eq!(s.state(), SupervisorState::Holding { missed: k as u32 });
         }
         let o = Observation {
             feedback_complete: false,
             ..nominal(4)
         };
-        assert_eq!(s.step(&o), Command::QuickStop);
+        assert_eq!(s.step(&o), SafetyAction::QuickStop);
         let f = s.fault().unwrap();
         assert_eq!(f.kind, FaultKind::LostFeedback);
         assert_eq!(f.detected_cycle, 4);
         // Stopping until every drive reports safe.
-        assert_eq!(s.step(&nominal(5)), Command::QuickStop);
+        assert_eq!(s.step(&nominal(5)), SafetyAction::QuickStop);
         let safe = Observation {
             drives: [DriveState::QuickStopActive; 3],
             ..nominal(6)
         };
-        assert_eq!(s.step(&safe), Command::QuickStop);
+        assert_eq!(s.step(&safe), SafetyAction::QuickStop);
         assert_eq!(
             s.state(),
             SupervisorState::Safe {
@@ -527,9 +538,9 @@ mod tests {
                     feedback_complete: false,
                     ..nominal(round * 4 + i)
                 };
-                assert_eq!(s.step(&o), Command::HoldLast);
+                assert_eq!(s.step(&o), SafetyAction::HoldLast);
             }
-            assert_eq!(s.step(&nominal(round * 4 + 3)), Command::Control);
+            assert_eq!(s.step(&nominal(round * 4 + 3)), SafetyAction::Control);
         }
         assert!(s.fault().is_none());
         assert_eq!(s.missed_total(), 30);
@@ -546,7 +557,7 @@ mod tests {
             late_send: true,
             ..nominal(7)
         };
-        assert_eq!(s.step(&o), Command::QuickStop);
+        assert_eq!(s.step(&o), SafetyAction::QuickStop);
         assert_eq!(s.fault().unwrap().kind, FaultKind::LostFeedback);
     }
 
@@ -558,7 +569,7 @@ mod tests {
             finite: false,
             ..nominal(1)
         };
-        assert_eq!(s.step(&o), Command::QuickStop);
+        assert_eq!(s.step(&o), SafetyAction::QuickStop);
         assert_eq!(s.fault().unwrap().kind, FaultKind::NonFinite);
         assert_eq!(s.fault().unwrap().detected_cycle, 1);
     }
@@ -570,7 +581,7 @@ mod tests {
             emcy: Some((2, 0x2310)),
             ..nominal(10)
         };
-        assert_eq!(s.step(&o), Command::QuickStop);
+        assert_eq!(s.step(&o), SafetyAction::QuickStop);
         let f = s.fault().unwrap();
         assert_eq!(
             (f.kind, f.node, f.detail),
@@ -585,7 +596,7 @@ mod tests {
                 drives: d,
                 ..nominal(3)
             }),
-            Command::QuickStop
+            SafetyAction::QuickStop
         );
         assert_eq!(s.fault().unwrap().node, Some(3));
         // The other drives are still enabled: not yet safe.
@@ -599,7 +610,7 @@ mod tests {
                 ],
                 ..nominal(4)
             }),
-            Command::QuickStop
+            SafetyAction::QuickStop
         );
         assert!(s.is_final());
     }
@@ -613,7 +624,7 @@ mod tests {
                     emcy: Some((1, code)),
                     ..nominal(1)
                 }),
-                Command::Control
+                SafetyAction::Control
             );
         }
         assert!(s.fault().is_none());
@@ -629,7 +640,7 @@ mod tests {
                 heartbeat_lost: Some(1),
                 ..nominal(5)
             }),
-            Command::QuickStop
+            SafetyAction::QuickStop
         );
         assert_eq!(s.fault().unwrap().kind, FaultKind::LostDriveHeartbeat);
 
@@ -639,7 +650,7 @@ mod tests {
                 emcy: Some((3, EMCY_HEARTBEAT)),
                 ..nominal(5)
             }),
-            Command::QuickStop
+            SafetyAction::QuickStop
         );
         assert_eq!(s.fault().unwrap().kind, FaultKind::LostMasterHeartbeat);
 
@@ -662,7 +673,11 @@ mod tests {
             emcy: Some((2, 0x8100)),
             ..nominal(9)
         });
-        assert_eq!(c, Command::Control, "a warning alone does not stop the leg");
+        assert_eq!(
+            c,
+            SafetyAction::Control,
+            "a warning alone does not stop the leg"
+        );
         assert!(s.fault().is_none());
         let mut d = [DriveState::OperationEnabled; 3];
         d[1] = DriveState::QuickStopActive;
@@ -696,10 +711,10 @@ mod tests {
                 disconnected: true,
                 ..nominal(2)
             }),
-            Command::None
+            SafetyAction::None
         );
         assert!(s.is_final());
-        assert_eq!(s.step(&nominal(3)), Command::None);
+        assert_eq!(s.step(&nominal(3)), SafetyAction::None);
         assert_eq!(s.fault().unwrap().kind, FaultKind::Disconnect);
     }
 
@@ -715,10 +730,10 @@ mod tests {
             };
             let c = s.step(&o);
             if k < 4 {
-                assert_eq!(c, Command::HoldLast);
+                assert_eq!(c, SafetyAction::HoldLast);
             } else {
                 // The master's own bus still works: it commands the quick stop anyway.
-                assert_eq!(c, Command::QuickStop);
+                assert_eq!(c, SafetyAction::QuickStop);
             }
         }
         assert_eq!(s.fault().unwrap().kind, FaultKind::Disconnect);
@@ -750,7 +765,7 @@ mod tests {
                 stop_requested: true,
                 ..nominal(8)
             }),
-            Command::QuickStop
+            SafetyAction::QuickStop
         );
         assert!(s.fault().is_none());
         assert_eq!(s.stop_cycle(), Some(8));
@@ -778,7 +793,7 @@ mod tests {
             ..nominal(3)
         });
         for k in 4..50 {
-            assert_eq!(s.step(&nominal(k)), Command::QuickStop);
+            assert_eq!(s.step(&nominal(k)), SafetyAction::QuickStop);
             assert!(s.is_final());
         }
     }

@@ -33,9 +33,9 @@ fn check_reads_back_identity_modes_and_mapping_and_moves_nothing() {
     let stop = Arc::new(AtomicBool::new(false));
     let stop2 = Arc::clone(&stop);
     let plant = std::thread::spawn(move || {
-        let mut sim = uwml_firmware_sim::PlantSim::new(&a.plant).unwrap();
+        let mut sim = uwml_firmware_sim::DriveBusSim::new(&a.plant).unwrap();
         let b = uwml_can::open("mem://e2e_check").unwrap();
-        let r = uwml_firmware_sim::plant::run(b, &mut sim, true, a.duration, a.hold, &stop2);
+        let r = uwml_firmware_sim::bus_sim::run(b, &mut sim, true, a.duration, a.hold, &stop2);
         (r, sim.physics.k)
     });
     std::thread::sleep(std::time::Duration::from_millis(200));

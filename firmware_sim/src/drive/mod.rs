@@ -224,15 +224,38 @@ struct Injection {
 #[derive(Clone, Debug, PartialEq)]
 pub enum DriveEvent {
     /// NMT state changed.
-    Nmt { t_us: u64, state: NmtState },
+    Nmt {
+        /// Drive time [µs].
+        t_us: u64,
+        /// The new state.
+        state: NmtState,
+    },
     /// CiA 402 transition with its standard number.
-    Transition { t_us: u64, number: u8, to: State402 },
+    Transition {
+        /// Drive time [µs].
+        t_us: u64,
+        /// The transition's number in CiA 402.
+        number: u8,
+        /// The state entered.
+        to: State402,
+    },
     /// An EMCY was raised (code; 0 = reset).
-    Emcy { t_us: u64, code: u16 },
+    Emcy {
+        /// Drive time [µs].
+        t_us: u64,
+        /// The EMCY error code.
+        code: u16,
+    },
     /// The brake locked the joint.
-    BrakeLocked { t_us: u64 },
+    BrakeLocked {
+        /// Drive time [µs].
+        t_us: u64,
+    },
     /// The brake freed the joint.
-    BrakeFreed { t_us: u64 },
+    BrakeFreed {
+        /// Drive time [µs].
+        t_us: u64,
+    },
 }
 
 /// One simulated drive.

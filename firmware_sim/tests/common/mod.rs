@@ -3,12 +3,12 @@
 #![allow(dead_code)]
 
 use uwml_can::{CanBus, Frame, MemBus};
-use uwml_firmware_sim::plant::{PlantOptions, PlantSim};
+use uwml_firmware_sim::bus_sim::{DriveBusOptions, DriveBusSim};
 
 pub struct Rig {
     pub master: MemBus,
     plant_bus: MemBus,
-    pub sim: PlantSim,
+    pub sim: DriveBusSim,
     /// Virtual time the rig gives the drives in real-time-style polls [µs].
     pub lockstep: bool,
 }
@@ -17,8 +17,8 @@ pub fn f(id: u32, data: &[u8]) -> Frame {
     Frame::new(id, data).unwrap()
 }
 
-pub fn opts(nodes: &[u8], scenario: &str) -> PlantOptions {
-    PlantOptions {
+pub fn opts(nodes: &[u8], scenario: &str) -> DriveBusOptions {
+    DriveBusOptions {
         nodes: nodes.to_vec(),
         scenario: *uwml_core::scenario::by_name(scenario).unwrap(),
         seed: 1,
@@ -28,10 +28,10 @@ pub fn opts(nodes: &[u8], scenario: &str) -> PlantOptions {
 }
 
 impl Rig {
-    pub fn new(name: &str, o: &PlantOptions) -> (Rig, Vec<Frame>) {
+    pub fn new(name: &str, o: &DriveBusOptions) -> (Rig, Vec<Frame>) {
         let master = MemBus::open(name);
         let mut plant_bus = MemBus::open(name);
-        let mut sim = PlantSim::new(o).unwrap();
+        let mut sim = DriveBusSim::new(o).unwrap();
         let mut out = Vec::new();
         sim.power_on(0, &mut out);
         plant_bus.send_batch(&out).unwrap();

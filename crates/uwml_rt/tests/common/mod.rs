@@ -61,10 +61,12 @@ pub fn run_pair_cfg(
     let stop2 = Arc::clone(&stop);
     let bus_s = bus.to_string();
     let plant = std::thread::spawn(move || {
-        let mut sim = uwml_firmware_sim::PlantSim::new(&a.plant).unwrap();
-        sim.set_truth(uwml_firmware_sim::plant::Truth::create(a.truth.as_ref().unwrap()).unwrap());
+        let mut sim = uwml_firmware_sim::DriveBusSim::new(&a.plant).unwrap();
+        sim.set_truth(
+            uwml_firmware_sim::bus_sim::Truth::create(a.truth.as_ref().unwrap()).unwrap(),
+        );
         let b = uwml_can::open(&bus_s).unwrap();
-        uwml_firmware_sim::plant::run(b, &mut sim, true, a.duration, a.hold, &stop2)
+        uwml_firmware_sim::bus_sim::run(b, &mut sim, true, a.duration, a.hold, &stop2)
     });
     // Let the plant join the bus before the master resets the nodes.
     std::thread::sleep(std::time::Duration::from_millis(200));

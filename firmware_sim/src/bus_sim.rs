@@ -1,7 +1,7 @@
-//! The virtual plant: one simulated drive per joint on a bus, the leg physics behind them, the
+//! The simulated drives on a bus (`uwml plant`): one simulated drive per joint on a bus, the leg physics behind them, the
 //! injected faults, and the true trajectory (`--truth`).
 //!
-//! [`PlantSim`] is sans-I/O (time and frames in, frames out); [`run`] connects it to a
+//! [`DriveBusSim`] is sans-I/O (time and frames in, frames out); [`run`] connects it to a
 //! [`CanBus`]. Lock-step: the physics advances exactly one period per SYNC and the drives' clock
 //! is the SYNC count × period, so nothing depends on host load. Real time: the drives keep their
 //! own clock (the host's monotonic clock); the physics advances one period per SYNC while SYNC
@@ -104,7 +104,7 @@ pub struct TruthRow {
 
 /// Settings of a plant.
 #[derive(Clone, Debug)]
-pub struct PlantOptions {
+pub struct DriveBusOptions {
     /// Node ids, one per joint in joint order (1–3 of them; joints without a drive stay braked).
     pub nodes: Vec<u8>,
     /// Scenario (resolved by [`Physics::from_scenario`]).
@@ -118,7 +118,7 @@ pub struct PlantOptions {
 }
 
 /// Drives and physics on one bus.
-pub struct PlantSim {
+pub struct DriveBusSim {
     /// The leg.
     pub physics: Physics,
     /// One drive per node, in joint order.
@@ -143,9 +143,9 @@ pub struct PlantSim {
     pub syncs: u64,
 }
 
-impl PlantSim {
-    /// Build drives and physics; drives stay off until [`PlantSim::power_on`].
-    pub fn new(opts: &PlantOptions) -> Result<PlantSim, String> {
+impl DriveBusSim {
+    /// Build drives and physics; drives stay off until [`DriveBusSim::power_on`].
+    pub fn new(opts: &DriveBusOptions) -> Result<DriveBusSim, String> {
         if opts.nodes.is_empty() || opts.nodes.len() > 3 {
             return Err(format!(
                 "--nodes: {} nodes given, allowed 1–3 (one per joint)",
@@ -169,7 +169,7 @@ impl PlantSim {
             }
         }
         let period_us = (physics.h * 1e6).round() as u64;
-        Ok(PlantSim {
+        Ok(DriveBusSim {
             physics,
             drives,
             faults: opts.faults.iter().map(|f| (*f, false, false)).collect(),
@@ -417,7 +417,7 @@ pub enum RunEnd {
 /// `disconnect` fault) `hold_s` more of the drives' own clock in lock-step.
 pub fn run(
     bus: Box<dyn CanBus + Send>,
-    sim: &mut PlantSim,
+    sim: &mut DriveBusSim,
     lockstep: bool,
     duration_s: Option<f64>,
     hold_s: f64,
