@@ -295,6 +295,24 @@ impl BenchParams {
         Self::from_toml_str(PAPER_EXPERIMENT_TOML)
     }
 
+    /// The drive train of this bench: the drive facts plus the sensor counts, the velocity
+    /// counts per joint revolution being the motor sensor's counts per motor revolution times
+    /// the gear ratio.
+    pub fn drive_train(&self) -> crate::drivetrain::DriveTrain {
+        crate::drivetrain::DriveTrain {
+            gear_ratio: self.drive.gear_ratio,
+            efficiency: self.drive.efficiency,
+            kt_nm_per_a: self.drive.motor_kt_nm_per_a,
+            rated_current_a: self.drive.rated_current_a,
+            peak_current_a: self.drive.peak_current_a,
+            gear_peak_torque_nm: self.drive.gear_peak_torque_nm,
+            resolution_per_mille: self.drive.resolution_per_mille,
+            position_counts_per_joint_rev: self.sensor.position_counts_per_joint_rev,
+            velocity_counts_per_joint_rev: self.sensor.velocity_counts_per_motor_rev
+                * self.drive.gear_ratio,
+        }
+    }
+
     /// Reflected rotor inertia N² Jm per joint [kg·m²].
     pub fn reflected_rotor_inertia(&self) -> f64 {
         self.drive.gear_ratio * self.drive.gear_ratio * self.motor_inertia_kgm2
@@ -754,7 +772,7 @@ pub fn run_underwater<F: FnMut(&StepRecord)>(
     let env = Environment::DEPTH_1000M;
     let bad = |e: ParamError| SimError::Config {
         field: e.field,
-        allowed: e.range,
+        allowed: e.allowed,
         value: e.value,
     };
     let plant = UnderwaterPlant::new(
@@ -796,7 +814,7 @@ pub fn run_bench<F: FnMut(&StepRecord)>(
     let e = setup.effects;
     let bad = |e: ParamError| SimError::Config {
         field: e.field,
-        allowed: e.range,
+        allowed: e.allowed,
         value: e.value,
     };
     b.validate().map_err(bad)?;

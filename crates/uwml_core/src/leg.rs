@@ -41,30 +41,10 @@ pub struct LegParams {
     pub gravity: f64,
 }
 
-/// A parameter outside its allowed range: names the field, its unit and the range.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LegParamsError {
-    /// The field, e.g. `links[1].mass`.
-    pub field: &'static str,
-    /// The offending value (for matrices, the offending element or quantity).
-    pub value: f64,
-    /// Unit of the field.
-    pub unit: &'static str,
-    /// The allowed range, in words.
-    pub allowed: &'static str,
-}
-
-impl fmt::Display for LegParamsError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "leg parameter {} = {} {} is invalid: allowed {}",
-            self.field, self.value, self.unit, self.allowed
-        )
-    }
-}
-
-impl core::error::Error for LegParamsError {}
+/// The leg's parameter error is the core's [`ParamError`].
+#[deprecated(note = "use uwml_core::error::ParamError")]
+pub type LegParamsError = ParamError;
+pub use crate::error::ParamError;
 
 /// Why a foot target has no joint solution on the valid branch of eq. (2) (SPEC §1:
 /// r > 0, |q3| ≤ π/2, 0 ≤ q2 + φ ≤ π), or why joint rates are undefined there.
@@ -572,7 +552,7 @@ impl LegParams {
     /// Check every field: finite lengths with L1 ≥ 0, L2 > 0, L3 > 0; finite positive masses;
     /// finite centres of mass; symmetric, positive definite inertias obeying the triangle
     /// inequality of a physical body (Ixx + Iyy ≥ Izz and cyclic); finite g ≥ 0.
-    pub fn validate(&self) -> Result<(), LegParamsError> {
+    pub fn validate(&self) -> Result<(), ParamError> {
         const LEN: [&str; 3] = ["lengths[0] (L1)", "lengths[1] (L2)", "lengths[2] (L3)"];
         const MASS: [&str; 3] = ["links[0].mass", "links[1].mass", "links[2].mass"];
         const COM: [[&str; 3]; 3] = [
@@ -582,8 +562,9 @@ impl LegParams {
         ];
         const INERTIA: [&str; 3] = ["links[0].inertia", "links[1].inertia", "links[2].inertia"];
         let err = |field, value, unit, allowed| {
-            Err(LegParamsError {
+            Err(ParamError {
                 field,
+                joint: None,
                 value,
                 unit,
                 allowed,

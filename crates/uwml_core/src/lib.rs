@@ -14,7 +14,9 @@
 
 pub mod bench;
 pub mod control;
+pub mod drivetrain;
 pub mod dynamics;
+pub mod error;
 pub mod leg;
 pub mod math;
 pub mod metrics;
@@ -22,5 +24,6 @@ pub mod plant;
 pub mod prng;
 pub mod scenario;
 pub mod sim;
+pub mod stats;
 pub mod traj;
 pub mod underwater;

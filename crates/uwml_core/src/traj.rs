@@ -8,7 +8,8 @@
 use core::f64::consts::PI;
 use core::fmt;
 
-use crate::leg::{IkError, LegParams, LegParamsError};
+use crate::error::ParamError;
+use crate::leg::{IkError, LegParams};
 use crate::math::{self, Vec3};
 
 /// The cycloidal foot path of eq. (37) [m, s]. Swing on `[0, Tm]` (x forward, z up and back
@@ -66,7 +67,7 @@ pub enum TrajError {
         allowed: &'static str,
     },
     /// The leg parameters are invalid.
-    Leg(LegParamsError),
+    Leg(ParamError),
     /// The path leaves the IK branch (or meets a singularity) at time `t` [s].
     Unreachable {
         /// Time on the path [s].

@@ -35,35 +35,11 @@
 //! Everything is `Copy`, `no_std`, allocation-free; evaluation never fails once the parameters
 //! have been validated (`validate()` names the field, its unit and the allowed range).
 
-use core::fmt;
-
 use crate::dynamics::{NominalDynamics, PlantDynamics};
 use crate::math::{self, Mat3, Vec3, ZERO3};
 
-/// A parameter outside its allowed range: names the field, its unit and the range.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ParamError {
-    /// Dotted name of the offending field, e.g. `"hydro.cd"`.
-    pub field: &'static str,
-    /// Unit of the field (`"1"` for dimensionless).
-    pub unit: &'static str,
-    /// The allowed range in words, e.g. `"[0, 5]"`.
-    pub range: &'static str,
-    /// The rejected value.
-    pub value: f64,
-}
-
-impl fmt::Display for ParamError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{} = {} {} is outside the allowed range {}",
-            self.field, self.value, self.unit, self.range
-        )
-    }
-}
-
-impl core::error::Error for ParamError {}
+/// The core's parameter error, defined in [`crate::error`] (the interval is its `allowed`).
+pub use crate::error::ParamError;
 
 /// Check `lo ≤ value ≤ hi` (finite); the error names the field, unit and range.
 pub(crate) fn check_range(
@@ -77,12 +53,7 @@ pub(crate) fn check_range(
     if value.is_finite() && value >= lo && value <= hi {
         Ok(())
     } else {
-        Err(ParamError {
-            field,
-            unit,
-            range,
-            value,
-        })
+        Err(ParamError::new(field, unit, range, value))
     }
 }
 
@@ -97,12 +68,7 @@ pub(crate) fn check_pos(
     if value.is_finite() && value > 0.0 && value <= hi {
         Ok(())
     } else {
-        Err(ParamError {
-            field,
-            unit,
-            range,
-            value,
-        })
+        Err(ParamError::new(field, unit, range, value))
     }
 }
 
@@ -418,12 +384,7 @@ impl SpeedPressureTable {
     /// breakpoints [MPa] (strictly increasing, 1…6) and torques [N·m], `torque[i_p][i_v]`,
     /// given row by row in `torque_rows` (length `pressure.len() × speed.len()`).
     pub fn new(speed: &[f64], pressure: &[f64], torque_rows: &[f64]) -> Result<Self, ParamError> {
-        let err = |field, unit, range, value| ParamError {
-            field,
-            unit,
-            range,
-            value,
-        };
+        let err = ParamError::new;
         if speed.len() < 2 || speed.len() > TABLE_MAX_SPEEDS {
             return Err(err(
                 "table.speed (count)",

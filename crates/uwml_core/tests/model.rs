@@ -457,7 +457,7 @@ fn validate_names_field_unit_and_range() {
         assert_eq!(e.field, field);
         let s = e.to_string();
         assert!(
-            s.contains(field) && s.contains(unit) && s.contains("allowed"),
+            s.contains(field) && s.contains(unit) && s.contains(": must be "),
             "{s}"
         );
     }

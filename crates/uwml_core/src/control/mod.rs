@@ -19,6 +19,7 @@
 pub mod afsmc;
 pub mod astsmc;
 pub mod eso;
+mod kind;
 pub mod smc;
 pub mod smceso;
 pub mod validate;
@@ -26,13 +27,13 @@ pub mod validate;
 pub use afsmc::{Afsmc, AfsmcParams, AfsmcState};
 pub use astsmc::{AstSmcEso, AstSmcEsoParams, AstSmcEsoState};
 pub use eso::{Eso, EsoState};
+pub use kind::ControllerKind;
 pub use smc::{Smc, SmcParams, SmcState};
 pub use smceso::{SmcEso, SmcEsoParams, SmcEsoState};
 pub use validate::{validate_gains, Condition, Finding, Findings};
 
 use crate::dynamics::NominalDynamics;
 use crate::math::Vec3;
-use core::fmt;
 
 /// How the observer state is initialised at the first step after construction or reset (SPEC §6).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -161,36 +162,8 @@ pub struct RunOptions {
     pub tau_max: Option<Vec3>,
 }
 
-/// A parameter that failed validation: which field (and joint), its unit and what is allowed.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ParamError {
-    /// Field name as in the Python API (e.g. `"lambda1"`).
-    pub field: &'static str,
-    /// Joint 1–3 for per-joint fields, `None` for scalars.
-    pub joint: Option<u8>,
-    /// Unit of the field (e.g. `"1/s"`).
-    pub unit: &'static str,
-    /// The allowed range (e.g. `"finite and > 0"`).
-    pub allowed: &'static str,
-    /// The offending value.
-    pub value: f64,
-}
-
-impl fmt::Display for ParamError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.joint {
-            Some(j) => write!(f, "{}[joint {}]", self.field, j)?,
-            None => write!(f, "{}", self.field)?,
-        }
-        write!(
-            f,
-            " = {} [{}]: must be {}",
-            self.value, self.unit, self.allowed
-        )
-    }
-}
-
-impl core::error::Error for ParamError {}
+/// The core's parameter error, defined in [`crate::error`].
+pub use crate::error::ParamError;
 
 /// Validation helpers shared by the parameter types.
 pub(crate) mod check {
