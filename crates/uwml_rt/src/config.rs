@@ -32,30 +32,9 @@ impl std::fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
-/// The controller run by the loop.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ControllerKind {
-    /// ASTSMC-ESO (the paper's, docs/control.md).
-    AstSmcEso,
-    /// SMC-ESO (docs/control.md, last paragraph of ASTSMC-ESO).
-    SmcEso,
-    /// SMC with boundary layer (docs/control.md).
-    Smc,
-    /// Adaptive fuzzy SMC (docs/control.md).
-    Afsmc,
-}
-
-impl ControllerKind {
-    /// The configuration name.
-    pub fn name(self) -> &'static str {
-        match self {
-            ControllerKind::AstSmcEso => "astsmc-eso",
-            ControllerKind::SmcEso => "smc-eso",
-            ControllerKind::Smc => "smc",
-            ControllerKind::Afsmc => "afsmc",
-        }
-    }
-}
+/// The controller run by the loop: the core's one table of controller names
+/// ([`uwml_core::control::ControllerKind`]; `kind` is its [`ControllerKind::name`]).
+pub use uwml_core::control::ControllerKind;
 
 /// `[controller]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -452,18 +431,19 @@ impl RtConfig {
         let t = c.table(&root, "controller", true)?.unwrap_or(&empty);
         c.unknown_keys("controller", t, CONTROLLER_KEYS)?;
         let kind = match t.get("kind") {
-            Some(Value::String(s)) => match s.as_str() {
-                "astsmc-eso" => ControllerKind::AstSmcEso,
-                "smc-eso" => ControllerKind::SmcEso,
-                "smc" => ControllerKind::Smc,
-                "afsmc" => ControllerKind::Afsmc,
-                other => {
+            // The configuration names exactly (lower case), as they always were accepted.
+            Some(Value::String(s)) => match ControllerKind::ALL.into_iter().find(|k| k.name() == s)
+            {
+                Some(k) => k,
+                None => {
+                    let allowed: Vec<String> = ControllerKind::ALL
+                        .iter()
+                        .map(|k| format!("{:?}", k.name()))
+                        .collect();
                     return Err(c.err(
                         "controller.kind",
-                        format!(
-                            "{other:?}: allowed \"astsmc-eso\", \"smc-eso\", \"smc\", \"afsmc\""
-                        ),
-                    ))
+                        format!("{s:?}: allowed {}", allowed.join(", ")),
+                    ));
                 }
             },
             None => {

@@ -5,6 +5,7 @@
 use uwml_core::control::{ControlOutput, Controller, Reference};
 use uwml_core::leg::LegParams;
 use uwml_core::math::Vec3;
+use uwml_core::stats::AxisStats;
 
 use crate::schedule::{Phase, Schedule};
 use crate::supervisor::{Observation, SafetyAction, Supervisor};
@@ -29,48 +30,36 @@ pub fn apply_nan_hook(hook: Option<NanHook>, k: u64, q: &mut Vec3) {
     }
 }
 
-/// Per-axis error statistics over the gait (max, mean, std of |e|), accumulated without storage.
+/// Per-axis error statistics over the gait (max, mean, std of |e|), accumulated without storage:
+/// the core's Welford accumulator ([`uwml_core::stats::AxisStats`]), the one the simulation's
+/// metrics use, so the runtime and `simulate` report the same figures for the same errors.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ErrorStats {
-    n: u64,
-    max: Vec3,
-    sum: Vec3,
-    sum_sq: Vec3,
-}
+pub struct ErrorStats(AxisStats);
 
 impl ErrorStats {
     /// Add one error vector.
     pub fn add(&mut self, e: &Vec3) {
-        self.n += 1;
-        for j in 0..3 {
-            let a = e[j].abs();
-            self.max[j] = self.max[j].max(a);
-            self.sum[j] += a;
-            self.sum_sq[j] += a * a;
-        }
+        self.0.push(e);
     }
     /// Samples.
     pub fn count(&self) -> u64 {
-        self.n
+        self.0.n
     }
     /// Max |e| per axis.
     pub fn max(&self) -> Vec3 {
-        self.max
+        self.0.max
     }
-    /// Mean |e| per axis.
+    /// Mean |e| per axis (0 before the first sample).
     pub fn mean(&self) -> Vec3 {
-        let n = self.n.max(1) as f64;
-        [self.sum[0] / n, self.sum[1] / n, self.sum[2] / n]
+        self.0.mean
     }
     /// Population standard deviation of |e| per axis.
     pub fn std(&self) -> Vec3 {
-        let n = self.n.max(1) as f64;
-        let m = self.mean();
-        let mut s = [0.0; 3];
-        for j in 0..3 {
-            s[j] = (self.sum_sq[j] / n - m[j] * m[j]).max(0.0).sqrt();
-        }
-        s
+        self.0.std()
+    }
+    /// The accumulator itself.
+    pub fn axis_stats(&self) -> &AxisStats {
+        &self.0
     }
 }
 

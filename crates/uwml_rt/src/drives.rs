@@ -10,8 +10,10 @@
 
 use toml::Value;
 
+use uwml_canopen::cob::NodeId;
 use uwml_canopen::config::CanopenToml;
-use uwml_canopen::drive::MasterConfig;
+use uwml_canopen::drive::{DriveConfig, MasterConfig, Scaling, TorqueBasis};
+use uwml_core::drivetrain::DriveTrain;
 
 use crate::config::{ConfigError, RtConfig};
 
@@ -67,10 +69,64 @@ pub fn master_config(cfg: &RtConfig) -> Result<MasterConfig, ConfigError> {
     Ok(mc)
 }
 
+/// The master's scaling of one joint from the core's drive-train description (the conversion
+/// lives here because `uwml_canopen` does not depend on the core): ‰ of the rated current
+/// (Elmo Gold, docs/canopen.md "Elmo particulars"), the rated current in whole mA, the position
+/// counts of the joint sensor; direction +1, offset 0, torque limit `max_torque_permille` [‰].
+pub fn scaling_from_drive_train(t: &DriveTrain, max_torque_permille: u16) -> Scaling {
+    Scaling {
+        gear_ratio: t.gear_ratio,
+        efficiency: t.efficiency,
+        kt_nm_per_a: t.kt_nm_per_a,
+        rated_current_ma: (t.rated_current_a * 1000.0).round() as u32,
+        // Unused with the rated-current basis; 1000 mN·m as the Gold's 0x6076 default.
+        rated_torque_mnm: 1000,
+        basis: TorqueBasis::RatedCurrent,
+        counts_per_joint_rev: t.position_counts_per_joint_rev,
+        direction: 1.0,
+        offset_rad: 0.0,
+        max_torque_permille,
+    }
+}
+
+/// One drive of the master from the drive train: [`scaling_from_drive_train`] plus the
+/// velocity sensor's counts per joint revolution, the rest the defaults of [`DriveConfig::new`].
+pub fn drive_config_from_drive_train(
+    node: NodeId,
+    t: &DriveTrain,
+    max_torque_permille: u16,
+) -> DriveConfig {
+    let mut d = DriveConfig::new(node, scaling_from_drive_train(t, max_torque_permille));
+    d.velocity_counts_per_joint_rev = Some(t.velocity_counts_per_joint_rev);
+    d
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::path::Path;
+
+    #[test]
+    fn drive_train_gives_the_configured_bench_scaling() {
+        // The bench's drive train and the [drives] section of the same hardware agree.
+        let t = uwml_core::bench::BenchParams::paper_experiment()
+            .unwrap()
+            .drive_train();
+        let m = master_config(&cfg(DRIVES).unwrap()).unwrap();
+        let toml = m.drives[0].unwrap();
+        let node = toml.node;
+        let d = drive_config_from_drive_train(node, &t, toml.scaling.max_torque_permille);
+        assert_eq!(d.scaling.nm_per_permille(), toml.scaling.nm_per_permille());
+        assert_eq!(d.scaling.nm_per_permille(), t.nm_per_permille());
+        assert_eq!(
+            d.scaling.counts_per_joint_rev,
+            toml.scaling.counts_per_joint_rev
+        );
+        assert_eq!(
+            d.velocity_rad_s(16_384 * 160),
+            toml.velocity_rad_s(16_384 * 160)
+        );
+    }
 
     const DRIVES: &str = r#"
 [drives.master]

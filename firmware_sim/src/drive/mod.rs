@@ -75,15 +75,20 @@ impl Default for DriveParams {
 impl DriveParams {
     /// The drive train of a bench file (the same numbers the pure simulation uses).
     pub fn from_bench(b: &uwml_core::bench::BenchParams) -> DriveParams {
+        DriveParams::from_drive_train(&b.drive_train())
+    }
+
+    /// The simulated drive of the core's one drive-train description: the rated current goes
+    /// into 0x6075 in whole mA, the rest as it is.
+    pub fn from_drive_train(t: &uwml_core::drivetrain::DriveTrain) -> DriveParams {
         DriveParams {
-            gear_ratio: b.drive.gear_ratio,
-            efficiency: b.drive.efficiency,
-            kt_nm_per_a: b.drive.motor_kt_nm_per_a,
-            rated_current_ma: (b.drive.rated_current_a * 1000.0).round() as u32,
-            peak_current_a: b.drive.peak_current_a,
-            position_counts_per_joint_rev: b.sensor.position_counts_per_joint_rev,
-            velocity_counts_per_joint_rev: b.sensor.velocity_counts_per_motor_rev
-                * b.drive.gear_ratio,
+            gear_ratio: t.gear_ratio,
+            efficiency: t.efficiency,
+            kt_nm_per_a: t.kt_nm_per_a,
+            rated_current_ma: (t.rated_current_a * 1000.0).round() as u32,
+            peak_current_a: t.peak_current_a,
+            position_counts_per_joint_rev: t.position_counts_per_joint_rev,
+            velocity_counts_per_joint_rev: t.velocity_counts_per_joint_rev,
         }
     }
 
