@@ -4,25 +4,22 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use uwml_canopen::drive::MasterConfig;
-use uwml_core::control::{
-    AfsmcParams, AnyParams, AstSmcEsoParams, Controller, SmcEsoParams, SmcParams,
-};
 use uwml_core::dynamics::NominalDynamics;
-use uwml_core::leg::LegParams;
 use uwml_core::math::Vec3;
-use uwml_core::traj::Gait;
-use uwml_core::underwater::{
-    Environment, NominalSplit, Terms, UnderwaterNominal, UnderwaterParams,
-};
 
+use crate::build::{BuildError, RtParts};
 use crate::canopen_link::CanopenLink;
-use crate::config::{ControllerKind, RtConfig};
+use crate::config::{ConfigError, RtConfig};
 use crate::cycle::{CycleCore, NanHook};
 use crate::link::DriveLink;
+use crate::link::LinkError;
+use crate::rtos::RtosError;
 use crate::runtime::{run_loop, LoopOptions};
 use crate::schedule::Schedule;
+use crate::schedule::ScheduleError;
 use crate::supervisor::{FaultKind, Supervisor, SupervisorParams};
 use crate::telemetry::Recorder;
+use crate::telemetry::TelemetryError;
 
 const USAGE: &str =
     "usage: uwml rt --config FILE --bus URI [--lockstep] [--duration S] [--report FILE]
@@ -79,7 +76,11 @@ pub struct Args {
 }
 
 /// Parse the command line (without the program name).
-pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
+pub fn parse_args(args: &[String]) -> Result<Option<Args>, UsageError> {
+    parse_args_text(args).map_err(UsageError)
+}
+
+fn parse_args_text(args: &[String]) -> Result<Option<Args>, String> {
     let mut a = Args {
         lockstep_wait_ms: 300,
         ..Args::default()
@@ -168,84 +169,11 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
     Ok(Some(a))
 }
 
-/// The nominal model the controller compensates, at the configured operating point.
-pub fn nominal_model(cfg: &RtConfig) -> Result<UnderwaterNominal<LegParams>, String> {
-    let env = Environment {
-        pressure_mpa: cfg.environment.pressure_mpa(),
-        temperature_c: cfg.environment.oil_temperature_c,
-    };
-    let terms = if cfg.controller.underwater_nominal {
-        // The paper's nominal model has no added mass (docs/scenarios.md); drag, buoyancy, seal and oil
-        // are compensated with the default nominal/true split of docs/disturbances.md.
-        Terms {
-            added_mass: false,
-            ..Terms::ALL
-        }
-    } else {
-        Terms::NONE
-    };
-    UnderwaterNominal::new(
-        LegParams::paper(),
-        UnderwaterParams::DEFAULT,
-        NominalSplit::DEFAULT,
-        terms,
-        env,
-    )
-    .map_err(|e| cfg.error("environment", e.to_string()).to_string())
-}
-
-/// Build the configured controller (Table 6 gains, `delay_periods = 1`, the configured torque
-/// limit as `tau_max`, measured observer initialisation).
-pub fn build_controller(cfg: &RtConfig) -> Result<Box<dyn Controller + Send>, String> {
-    let h = f64::from(cfg.run.period_us) * 1e-6;
-    let tau_max = Some(cfg.limits.tau_max_nm);
-    let om = cfg.controller.omega0;
-    let p = match cfg.controller.kind {
-        ControllerKind::AstSmcEso => {
-            let mut p = AstSmcEsoParams::table6();
-            p.h = h;
-            p.delay_periods = 1;
-            p.tau_max = tau_max;
-            if let Some(w) = om {
-                p.omega0 = w;
-            }
-            AnyParams::AstSmcEso(p)
-        }
-        ControllerKind::SmcEso => {
-            let mut p = SmcEsoParams::table6();
-            p.h = h;
-            p.delay_periods = 1;
-            p.tau_max = tau_max;
-            if let Some(w) = om {
-                p.omega0 = w;
-            }
-            AnyParams::SmcEso(p)
-        }
-        ControllerKind::Smc => {
-            let mut p = SmcParams::table6();
-            p.h = h;
-            p.delay_periods = 1;
-            p.tau_max = tau_max;
-            AnyParams::Smc(p)
-        }
-        ControllerKind::Afsmc => {
-            let mut p = AfsmcParams::table6();
-            p.h = h;
-            p.delay_periods = 1;
-            p.tau_max = tau_max;
-            AnyParams::Afsmc(p)
-        }
-    };
-    let model = nominal_model(cfg)?;
-    let c = p
-        .build(model)
-        .map_err(|e| cfg.error("controller", e.to_string()).to_string())?;
-    Ok(Box::new(c))
-}
+pub use crate::build::{build_controller, nominal_model};
 
 /// The CANopen master's configuration from the `[drives]` section.
-pub fn master_config(cfg: &RtConfig) -> Result<MasterConfig, String> {
-    crate::drives::master_config(cfg).map_err(|e| e.to_string())
+pub fn master_config(cfg: &RtConfig) -> Result<MasterConfig, ConfigError> {
+    crate::drives::master_config(cfg)
 }
 
 fn host_conditions(rt: &str) -> String {
@@ -309,27 +237,69 @@ pub fn cli_main(args: &[String]) -> i32 {
     }
 }
 
-fn run(a: &Args) -> Result<i32, String> {
+/// Why `uwml rt` stopped before or after the loop (the loop's own faults are in the report).
+#[derive(Debug, thiserror::Error)]
+pub enum RtError {
+    /// `--config` or `--bus` missing.
+    #[error("--config and --bus are required")]
+    MissingArgs,
+    /// The configuration could not be read or wired.
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// The CANopen link failed (open, check, boot).
+    #[error(transparent)]
+    Link(#[from] LinkError),
+    /// The reference schedule could not be built from the measured pose.
+    #[error(transparent)]
+    Schedule(#[from] ScheduleError),
+    /// A telemetry or bus-log file could not be created.
+    #[error(transparent)]
+    Telemetry(#[from] TelemetryError),
+    /// The stop signal handler could not be installed.
+    #[error(transparent)]
+    Rtos(#[from] RtosError),
+    /// The report's directory could not be created.
+    #[error("{}: {source}", dir.display())]
+    ReportDirectory {
+        /// The directory.
+        dir: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The report could not be written.
+    #[error("{}: cannot write the report: {source}", path.display())]
+    ReportWrite {
+        /// The report file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+}
+
+/// A command line `uwml rt` does not accept: the message names the flag and what it allows.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+fn run(a: &Args) -> Result<i32, RtError> {
     let (Some(cfg_path), Some(bus)) = (a.config.as_ref(), a.bus.as_ref()) else {
-        return Err("--config and --bus are required".into());
+        return Err(RtError::MissingArgs);
     };
-    let cfg = RtConfig::load(cfg_path).map_err(|e| e.to_string())?;
-    let mcfg = crate::drives::master_config(&cfg).map_err(|e| e.to_string())?;
-    let n_tol = cfg
-        .safety
-        .missed_cycle_tolerance
-        .unwrap_or(u32::from(mcfg.missed_cycle_tolerance));
-    let controller = build_controller(&cfg)?;
-    let nominal = nominal_model(&cfg)?;
-    let gait = Gait::new(LegParams::paper(), uwml_core::traj::CycloidParams::paper())
-        .map_err(|e| format!("gait: {e}"))?;
+    let cfg = RtConfig::load(cfg_path).map_err(BuildError::from)?;
+    let RtParts {
+        master: mcfg,
+        missed_tolerance: n_tol,
+        controller,
+        nominal,
+        gait,
+    } = cfg.build()?;
     let h = f64::from(cfg.run.period_us) * 1e-6;
     let gait_s = a
         .duration_s
         .unwrap_or(cfg.trajectory.gait_cycles * gait.path.period);
 
     let stop = crate::rtos::stop_flag()?;
-    let mut link = CanopenLink::open(bus, mcfg, a.lockstep).map_err(|e| e.to_string())?;
+    let mut link = CanopenLink::open(bus, mcfg, a.lockstep)?;
 
     if a.check {
         println!(
@@ -337,7 +307,7 @@ fn run(a: &Args) -> Result<i32, String> {
             cfg.file.display(),
             mcfg.n_drives()
         );
-        let checks = link.check().map_err(|e| e.to_string())?;
+        let checks = link.check()?;
         let mut ok = true;
         for c in &checks {
             println!("node {}: {}", c.node, if c.ok { "ok" } else { "FAILED" });
@@ -401,7 +371,7 @@ fn run(a: &Args) -> Result<i32, String> {
         Ok(q) => q,
         Err(e) => {
             let _ = link.shutdown();
-            return Err(e.to_string());
+            return Err(e.into());
         }
     };
     eprintln!(
@@ -457,10 +427,15 @@ fn run(a: &Args) -> Result<i32, String> {
     print!("{}", report.summary());
     if let Some(p) = &a.report {
         if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            std::fs::create_dir_all(dir).map_err(|source| RtError::ReportDirectory {
+                dir: dir.to_path_buf(),
+                source,
+            })?;
         }
-        std::fs::write(p, report.to_json())
-            .map_err(|e| format!("{}: cannot write the report: {e}", p.display()))?;
+        std::fs::write(p, report.to_json()).map_err(|source| RtError::ReportWrite {
+            path: p.clone(),
+            source,
+        })?;
     }
     Ok(match report.outcome {
         "fault" => 3,

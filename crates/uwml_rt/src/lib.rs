@@ -1,5 +1,7 @@
 //! The 1 kHz deployment runtime (`uwml rt`): the core's controller closed over CANopen.
 //!
+//! - [`build`]: [`config::RtConfig::build`], the configuration wired into master configuration,
+//!   controller, nominal model and gait.
 //! - [`config`]: the TOML configuration, validated with errors naming file, key, unit and range.
 //! - [`schedule`]: approach, settle, gait: the reference at cycle k.
 //! - [`cycle`]: one control cycle without I/O (hook, supervisor, controller, limits, metrics).
@@ -14,6 +16,7 @@
 //! - [`telemetry`]: telemetry CSV and candump-format bus log, written off the cycle.
 //! - [`rtos`]: absolute-deadline sleep, SCHED_FIFO, mlockall, SIGINT/SIGTERM.
 
+pub mod build;
 pub mod canopen_link;
 pub mod cli;
 pub mod config;
@@ -28,4 +31,5 @@ pub mod stats;
 pub mod supervisor;
 pub mod telemetry;
 
+pub use build::{BuildError, RtParts};
 pub use cli::cli_main;

@@ -28,6 +28,8 @@ impl std::fmt::Display for LinkError {
     }
 }
 
+impl std::error::Error for LinkError {}
+
 /// What the drives reported in the current cycle (after unit conversion).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Feedback {

@@ -83,19 +83,55 @@ pub struct CpuLatencyRequest {
     pub latency_us: u32,
 }
 
+/// A real-time request the system refused (none of them is fatal to `uwml rt` except the
+/// signal handler).
+#[derive(Debug, thiserror::Error)]
+pub enum RtosError {
+    /// /dev/cpu_dma_latency could not be opened or written.
+    #[error("CPU latency request refused: {path}: {source}")]
+    CpuLatency {
+        /// The PM QoS file.
+        path: &'static str,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The CPU number is beyond the kernel's CPU set.
+    #[error("CPU {cpu}: beyond CPU_SETSIZE")]
+    NoSuchCpu {
+        /// The CPU asked for.
+        cpu: usize,
+    },
+    /// sched_setaffinity refused.
+    #[error("pinning to CPU {cpu} refused: {source}")]
+    Pin {
+        /// The CPU asked for.
+        cpu: usize,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A signal handler could not be installed.
+    #[error("cannot install a handler for signal {sig}: {source}")]
+    Signal {
+        /// The signal number.
+        sig: i32,
+        /// Why.
+        source: std::io::Error,
+    },
+}
+
 /// Request a CPU idle exit latency of at most `latency_us` [µs] for as long as the returned
 /// guard lives. Refused (no such file, not permitted) → the reason, not fatal.
-pub fn request_cpu_latency(latency_us: u32) -> Result<CpuLatencyRequest, String> {
+pub fn request_cpu_latency(latency_us: u32) -> Result<CpuLatencyRequest, RtosError> {
     use std::io::Write;
     let path = "/dev/cpu_dma_latency";
     let mut f = std::fs::OpenOptions::new()
         .write(true)
         .open(path)
-        .map_err(|e| format!("CPU latency request refused: {path}: {e}"))?;
+        .map_err(|source| RtosError::CpuLatency { path, source })?;
     // The interface takes a native-endian s32 (binary) and holds it while the file is open.
     let v = i32::try_from(latency_us).unwrap_or(i32::MAX);
     f.write_all(&v.to_ne_bytes())
-        .map_err(|e| format!("CPU latency request refused: {path}: {e}"))?;
+        .map_err(|source| RtosError::CpuLatency { path, source })?;
     Ok(CpuLatencyRequest {
         _file: f,
         latency_us,
@@ -164,19 +200,19 @@ pub fn enter_realtime(priority: i32) -> RealtimeStatus {
 }
 
 /// Pin the calling thread to `cpu`. Refused (no such CPU, cpuset) → the reason, not fatal.
-pub fn pin_to_cpu(cpu: usize) -> Result<(), String> {
+pub fn pin_to_cpu(cpu: usize) -> Result<(), RtosError> {
     // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it for cpu < CPU_SETSIZE.
     unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
         if cpu >= libc::CPU_SETSIZE as usize {
-            return Err(format!("CPU {cpu}: beyond CPU_SETSIZE"));
+            return Err(RtosError::NoSuchCpu { cpu });
         }
         libc::CPU_SET(cpu, &mut set);
         if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-            return Err(format!(
-                "pinning to CPU {cpu} refused: {}",
-                std::io::Error::last_os_error()
-            ));
+            return Err(RtosError::Pin {
+                cpu,
+                source: std::io::Error::last_os_error(),
+            });
         }
     }
     Ok(())
@@ -194,11 +230,11 @@ pub fn leave_realtime() {
 
 /// A flag raised by SIGINT or SIGTERM. The loop polls it once per cycle and then stops the leg
 /// cleanly (quick stop with brake) instead of dying with the drives enabled.
-pub fn stop_flag() -> Result<Arc<AtomicBool>, String> {
+pub fn stop_flag() -> Result<Arc<AtomicBool>, RtosError> {
     let flag = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, Arc::clone(&flag))
-            .map_err(|e| format!("cannot install a handler for signal {sig}: {e}"))?;
+            .map_err(|source| RtosError::Signal { sig, source })?;
     }
     Ok(flag)
 }
@@ -238,7 +274,7 @@ mod tests {
     fn cpu_latency_request_is_granted_or_says_why() {
         match request_cpu_latency(0) {
             Ok(g) => assert_eq!(g.latency_us, 0),
-            Err(e) => assert!(e.contains("/dev/cpu_dma_latency"), "{e}"),
+            Err(e) => assert!(e.to_string().contains("/dev/cpu_dma_latency"), "{e}"),
         }
     }
 

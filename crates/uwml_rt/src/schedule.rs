@@ -54,9 +54,28 @@ fn to_ref(j: &JointRef) -> Reference {
     }
 }
 
+/// The schedule could not be built: which part, and the core's reason.
+#[derive(Debug, thiserror::Error)]
+pub enum ScheduleError {
+    /// The gait's start pose q_ref(0) is unreachable.
+    #[error("gait start q_ref(0): {0}")]
+    GaitStart(uwml_core::leg::IkError),
+    /// The approach move from the measured pose is invalid.
+    #[error("approach move: {0}")]
+    Approach(uwml_core::traj::TrajError),
+    /// The gait's end pose is unreachable.
+    #[error("gait end q_ref({t_s} s): {source}")]
+    GaitEnd {
+        /// Time of the end pose [s].
+        t_s: f64,
+        /// Why.
+        source: uwml_core::leg::IkError,
+    },
+}
+
 impl Schedule {
     /// Approach from `q_measured` [rad] over `approach_s` [s], rest `settle_s` [s], then
-    /// `gait_s` [s] of gait, at period `h` [s]. Errors (as text) if the path start is unreachable.
+    /// `gait_s` [s] of gait, at period `h` [s]. Errors if the path start is unreachable.
     pub fn new(
         gait: Gait,
         q_measured: Vec3,
@@ -64,19 +83,17 @@ impl Schedule {
         settle_s: f64,
         gait_s: f64,
         h: f64,
-    ) -> Result<Schedule, String> {
-        let start = gait
-            .joint_ref(0.0)
-            .map_err(|e| format!("gait start q_ref(0): {e}"))?;
-        let approach = QuinticMove::new(q_measured, start.q, approach_s)
-            .map_err(|e| format!("approach move: {e}"))?;
+    ) -> Result<Schedule, ScheduleError> {
+        let start = gait.joint_ref(0.0).map_err(ScheduleError::GaitStart)?;
+        let approach =
+            QuinticMove::new(q_measured, start.q, approach_s).map_err(ScheduleError::Approach)?;
         let approach_cycles = (approach_s / h).round() as u64;
         let gait_start = approach_cycles + (settle_s / h).round() as u64;
         let gait_cycles = (gait_s / h).round() as u64;
         let t_end = gait_cycles as f64 * h;
         let mut end = gait
             .joint_ref(t_end)
-            .map_err(|e| format!("gait end q_ref({t_end} s): {e}"))?;
+            .map_err(|source| ScheduleError::GaitEnd { t_s: t_end, source })?;
         // At rest after the gait: hold its last pose.
         end.dq = [0.0; 3];
         end.ddq = [0.0; 3];

@@ -126,6 +126,30 @@ pub struct RecorderSummary {
     pub error: Option<String>,
 }
 
+/// A telemetry or bus-log file could not be created.
+#[derive(Debug, thiserror::Error)]
+pub enum TelemetryError {
+    /// Its directory could not be created.
+    #[error("{}: cannot create directory: {source}", dir.display())]
+    Directory {
+        /// The directory.
+        dir: std::path::PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The writer thread could not be started.
+    #[error("cannot start the telemetry writer: {0}")]
+    Thread(std::io::Error),
+    /// The file could not be created.
+    #[error("{}: cannot create: {source}", path.display())]
+    Create {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+}
+
 impl Recorder {
     /// A recorder writing rows to `telemetry` and frames to `bus_log` (either optional), on a
     /// channel of `capacity` records. Files are created here, so a bad path fails before boot.
@@ -134,17 +158,22 @@ impl Recorder {
         bus_log: Option<&Path>,
         iface: &str,
         capacity: usize,
-    ) -> Result<Recorder, String> {
-        let open = |p: &Path| -> Result<BufWriter<File>, String> {
+    ) -> Result<Recorder, TelemetryError> {
+        let open = |p: &Path| -> Result<BufWriter<File>, TelemetryError> {
             if let Some(dir) = p.parent() {
                 if !dir.as_os_str().is_empty() {
-                    std::fs::create_dir_all(dir)
-                        .map_err(|e| format!("{}: cannot create directory: {e}", dir.display()))?;
+                    std::fs::create_dir_all(dir).map_err(|source| TelemetryError::Directory {
+                        dir: dir.to_path_buf(),
+                        source,
+                    })?;
                 }
             }
             File::create(p)
                 .map(|f| BufWriter::with_capacity(1 << 16, f))
-                .map_err(|e| format!("{}: cannot create: {e}", p.display()))
+                .map_err(|source| TelemetryError::Create {
+                    path: p.to_path_buf(),
+                    source,
+                })
         };
         let mut tele = telemetry.map(open).transpose()?;
         let mut log = bus_log.map(open).transpose()?;
@@ -191,7 +220,7 @@ impl Recorder {
                 let _ = tpath;
                 Ok(())
             })
-            .map_err(|e| format!("cannot start the telemetry writer: {e}"))?;
+            .map_err(TelemetryError::Thread)?;
         Ok(Recorder {
             tx: Some(tx),
             handle: Some(handle),
