@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 use uwml_can::{CanBus, Frame};
 
 use crate::drive::{Drive, DriveParams};
+use crate::error::DriveSimError;
 use crate::faults::{Fault, FaultKind};
 use crate::physics::Physics;
 
@@ -28,16 +29,18 @@ pub struct Truth {
 
 impl Truth {
     /// Create `path` and write the header.
-    pub fn create(path: &Path) -> Result<Truth, String> {
-        let f = File::create(path)
-            .map_err(|e| format!("--truth {}: cannot create: {e}", path.display()))?;
+    pub fn create(path: &Path) -> Result<Truth, DriveSimError> {
+        let f = File::create(path).map_err(|source| DriveSimError::TruthCreate {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let mut out = BufWriter::new(f);
         writeln!(
             out,
             "k,t_s,q1_rad,q2_rad,q3_rad,dq1_rad_s,dq2_rad_s,dq3_rad_s,foot_x_m,foot_y_m,foot_z_m,\
              tau1_nm,tau2_nm,tau3_nm,brake1,brake2,brake3,sw1,sw2,sw3,clock"
         )
-        .map_err(|e| format!("--truth: {e}"))?;
+        .map_err(DriveSimError::Truth)?;
         Ok(Truth { out, rows: 0 })
     }
 
@@ -145,19 +148,17 @@ pub struct DriveBusSim {
 
 impl DriveBusSim {
     /// Build drives and physics; drives stay off until [`DriveBusSim::power_on`].
-    pub fn new(opts: &DriveBusOptions) -> Result<DriveBusSim, String> {
+    pub fn new(opts: &DriveBusOptions) -> Result<DriveBusSim, DriveSimError> {
         if opts.nodes.is_empty() || opts.nodes.len() > 3 {
-            return Err(format!(
-                "--nodes: {} nodes given, allowed 1–3 (one per joint)",
-                opts.nodes.len()
-            ));
+            return Err(DriveSimError::NodeCount(opts.nodes.len()));
         }
         for (i, n) in opts.nodes.iter().enumerate() {
             if opts.nodes[..i].contains(n) {
-                return Err(format!("--nodes: node {n} given twice"));
+                return Err(DriveSimError::DuplicateNode(*n));
             }
         }
-        let physics = Physics::from_scenario(&opts.scenario, opts.seed)?;
+        let physics =
+            Physics::from_scenario(&opts.scenario, opts.seed).map_err(DriveSimError::Scenario)?;
         let params = DriveParams::from_bench(&physics.bench);
         let mut drives = Vec::new();
         for &n in &opts.nodes {
@@ -189,7 +190,7 @@ impl DriveBusSim {
     /// Set every drive's SYNC-loss timeout [SYNC periods, 1–10000] (see
     /// [`Drive::set_sync_timeout_periods`]); the physics' own clock takes over after the same
     /// gap.
-    pub fn set_sync_timeout_periods(&mut self, periods: u32) -> Result<(), String> {
+    pub fn set_sync_timeout_periods(&mut self, periods: u32) -> Result<(), DriveSimError> {
         for d in &mut self.drives {
             d.set_sync_timeout_periods(periods)?;
         }
@@ -202,9 +203,9 @@ impl DriveBusSim {
     }
 
     /// Flush the truth file.
-    pub fn flush(&mut self) -> Result<(), String> {
+    pub fn flush(&mut self) -> Result<(), DriveSimError> {
         if let Some(t) = &mut self.truth {
-            t.flush().map_err(|e| format!("--truth: {e}"))?;
+            t.flush().map_err(DriveSimError::Truth)?;
         }
         Ok(())
     }
@@ -422,14 +423,14 @@ pub fn run(
     duration_s: Option<f64>,
     hold_s: f64,
     stop: &AtomicBool,
-) -> Result<RunEnd, String> {
+) -> Result<RunEnd, DriveSimError> {
     let mut bus = Some(bus);
     let t0 = Instant::now();
     let clock = |t0: &Instant| t0.elapsed().as_micros() as u64;
     let mut out = Vec::new();
     sim.power_on(if lockstep { 0 } else { clock(&t0) }, &mut out);
     if let Some(b) = bus.as_mut() {
-        b.send_batch(&out).map_err(|e| format!("bus: {e}"))?;
+        b.send_batch(&out).map_err(DriveSimError::Bus)?;
     }
     out.clear();
     let max_k = duration_s.map(|d| (d / sim.physics.h).round() as u64);

@@ -7,7 +7,7 @@
 //! - [`physics`]: the scenario's true plant and sensors from `uwml_core`, with the brakes;
 //! - [`bus_sim`]: [`DriveBusSim`], the drives and the physics on a bus, fault injection, the
 //!   true trajectory;
-//! - [`faults`]: the fault-injection file;
+//! - [`faults`]: the fault-injection file; [`error`]: [`DriveSimError`];
 //! - [`cli`]: the `uwml plant` program ([`cli_main`]).
 //!
 //! # Names
@@ -27,6 +27,7 @@ pub mod bus_sim;
 pub mod cia402;
 pub mod cli;
 pub mod drive;
+pub mod error;
 pub mod faults;
 pub mod od;
 pub mod physics;
@@ -35,6 +36,7 @@ pub mod sdo;
 pub use bus_sim::{DriveBusOptions, DriveBusSim};
 pub use cli::cli_main;
 pub use drive::{Drive, DriveEvent, DriveParams, NmtState};
+pub use error::DriveSimError;
 
 /// The old name of [`DriveBusSim`].
 #[deprecated(note = "renamed `DriveBusSim` (\"plant\" is the core's rigid-body plant)")]

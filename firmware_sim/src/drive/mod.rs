@@ -23,6 +23,7 @@ use uwml_canopen::sdo::AbortCode;
 use uwml_can::Frame;
 
 use crate::cia402::{statusword_bits, transition, Command, State402};
+use crate::error::DriveSimError;
 use crate::od::{decode_int, Access, ObjectDictionary};
 use crate::sdo::{OdAccess, SdoServer};
 
@@ -93,14 +94,21 @@ impl DriveParams {
     }
 
     /// Check every field; the error names the field, its unit and the allowed range.
-    pub fn validate(&self) -> Result<(), String> {
-        let check = |name: &str, v: f64, unit: &str, ok: bool, range: &str| {
-            if v.is_finite() && ok {
+    pub fn validate(&self) -> Result<(), DriveSimError> {
+        let check = |field: &'static str,
+                     value: f64,
+                     unit: &'static str,
+                     ok: bool,
+                     allowed: &'static str| {
+            if value.is_finite() && ok {
                 Ok(())
             } else {
-                Err(format!(
-                    "drive parameter {name} = {v} {unit}: allowed {range}"
-                ))
+                Err(DriveSimError::DriveParam {
+                    field,
+                    value,
+                    unit,
+                    allowed,
+                })
             }
         };
         check(
@@ -320,9 +328,9 @@ fn frame(id: u32, data: &[u8]) -> Frame {
 impl Drive {
     /// A drive for node `node_id` (1–127) with its joint's drive train; it is powered off
     /// until [`Drive::power_on`].
-    pub fn new(node_id: u8, params: DriveParams) -> Result<Drive, String> {
+    pub fn new(node_id: u8, params: DriveParams) -> Result<Drive, DriveSimError> {
         if !(1..=127).contains(&node_id) {
-            return Err(format!("node id {node_id}: allowed 1–127"));
+            return Err(DriveSimError::NodeId(node_id));
         }
         params.validate()?;
         let mut od = ObjectDictionary::elmo(node_id);
@@ -457,11 +465,9 @@ impl Drive {
     /// the default 3 is that of docs/canopen.md. A timing measurement on a host that stalls for tens of ms
     /// widens it (bench profile, `uwml plant --sync-timeout-periods`), so a stall is counted as
     /// missed cycles instead of ending the run. Allowed 1–[`MAX_SYNC_TIMEOUT_PERIODS`].
-    pub fn set_sync_timeout_periods(&mut self, periods: u32) -> Result<(), String> {
+    pub fn set_sync_timeout_periods(&mut self, periods: u32) -> Result<(), DriveSimError> {
         if !(1..=MAX_SYNC_TIMEOUT_PERIODS).contains(&periods) {
-            return Err(format!(
-                "SYNC timeout {periods} periods: allowed 1–{MAX_SYNC_TIMEOUT_PERIODS} periods"
-            ));
+            return Err(DriveSimError::SyncTimeout(periods));
         }
         self.sync_timeout_periods = periods;
         Ok(())
@@ -718,7 +724,7 @@ mod tests {
         }
         let mut d = Drive::new(1, DriveParams::default()).unwrap();
         for bad in [0, MAX_SYNC_TIMEOUT_PERIODS + 1] {
-            let e = d.set_sync_timeout_periods(bad).unwrap_err();
+            let e = d.set_sync_timeout_periods(bad).unwrap_err().to_string();
             assert!(e.contains("allowed 1–10000 periods"), "{e}");
         }
         assert_eq!(d.sync_timeout_periods(), 3);
@@ -834,10 +840,11 @@ mod reaction_tests {
             efficiency: 1.5,
             ..DriveParams::default()
         };
-        let e = Drive::new(1, bad).unwrap_err();
+        let e = Drive::new(1, bad).unwrap_err().to_string();
         assert!(e.contains("efficiency") && e.contains("(0, 1]"), "{e}");
         assert!(Drive::new(0, DriveParams::default())
             .unwrap_err()
+            .to_string()
             .contains("1–127"));
     }
 }
