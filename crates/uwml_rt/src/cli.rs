@@ -201,9 +201,7 @@ fn host_conditions(rt: &str) -> String {
     } else {
         format!("not PREEMPT_RT, {}", version.trim())
     };
-    // Online CPUs of the machine (not of this thread's affinity, which may be one core).
-    // SAFETY: sysconf has no preconditions.
-    let cpus = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1);
+    let cpus = crate::rtos::online_cpus();
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     format!(
         "{rt}; kernel {} ({model}); {cpus} CPUs; loadavg {}",

@@ -16,6 +16,15 @@
 //! - [`telemetry`]: telemetry CSV and candump-format bus log, written off the cycle.
 //! - [`rtos`]: absolute-deadline sleep, SCHED_FIFO, mlockall, SIGINT/SIGTERM.
 
+//!
+//! Unsafe code: only [`rtos`] has it (clock_nanosleep, sched_setscheduler, mlockall,
+//! sched_setaffinity and sysconf through libc, which std does not offer); every block there has
+//! a SAFETY comment. The rest of the crate may not use it.
+#![deny(unsafe_code)]
+#![deny(missing_docs)]
+// Units are written in brackets after a description ("period [µs]"): not intra-doc links.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 pub mod build;
 pub mod canopen_link;
 pub mod cli;
@@ -24,6 +33,7 @@ pub mod cycle;
 pub mod drives;
 pub mod link;
 pub mod report;
+#[allow(unsafe_code)]
 pub mod rtos;
 pub mod runtime;
 pub mod schedule;

@@ -199,6 +199,12 @@ pub fn enter_realtime(priority: i32) -> RealtimeStatus {
     }
 }
 
+/// Online CPUs of the machine (not of this thread's affinity, which may be one core), ≥ 1.
+pub fn online_cpus() -> libc::c_long {
+    // SAFETY: sysconf has no preconditions.
+    unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) }.max(1)
+}
+
 /// Pin the calling thread to `cpu`. Refused (no such CPU, cpuset) → the reason, not fatal.
 pub fn pin_to_cpu(cpu: usize) -> Result<(), RtosError> {
     // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it for cpu < CPU_SETSIZE.

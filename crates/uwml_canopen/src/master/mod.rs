@@ -6,8 +6,8 @@
 //! caller-owned [`Actions`]; nothing reads a clock, blocks or allocates.
 //!
 //! By concern: this module has the master's state, its accessors, the requests and
-//! [`Master::poll`] (received frames and timers); [`boot`] the boot sequence (phases, errors,
-//! the per-drive SDO script); [`cycle`] the 1 kHz cycle (SYNC, TPDO decode, RPDO encode). The
+//! [`Master::poll`] (received frames and timers); `boot` the boot sequence (phases, errors,
+//! the per-drive SDO script); `cycle` the 1 kHz cycle (SYNC, TPDO decode, RPDO encode). The
 //! types of both are re-exported here, so `master::BootPhase` and `master::SyncProducer` keep
 //! their paths.
 
