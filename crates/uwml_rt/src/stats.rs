@@ -8,15 +8,11 @@
 pub const HIST_BINS: usize = 20_000;
 
 /// Worst-case-stuffed transmission time of a classical CAN data frame at 1 Mbit/s [µs]
-/// (one bit = 1 µs): `47 + 8n + ⌊(34 + 8n − 1)/4⌋` bits for an 11-bit id (Davis et al. 2007),
+/// (one bit = 1 µs): the bus stack's one bit count ([`uwml_can::timing::frame_bits_worst`]),
+/// `47 + 8n + ⌊(34 + 8n − 1)/4⌋` bits for an 11-bit id (Davis et al. 2007),
 /// `67 + 8n + ⌊(54 + 8n − 1)/4⌋` for a 29-bit id. Gives the 55/65/75/95/135 µs.
 pub fn frame_time_us(len: u8, extended: bool) -> u32 {
-    let n = u32::from(len.min(8));
-    if extended {
-        67 + 8 * n + (54 + 8 * n - 1) / 4
-    } else {
-        47 + 8 * n + (34 + 8 * n - 1) / 4
-    }
+    uwml_can::timing::frame_bits_worst(extended, len)
 }
 
 /// A latency histogram with exact maximum and count.
