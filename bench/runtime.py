@@ -62,7 +62,7 @@ def free_port() -> int:
 
 def build() -> None:
     subprocess.run(
-        ["cargo", "build", "--release", "-p", "uwml_can", "-p", "uwml_firmware_sim", "-p", "uwml_rt", "--bins"],
+        ["cargo", "build", "--release", "-p", "uwml_vcan", "-p", "uwml_firmware_sim", "-p", "uwml_rt", "--bins"],
         cwd=ROOT, check=True, capture_output=True, text=True,
     )
     wake = OUT / "wakeup"
