@@ -230,9 +230,11 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
             "--faults" => {
                 let p = val("--faults")?;
                 let text = std::fs::read_to_string(&p).map_err(|e| format!("--faults {p}: {e}"))?;
-                fault_list.extend(faults::parse_toml(&text, &p)?);
+                fault_list.extend(faults::parse_toml(&text, &p).map_err(|e| e.to_string())?);
             }
-            "--fault" => fault_list.push(faults::parse_arg(&val("--fault")?)?),
+            "--fault" => {
+                fault_list.push(faults::parse_arg(&val("--fault")?).map_err(|e| e.to_string())?)
+            }
             "--truth" => truth = Some(PathBuf::from(val("--truth")?)),
             "--lockstep" => lockstep = true,
             "--seed" => {

@@ -64,6 +64,24 @@ impl Fault {
     }
 }
 
+/// A fault specification that cannot be used: where it came from (file and fault number, or
+/// the `--fault` argument) and what is wrong, naming the field, its unit and range.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{origin}: {message}")]
+pub struct FaultSpecError {
+    /// The file and fault number, or `--fault "..."`.
+    pub origin: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+fn at(origin: &str, message: String) -> FaultSpecError {
+    FaultSpecError {
+        origin: origin.to_string(),
+        message,
+    }
+}
+
 /// A value of a fault field, from TOML or the command line.
 #[derive(Clone, Debug)]
 enum Val {
@@ -71,15 +89,15 @@ enum Val {
     Str(String),
 }
 
-fn build(fields: &[(String, Val)], origin: &str) -> Result<Fault, String> {
-    let err = |key: &str, what: &str| format!("{origin}: fault field {key}: {what}");
+fn build(fields: &[(String, Val)], origin: &str) -> Result<Fault, FaultSpecError> {
+    let err = |key: &str, what: &str| at(origin, format!("fault field {key}: {what}"));
     let get = |key: &str| {
         fields
             .iter()
             .find(|(k, _)| k == key)
             .map(|(_, v)| v.clone())
     };
-    let int = |key: &str, lo: i64, hi: i64, unit: &str| -> Result<Option<i64>, String> {
+    let int = |key: &str, lo: i64, hi: i64, unit: &str| -> Result<Option<i64>, FaultSpecError> {
         match get(key) {
             None => Ok(None),
             Some(Val::Int(v)) if (lo..=hi).contains(&v) => Ok(Some(v)),
@@ -143,37 +161,44 @@ fn build(fields: &[(String, Val)], origin: &str) -> Result<Fault, String> {
 }
 
 /// Parse a fault file (`[[fault]]` tables).
-pub fn parse_toml(text: &str, origin: &str) -> Result<Vec<Fault>, String> {
+pub fn parse_toml(text: &str, origin: &str) -> Result<Vec<Fault>, FaultSpecError> {
     let doc: toml::Table = text
         .parse()
-        .map_err(|e| format!("{origin}: not valid TOML: {e}"))?;
+        .map_err(|e| at(&origin, format!("not valid TOML: {e}")))?;
     for k in doc.keys() {
         if k != "fault" {
-            return Err(format!(
-                "{origin}: unknown top-level key {k:?}; only [[fault]] tables are allowed"
+            return Err(at(
+                &origin,
+                format!("unknown top-level key {k:?}; only [[fault]] tables are allowed"),
             ));
         }
     }
     let Some(list) = doc.get("fault") else {
         return Ok(Vec::new());
     };
-    let arr = list
-        .as_array()
-        .ok_or_else(|| format!("{origin}: `fault` must be an array of tables ([[fault]])"))?;
+    let arr = list.as_array().ok_or_else(|| {
+        at(
+            &origin,
+            format!("`fault` must be an array of tables ([[fault]])"),
+        )
+    })?;
     let mut out = Vec::new();
     for (i, item) in arr.iter().enumerate() {
         let t = item
             .as_table()
-            .ok_or_else(|| format!("{origin}: fault #{} is not a table", i + 1))?;
+            .ok_or_else(|| at(&origin, format!("fault #{} is not a table", i + 1)))?;
         let mut fields = Vec::new();
         for (k, v) in t {
             let val = match v {
                 toml::Value::Integer(n) => Val::Int(*n),
                 toml::Value::String(s) => Val::Str(s.clone()),
                 other => {
-                    return Err(format!(
-                        "{origin}: fault #{} field {k}: {other} is neither integer nor string",
-                        i + 1
+                    return Err(at(
+                        &origin,
+                        format!(
+                            "fault #{} field {k}: {other} is neither integer nor string",
+                            i + 1
+                        ),
                     ))
                 }
             };
@@ -185,13 +210,13 @@ pub fn parse_toml(text: &str, origin: &str) -> Result<Vec<Fault>, String> {
 }
 
 /// Parse one `--fault key=value,...` argument (integers in decimal or 0x-hex).
-pub fn parse_arg(arg: &str) -> Result<Fault, String> {
+pub fn parse_arg(arg: &str) -> Result<Fault, FaultSpecError> {
     let origin = format!("--fault {arg:?}");
     let mut fields = Vec::new();
     for part in arg.split(',').filter(|p| !p.trim().is_empty()) {
         let (k, v) = part
             .split_once('=')
-            .ok_or_else(|| format!("{origin}: {part:?} is not key=value"))?;
+            .ok_or_else(|| at(&origin, format!("{part:?} is not key=value")))?;
         let v = v.trim();
         let val = if let Some(h) = v.strip_prefix("0x") {
             i64::from_str_radix(h, 16)
@@ -246,19 +271,26 @@ mod tests {
 
     #[test]
     fn errors_name_the_field_and_range() {
-        let e = parse_arg("kind=drop_tpdo,node=200,cycle=1").unwrap_err();
+        let e = parse_arg("kind=drop_tpdo,node=200,cycle=1")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("node") && e.contains("1–127"), "{e}");
-        let e = parse_arg("kind=delay_tpdo,cycle=1").unwrap_err();
+        let e = parse_arg("kind=delay_tpdo,cycle=1")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("delay_us"), "{e}");
-        let e = parse_arg("kind=melt,cycle=1").unwrap_err();
+        let e = parse_arg("kind=melt,cycle=1").unwrap_err().to_string();
         assert!(e.contains("kind") && e.contains("drop_tpdo"), "{e}");
-        let e = parse_toml("[[fault]]\nkind = \"bus_off\"\n", "x.toml").unwrap_err();
+        let e = parse_toml("[[fault]]\nkind = \"bus_off\"\n", "x.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("x.toml") && e.contains("cycle"), "{e}");
         let e = parse_toml(
             "[[fault]]\nkind = \"bus_off\"\ncycle = 1\nnodes = 3\n",
             "x.toml",
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("nodes"), "{e}");
     }
 }
