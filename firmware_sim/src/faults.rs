@@ -164,11 +164,11 @@ fn build(fields: &[(String, Val)], origin: &str) -> Result<Fault, FaultSpecError
 pub fn parse_toml(text: &str, origin: &str) -> Result<Vec<Fault>, FaultSpecError> {
     let doc: toml::Table = text
         .parse()
-        .map_err(|e| at(&origin, format!("not valid TOML: {e}")))?;
+        .map_err(|e| at(origin, format!("not valid TOML: {e}")))?;
     for k in doc.keys() {
         if k != "fault" {
             return Err(at(
-                &origin,
+                origin,
                 format!("unknown top-level key {k:?}; only [[fault]] tables are allowed"),
             ));
         }
@@ -178,7 +178,7 @@ pub fn parse_toml(text: &str, origin: &str) -> Result<Vec<Fault>, FaultSpecError
     };
     let arr = list.as_array().ok_or_else(|| {
         at(
-            &origin,
+            origin,
             format!("`fault` must be an array of tables ([[fault]])"),
         )
     })?;
@@ -186,7 +186,7 @@ pub fn parse_toml(text: &str, origin: &str) -> Result<Vec<Fault>, FaultSpecError
     for (i, item) in arr.iter().enumerate() {
         let t = item
             .as_table()
-            .ok_or_else(|| at(&origin, format!("fault #{} is not a table", i + 1)))?;
+            .ok_or_else(|| at(origin, format!("fault #{} is not a table", i + 1)))?;
         let mut fields = Vec::new();
         for (k, v) in t {
             let val = match v {
@@ -194,7 +194,7 @@ pub fn parse_toml(text: &str, origin: &str) -> Result<Vec<Fault>, FaultSpecError
                 toml::Value::String(s) => Val::Str(s.clone()),
                 other => {
                     return Err(at(
-                        &origin,
+                        origin,
                         format!(
                             "fault #{} field {k}: {other} is neither integer nor string",
                             i + 1
