@@ -179,7 +179,7 @@ pub fn parse_toml(text: &str, origin: &str) -> Result<Vec<Fault>, FaultSpecError
     let arr = list.as_array().ok_or_else(|| {
         at(
             origin,
-            format!("`fault` must be an array of tables ([[fault]])"),
+            "`fault` must be an array of tables ([[fault]])".to_string(),
         )
     })?;
     let mut out = Vec::new();
