@@ -1,6 +1,8 @@
 //! No heap allocation per cycle: a counting global allocator is armed only around the master's
 //! cyclic calls (SYNC, poll with TPDOs / heartbeats / EMCY, finish_cycle with RPDO encode, the
-//! 402 controllers), over 10 000 cycles after a real boot to operation enabled.
+//! 402 controllers), over 10 000 cycles after a real boot to operation enabled. Only the test's
+//! own thread is counted (as in the runtime's test): the test harness's main thread may allocate
+//! meanwhile (output capture), which says nothing about the master.
 
 mod common;
 
@@ -13,10 +15,18 @@ struct Counting;
 
 static ARMED: AtomicBool = AtomicBool::new(false);
 static ALLOCS: AtomicU64 = AtomicU64::new(0);
+thread_local! {
+    /// Set on the thread that runs the master.
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn counts() -> bool {
+    ARMED.load(Ordering::Relaxed) && COUNTED.try_with(|c| c.get()).unwrap_or(false)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
+        if counts() {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         System.alloc(layout)
@@ -25,7 +35,7 @@ unsafe impl GlobalAlloc for Counting {
         System.dealloc(ptr, layout)
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if ARMED.load(Ordering::Relaxed) {
+        if counts() {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         System.realloc(ptr, layout, new_size)
@@ -37,6 +47,7 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn no_heap_allocation_per_cycle() {
+    COUNTED.with(|c| c.set(true));
     let mut b = common::Bench::new(&[1, 2, 3]);
     b.master.start_boot(BootOptions::default(), 0, &mut b.out);
     for _ in 0..5000 {
