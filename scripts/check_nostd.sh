@@ -3,7 +3,7 @@
 # use no alloc (bare-metal targets cannot be installed offline here): for each, (1) link it into
 # a freestanding #![no_std] #![no_main] binary with no libc start files and no allocator; (2)
 # check the dependency graph with default features off has no std/alloc feature path; (3) check
-# the sources do not name alloc (a `std::` path would not build without std).
+# the sources outside unit tests do not name alloc (a `std::` path would not build without std).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,8 +21,16 @@ check() {
     exit 1
   fi
   # Built without std, a `std::` path would not compile; `alloc` could (with `extern crate`),
-  # so the sources must not name it (or pull std in by hand) outside comments.
-  if grep -rnE 'extern crate (alloc|std)|alloc::' "$@" --include='*.rs' | grep -vE '^[^:]+:[0-9]+:\s*//'; then
+  # so the sources must not name it (or pull std in by hand) outside comments. Unit-test
+  # modules (from a file's `#[cfg(test)]` on) run on the host with std and are not checked.
+  local hits
+  hits=$(find "$@" -name '*.rs' -print0 | xargs -0 awk '
+    FNR == 1 { skip = 0 }
+    /^#\[cfg\(test\)\]/ { skip = 1 }
+    !skip { print FILENAME ":" FNR ":" $0 }' \
+    | grep -E 'extern crate (alloc|std)|alloc::' | grep -vE '^[^:]+:[0-9]+:\s*//' || true)
+  if [ -n "$hits" ]; then
+    echo "$hits" >&2
     echo "$crate source mentions alloc/std outside the std feature" >&2
     exit 1
   fi
