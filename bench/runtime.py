@@ -67,7 +67,7 @@ def build() -> None:
             "build",
             "--release",
             "-p",
-            "uwml_can",
+            "uwml_vcan",
             "-p",
             "uwml_firmware_sim",
             "-p",

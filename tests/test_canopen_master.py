@@ -49,7 +49,7 @@ def _build() -> Path:
             return release
         pytest.skip("cargo not found and the probe is not built")
     subprocess.run(
-        [cargo, "build", "--release", "--quiet", "-p", "uwml_can", "--bin", "uwml-vcan"],
+        [cargo, "build", "--release", "--quiet", "-p", "uwml_vcan", "--bin", "uwml-vcan"],
         cwd=ROOT,
         check=True,
     )

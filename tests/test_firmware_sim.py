@@ -70,7 +70,7 @@ def _cargo_bin(name: str, package: str) -> str:
 def hub_command() -> list[str]:
     if VENV_UWML.exists() and _linked("vcan"):
         return [str(VENV_UWML), "vcan"]
-    return [_cargo_bin("uwml-vcan", "uwml_can")]
+    return [_cargo_bin("uwml-vcan", "uwml_vcan")]
 
 
 def plant_command() -> list[str]:

@@ -39,7 +39,7 @@ def _cargo_bins() -> Path:
     """Build (if needed) and locate uwml-vcan and uwml-can-peer.
 
     The `test` profile (optimised, into target/debug) shares its dependencies with
-    `cargo test --workspace`, which `make test` runs first, so this only relinks uwml_can.
+    `cargo test --workspace`, which `make test` runs first, so this only relinks uwml_can and uwml_vcan.
     """
     cargo = shutil.which("cargo")
     out = TARGET / "debug"
@@ -50,7 +50,7 @@ def _cargo_bins() -> Path:
             "cargo not found and target/debug/uwml-can-peer not built: cannot run the Rust client"
         )
     subprocess.run(
-        [cargo, "build", "--quiet", "--profile", "test", "-p", "uwml_can", "--bins"],
+        [cargo, "build", "--quiet", "--profile", "test", "-p", "uwml_can", "-p", "uwml_vcan", "--bins"],
         cwd=ROOT,
         check=True,
     )

@@ -8,8 +8,8 @@ use std::sync::Arc;
 use uwml_core::bench::{bench_scenario, BenchParams, BenchSetup, Effects};
 use uwml_core::scenario::{by_name, BenchModel, Scenario, SCENARIOS};
 
+use crate::bus_sim::{run, DriveBusOptions, DriveBusSim, Truth};
 use crate::faults::{self, Fault};
-use crate::plant::{run, PlantOptions, PlantSim, Truth};
 
 const USAGE: &str =
     "usage: uwml plant --bus URI [--nodes 1,2,3] [--scenario NAME|FILE] [--faults FILE]
@@ -44,7 +44,7 @@ pub struct Args {
     /// Bus URI.
     pub bus: String,
     /// Plant options.
-    pub plant: PlantOptions,
+    pub plant: DriveBusOptions,
     /// Truth file.
     pub truth: Option<PathBuf>,
     /// Lock-step.
@@ -230,9 +230,11 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
             "--faults" => {
                 let p = val("--faults")?;
                 let text = std::fs::read_to_string(&p).map_err(|e| format!("--faults {p}: {e}"))?;
-                fault_list.extend(faults::parse_toml(&text, &p)?);
+                fault_list.extend(faults::parse_toml(&text, &p).map_err(|e| e.to_string())?);
             }
-            "--fault" => fault_list.push(faults::parse_arg(&val("--fault")?)?),
+            "--fault" => {
+                fault_list.push(faults::parse_arg(&val("--fault")?).map_err(|e| e.to_string())?)
+            }
             "--truth" => truth = Some(PathBuf::from(val("--truth")?)),
             "--lockstep" => lockstep = true,
             "--seed" => {
@@ -296,7 +298,7 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
     }
     Ok(Some(Args {
         bus,
-        plant: PlantOptions {
+        plant: DriveBusOptions {
             nodes,
             scenario,
             seed,
@@ -324,7 +326,7 @@ pub fn cli_main(args: &[String]) -> i32 {
             return 2;
         }
     };
-    let mut sim = match PlantSim::new(&a.plant) {
+    let mut sim = match DriveBusSim::new(&a.plant) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("uwml plant: {e}");
@@ -432,7 +434,7 @@ mod tests {
             a.plant.scenario.bench,
             uwml_core::scenario::BenchModel::Bench(_)
         ));
-        assert!(PlantSim::new(&a.plant).is_ok());
+        assert!(DriveBusSim::new(&a.plant).is_ok());
         let dir = std::env::temp_dir().join(format!("uwml-plant-sc-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let f = dir.join("s.toml");

@@ -68,7 +68,7 @@ pub struct PdoLayout {
 }
 
 impl Default for PdoLayout {
-    /// CANOPEN.md's default: RPDO1 (type 1) = controlword + target torque; TPDO1 (type 1) =
+    /// The default of docs/canopen.md: RPDO1 (type 1) = controlword + target torque; TPDO1 (type 1) =
     /// position actual + velocity actual; TPDO2 = statusword alone, event-driven (255) with a
     /// 1 ms inhibit time; everything else disabled — also RPDO2/TPDO2's Elmo binary-interpreter
     /// default, which must not stay active during control.
@@ -127,7 +127,7 @@ pub enum TorqueBasis {
 
 /// Conversion between joint units (rad, rad/s, N·m) and drive units (counts, counts/s, ‰).
 ///
-/// Joint torque = gear × η × Kt × I (CANOPEN.md); joint angle = direction × counts × 2π /
+/// Joint torque = gear × η × Kt × I (docs/canopen.md); joint angle = direction × counts × 2π /
 /// counts_per_joint_rev + offset. The velocity methods here use the same count; a velocity
 /// measured by another sensor (the bench: motor-side resolver through the gear) is scaled by
 /// [`DriveConfig::velocity_counts_per_joint_rev`] / [`DriveConfig::velocity_rad_s`].
@@ -193,7 +193,7 @@ impl Scaling {
         let saturated = p.abs() > max;
         let p = p.clamp(-max, max);
         TorqueCommand {
-            permille: p.round() as i16,
+            permille: round_half_away(p) as i16,
             saturated,
             non_finite: false,
         }
@@ -215,6 +215,21 @@ impl Scaling {
     pub fn velocity_rad_s(&self, counts_per_s: i32) -> f64 {
         self.direction * f64::from(counts_per_s) * core::f64::consts::TAU
             / self.counts_per_joint_rev
+    }
+}
+
+/// `x.round()` (half away from zero) without std, exact for |x| < 2^52 (here |x| ≤ 32767):
+/// the fraction `x − trunc(x)` is exact in binary floating point, so comparing it with ½
+/// decides as std's `round` does, bit for bit.
+fn round_half_away(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    let frac = x - t;
+    if frac >= 0.5 {
+        t + 1.0
+    } else if frac <= -0.5 {
+        t - 1.0
+    } else {
+        t
     }
 }
 
@@ -267,7 +282,7 @@ impl core::fmt::Display for ScalingError {
     }
 }
 
-impl std::error::Error for ScalingError {}
+impl core::error::Error for ScalingError {}
 
 /// Largest counts per revolution accepted (what an i32 position can count) [count].
 pub const MAX_COUNTS_PER_REV: f64 = 2_147_483_647.0;
@@ -317,7 +332,7 @@ pub struct MasterConfig {
     pub master_heartbeat_ms: u16,
     /// SYNC period 0x1006 [µs].
     pub sync_period_us: u32,
-    /// Consecutive missed cycles tolerated before "lost feedback" (N, CANOPEN.md; default 3).
+    /// Consecutive missed cycles tolerated before "lost feedback" (N, docs/canopen.md; default 3).
     pub missed_cycle_tolerance: u16,
     /// Default SDO response timeout [µs].
     pub sdo_timeout_us: u64,
@@ -340,7 +355,7 @@ impl MasterConfig {
 }
 
 impl Scaling {
-    /// The leg's joint defaults where CANOPEN.md fixes them (gear 160, Gold's 0x6075 = 0x6076 =
+    /// The leg's joint defaults where docs/canopen.md fixes them (gear 160, Gold's 0x6075 = 0x6076 =
     /// 1000, ‰ relative to rated current) with the motor data given: Kt [N·m/A], encoder counts
     /// per motor revolution, efficiency.
     pub fn leg_joint(kt_nm_per_a: f64, counts_per_motor_rev: f64, efficiency: f64) -> Scaling {
@@ -360,7 +375,7 @@ impl Scaling {
 }
 
 impl DriveConfig {
-    /// A drive with the defaults of CANOPEN.md: default PDO layout, heartbeat 100 ms (consumed
+    /// A drive with the defaults of docs/canopen.md: default PDO layout, heartbeat 100 ms (consumed
     /// by the master with 300 ms), the master's heartbeat consumed by the drive with 300 ms,
     /// 0x6007 = 3 (quick stop on lost connection), 0x605A = 2 (quick stop ramp, then switch on
     /// disabled), no 0x2F75, CST support checked.
@@ -408,3 +423,26 @@ pub const DEFAULT_MASTER_NODE: NodeId = match NodeId::new(127) {
     Ok(n) => n,
     Err(_) => panic!("127 is a valid node id"),
 };
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn round_half_away_is_std_round() {
+        // The target torque is `round(p) as i16`: the no_std rounding must give the same i16.
+        let mut xs = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999999999999994,
+            32766.5,
+        ];
+        xs.extend((0..20_000).map(|i| (i as f64 - 10_000.0) * 0.137 + 1e-9 * i as f64));
+        for x in xs {
+            assert_eq!(super::round_half_away(x), x.round(), "{x}");
+        }
+    }
+}

@@ -5,9 +5,10 @@
 use uwml_core::control::{ControlOutput, Controller, Reference};
 use uwml_core::leg::LegParams;
 use uwml_core::math::Vec3;
+use uwml_core::stats::AxisStats;
 
 use crate::schedule::{Phase, Schedule};
-use crate::supervisor::{Command, Observation, Supervisor};
+use crate::supervisor::{Observation, SafetyAction, Supervisor};
 
 /// Test hook of the unit-conversion path: make joint `joint` (0–2) of the measured position
 /// NaN at cycle `cycle`. The bus carries integers, so a non-finite measurement can only appear
@@ -29,48 +30,36 @@ pub fn apply_nan_hook(hook: Option<NanHook>, k: u64, q: &mut Vec3) {
     }
 }
 
-/// Per-axis error statistics over the gait (max, mean, std of |e|), accumulated without storage.
+/// Per-axis error statistics over the gait (max, mean, std of |e|), accumulated without storage:
+/// the core's Welford accumulator ([`uwml_core::stats::AxisStats`]), the one the simulation's
+/// metrics use, so the runtime and `simulate` report the same figures for the same errors.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ErrorStats {
-    n: u64,
-    max: Vec3,
-    sum: Vec3,
-    sum_sq: Vec3,
-}
+pub struct ErrorStats(AxisStats);
 
 impl ErrorStats {
     /// Add one error vector.
     pub fn add(&mut self, e: &Vec3) {
-        self.n += 1;
-        for j in 0..3 {
-            let a = e[j].abs();
-            self.max[j] = self.max[j].max(a);
-            self.sum[j] += a;
-            self.sum_sq[j] += a * a;
-        }
+        self.0.push(e);
     }
     /// Samples.
     pub fn count(&self) -> u64 {
-        self.n
+        self.0.n
     }
     /// Max |e| per axis.
     pub fn max(&self) -> Vec3 {
-        self.max
+        self.0.max
     }
-    /// Mean |e| per axis.
+    /// Mean |e| per axis (0 before the first sample).
     pub fn mean(&self) -> Vec3 {
-        let n = self.n.max(1) as f64;
-        [self.sum[0] / n, self.sum[1] / n, self.sum[2] / n]
+        self.0.mean
     }
     /// Population standard deviation of |e| per axis.
     pub fn std(&self) -> Vec3 {
-        let n = self.n.max(1) as f64;
-        let m = self.mean();
-        let mut s = [0.0; 3];
-        for j in 0..3 {
-            s[j] = (self.sum_sq[j] / n - m[j] * m[j]).max(0.0).sqrt();
-        }
-        s
+        self.0.std()
+    }
+    /// The accumulator itself.
+    pub fn axis_stats(&self) -> &AxisStats {
+        &self.0
     }
 }
 
@@ -78,7 +67,7 @@ impl ErrorStats {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CycleResult {
     /// The supervisor's command.
-    pub command: Command,
+    pub command: SafetyAction,
     /// Torque to put into the RPDOs [N·m] (limited, finite).
     pub tau: Vec3,
     /// Phase of the schedule.
@@ -163,7 +152,7 @@ impl CycleCore {
         let (phase, reference) = self.schedule.at(o.cycle);
         let command = self.supervisor.step(o);
         let mut output = None;
-        if command == Command::Control {
+        if command == SafetyAction::Control {
             let out = self.controller.step(&o.q, &o.dq, &reference);
             // A refused input (non-finite) gives zero torque in the controller; never send that:
             // hold the last torque (the supervisor already caught non-finite measurements).
@@ -276,7 +265,7 @@ mod tests {
         let mut c = core();
         let q = [0.294, 0.158, -0.105];
         let r = c.step(&Observation::nominal(0, q, [0.0; 3]));
-        assert_eq!(r.command, Command::Control);
+        assert_eq!(r.command, SafetyAction::Control);
         assert!(r.output.is_some());
         assert!(r.tau[1] > 100.0 && r.tau[1] <= 400.0);
         let tau0 = r.tau;
@@ -285,7 +274,7 @@ mod tests {
             feedback_complete: false,
             ..Observation::nominal(1, q, [0.0; 3])
         });
-        assert_eq!((r.command, r.tau), (Command::HoldLast, tau0));
+        assert_eq!((r.command, r.tau), (SafetyAction::HoldLast, tau0));
         assert!(r.output.is_none());
         // NaN through the hook: quick stop in the same cycle, torque held (never zero).
         let mut qn = q;
@@ -295,7 +284,7 @@ mod tests {
             ..Observation::nominal(2, qn, [0.0; 3])
         };
         let r = c.step(&o);
-        assert_eq!(r.command, Command::QuickStop);
+        assert_eq!(r.command, SafetyAction::QuickStop);
         assert_eq!(r.tau, tau0);
         assert_eq!(c.supervisor().fault().unwrap().kind, FaultKind::NonFinite);
     }
