@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-use uwml_core::bench::{bench_scenario, BenchParams, BenchSetup, Effects};
-use uwml_core::scenario::{by_name, BenchModel, Scenario, SCENARIOS};
+use uwml_sim::rig::{bench_scenario, BenchParams, BenchSetup, Effects};
+use uwml_sim::scenario::{by_name, BenchModel, Scenario, SCENARIOS};
 
 use crate::faults::{self, Fault};
 use crate::plant::{run, PlantOptions, PlantSim, Truth};
@@ -430,7 +430,7 @@ mod tests {
         assert_eq!(a.plant.faults.len(), 4);
         assert!(matches!(
             a.plant.scenario.bench,
-            uwml_core::scenario::BenchModel::Bench(_)
+            uwml_sim::scenario::BenchModel::Bench(_)
         ));
         assert!(PlantSim::new(&a.plant).is_ok());
         let dir = std::env::temp_dir().join(format!("uwml-plant-sc-{}", std::process::id()));

@@ -45,7 +45,7 @@ pub struct DriveParams {
 
 impl Default for DriveParams {
     fn default() -> Self {
-        match uwml_core::bench::BenchParams::paper_experiment() {
+        match uwml_sim::rig::BenchParams::paper_experiment() {
             Ok(b) => DriveParams::from_bench(&b),
             // The committed bench file is checked by the core's tests; keep a usable fallback.
             Err(_) => DriveParams {
@@ -63,7 +63,7 @@ impl Default for DriveParams {
 
 impl DriveParams {
     /// The drive train of a bench file (the same numbers the pure simulation uses).
-    pub fn from_bench(b: &uwml_core::bench::BenchParams) -> DriveParams {
+    pub fn from_bench(b: &uwml_sim::rig::BenchParams) -> DriveParams {
         DriveParams {
             gear_ratio: b.drive.gear_ratio,
             efficiency: b.drive.efficiency,

@@ -1,7 +1,7 @@
 //! The leg behind the drives: `uwml_core`'s true plant of a scenario (rigid, underwater or the
 //! emulated bench), its sensors, RK4 with the torque held over a period, and the brakes.
 //!
-//! The plant is built exactly as `uwml_core::sim::run_scenario` builds it, so a lock-step run
+//! The plant is built exactly as `uwml_sim::sim::run_scenario` builds it, so a lock-step run
 //! over the bus can be compared with the pure simulation of the same scenario.
 //!
 //! Brake model: an engaged brake locks its joint rigidly (an infinitely stiff hold): the joint's
@@ -9,15 +9,16 @@
 //! free joints move under the full coupled dynamics with the locked joint's row and column taken
 //! out of the mass matrix. With every brake free the integration is the core's, bit for bit.
 
-use uwml_core::bench::{resolve_scenario, scaled_leg, BenchParams, JointSensors};
-use uwml_core::dynamics::PlantDynamics;
 use uwml_core::leg::LegParams;
 use uwml_core::math::{Mat3, Vec3};
-use uwml_core::plant::{integrate, PaperConditions, PlantState, RigidPlant};
-use uwml_core::scenario::{BenchModel, InitialState, PlantModel, Scenario};
-use uwml_core::sim::ReferenceSource;
 use uwml_core::traj::Gait;
-use uwml_core::underwater::{Environment, Terms, UnderwaterParams, UnderwaterPlant};
+use uwml_core::underwater::{Environment, Terms, UnderwaterParams};
+use uwml_sim::plant::PlantDynamics;
+use uwml_sim::plant::{integrate, PaperConditions, PlantState, RigidPlant};
+use uwml_sim::rig::{resolve_scenario, scaled_leg, BenchParams, JointSensors};
+use uwml_sim::scenario::{BenchModel, InitialState, PlantModel, Scenario};
+use uwml_sim::sim::ReferenceSource;
+use uwml_sim::UnderwaterPlant;
 
 /// The true dynamics of a scenario.
 // Built once per run and stepped in place: boxing the larger variant would only add an
@@ -150,7 +151,7 @@ impl Physics {
                 (TrueDynamics::Underwater(p), None, committed)
             }
             (PlantModel::Bench, BenchModel::Bench(setup)) => {
-                // As uwml_core::bench::run_bench builds it.
+                // As uwml_sim::rig::run_bench builds it.
                 let b = setup.params;
                 let e = setup.effects;
                 b.validate().map_err(cfg_err)?;
@@ -276,7 +277,7 @@ impl Physics {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use uwml_core::scenario::by_name;
+    use uwml_sim::scenario::by_name;
 
     #[test]
     fn locked_leg_does_not_move_and_free_leg_falls() {

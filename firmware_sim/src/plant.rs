@@ -89,7 +89,7 @@ pub struct TruthRow {
     /// `t_k = k h` [s].
     pub t: f64,
     /// True state at `t_k`.
-    pub x: uwml_core::plant::PlantState,
+    pub x: uwml_sim::plant::PlantState,
     /// True foot position [m].
     pub foot: [f64; 3],
     /// Motor torque at the joint over `[t_k, t_k+1]` [N·m].
@@ -108,7 +108,7 @@ pub struct PlantOptions {
     /// Node ids, one per joint in joint order (1–3 of them; joints without a drive stay braked).
     pub nodes: Vec<u8>,
     /// Scenario (resolved by [`Physics::from_scenario`]).
-    pub scenario: uwml_core::scenario::Scenario,
+    pub scenario: uwml_sim::scenario::Scenario,
     /// Seed of the bench's sensor noise.
     pub seed: u64,
     /// Scheduled faults.

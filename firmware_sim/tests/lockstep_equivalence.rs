@@ -14,14 +14,14 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use uwml_can::{CanBus, Frame};
-use uwml_core::bench::{resolve_scenario, BenchParams};
 use uwml_core::control::{AnyParams, AstSmcEsoParams, Controller};
 use uwml_core::leg::LegParams;
-use uwml_core::scenario::{by_name, BenchModel};
-use uwml_core::sim::{run_scenario, with_run_options, ReferenceSource};
 use uwml_core::traj::Gait;
 use uwml_core::underwater::{Terms, UnderwaterNominal, UnderwaterParams};
 use uwml_firmware_sim::plant::{run, PlantOptions, PlantSim, TruthRow};
+use uwml_sim::rig::{resolve_scenario, BenchParams};
+use uwml_sim::scenario::{by_name, BenchModel};
+use uwml_sim::sim::{run_scenario, with_run_options, ReferenceSource};
 
 const CYCLES: u64 = 8000; // one gait period T = 8 s at 1 kHz
 
@@ -60,7 +60,7 @@ fn master(bus: &mut dyn CanBus) -> Vec<[f64; 6]> {
     let b: BenchParams = setup.params;
     let params =
         with_run_options(&AnyParams::AstSmcEso(AstSmcEsoParams::table6()), &scenario).unwrap();
-    // The controller's nominal model as uwml_core::bench::run_bench builds it.
+    // The controller's nominal model as uwml_sim::rig::run_bench builds it.
     let nominal_terms = Terms {
         added_mass: b.underwater.added_mass_in_mn,
         ..Terms::ALL

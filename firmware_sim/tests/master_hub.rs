@@ -45,7 +45,7 @@ fn rust_master_ten_thousand_cycles_over_the_hub() {
     let plant_thread = std::thread::spawn(move || {
         let opts = PlantOptions {
             nodes: vec![1, 2, 3],
-            scenario: *uwml_core::scenario::by_name("paper-experiment").unwrap(),
+            scenario: *uwml_sim::scenario::by_name("paper-experiment").unwrap(),
             seed: 1,
             faults: Vec::new(),
             brake_engage_ms: None,

@@ -11,8 +11,8 @@
 use std::hint::black_box;
 use std::time::Instant;
 use uwml_core::control::{AnyParams, AstSmcEsoParams};
-use uwml_core::scenario::PAPER_SIM;
-use uwml_core::sim::run_scenario;
+use uwml_sim::scenario::PAPER_SIM;
+use uwml_sim::sim::run_scenario;
 
 fn run(substeps: usize, duration: Option<f64>, record: Option<&mut Vec<[f64; 3]>>) -> f64 {
     let mut sc = PAPER_SIM;

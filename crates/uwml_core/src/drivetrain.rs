@@ -9,7 +9,7 @@
 //!
 //! The same hardware is on every joint.
 
-use crate::error::ParamError;
+use crate::error::{check_pos as pos, check_range as range, ParamError};
 
 /// Motor, reducer and drive scaling of one joint.
 ///
@@ -132,37 +132,6 @@ impl DriveTrain {
             16.0,
             MAX_VELOCITY_COUNTS,
         )
-    }
-}
-
-/// `lo ≤ value ≤ hi`, finite.
-fn range(
-    field: &'static str,
-    unit: &'static str,
-    allowed: &'static str,
-    value: f64,
-    lo: f64,
-    hi: f64,
-) -> Result<(), ParamError> {
-    if value.is_finite() && value >= lo && value <= hi {
-        Ok(())
-    } else {
-        Err(ParamError::new(field, unit, allowed, value))
-    }
-}
-
-/// `0 < value ≤ hi`, finite.
-fn pos(
-    field: &'static str,
-    unit: &'static str,
-    allowed: &'static str,
-    value: f64,
-    hi: f64,
-) -> Result<(), ParamError> {
-    if value.is_finite() && value > 0.0 && value <= hi {
-        Ok(())
-    } else {
-        Err(ParamError::new(field, unit, allowed, value))
     }
 }
 

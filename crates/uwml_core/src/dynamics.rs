@@ -1,4 +1,5 @@
-//! The two dynamics interfaces shared by controllers, plants and disturbance models.
+//! The dynamics interface of the controllers' nominal models (the simulated plant's is
+//! `uwml_sim::plant::PlantDynamics`).
 //!
 //! Every model of the leg — rigid body only, with underwater terms, nominal or true — is seen
 //! through these traits, so a controller or a plant is written once and composed with any model.
@@ -18,22 +19,5 @@ pub trait NominalDynamics {
     /// rigid leg shares its trigonometry) override this; the controllers' hot path calls it.
     fn mass_and_bias(&self, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
         (self.mass_matrix(q), self.bias(q, dq))
-    }
-}
-
-/// The true dynamics a simulated plant integrates (eq. 3), possibly time-varying
-/// (the paper's conditions (38) and (39)).
-pub trait PlantDynamics {
-    /// True joint-space inertia at time `t` [s], including added mass and reflected rotor
-    /// inertia where the model has them [kg·m²].
-    fn mass_matrix(&self, t: f64, q: &Vec3) -> Mat3;
-    /// True bias torque `C q̇ + G + τf + τs − τw + d(t)` at time `t` [s] [N·m], such that
-    /// `M q̈ = τ − bias`.
-    fn bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> Vec3;
-    /// `(M(t, q), bias(t, q, q̇))` together [kg·m², N·m]. The RK4 stages of
-    /// [`integrate`](crate::plant::integrate) call this once per evaluation; models that share
-    /// work between the two (trigonometry, quadrature) override it.
-    fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
-        (self.mass_matrix(t, q), self.bias(t, q, dq))
     }
 }

@@ -55,7 +55,9 @@ impl ParamError {
 
 /// `v` with `{}` when that is short, else with `{:e}` (both print the shortest digits that read
 /// back to the same `f64`; `{}` never uses an exponent, so 1e300 would be 301 digits).
-pub(crate) struct ShortF64(pub f64);
+///
+/// Public so other crates print values in parameter messages the same way.
+pub struct ShortF64(pub f64);
 
 impl fmt::Display for ShortF64 {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -88,32 +90,33 @@ impl fmt::Display for ParamError {
 
 impl core::error::Error for ParamError {}
 
-#[cfg(test)]
-mod tests {
-    extern crate std;
-    use super::*;
-    use std::format;
-
-    #[test]
-    fn display_names_field_joint_unit_and_range() {
-        let e = ParamError::new("lambda1", "1/s", "finite and > 0", -1.5).at_joint(2);
-        assert_eq!(
-            format!("{e}"),
-            "lambda1[joint 2] = -1.5 [1/s]: must be finite and > 0"
-        );
-        let e = ParamError::new("hydro.cd", "1", "[0, 5]", 7.0);
-        assert_eq!(format!("{e}"), "hydro.cd = 7 [1]: must be in [0, 5]");
+/// Check `lo ≤ value ≤ hi` (finite); the error names the field, unit and range.
+pub fn check_range(
+    field: &'static str,
+    unit: &'static str,
+    allowed: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+) -> Result<(), ParamError> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(ParamError::new(field, unit, allowed, value))
     }
+}
 
-    #[test]
-    fn huge_and_tiny_values_print_short_and_exact() {
-        let e = ParamError::new("x", "m", "[0, 1]", 1e300);
-        assert_eq!(format!("{e}"), "x = 1e300 [m]: must be in [0, 1]");
-        let e = ParamError::new("x", "m", "[0, 1]", -1.25e-300);
-        assert_eq!(format!("{e}"), "x = -1.25e-300 [m]: must be in [0, 1]");
-        for v in [f64::NAN, f64::INFINITY, 0.0, 1234.5, 0.001] {
-            let s = format!("{}", ShortF64(v));
-            assert_eq!(s, format!("{v}"));
-        }
+/// Check `lo < value ≤ hi` (finite); for quantities that must be strictly positive.
+pub fn check_pos(
+    field: &'static str,
+    unit: &'static str,
+    allowed: &'static str,
+    value: f64,
+    hi: f64,
+) -> Result<(), ParamError> {
+    if value.is_finite() && value > 0.0 && value <= hi {
+        Ok(())
+    } else {
+        Err(ParamError::new(field, unit, allowed, value))
     }
 }

@@ -4,7 +4,7 @@
 //! underwater mechanical leg (UWML), its underwater disturbances, the extended state observer and
 //! the sliding-mode controllers of the paper "Adaptive Super-Twisting Sliding Mode Control of
 //! Underwater Mechanical Leg with Extended State Observer" (Actuators 2023), stepped at a fixed
-//! period. Equation numbers `(n)` are the paper's; `SPEC §n` refers to the project specification.
+//! period. Equation numbers `(n)` are the paper's; the conventions are in docs/conventions.md.
 //!
 //! Units are SI throughout (m, rad, s, kg, N·m). Joint vectors are `[f64; 3]` in the order
 //! hip yaw, hip pitch, knee pitch; matrices are row-major `[[f64; 3]; 3]`.
@@ -12,18 +12,12 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
-pub mod bench;
 pub mod control;
 pub mod drivetrain;
 pub mod dynamics;
 pub mod error;
 pub mod leg;
 pub mod math;
-pub mod metrics;
-pub mod plant;
-pub mod prng;
-pub mod scenario;
-pub mod sim;
 pub mod stats;
 pub mod traj;
 pub mod underwater;

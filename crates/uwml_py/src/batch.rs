@@ -18,16 +18,16 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 
-use uwml_core::bench::{bench_scenario, BenchParams, BenchSetup, Effects};
 use uwml_core::control::{AfsmcParams, AnyParams, AstSmcEsoParams, SmcEsoParams, SmcParams};
 use uwml_core::dynamics::NominalDynamics;
 use uwml_core::leg::LegParams;
 use uwml_core::math::{solve_spd, sub, Vec3};
-use uwml_core::scenario::{self, BenchModel, PlantModel, Scenario};
-use uwml_core::sim::{run_scenario, ScenarioSummary};
 use uwml_core::underwater::{
     Environment, NominalSplit, Terms, UnderwaterNominal, UnderwaterParams,
 };
+use uwml_sim::rig::{bench_scenario, BenchParams, BenchSetup, Effects};
+use uwml_sim::scenario::{self, BenchModel, PlantModel, Scenario};
+use uwml_sim::sim::{run_scenario, ScenarioSummary};
 
 use crate::errors::value_error;
 
@@ -297,7 +297,7 @@ fn scenario_from_file(path: &str) -> PyResult<(Scenario, Option<u64>)> {
                 "scenario file {path:?}: metrics_window_s must be [t0, t1] in s with t1 > t0"
             )));
         }
-        s.metrics_window = uwml_core::plant::Interval { t0: w[0], t1: w[1] };
+        s.metrics_window = uwml_sim::plant::Interval { t0: w[0], t1: w[1] };
         // The report windows stay the base's; the metrics window is what counts.
     } else if t.contains_key("metrics_window_s") {
         return Err(value_error(format!(
@@ -533,8 +533,7 @@ fn run_one(spec: &RunSpec, record: bool) -> RunOut {
     .map_err(|e| e.to_string());
     let x3_true = match (&summary, record) {
         (Ok(s), true) => {
-            let resolved =
-                uwml_core::bench::resolve_scenario(&spec.scenario).unwrap_or(spec.scenario);
+            let resolved = uwml_sim::rig::resolve_scenario(&spec.scenario).unwrap_or(spec.scenario);
             true_uncertainty(&trace, &Nominal::for_scenario(&resolved), s.h)
         }
         _ => Vec::new(),
@@ -556,7 +555,7 @@ fn rows<'py>(py: Python<'py>, v: &[[f64; 3]]) -> Bound<'py, PyArray2<f64>> {
 
 fn window_dict<'py>(
     py: Python<'py>,
-    w: &uwml_core::metrics::WindowMetrics,
+    w: &uwml_sim::metrics::WindowMetrics,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let f = w.foot();
@@ -735,7 +734,7 @@ fn read_bench(py: Python<'_>, path: &str) -> PyResult<Py<PyDict>> {
 /// The committed `paper-experiment` bench file's text (compiled into the extension).
 #[pyfunction]
 fn paper_experiment_bench_toml() -> &'static str {
-    uwml_core::bench::PAPER_EXPERIMENT_TOML
+    uwml_sim::rig::PAPER_EXPERIMENT_TOML
 }
 
 fn bench_dict(py: Python<'_>, b: &BenchParams) -> PyResult<Py<PyDict>> {

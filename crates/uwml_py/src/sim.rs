@@ -6,9 +6,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use uwml_core::control::AnyParams;
-use uwml_core::metrics::WindowMetrics;
-use uwml_core::scenario::{self, Scenario};
-use uwml_core::sim::{run_scenario, steps_for, with_run_options, ScenarioSummary};
+use uwml_sim::metrics::WindowMetrics;
+use uwml_sim::scenario::{self, Scenario};
+use uwml_sim::sim::{run_scenario, steps_for, with_run_options, ScenarioSummary};
 
 use crate::control::{any_params, controller_name};
 use crate::errors::{rows_to_py, vec3_to_py};
@@ -217,7 +217,7 @@ fn simulate(
                 rows.x3_hat.push(r.out.x_hat[2]);
                 rows.l_gain.push(r.out.l_gain);
             })?;
-            Ok::<_, uwml_core::sim::SimError>((rows, summary))
+            Ok::<_, uwml_sim::sim::SimError>((rows, summary))
         })
         .map_err(|e| PyValueError::new_err(format!("simulate({scenario:?}): {e}")))?;
     Ok(SimResult {

@@ -4,10 +4,10 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use uwml_core::bench::{BenchParams, Drive};
 use uwml_core::underwater::{
     hydro_terms, joint_resistance, Environment, Quadrature, Terms, UnderwaterParams,
 };
+use uwml_sim::rig::{BenchParams, Drive};
 
 use crate::errors::{value_error, vec3};
 

@@ -20,7 +20,7 @@ pub fn f(id: u32, data: &[u8]) -> Frame {
 pub fn opts(nodes: &[u8], scenario: &str) -> PlantOptions {
     PlantOptions {
         nodes: nodes.to_vec(),
-        scenario: *uwml_core::scenario::by_name(scenario).unwrap(),
+        scenario: *uwml_sim::scenario::by_name(scenario).unwrap(),
         seed: 1,
         faults: Vec::new(),
         brake_engage_ms: None,

@@ -229,23 +229,23 @@ pub fn uw_nominal_terms(n: &UnderwaterNominal<RigidLeg>, x: &Input) -> f64 {
 pub const PLANT: [(&str, usize); 2] = [("plant_period_10", 10), ("plant_period_1", 1)];
 
 /// The rigid plant of the plant figures, prepared as `paper-sim` integrates it.
-pub fn rigid_plant() -> uwml_core::plant::PreparedRigidPlant {
-    uwml_core::plant::RigidPlant {
+pub fn rigid_plant() -> uwml_sim::plant::PreparedRigidPlant {
+    uwml_sim::plant::RigidPlant {
         leg: LegParams::paper(),
-        conditions: uwml_core::plant::PaperConditions::none(),
+        conditions: uwml_sim::plant::PaperConditions::none(),
     }
     .prepared()
 }
 
 /// One control period of the plant from input `x` with a torque near gravity compensation.
 #[inline(always)]
-pub fn plant_period<P: uwml_core::dynamics::PlantDynamics>(
+pub fn plant_period<P: uwml_sim::plant::PlantDynamics>(
     plant: &P,
     substeps: usize,
     x: &Input,
 ) -> f64 {
-    let s = uwml_core::plant::PlantState { q: x.q, dq: x.dq };
+    let s = uwml_sim::plant::PlantState { q: x.q, dq: x.dq };
     let tau = [5.0, 180.0, 10.0];
-    let y = uwml_core::plant::integrate(plant, 1.0, &s, &tau, 1e-3, substeps);
+    let y = uwml_sim::plant::integrate(plant, 1.0, &s, &tau, 1e-3, substeps);
     y.q[1] + y.dq[2]
 }

@@ -111,7 +111,7 @@ impl ControlOutput {
     }
 
     /// The output of a step that refused non-finite input: zero torque, NaN diagnostics.
-    pub(crate) fn fault() -> Self {
+    pub fn fault() -> Self {
         ControlOutput {
             tau: [0.0; 3],
             tau_unlimited: [0.0; 3],

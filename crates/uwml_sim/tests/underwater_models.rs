@@ -3,11 +3,13 @@
 //! structure, lookup tables, run-time environment, and property tests.
 
 use proptest::prelude::*;
-use uwml_core::dynamics::{NominalDynamics, PlantDynamics};
+use uwml_core::dynamics::NominalDynamics;
 use uwml_core::leg::LegParams;
 use uwml_core::math::{self, Mat3, Vec3, ZERO3};
 use uwml_core::traj::Gait;
 use uwml_core::underwater::*;
+use uwml_sim::plant::PlantDynamics;
+use uwml_sim::UnderwaterPlant;
 
 /// A rigid plant for the tests: the leg with no time variation.
 #[derive(Clone, Copy, Debug)]

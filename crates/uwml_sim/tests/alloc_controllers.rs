@@ -11,9 +11,9 @@ use uwml_core::control::{
     AfsmcParams, AnyParams, AstSmcEsoParams, Controller, Reference, SmcEsoParams, SmcParams,
 };
 use uwml_core::leg::LegParams;
-use uwml_core::scenario::PAPER_SIM;
-use uwml_core::sim::run_scenario;
 use uwml_core::traj::Gait;
+use uwml_sim::scenario::PAPER_SIM;
+use uwml_sim::sim::run_scenario;
 
 struct Counting;
 thread_local! {

@@ -18,17 +18,18 @@
 
 use core::fmt;
 
-use crate::control::{AnyParams, ObserverInit, RunOptions};
-use crate::leg::LegParams;
-use crate::math::{self, Vec3};
 use crate::plant::{PaperConditions, RigidPlant};
 use crate::prng::Xoshiro256StarStar;
 use crate::scenario::{BenchModel, Scenario};
 use crate::sim::{self, run_closed_loop, LoopConfig, SimError, StepRecord};
-use crate::traj::Gait;
-use crate::underwater::{
-    check_pos, check_range, Environment, NominalSplit, ParamError, Terms, UnderwaterNominal,
-    UnderwaterParams, UnderwaterPlant,
+use crate::underwater_plant::UnderwaterPlant;
+use uwml_core::control::{AnyParams, ObserverInit, RunOptions};
+use uwml_core::error::{check_pos, check_range, ParamError};
+use uwml_core::leg::LegParams;
+use uwml_core::math::{self, Vec3};
+use uwml_core::traj::Gait;
+use uwml_core::underwater::{
+    Environment, NominalSplit, Terms, UnderwaterNominal, UnderwaterParams,
 };
 
 /// The committed bench file of `paper-experiment`, compiled in.
@@ -298,8 +299,8 @@ impl BenchParams {
     /// The drive train of this bench: the drive facts plus the sensor counts, the velocity
     /// counts per joint revolution being the motor sensor's counts per motor revolution times
     /// the gear ratio.
-    pub fn drive_train(&self) -> crate::drivetrain::DriveTrain {
-        crate::drivetrain::DriveTrain {
+    pub fn drive_train(&self) -> uwml_core::drivetrain::DriveTrain {
+        uwml_core::drivetrain::DriveTrain {
             gear_ratio: self.drive.gear_ratio,
             efficiency: self.drive.efficiency,
             kt_nm_per_a: self.drive.motor_kt_nm_per_a,

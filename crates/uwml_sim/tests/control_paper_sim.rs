@@ -5,8 +5,8 @@
 //! Run with `--nocapture` to see the per-window figures and the wall time (informational only).
 
 use uwml_core::control::{AfsmcParams, AnyParams, AstSmcEsoParams, SmcEsoParams, SmcParams};
-use uwml_core::scenario::PAPER_SIM;
-use uwml_core::sim::run_scenario;
+use uwml_sim::scenario::PAPER_SIM;
+use uwml_sim::sim::run_scenario;
 
 #[test]
 fn paper_sim_table3_meets_the_papers_accuracy() {

@@ -9,9 +9,9 @@ use uwml_core::control::{
 use uwml_core::dynamics::NominalDynamics;
 use uwml_core::leg::LegParams;
 use uwml_core::math::{mat_vec, Mat3, Vec3};
-use uwml_core::plant::{PlantState, RigidPlant};
-use uwml_core::sim::{run_closed_loop, IdealActuator, IdealSensor, LoopConfig};
 use uwml_core::traj::Gait;
+use uwml_sim::plant::{PlantState, RigidPlant};
+use uwml_sim::sim::{run_closed_loop, IdealActuator, IdealSensor, LoopConfig};
 
 /// A constant nominal model, so the expected torque can be written out by hand.
 #[derive(Clone, Copy, Debug)]
@@ -353,7 +353,7 @@ struct ConstantDisturbance {
     d: Vec3,
 }
 
-impl uwml_core::dynamics::PlantDynamics for ConstantDisturbance {
+impl uwml_sim::plant::PlantDynamics for ConstantDisturbance {
     fn mass_matrix(&self, _t: f64, q: &Vec3) -> Mat3 {
         self.leg.mass_matrix(q)
     }

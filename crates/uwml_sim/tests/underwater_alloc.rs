@@ -5,14 +5,16 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use uwml_core::bench::{BenchParams, Drive, JointSensors};
 use uwml_core::control::{AnyParams, AstSmcEsoParams};
-use uwml_core::dynamics::{NominalDynamics, PlantDynamics};
+use uwml_core::dynamics::NominalDynamics;
 use uwml_core::leg::LegParams;
-use uwml_core::plant::RigidPlant;
-use uwml_core::scenario::{PAPER_EXPERIMENT, PAPER_SIM_UW};
-use uwml_core::sim::run_scenario;
 use uwml_core::underwater::*;
+use uwml_sim::plant::PlantDynamics;
+use uwml_sim::plant::RigidPlant;
+use uwml_sim::rig::{BenchParams, Drive, JointSensors};
+use uwml_sim::scenario::{PAPER_EXPERIMENT, PAPER_SIM_UW};
+use uwml_sim::sim::run_scenario;
+use uwml_sim::UnderwaterPlant;
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);

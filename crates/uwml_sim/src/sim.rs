@@ -17,7 +17,7 @@
 //! - **Plant**: any [`PlantDynamics`] (e.g. an underwater plant with added mass and the true
 //!   τf, τs, τw) is integrated by the same RK4 ([`crate::plant::integrate`]).
 //! - **Nominal model of the controller**: controllers are generic over
-//!   [`NominalDynamics`](crate::dynamics::NominalDynamics); build the controller from
+//!   [`NominalDynamics`](uwml_core::dynamics::NominalDynamics); build the controller from
 //!   [`AnyParams::build`] with the scenario's nominal model.
 //! - **Sensor**: implement [`Sensor::measure`] (quantisation, noise from a seeded PRNG, …);
 //!   [`IdealSensor`] passes the truth through.
@@ -29,15 +29,15 @@
 //!   the nominal model and the stages and calls [`run_closed_loop`]. The `seed` argument of
 //!   [`run_scenario`] is for those stages' PRNGs.
 
-use crate::control::{AnyParams, ControlOutput, Controller, ParamError, Reference};
-use crate::dynamics::PlantDynamics;
-use crate::leg::{IkError, LegParams, RigidLeg};
-use crate::math::{is_finite3, sub, Vec3};
 use crate::metrics::ScenarioMetrics;
+use crate::plant::PlantDynamics;
 use crate::plant::{integrate, PlantState, RigidPlant};
 use crate::scenario::{BenchModel, InitialState, PlantModel, Scenario};
-use crate::traj::Gait;
 use core::fmt;
+use uwml_core::control::{AnyParams, ControlOutput, Controller, ParamError, Reference};
+use uwml_core::leg::{IkError, LegParams, RigidLeg};
+use uwml_core::math::{is_finite3, sub, Vec3};
+use uwml_core::traj::Gait;
 
 /// Turns the true joint state into what the controller measures.
 pub trait Sensor {
@@ -303,7 +303,7 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
         });
     }
     // Benches impose their run options and carry their parsed parameters.
-    let resolved = crate::bench::resolve_scenario(scenario)?;
+    let resolved = crate::rig::resolve_scenario(scenario)?;
     let scenario = &resolved;
     let p = with_run_options(params, scenario)?;
     let h = p.h();
@@ -350,9 +350,9 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
                 &mut record,
             )?;
         }
-        // paper-sim-uw and the benches (crate::bench).
+        // paper-sim-uw and the benches (crate::rig).
         (PlantModel::Underwater(conditions), BenchModel::Ideal) => {
-            crate::bench::run_underwater(
+            crate::rig::run_underwater(
                 conditions,
                 &p,
                 &cfg,
@@ -361,7 +361,7 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
             )?;
         }
         (PlantModel::Bench, BenchModel::Bench(setup)) => {
-            crate::bench::run_bench(&setup, &p, &cfg, seed, &mut record)?;
+            crate::rig::run_bench(&setup, &p, &cfg, seed, &mut record)?;
         }
         _ => {
             return Err(SimError::Config {

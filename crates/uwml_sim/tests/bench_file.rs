@@ -1,7 +1,7 @@
 //! The committed bench file parses into the documented values; the parser rejects bad files with
 //! the line and key named; sensors and drives behave as documented.
 
-use uwml_core::bench::*;
+use uwml_sim::rig::*;
 
 #[test]
 fn committed_file_parses_to_the_documented_values() {

@@ -6,10 +6,10 @@
 //! Alongside, per window: the largest joint error `max |q_ref − q|` [rad] and the peak torque
 //! `max |τ|` [N·m] per joint.
 
-use crate::math::{abs, Vec3};
 use crate::plant::Interval;
-/// The per-axis accumulator, moved to [`crate::stats`] so the runtime can use it too.
-pub use crate::stats::AxisStats;
+use uwml_core::math::{abs, Vec3};
+/// The per-axis accumulator, moved to [`uwml_core::stats`] so the runtime can use it too.
+pub use uwml_core::stats::AxisStats;
 
 /// `Me`, `μe`, `σe` per axis [mm].
 #[derive(Clone, Copy, Debug, PartialEq, Default)]

@@ -4,10 +4,10 @@
 //!
 //! Run with `--nocapture` to see the figures (informational).
 
-use uwml_core::bench::{bench_scenario, BenchParams, BenchSetup, Effects};
 use uwml_core::control::{AfsmcParams, AnyParams, AstSmcEsoParams, SmcEsoParams, SmcParams};
-use uwml_core::scenario::{by_name, PAPER_EXPERIMENT, PAPER_SIM_UW};
-use uwml_core::sim::run_scenario;
+use uwml_sim::rig::{bench_scenario, BenchParams, BenchSetup, Effects};
+use uwml_sim::scenario::{by_name, PAPER_EXPERIMENT, PAPER_SIM_UW};
+use uwml_sim::sim::run_scenario;
 
 #[test]
 fn paper_sim_uw_table3_meets_the_papers_accuracy() {
@@ -44,10 +44,11 @@ fn paper_sim_uw_table3_meets_the_papers_accuracy() {
 #[test]
 fn paper_sim_uw_without_added_mass_in_mn_matches_the_spec_figure() {
     use uwml_core::leg::LegParams;
-    use uwml_core::plant::{PaperConditions, PlantState, RigidPlant};
-    use uwml_core::sim::{run_closed_loop, IdealActuator, IdealSensor, LoopConfig};
     use uwml_core::traj::Gait;
     use uwml_core::underwater::*;
+    use uwml_sim::plant::{PaperConditions, PlantState, RigidPlant};
+    use uwml_sim::sim::{run_closed_loop, IdealActuator, IdealSensor, LoopConfig};
+    use uwml_sim::UnderwaterPlant;
 
     let leg = LegParams::paper();
     let env = Environment::DEPTH_1000M;
@@ -68,7 +69,7 @@ fn paper_sim_uw_without_added_mass_in_mn_matches_the_spec_figure() {
         ..Terms::ALL
     };
     let nominal = UnderwaterNominal::new(leg, uw, NominalSplit::DEFAULT, terms, env).unwrap();
-    let resolved = uwml_core::sim::with_run_options(
+    let resolved = uwml_sim::sim::with_run_options(
         &AnyParams::AstSmcEso(AstSmcEsoParams::table3()),
         &PAPER_SIM_UW,
     )

@@ -6,12 +6,28 @@
 //! condition 2 (38) on `[20, 40]` s: true `M, C, G` = nominal × `(1 + 0.5 sin(0.25π t))`
 //! (rigid-body terms only), condition 3 (39) on `[60, 80]` s: `d = 50 sin(0.25π t)` N·m on every
 //! joint; nominal elsewhere. Any other plant implements
-//! [`PlantDynamics`](crate::dynamics::PlantDynamics) and uses the same integrator.
+//! [`PlantDynamics`] and uses the same integrator.
 
-use crate::dynamics::PlantDynamics;
-use crate::leg::{LegParams, RigidBodyTerms, RigidLeg};
-use crate::math::{add, axpy, mat_scale, scale, sin, solve_spd_adj, sub, Mat3, Vec3};
 use core::f64::consts::PI;
+use uwml_core::leg::{LegParams, RigidBodyTerms, RigidLeg};
+use uwml_core::math::{add, axpy, mat_scale, scale, sin, solve_spd_adj, sub, Mat3, Vec3};
+
+/// The true dynamics a simulated plant integrates (eq. 3), possibly time-varying
+/// (the paper's conditions (38) and (39)).
+pub trait PlantDynamics {
+    /// True joint-space inertia at time `t` [s], including added mass and reflected rotor
+    /// inertia where the model has them [kg·m²].
+    fn mass_matrix(&self, t: f64, q: &Vec3) -> Mat3;
+    /// True bias torque `C q̇ + G + τf + τs − τw + d(t)` at time `t` [s] [N·m], such that
+    /// `M q̈ = τ − bias`.
+    fn bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> Vec3;
+    /// `(M(t, q), bias(t, q, q̇))` together [kg·m², N·m]. The RK4 stages of
+    /// [`integrate`] call this once per evaluation; models that share
+    /// work between the two (trigonometry, quadrature) override it.
+    fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
+        (self.mass_matrix(t, q), self.bias(t, q, dq))
+    }
+}
 
 /// A closed time interval `[t0, t1]` [s].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -248,7 +264,7 @@ pub fn integrate<P: PlantDynamics>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::math::norm_inf;
+    use uwml_core::math::norm_inf;
 
     #[test]
     fn schedule_matches_38_and_39() {
@@ -275,7 +291,7 @@ mod tests {
         };
         let energy = |x: &PlantState| {
             let m = leg.mass_matrix(&x.q);
-            0.5 * crate::math::dot(&x.dq, &crate::math::mat_vec(&m, &x.dq))
+            0.5 * uwml_core::math::dot(&x.dq, &uwml_core::math::mat_vec(&m, &x.dq))
         };
         let e0 = energy(&x);
         for k in 0..2000 {

@@ -7,11 +7,13 @@
 //! (bit-identical) whichever way the environment or the parameters change.
 
 use proptest::prelude::*;
-use uwml_core::dynamics::{NominalDynamics, PlantDynamics};
+use uwml_core::dynamics::NominalDynamics;
 use uwml_core::leg::{LegParams, RigidLeg};
 use uwml_core::math::{self, Mat3, Vec3, ZERO3};
-use uwml_core::plant::RigidPlant;
 use uwml_core::underwater::*;
+use uwml_sim::plant::PlantDynamics;
+use uwml_sim::plant::RigidPlant;
+use uwml_sim::UnderwaterPlant;
 
 /// 8-point Gauss–Legendre nodes and weights on [−1, 1] (Abramowitz & Stegun, Table 25.4).
 #[allow(clippy::excessive_precision)]

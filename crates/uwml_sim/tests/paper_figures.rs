@@ -5,10 +5,10 @@
 //! `cargo test -p uwml_sim --test paper_figures -- --nocapture`
 
 use uwml_core::control::{AfsmcParams, AnyParams, AstSmcEsoParams, SmcEsoParams, SmcParams};
-use uwml_core::scenario::{PAPER_EXPERIMENT, PAPER_SIM, PAPER_SIM_UW};
-use uwml_core::sim::run_scenario;
+use uwml_sim::scenario::{PAPER_EXPERIMENT, PAPER_SIM, PAPER_SIM_UW};
+use uwml_sim::sim::run_scenario;
 
-fn print_run(scenario: &uwml_core::scenario::Scenario, label: &str, p: &AnyParams) {
+fn print_run(scenario: &uwml_sim::scenario::Scenario, label: &str, p: &AnyParams) {
     let s = run_scenario(scenario, p, None, 0, |_| {}).expect("scenario runs");
     let m = s.metrics.overall;
     let f = m.foot();

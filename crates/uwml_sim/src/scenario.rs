@@ -9,9 +9,9 @@
 //! constants in [`SCENARIOS`] with a new [`PlantModel`] / [`BenchModel`] variant each, and an
 //! arm in `sim::run_scenario`.
 
-use crate::control::{ObserverInit, RunOptions};
-use crate::math::Vec3;
 use crate::plant::{Interval, PaperConditions};
+use uwml_core::control::{ObserverInit, RunOptions};
+use uwml_core::math::Vec3;
 
 /// Which true plant a scenario simulates.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,10 +32,10 @@ pub enum BenchModel {
     /// Exact measurement, torque applied as commanded (after the controller's delay).
     Ideal,
     /// The committed bench file `scenarios/paper-experiment.bench.toml` with these effects
-    /// (resolved into [`BenchModel::Bench`] by [`crate::bench::resolve_scenario`]).
-    PaperExperiment(crate::bench::Effects),
+    /// (resolved into [`BenchModel::Bench`] by [`crate::rig::resolve_scenario`]).
+    PaperExperiment(crate::rig::Effects),
     /// A bench with explicit parameters (custom bench files, ablations).
-    Bench(crate::bench::BenchSetup),
+    Bench(crate::rig::BenchSetup),
 }
 
 /// Where the run starts.
@@ -133,7 +133,7 @@ pub const PAPER_EXPERIMENT: Scenario = Scenario {
     metrics_window: Interval { t0: 8.0, t1: 40.0 },
     report_windows: &PAPER_EXPERIMENT_WINDOWS,
     plant: PlantModel::Bench,
-    bench: BenchModel::PaperExperiment(crate::bench::Effects::ALL),
+    bench: BenchModel::PaperExperiment(crate::rig::Effects::ALL),
     substeps: 10,
 };
 
