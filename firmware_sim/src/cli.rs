@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-use uwml_sim::rig::{bench_scenario, BenchParams, BenchSetup, Effects};
-use uwml_sim::scenario::{by_name, BenchModel, Scenario, SCENARIOS};
+use uwml_sim::scenario::{by_name, Scenario, SCENARIOS};
+use uwml_sim::scenario_file::read_scenario_file;
 
 use crate::faults::{self, Fault};
 use crate::plant::{run, PlantOptions, PlantSim, Truth};
@@ -57,112 +57,11 @@ pub struct Args {
     pub sync_timeout_periods: u32,
 }
 
-fn effects_from(names: &[String], origin: &str) -> Result<Effects, String> {
-    Effects::from_names(names.iter().map(String::as_str)).map_err(|other| {
-        format!("{origin}: effects: unknown effect {other:?}; expected \"all\", \"none\" or one of {:?}", Effects::NAMES)
-    })
-}
-
-/// A scenario file in the format of docs/scenarios.md (`[scenario] base = …, effects = […],
-/// bench_file = …, duration_s, seed`) or a bench file (all effects on). Returns the scenario
-/// and the file's default seed.
+/// A scenario file (or a bare bench file) through the one reader the Python bindings use too
+/// (`uwml_sim::scenario_file`, docs/scenarios.md): strict, errors name the file, key and range.
 fn scenario_file(path: &std::path::Path) -> Result<(Scenario, Option<u64>), String> {
-    let origin = format!("--scenario {}", path.display());
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{origin}: {e}"))?;
-    let doc: toml::Table = text
-        .parse()
-        .map_err(|e| format!("{origin}: not valid TOML: {e}"))?;
-    let Some(t) = doc.get("scenario").and_then(|v| v.as_table()) else {
-        let params = BenchParams::from_toml_str(&text).map_err(|e| format!("{origin}: {e}"))?;
-        return Ok((
-            bench_scenario(BenchSetup {
-                params,
-                effects: Effects::ALL,
-            }),
-            None,
-        ));
-    };
-    for k in t.keys() {
-        if ![
-            "base",
-            "duration_s",
-            "metrics_window_s",
-            "effects",
-            "bench_file",
-            "seed",
-        ]
-        .contains(&k.as_str())
-        {
-            return Err(format!("{origin}: unknown key [scenario] {k}"));
-        }
-    }
-    let base_name = t
-        .get("base")
-        .and_then(|v| v.as_str())
-        .ok_or_else(|| format!("{origin}: [scenario] base (a scenario name) is required"))?;
-    let base = *by_name(base_name)
-        .ok_or_else(|| format!("{origin}: base = {base_name:?} is not a scenario name"))?;
-    let effects = match t.get("effects") {
-        None => None,
-        Some(v) => {
-            let names: Option<Vec<String>> = v
-                .as_array()
-                .and_then(|a| a.iter().map(|x| x.as_str().map(String::from)).collect());
-            Some(effects_from(
-                &names.ok_or_else(|| format!("{origin}: effects must be a list of strings"))?,
-                &origin,
-            )?)
-        }
-    };
-    let bench_file = t.get("bench_file").map(|v| {
-        v.as_str()
-            .map(|b| path.parent().unwrap_or(std::path::Path::new(".")).join(b))
-            .ok_or_else(|| format!("{origin}: bench_file must be a string"))
-    });
-    let mut sc = base;
-    if bench_file.is_some() || effects.is_some() {
-        let (mut params, mut fx) = match base.bench {
-            BenchModel::PaperExperiment(fx) => (BenchParams::paper_experiment().map_err(|e| format!("committed bench file: {e}"))?, fx),
-            BenchModel::Bench(s) => (s.params, s.effects),
-            BenchModel::Ideal => {
-                return Err(format!("{origin}: scenario {base_name:?} has no bench: effects and bench_file apply to bench scenarios"))
-            }
-        };
-        if let Some(b) = bench_file {
-            let b = b?;
-            let text = std::fs::read_to_string(&b)
-                .map_err(|e| format!("{origin}: bench_file {}: {e}", b.display()))?;
-            params = BenchParams::from_toml_str(&text)
-                .map_err(|e| format!("{origin}: bench_file {}: {e}", b.display()))?;
-        }
-        if let Some(e) = effects {
-            fx = e;
-        }
-        sc = bench_scenario(BenchSetup {
-            params,
-            effects: fx,
-        });
-        sc.name = base.name;
-    }
-    if let Some(d) = t.get("duration_s") {
-        let d = d
-            .as_float()
-            .or_else(|| d.as_integer().map(|i| i as f64))
-            .filter(|d| d.is_finite() && *d > 0.0 && *d <= 1e6);
-        sc.duration = d.ok_or_else(|| {
-            format!("{origin}: duration_s must be a number of seconds in (0, 1e6]")
-        })?;
-    }
-    let seed = match t.get("seed") {
-        None => None,
-        Some(v) => Some(
-            v.as_integer()
-                .filter(|s| *s >= 0)
-                .ok_or_else(|| format!("{origin}: seed must be an integer ≥ 0"))?
-                as u64,
-        ),
-    };
-    Ok((sc, seed))
+    let spec = read_scenario_file(path).map_err(|e| format!("--scenario: {e}"))?;
+    Ok((spec.scenario, spec.seed))
 }
 
 fn scenario_arg(s: &str) -> Result<(Scenario, Option<u64>), String> {
@@ -441,7 +340,7 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(a.plant.seed, 7);
-        let BenchModel::Bench(setup) = a.plant.scenario.bench else {
+        let uwml_sim::scenario::BenchModel::Bench(setup) = a.plant.scenario.bench else {
             panic!("bench")
         };
         assert!(setup.effects.torque && setup.effects.delay && !setup.effects.velocity_noise);

@@ -13,20 +13,25 @@ use std::io::{IsTerminal, Write};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use std::path::Path;
+
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 
-use uwml_core::control::{AfsmcParams, AnyParams, AstSmcEsoParams, SmcEsoParams, SmcParams};
+use uwml_core::control::{
+    AfsmcParams, AnyParams, AstSmcEsoParams, ControllerKind, SmcEsoParams, SmcParams,
+};
 use uwml_core::dynamics::NominalDynamics;
 use uwml_core::leg::LegParams;
 use uwml_core::math::{solve_spd, sub, Vec3};
 use uwml_core::underwater::{
     Environment, NominalSplit, Terms, UnderwaterNominal, UnderwaterParams,
 };
-use uwml_sim::rig::{bench_scenario, BenchParams, BenchSetup, Effects};
+use uwml_sim::rig::{BenchParams, Effects};
 use uwml_sim::scenario::{self, BenchModel, PlantModel, Scenario};
+use uwml_sim::scenario_file::{self, ScenarioFileError};
 use uwml_sim::sim::{run_scenario, ScenarioSummary};
 
 use crate::errors::value_error;
@@ -66,35 +71,38 @@ struct RunOut {
 
 /// Controller parameters from a name and a gain table.
 fn params_for(controller: &str, gains: Option<&str>) -> PyResult<(String, AnyParams)> {
-    let c = controller.to_ascii_uppercase().replace('_', "-");
+    // The one name table (uwml_core::control::ControllerKind); `_` for `-` as before.
+    let kind = ControllerKind::from_name(&controller.replace('_', "-"));
     let table = gains.map(|g| g.to_ascii_lowercase());
     let bad_table = |t: &str| {
         value_error(format!(
             "gains = {t:?}: expected \"table3\" (ASTSMC-ESO only) or \"table6\""
         ))
     };
-    let p = match c.as_str() {
-        "ASTSMC-ESO" | "ASTSMCESO" => match table.as_deref() {
+    let p = match kind {
+        Some(ControllerKind::AstSmcEso) => match table.as_deref() {
             None | Some("table3") => AnyParams::AstSmcEso(AstSmcEsoParams::table3()),
             Some("table6") => AnyParams::AstSmcEso(AstSmcEsoParams::table6()),
             Some(t) => return Err(bad_table(t)),
         },
-        "SMC-ESO" | "SMCESO" => match table.as_deref() {
+        Some(ControllerKind::SmcEso) => match table.as_deref() {
             None | Some("table6") => AnyParams::SmcEso(SmcEsoParams::table6()),
             Some(t) => return Err(bad_table(t)),
         },
-        "SMC" => match table.as_deref() {
+        Some(ControllerKind::Smc) => match table.as_deref() {
             None | Some("table6") => AnyParams::Smc(SmcParams::table6()),
             Some(t) => return Err(bad_table(t)),
         },
-        "AFSMC" => match table.as_deref() {
+        Some(ControllerKind::Afsmc) => match table.as_deref() {
             None | Some("table6") => AnyParams::Afsmc(AfsmcParams::table6()),
             Some(t) => return Err(bad_table(t)),
         },
-        _ => {
+        None => {
+            let labels: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.label()).collect();
             return Err(value_error(format!(
-                "controller = {controller:?}: expected one of ASTSMC-ESO, SMC-ESO, SMC, AFSMC"
-            )))
+                "controller = {controller:?}: expected one of {}",
+                labels.join(", ")
+            )));
         }
     };
     Ok((canonical_name(&p).to_string(), p))
@@ -102,30 +110,24 @@ fn params_for(controller: &str, gains: Option<&str>) -> PyResult<(String, AnyPar
 
 /// The paper's name of a controller.
 fn canonical_name(p: &AnyParams) -> &'static str {
-    match p {
-        AnyParams::AstSmcEso(_) => "ASTSMC-ESO",
-        AnyParams::SmcEso(_) => "SMC-ESO",
-        AnyParams::Smc(_) => "SMC",
-        AnyParams::Afsmc(_) => "AFSMC",
-    }
+    p.kind().label()
+}
+
+/// A scenario-file, bench-file or effect-list error as a Python `ValueError` (the message names
+/// the file, the key, the unit and what is allowed).
+fn file_error(e: ScenarioFileError) -> PyErr {
+    value_error(e.to_string())
 }
 
 /// Parse a list of effect names ("all", "none", or names of `Effects::NAMES`).
 /// `origin` says where the list came from (a scenario file, a run of the batch).
 fn effects_from(names: &[String], origin: &str) -> PyResult<Effects> {
-    Effects::from_names(names.iter().map(String::as_str)).map_err(|other| {
-        value_error(format!(
-            "{origin}: effects: unknown effect {other:?}; expected \"all\", \"none\" or one of {:?}",
-            Effects::NAMES
-        ))
-    })
+    scenario_file::effects_from(names.iter().map(String::as_str), origin).map_err(file_error)
 }
 
 /// Read and validate a bench file; errors name the file, the line and the key.
 fn read_bench_file(path: &str) -> PyResult<BenchParams> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| value_error(format!("bench_file {path:?}: {e}")))?;
-    BenchParams::from_toml_str(&text).map_err(|e| value_error(format!("bench_file {path:?}: {e}")))
+    scenario_file::read_bench_file(Path::new(path)).map_err(file_error)
 }
 
 /// The bench of a scenario (committed file unless replaced), with `effects` if given.
@@ -134,186 +136,15 @@ fn with_bench(
     bench_file: Option<&str>,
     effects: Option<Effects>,
 ) -> PyResult<Scenario> {
-    let is_bench = matches!(
-        base.bench,
-        BenchModel::PaperExperiment(_) | BenchModel::Bench(_)
-    );
-    if !is_bench {
-        if bench_file.is_some() || effects.is_some() {
-            return Err(value_error(format!(
-                "scenario {:?} has no bench: `effects` and `bench_file` apply to bench scenarios \
-                 (paper-experiment)",
-                base.name
-            )));
-        }
-        return Ok(*base);
-    }
-    let (params, mut fx) = match base.bench {
-        BenchModel::PaperExperiment(fx) => (
-            BenchParams::paper_experiment()
-                .map_err(|e| value_error(format!("committed bench file: {e}")))?,
-            fx,
-        ),
-        BenchModel::Bench(s) => (s.params, s.effects),
-        BenchModel::Ideal => unreachable!("checked above"),
-    };
-    let params = match bench_file {
-        Some(p) => read_bench_file(p)?,
-        None => params,
-    };
-    if let Some(e) = effects {
-        fx = e;
-    }
-    let mut s = bench_scenario(BenchSetup {
-        params,
-        effects: fx,
-    });
-    s.name = base.name;
-    s.description = base.description;
-    s.duration = base.duration;
-    s.metrics_window = base.metrics_window;
-    Ok(s)
+    let bench = bench_file.map(read_bench_file).transpose()?;
+    scenario_file::with_bench(base, bench, effects, "run").map_err(file_error)
 }
 
-fn toml_str<'a>(t: &'a toml::Table, key: &str, file: &str) -> PyResult<Option<&'a str>> {
-    match t.get(key) {
-        None => Ok(None),
-        Some(toml::Value::String(s)) => Ok(Some(s.as_str())),
-        Some(_) => Err(value_error(format!(
-            "{file}: [scenario] {key} must be a string"
-        ))),
-    }
-}
-
-fn toml_f64(t: &toml::Table, key: &str, file: &str) -> PyResult<Option<f64>> {
-    match t.get(key) {
-        None => Ok(None),
-        Some(toml::Value::Float(x)) => Ok(Some(*x)),
-        Some(toml::Value::Integer(i)) => Ok(Some(*i as f64)),
-        Some(_) => Err(value_error(format!(
-            "{file}: [scenario] {key} must be a number"
-        ))),
-    }
-}
-
-/// A custom scenario from a TOML file:
-///
-/// ```toml
-/// [scenario]
-/// base = "paper-experiment"        # a named scenario (required)
-/// duration_s = 20.0                # optional
-/// metrics_window_s = [8.0, 20.0]   # optional
-/// effects = ["torque", "delay"]    # optional, bench scenarios only
-/// bench_file = "my.bench.toml"     # optional, relative to this file
-/// ```
+/// A custom scenario from a TOML file (the reader of `uwml_sim::scenario_file`, shared with
+/// `uwml plant`), with the file's default seed.
 fn scenario_from_file(path: &str) -> PyResult<(Scenario, Option<u64>)> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| value_error(format!("scenario file {path:?}: {e}")))?;
-    let doc: toml::Table =
-        toml::from_str(&text).map_err(|e| value_error(format!("scenario file {path:?}: {e}")))?;
-    let t = match doc.get("scenario") {
-        Some(toml::Value::Table(t)) => t,
-        _ => {
-            return Err(value_error(format!(
-                "scenario file {path:?}: needs a [scenario] table"
-            )))
-        }
-    };
-    for k in t.keys() {
-        if ![
-            "base",
-            "duration_s",
-            "metrics_window_s",
-            "effects",
-            "bench_file",
-            "seed",
-        ]
-        .contains(&k.as_str())
-        {
-            return Err(value_error(format!(
-                "scenario file {path:?}: unknown key [scenario] {k}"
-            )));
-        }
-    }
-    let base_name = toml_str(t, "base", path)?.ok_or_else(|| {
-        value_error(format!(
-            "scenario file {path:?}: [scenario] base is required"
-        ))
-    })?;
-    let base = scenario::by_name(base_name).ok_or_else(|| {
-        value_error(format!(
-            "scenario file {path:?}: base = {base_name:?} is not one of {:?}",
-            scenario_names()
-        ))
-    })?;
-    let effects = match t.get("effects") {
-        None => None,
-        Some(toml::Value::Array(a)) => {
-            let mut names = Vec::new();
-            for v in a {
-                match v {
-                    toml::Value::String(s) => names.push(s.clone()),
-                    _ => {
-                        return Err(value_error(format!(
-                            "scenario file {path:?}: effects must be a list of strings"
-                        )))
-                    }
-                }
-            }
-            Some(effects_from(&names, &format!("scenario file {path:?}"))?)
-        }
-        Some(_) => {
-            return Err(value_error(format!(
-                "scenario file {path:?}: effects must be a list of strings"
-            )))
-        }
-    };
-    let bench_file = toml_str(t, "bench_file", path)?.map(|b| {
-        let dir = std::path::Path::new(path)
-            .parent()
-            .unwrap_or(std::path::Path::new("."));
-        dir.join(b).to_string_lossy().into_owned()
-    });
-    let mut s = with_bench(base, bench_file.as_deref(), effects)?;
-    if let Some(d) = toml_f64(t, "duration_s", path)? {
-        if !(d.is_finite() && d > 0.0 && d <= 1e6) {
-            return Err(value_error(format!(
-                "scenario file {path:?}: duration_s = {d} s must be in (0, 1e6]"
-            )));
-        }
-        s.duration = d;
-    }
-    if let Some(toml::Value::Array(a)) = t.get("metrics_window_s") {
-        let w: Vec<f64> = a
-            .iter()
-            .filter_map(|v| match v {
-                toml::Value::Float(x) => Some(*x),
-                toml::Value::Integer(i) => Some(*i as f64),
-                _ => None,
-            })
-            .collect();
-        if w.len() != 2 || !(w[0].is_finite() && w[1] > w[0]) {
-            return Err(value_error(format!(
-                "scenario file {path:?}: metrics_window_s must be [t0, t1] in s with t1 > t0"
-            )));
-        }
-        s.metrics_window = uwml_sim::plant::Interval { t0: w[0], t1: w[1] };
-        // The report windows stay the base's; the metrics window is what counts.
-    } else if t.contains_key("metrics_window_s") {
-        return Err(value_error(format!(
-            "scenario file {path:?}: metrics_window_s must be [t0, t1]"
-        )));
-    }
-    let seed = match t.get("seed") {
-        None => None,
-        Some(toml::Value::Integer(i)) if *i >= 0 => Some(*i as u64),
-        Some(_) => {
-            return Err(value_error(format!(
-                "scenario file {path:?}: seed must be a non-negative integer"
-            )))
-        }
-    };
-    Ok((s, seed))
+    let spec = scenario_file::read_scenario_file(Path::new(path)).map_err(file_error)?;
+    Ok((spec.scenario, spec.seed))
 }
 
 /// A custom scenario from a TOML file, for `uwml.simulate` (its `seed` key is ignored there: the

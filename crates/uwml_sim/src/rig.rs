@@ -290,6 +290,30 @@ pub struct BenchParams {
     pub delay_periods: u8,
 }
 
+/// Every `(section, key)` of a bench file, all required.
+const BENCH_KEYS: [(&str, &str); 20] = [
+    ("drive", "gear_ratio"),
+    ("drive", "efficiency"),
+    ("drive", "motor_kt_nm_per_a"),
+    ("drive", "rated_current_a"),
+    ("drive", "peak_current_a"),
+    ("drive", "resolution_per_mille"),
+    ("drive", "gear_peak_torque_nm"),
+    ("sensor", "position_counts_per_joint_rev"),
+    ("sensor", "velocity_counts_per_motor_rev"),
+    ("sensor", "velocity_noise_std_rad_s"),
+    ("mass", "link_mass_factor"),
+    ("rotor", "motor_inertia_kgm2"),
+    ("underwater", "pressure_mpa"),
+    ("underwater", "temperature_c"),
+    ("underwater", "seal_factor"),
+    ("underwater", "oil_factor"),
+    ("underwater", "hydro_factor"),
+    ("underwater", "added_mass_in_mn"),
+    ("timing", "h_s"),
+    ("timing", "delay_periods"),
+];
+
 impl BenchParams {
     /// The committed `paper-experiment` bench ([`PAPER_EXPERIMENT_TOML`]).
     pub fn paper_experiment() -> Result<BenchParams, BenchFileError<'static>> {
@@ -390,6 +414,7 @@ impl BenchParams {
             delay_periods: 255,
         };
         let mut seen_added_mass = false;
+        let mut seen: u32 = 0;
         let mut section = "";
         for (n, raw) in text.lines().enumerate() {
             let line_no = n + 1;
@@ -411,12 +436,35 @@ impl BenchParams {
             })?;
             let key = key.trim();
             let value = value.trim();
+            // A key given twice is an error (the second would silently win otherwise).
+            if let Some(i) = BENCH_KEYS.iter().position(|k| *k == (section, key)) {
+                if seen & (1 << i) != 0 {
+                    return Err(BenchFileError::Duplicate {
+                        line: line_no,
+                        section,
+                        key,
+                    });
+                }
+                seen |= 1 << i;
+            }
             let num = || -> Result<f64, BenchFileError<'_>> {
                 value.parse::<f64>().map_err(|_| BenchFileError::Value {
                     line: line_no,
                     key,
                     expected: "a number",
                 })
+            };
+            // Sensor counts are whole numbers: a fractional count is a typo, not a sensor.
+            let count = || -> Result<f64, BenchFileError<'_>> {
+                let x = num()?;
+                if x.is_finite() && x != libm::trunc(x) {
+                    return Err(BenchFileError::Value {
+                        line: line_no,
+                        key,
+                        expected: "a whole number of counts",
+                    });
+                }
+                Ok(x)
             };
             match (section, key) {
                 ("drive", "gear_ratio") => p.drive.gear_ratio = num()?,
@@ -427,10 +475,10 @@ impl BenchParams {
                 ("drive", "resolution_per_mille") => p.drive.resolution_per_mille = num()?,
                 ("drive", "gear_peak_torque_nm") => p.drive.gear_peak_torque_nm = num()?,
                 ("sensor", "position_counts_per_joint_rev") => {
-                    p.sensor.position_counts_per_joint_rev = num()?
+                    p.sensor.position_counts_per_joint_rev = count()?
                 }
                 ("sensor", "velocity_counts_per_motor_rev") => {
-                    p.sensor.velocity_counts_per_motor_rev = num()?
+                    p.sensor.velocity_counts_per_motor_rev = count()?
                 }
                 ("sensor", "velocity_noise_std_rad_s") => {
                     p.sensor.velocity_noise_std_rad_s = num()?
@@ -522,6 +570,15 @@ pub enum BenchFileError<'a> {
         /// The key.
         key: &'a str,
     },
+    /// A key given twice.
+    Duplicate {
+        /// Line number of the second occurrence.
+        line: usize,
+        /// Section of the key.
+        section: &'a str,
+        /// The key.
+        key: &'a str,
+    },
     /// A value of the wrong type.
     Value {
         /// Line number.
@@ -546,6 +603,12 @@ impl fmt::Display for BenchFileError<'_> {
             BenchFileError::Syntax { line, message } => write!(f, "line {line}: {message}"),
             BenchFileError::UnknownKey { line, section, key } => {
                 write!(f, "line {line}: unknown key `{key}` in section [{section}]")
+            }
+            BenchFileError::Duplicate { line, section, key } => {
+                write!(
+                    f,
+                    "line {line}: key `{key}` in section [{section}] given twice"
+                )
             }
             BenchFileError::Value {
                 line,
