@@ -1,4 +1,4 @@
-//! Criterion benches of the 1 kHz hot paths (issue 9): one step of each controller with and
+//! Criterion benches of the 1 kHz hot paths: one step of each controller with and
 //! without underwater compensation, the rigid-body terms compared with Pinocchio, and (once the
 //! plant and runner exist) one plant period and `paper-sim`.
 //!

@@ -1,4 +1,4 @@
-//! Instruction-count driver for callgrind (issue 9): `icount FIGURE N` runs N iterations of one
+//! Instruction-count driver for callgrind: `icount FIGURE N` runs N iterations of one
 //! figure of `common` and prints a checksum. `bench/run_all.py` runs it under
 //! `valgrind --tool=callgrind` at two N and takes (Ir(N2) − Ir(N1)) / (N2 − N1): instructions per
 //! call, free of start-up cost and of the machine's load (unlike wall time).

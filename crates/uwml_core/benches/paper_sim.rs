@@ -1,7 +1,7 @@
-//! `paper-sim` end to end (issue 9): 100 s of the paper's simulation (Table 3, rigid plant with
-//! (38)/(39)) through `sim::run_scenario`, at 10 RK4 sub-steps per period (SPEC §6's default) and
+//! `paper-sim` end to end: 100 s of the paper's simulation (Table 3, rigid plant with
+//! (38)/(39)) through `sim::run_scenario`, at 10 RK4 sub-steps per period (the default of docs/discretisation.md) and
 //! at 1, with the agreement of the two joint trajectories (max |q10(t_k) − q1(t_k)| over every
-//! step) that decides whether 1 sub-step is admissible (SPEC §6: to 1e-9 rad).
+//! step) that decides whether 1 sub-step is admissible (docs/discretisation.md: to 1e-9 rad).
 //!
 //! `cargo bench -p uwml_core --bench paper_sim -- [--repeats N] [--duration S] [--json]`
 //! Prints wall-clock medians over N repeats (default 5) and, with `--json`, one JSON object.

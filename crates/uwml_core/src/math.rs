@@ -121,7 +121,7 @@ pub fn abs(x: f64) -> f64 {
 pub fn powf(x: f64, y: f64) -> f64 {
     libm::pow(x, y)
 }
-/// `sign(x)` with `sign(0) = 0` (SPEC §4), and `sign(NaN) = 0`.
+/// `sign(x)` with `sign(0) = 0` (docs/control.md), and `sign(NaN) = 0`.
 #[inline]
 pub fn sign(x: f64) -> f64 {
     // Branch-free: s(t) of a sliding-mode loop chatters around 0, so a branch on its sign is
@@ -228,7 +228,7 @@ pub fn mat_add(a: &Mat3, b: &Mat3) -> Mat3 {
 pub fn mat_scale(k: f64, m: &Mat3) -> Mat3 {
     [scale(k, &m[0]), scale(k, &m[1]), scale(k, &m[2])]
 }
-/// ∞-norm of a matrix as used for comparisons (largest absolute element, SPEC §1).
+/// ∞-norm of a matrix as used for comparisons (largest absolute element, docs/conventions.md).
 #[inline]
 pub fn mat_norm_inf(m: &Mat3) -> f64 {
     norm_inf(&m[0]).max(norm_inf(&m[1])).max(norm_inf(&m[2]))
@@ -345,7 +345,7 @@ pub fn solve_spd_adj(m: &Mat3, b: &Vec3) -> Option<Vec3> {
     }
 }
 
-/// `R` for a rotation of angle `theta` [rad] about z.
+/// `R` for a rotation of angle `theta` \[rad\] about z.
 #[inline]
 pub fn rot_z(theta: f64) -> Mat3 {
     let (s, c) = sin_cos(theta);
@@ -373,7 +373,7 @@ mod tests {
     fn adjugate_solve_agrees_with_cholesky() {
         let ms = [
             [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]],
-            // the leg's inertia at the SPEC §1 reference state
+            // the leg's inertia at the reference state of docs/conventions.md
             crate::leg::LegParams::paper().mass_matrix(&[0.294, 0.158, -0.105]),
             [[1e-3, 0.0, 0.0], [0.0, 1e3, 1.0], [0.0, 1.0, 2.0]],
         ];

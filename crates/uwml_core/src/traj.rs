@@ -1,4 +1,4 @@
-//! Reference trajectories (SPEC §7): the cycloidal foot path of eq. (37) with the (t − Tm)
+//! Reference trajectories (docs/scenarios.md): the cycloidal foot path of eq. (37) with the (t − Tm)
 //! fix, mapped to joint space with analytic rates (`q̇ = J⁻¹ṗ`, `q̈ = J⁻¹(p̈ − J̇q̇)`), and a
 //! quintic joint-space approach move.
 //!
@@ -16,24 +16,24 @@ use crate::math::{self, Vec3};
 /// down), stance on `(Tm, T]` (x back at `z0`); `y` constant; periodic with `period`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CycloidParams {
-    /// Step length `S0` [m].
+    /// Step length `S0` \[m\].
     pub s0: f64,
-    /// Step height `H0` [m].
+    /// Step height `H0` \[m\].
     pub h0: f64,
-    /// Step period `T` [s].
+    /// Step period `T` \[s\].
     pub period: f64,
-    /// Swing ("translational phase") duration `Tm` [s], `0 < Tm < T`.
+    /// Swing ("translational phase") duration `Tm` \[s\], `0 < Tm < T`.
     pub t_m: f64,
-    /// Foot height on the ground `z0` [m] (base frame, z up).
+    /// Foot height on the ground `z0` \[m\] (base frame, z up).
     pub z0: f64,
-    /// Lateral foot coordinate `y` [m] (the paper: `L2`).
+    /// Lateral foot coordinate `y` \[m\] (the paper: `L2`).
     pub y0: f64,
 }
 
 /// Foot position, velocity and acceleration in the base frame [m, m/s, m/s²].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FootState {
-    /// Position `p` [m].
+    /// Position `p` \[m\].
     pub p: Vec3,
     /// Velocity `ṗ` [m/s].
     pub v: Vec3,
@@ -44,7 +44,7 @@ pub struct FootState {
 /// A joint-space reference sample `q_ref, q̇_ref, q̈_ref` [rad, rad/s, rad/s²].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointRef {
-    /// Position [rad].
+    /// Position \[rad\].
     pub q: Vec3,
     /// Velocity [rad/s].
     pub dq: Vec3,
@@ -68,9 +68,9 @@ pub enum TrajError {
     },
     /// The leg parameters are invalid.
     Leg(ParamError),
-    /// The path leaves the IK branch (or meets a singularity) at time `t` [s].
+    /// The path leaves the IK branch (or meets a singularity) at time `t` \[s\].
     Unreachable {
-        /// Time on the path [s].
+        /// Time on the path \[s\].
         t: f64,
         /// Why.
         err: IkError,
@@ -115,7 +115,7 @@ impl Default for CycloidParams {
 }
 
 impl CycloidParams {
-    /// The paper's path (Section 5.1, SPEC §7): S0 = 0.4 m, H0 = 0.2 m, T = 8 s, Tm = 4 s,
+    /// The paper's path (Section 5.1, docs/scenarios.md): S0 = 0.4 m, H0 = 0.2 m, T = 8 s, Tm = 4 s,
     /// z0 = −0.61 m, y = L2 = 0.66 m.
     pub const fn paper() -> Self {
         CycloidParams {
@@ -151,9 +151,9 @@ impl CycloidParams {
         Ok(())
     }
 
-    /// Foot state at time `t` [s], eq. (37) with the (t − Tm) fix, periodic with `period`
+    /// Foot state at time `t` \[s\], eq. (37) with the (t − Tm) fix, periodic with `period`
     /// (any finite `t`, also negative). The stance phase is normalised by its own duration
-    /// `T − Tm`, which is the SPEC's `(t − Tm)/Tm` for the paper's T = 2 Tm and keeps x
+    /// `T − Tm`, which is docs/scenarios.md's `(t − Tm)/Tm` for the paper's T = 2 Tm and keeps x
     /// continuous at T otherwise. A non-finite `t` gives non-finite values.
     pub fn foot(&self, t: f64) -> FootState {
         // Euclidean remainder (core has no f64::rem_euclid): τ ∈ [0, T).
@@ -204,7 +204,7 @@ impl CycloidParams {
     }
 }
 
-/// The reference gait: the foot path of eq. (37) followed by the leg through IK (SPEC §7).
+/// The reference gait: the foot path of eq. (37) followed by the leg through IK (docs/scenarios.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Gait {
     /// The leg whose IK maps the path to joint space.
@@ -246,13 +246,13 @@ impl Gait {
         Ok(gait)
     }
 
-    /// Foot state at `t` [s] (eq. 37, periodic).
+    /// Foot state at `t` \[s\] (eq. 37, periodic).
     pub fn foot(&self, t: f64) -> FootState {
         self.path.foot(t)
     }
 
-    /// Joint reference at `t` [s]: `q_ref = IK(p)` (eq. 2), `q̇_ref = J⁻¹ ṗ`,
-    /// `q̈_ref = J⁻¹(p̈ − J̇ q̇_ref)` (SPEC §7). Errors where the path leaves the IK branch or
+    /// Joint reference at `t` \[s\]: `q_ref = IK(p)` (eq. 2), `q̇_ref = J⁻¹ ṗ`,
+    /// `q̈_ref = J⁻¹(p̈ − J̇ q̇_ref)` (docs/scenarios.md). Errors where the path leaves the IK branch or
     /// the Jacobian is singular (never for the paper's gait).
     pub fn joint_ref(&self, t: f64) -> Result<JointRef, IkError> {
         let f = self.path.foot(t);
@@ -271,7 +271,7 @@ impl Gait {
 }
 
 /// A quintic joint-space move from `q0` to `q1` in `duration` seconds with zero velocity and
-/// acceleration at both ends (SPEC §7's approach move): `q = q0 + Δ (10s³ − 15s⁴ + 6s⁵)`,
+/// acceleration at both ends (docs/scenarios.md's approach move): `q = q0 + Δ (10s³ − 15s⁴ + 6s⁵)`,
 /// `s = t / duration`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QuinticMove {
@@ -281,7 +281,7 @@ pub struct QuinticMove {
 }
 
 impl QuinticMove {
-    /// Build a move; errors for non-finite poses or a duration that is not finite and > 0 [s].
+    /// Build a move; errors for non-finite poses or a duration that is not finite and > 0 \[s\].
     pub fn new(q0: Vec3, q1: Vec3, duration: f64) -> Result<Self, TrajError> {
         const Q0: [&str; 3] = ["q0[0]", "q0[1]", "q0[2]"];
         const Q1: [&str; 3] = ["q1[0]", "q1[1]", "q1[2]"];
@@ -303,22 +303,22 @@ impl QuinticMove {
         })
     }
 
-    /// Start pose [rad].
+    /// Start pose \[rad\].
     pub fn start(&self) -> Vec3 {
         self.q0
     }
 
-    /// End pose [rad].
+    /// End pose \[rad\].
     pub fn end(&self) -> Vec3 {
         math::add(&self.q0, &self.delta)
     }
 
-    /// Duration [s].
+    /// Duration \[s\].
     pub fn duration(&self) -> f64 {
         self.duration
     }
 
-    /// The reference at `t` [s] since the start; clamps to the end poses outside
+    /// The reference at `t` \[s\] since the start; clamps to the end poses outside
     /// `[0, duration]` (at rest there). A NaN `t` is treated as 0 (the start, at rest).
     pub fn eval(&self, t: f64) -> JointRef {
         let d = self.duration;

@@ -1,4 +1,4 @@
-//! Tests of the leg model (`uwml_core::leg`) in layers: the SPEC §1 reference values,
+//! Tests of the leg model (`uwml_core::leg`) in layers: the reference values of docs/conventions.md,
 //! identities (M SPD, Ṁ − 2C skew, inverse-dynamics columns = M, G = ∇V), a cross-check of the
 //! closed form against a generic chain-product model with exact (dual-number) derivatives, the
 //! FK/IK round trip and the typed IK errors. Pinocchio cross-checks both from Python
@@ -13,7 +13,7 @@ use uwml_core::leg::{IkError, LegParams, LinkParams};
 use uwml_core::math::{self, Mat3, Vec3};
 use uwml_core::traj::Gait;
 
-/// ‖a − b‖∞ / max(1, ‖b‖∞) (SPEC §1 norm form).
+/// ‖a − b‖∞ / max(1, ‖b‖∞) (the norm form of docs/conventions.md).
 fn rel3(a: &Vec3, b: &Vec3) -> f64 {
     math::norm_inf(&math::sub(a, b)) / math::norm_inf(b).max(1.0)
 }

@@ -1,7 +1,7 @@
 //! Informational timing of the closed-form dynamics (no asserts: timing is noisy on shared
 //! machines). Run with
 //! `cargo test -p uwml_core --release --test model_timing -- --ignored --nocapture`.
-//! The benchmarks of issue 9 report the authoritative medians.
+//! The benchmarks (BENCHMARKS.md) report the authoritative medians.
 
 use std::hint::black_box;
 use std::time::Instant;

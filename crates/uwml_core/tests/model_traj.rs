@@ -1,4 +1,4 @@
-//! Tests of the reference trajectories (`uwml_core::traj`, SPEC §7): continuity of the foot
+//! Tests of the reference trajectories (`uwml_core::traj`, docs/scenarios.md): continuity of the foot
 //! path at the phase boundaries, analytic derivatives against finite differences (foot and
 //! joint space), periodicity, the joint references against the kinematics, the quintic move and
 //! parameter validation.
@@ -27,7 +27,7 @@ fn paper_path_endpoints() {
     assert!(d(&tm.p, &[0.2, 0.66, -0.61]) < 1e-15, "{:?}", tm.p);
     let mid_stance = p.foot(6.0);
     assert!(d(&mid_stance.p, &[0.0, 0.66, -0.61]) < 1e-15);
-    // The start pose q_ref(0) of SPEC §8.
+    // The start pose q_ref(0) of docs/scenarios.md.
     let r = Gait::paper().joint_ref(0.0).unwrap();
     assert!(d(&r.q, &[0.2942, 0.3670, -0.2803]) < 5e-5, "{:?}", r.q);
 }
@@ -60,7 +60,7 @@ fn foot_path_is_continuous_at_phase_boundaries() {
         jerk_jump[n] = d(&jl, &jr);
     }
     println!("jerk jumps at 0, Tm/2, Tm, T: {jerk_jump:?} m/s³");
-    // SPEC §7: the jerk jumps there (z at 0, Tm/2, Tm; x at 0, Tm).
+    // docs/scenarios.md: the jerk jumps there (z at 0, Tm/2, Tm; x at 0, Tm).
     for j in jerk_jump {
         assert!(j > 0.05, "{jerk_jump:?}");
     }

@@ -4,7 +4,7 @@
 //! Each run is a dict (all keys optional): `controller` ("ASTSMC-ESO", "SMC-ESO", "SMC",
 //! "AFSMC", or a controller / parameter object such as `uwml.AstSmcEsoParams.table6()
 //! .replace(...)` — parameter sets sweep this way), `gains` ("table3" | "table6"; default Table 3 for ASTSMC-ESO, Table 6 for the
-//! others, as SPEC §10), `scenario` (a name of SPEC §8 or a path to a scenario TOML file),
+//! others, as docs/api.md), `scenario` (a name of docs/scenarios.md or a path to a scenario TOML file),
 //! `duration` [s], `seed`, `effects` (bench scenarios: a list of effect names, "all" or "none"),
 //! `bench_file` (a bench TOML file replacing the committed one), `label` (echoed back),
 //! `record` (overrides the call's `record` for this run).

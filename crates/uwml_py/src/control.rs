@@ -1,4 +1,4 @@
-//! Python bindings of the controllers (SPEC §10): parameter sets `AstSmcEsoParams`,
+//! Python bindings of the controllers (docs/api.md): parameter sets `AstSmcEsoParams`,
 //! `SmcEsoParams`, `SmcParams`, `AfsmcParams` (`table3()` / `table6()`, field getters,
 //! `replace(**changes)` which validates), the controllers `AstSmcEso`, `SmcEso`, `Smc`, `Afsmc`
 //! stepping on the paper's rigid nominal model, and `validate_gains`.
@@ -211,7 +211,7 @@ fn set_observer_init(p: &mut ObserverInit, key: &str, v: &Bound<'_, PyAny>) -> P
 
 params_class!(
     AstSmcEsoParams, core_ctl::AstSmcEsoParams, "AstSmcEsoParams",
-    "ASTSMC-ESO parameters (eqs. 13–36, SPEC §4): `table3()` (simulation) or `table6()` (experiment).",
+    "ASTSMC-ESO parameters (eqs. 13–36, docs/control.md): `table3()` (simulation) or `table6()` (experiment).",
     ctors {
         table3 => "Table 3 (Section 5) with ω0 = 60, h = 1 ms, observer_init \"measured\".",
         table6 => "Table 6 (Section 6) with ω0 = 60, h = 1 ms, observer_init \"measured\"."
@@ -236,7 +236,7 @@ params_class!(
 
 params_class!(
     SmcEsoParams, core_ctl::SmcEsoParams, "SmcEsoParams",
-    "SMC-ESO parameters (eqs. 17–19): `table6()` = SMC's Table 6 gains with ω0 = 60 (SPEC §5); delta = 0 is sign(s) as (19).",
+    "SMC-ESO parameters (eqs. 17–19): `table6()` = SMC's Table 6 gains with ω0 = 60 (docs/control.md); delta = 0 is sign(s) as (19).",
     ctors { table6 => "SMC's Table 6 gains, ω0 = 60, delta = 0 (sign)." },
     default = table6,
     scalars { h: "s", omega0: "rad/s" },

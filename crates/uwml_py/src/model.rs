@@ -1,4 +1,4 @@
-//! Python bindings of the leg model and the reference trajectories (SPEC §10):
+//! Python bindings of the leg model and the reference trajectories (docs/api.md):
 //! `uwml.LegModel`, `uwml.Gait`, `uwml.QuinticMove`. numpy float64 in and out; every bad input
 //! is a `ValueError` naming the argument.
 use numpy::ndarray::Array3;
@@ -16,7 +16,7 @@ use crate::errors::{
 type Arr1<'py> = Bound<'py, PyArray1<f64>>;
 type Arr2<'py> = Bound<'py, PyArray2<f64>>;
 
-/// The rigid-body model of the 3-joint leg (SPEC §1, Tables 1–2).
+/// The rigid-body model of the 3-joint leg (docs/conventions.md, Tables 1–2).
 ///
 /// `LegModel()` is the paper's leg. Joint vectors are float64 arrays of shape (3,) in the order
 /// hip yaw, hip pitch, knee pitch [rad]; positions are in the base frame (z up) [m].
@@ -242,7 +242,7 @@ fn rows3_to_py<'py>(py: Python<'py>, r: &Rows3) -> (Arr2<'py>, Arr2<'py>, Arr2<'
     )
 }
 
-/// The reference gait (SPEC §7): the cycloidal foot path of eq. (37) with the (t − Tm) fix,
+/// The reference gait (docs/scenarios.md): the cycloidal foot path of eq. (37) with the (t − Tm) fix,
 /// mapped to joint space by IK with analytic rates. Periodic in t.
 ///
 /// `Gait()` is the paper's path: s0 = 0.4 m, h0 = 0.2 m, period = 8 s, t_m = 4 s,
@@ -405,7 +405,7 @@ impl Gait {
 }
 
 /// A quintic joint-space move from q0 to q1 in `duration` seconds, at rest at both ends
-/// (the approach move of SPEC §7). Outside [0, duration] it holds the end poses.
+/// (the approach move of docs/scenarios.md). Outside [0, duration] it holds the end poses.
 #[pyclass(frozen, module = "uwml._uwml")]
 #[derive(Clone)]
 pub struct QuinticMove {

@@ -1,5 +1,5 @@
 //! `uwml.simulate(controller, scenario="paper-sim", duration=None, seed=0) -> SimResult`
-//! (SPEC §10): the closed loop runs in Rust with the GIL released; one row per control step.
+//! (docs/api.md): the closed loop runs in Rust with the GIL released; one row per control step.
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;

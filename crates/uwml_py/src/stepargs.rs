@@ -1,4 +1,4 @@
-//! The controllers' step arguments on the hot path (issue 9: Python `step()` ≤ 1 µs, the
+//! The controllers' step arguments on the hot path (Python `step()` ≤ 1 µs, the
 //! low-overhead variants ≤ 300 ns, around a core step of ~100 ns).
 //!
 //! Reading fifteen numbers and writing three is most of a Python step call. The generic

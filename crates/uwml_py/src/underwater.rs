@@ -12,7 +12,7 @@ use uwml_sim::rig::{BenchParams, Drive};
 use crate::errors::{value_error, vec3};
 
 /// The true underwater terms at `(q, dq)` [rad, rad/s] with the default parameters of
-/// DISTURBANCES.md at `pressure_mpa` [MPa] and `temperature_c` [°C]: a dict with `drag`,
+/// docs/disturbances.md at `pressure_mpa` [MPa] and `temperature_c` [°C]: a dict with `drag`,
 /// `buoyancy` (parts of τw, N·m), `added_mass` (MA, 3×3 kg·m²), `seal` (τf) and `oil` (τs) [N·m].
 /// `strips` = 0 uses 8-point Gauss–Legendre, otherwise that many midpoint strips per link.
 #[pyfunction]

@@ -1,9 +1,9 @@
-//! Tracking metrics of Table 7 (after [35]), streaming and allocation-free (SPEC §8).
+//! Tracking metrics of Table 7 (after \[35\]), streaming and allocation-free (docs/scenarios.md).
 //!
 //! Per axis of the true foot position error `e = p_ref − p`: `Me = max |e|`, `μe = mean |e|`,
 //! `σe` = standard deviation of `|e|` (population, divided by n), all in mm over a time window.
 //! The mean and variance use Welford's update, so 10⁵ samples of ~1e-3 mm lose no precision.
-//! Alongside, per window: the largest joint error `max |q_ref − q|` [rad] and the peak torque
+//! Alongside, per window: the largest joint error `max |q_ref − q|` \[rad\] and the peak torque
 //! `max |τ|` [N·m] per joint.
 
 use crate::plant::Interval;
@@ -11,25 +11,25 @@ use uwml_core::math::{abs, Vec3};
 /// The per-axis accumulator, moved to [`uwml_core::stats`] so the runtime can use it too.
 pub use uwml_core::stats::AxisStats;
 
-/// `Me`, `μe`, `σe` per axis [mm].
+/// `Me`, `μe`, `σe` per axis \[mm\].
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct FootMetrics {
-    /// `Me = max |e|` [mm].
+    /// `Me = max |e|` \[mm\].
     pub me: Vec3,
-    /// `μe = mean |e|` [mm].
+    /// `μe = mean |e|` \[mm\].
     pub mu_e: Vec3,
-    /// `σe = std |e|` [mm].
+    /// `σe = std |e|` \[mm\].
     pub sigma_e: Vec3,
 }
 
 /// All figures of one time window.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WindowMetrics {
-    /// The window `[t0, t1]` [s].
+    /// The window `[t0, t1]` \[s\].
     pub window: Interval,
     /// Foot error statistics, stored in mm.
     pub foot_mm: AxisStats,
-    /// `max |q_ref − q|` per joint [rad].
+    /// `max |q_ref − q|` per joint \[rad\].
     pub joint_err_max: Vec3,
     /// `max |τ|` of the command per joint [N·m].
     pub tau_peak: Vec3,
@@ -50,7 +50,7 @@ impl WindowMetrics {
             tau_peak: [0.0; 3],
         }
     }
-    /// Add the sample at `t` [s] if it lies in the window: foot error [m], joint error [rad],
+    /// Add the sample at `t` \[s\] if it lies in the window: foot error \[m\], joint error \[rad\],
     /// torque [N·m].
     #[inline]
     pub fn push(&mut self, t: f64, foot_err_m: &Vec3, joint_err: &Vec3, tau: &Vec3) {
@@ -73,7 +73,7 @@ impl WindowMetrics {
             }
         }
     }
-    /// Table 7's figures [mm].
+    /// Table 7's figures \[mm\].
     pub fn foot(&self) -> FootMetrics {
         FootMetrics {
             me: self.foot_mm.max,

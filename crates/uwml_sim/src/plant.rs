@@ -1,5 +1,5 @@
 //! The simulated leg: true dynamics integrated with RK4 between control instants, torque held
-//! (SPEC §6, §8).
+//! (docs/discretisation.md, docs/scenarios.md).
 //!
 //! [`RigidPlant`] is the paper's simulation plant (Section 5): the rigid-body dynamics of eq. (3)
 //! without underwater terms, with the paper's time schedule of disturbances —
@@ -15,10 +15,10 @@ use uwml_core::math::{add, axpy, mat_scale, scale, sin, solve_spd_adj, sub, Mat3
 /// The true dynamics a simulated plant integrates (eq. 3), possibly time-varying
 /// (the paper's conditions (38) and (39)).
 pub trait PlantDynamics {
-    /// True joint-space inertia at time `t` [s], including added mass and reflected rotor
+    /// True joint-space inertia at time `t` \[s\], including added mass and reflected rotor
     /// inertia where the model has them [kg·m²].
     fn mass_matrix(&self, t: f64, q: &Vec3) -> Mat3;
-    /// True bias torque `C q̇ + G + τf + τs − τw + d(t)` at time `t` [s] [N·m], such that
+    /// True bias torque `C q̇ + G + τf + τs − τw + d(t)` at time `t` \[s\] [N·m], such that
     /// `M q̈ = τ − bias`.
     fn bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> Vec3;
     /// `(M(t, q), bias(t, q, q̇))` together [kg·m², N·m]. The RK4 stages of
@@ -29,12 +29,12 @@ pub trait PlantDynamics {
     }
 }
 
-/// A closed time interval `[t0, t1]` [s].
+/// A closed time interval `[t0, t1]` \[s\].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Interval {
-    /// Start [s].
+    /// Start \[s\].
     pub t0: f64,
-    /// End [s].
+    /// End \[s\].
     pub t1: f64,
 }
 
@@ -51,7 +51,7 @@ impl Interval {
 pub struct PaperConditions {
     /// Condition 2 (38): interval of the parameter variation (paper: `[20, 40]`).
     pub parametric: Option<Interval>,
-    /// Relative amplitude of (38) [1] (paper: 0.5).
+    /// Relative amplitude of (38) \[1\] (paper: 0.5).
     pub parametric_amplitude: f64,
     /// Condition 3 (39): interval of the external torque (paper: `[60, 80]`).
     pub external: Option<Interval>,
@@ -82,7 +82,7 @@ impl PaperConditions {
             omega: 0.25 * PI,
         }
     }
-    /// Factor `1 + 0.5 sin(0.25π t)` of (38) at `t` [s], or 1 outside its interval.
+    /// Factor `1 + 0.5 sin(0.25π t)` of (38) at `t` \[s\], or 1 outside its interval.
     #[inline]
     pub fn parametric_factor(&self, t: f64) -> f64 {
         match self.parametric {
@@ -138,23 +138,23 @@ impl RigidPlant {
     }
 }
 
+/// One body: the plant is evaluated through its prepared form (the same arithmetic, so the same
+/// bits; [`RigidPlant::prepared`] once is cheaper than these per-call builds).
 impl PlantDynamics for RigidPlant {
-    /// `M(q) (1 + 0.5 sin(0.25π t))` on the interval of (38), else `M(q)` [kg·m²].
+    /// `M(q) (1 + 0.5 sin(0.25π t))` on the interval of (38), else `M(q)` \[kg·m²\].
+    #[inline]
     fn mass_matrix(&self, t: f64, q: &Vec3) -> Mat3 {
-        mat_scale(
-            self.conditions.parametric_factor(t),
-            &self.leg.mass_matrix(q),
-        )
+        self.prepared().mass_matrix(t, q)
     }
-    /// `(C q̇ + G)(1 + 0.5 sin(0.25π t))` on (38)'s interval, plus `d(t)` of (39) [N·m].
+    /// `(C q̇ + G)(1 + 0.5 sin(0.25π t))` on (38)'s interval, plus `d(t)` of (39) \[N·m\].
+    #[inline]
     fn bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> Vec3 {
-        self.conditions.bias(t, &self.leg.rigid_body_terms(q, dq))
+        self.prepared().bias(t, q, dq)
     }
-    /// Both of the above from one `rigid_body_terms` (one trigonometry, one `M`); the same
-    /// arithmetic, so bit-identical to the separate calls.
+    /// Both of the above from one `rigid_body_terms` (one trigonometry, one `M`).
+    #[inline]
     fn mass_and_bias(&self, t: f64, q: &Vec3, dq: &Vec3) -> (Mat3, Vec3) {
-        self.conditions
-            .mass_and_bias(t, &self.leg.rigid_body_terms(q, dq))
+        self.prepared().mass_and_bias(t, q, dq)
     }
 }
 
@@ -208,10 +208,10 @@ impl PlantDynamics for PreparedRigidPlant {
     }
 }
 
-/// Joint-space state of the plant: `q` [rad], `q̇` [rad/s].
+/// Joint-space state of the plant: `q` \[rad\], `q̇` [rad/s].
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct PlantState {
-    /// Joint positions [rad].
+    /// Joint positions \[rad\].
     pub q: Vec3,
     /// Joint velocities [rad/s].
     pub dq: Vec3,
@@ -227,7 +227,7 @@ pub fn acceleration<P: PlantDynamics>(plant: &P, t: f64, q: &Vec3, dq: &Vec3, ta
 }
 
 /// Integrate the plant over `[t, t + h]` with the torque `tau` [N·m] held, by `substeps` classic
-/// RK4 steps of `h / substeps` (SPEC §6: default 10).
+/// RK4 steps of `h / substeps` (docs/discretisation.md: default 10).
 pub fn integrate<P: PlantDynamics>(
     plant: &P,
     t: f64,

@@ -1,6 +1,6 @@
 //! A seeded, `no_std`, allocation-free pseudo-random number generator for the emulated bench.
 //!
-//! The bench effects of `paper-experiment` (velocity noise, SPEC §8) must be reproducible: the
+//! The bench effects of `paper-experiment` (velocity noise, docs/scenarios.md) must be reproducible: the
 //! same seed gives bit-identical runs on every machine. [`Xoshiro256StarStar`] (Blackman & Vigna,
 //! "Scrambled linear pseudorandom number generators", ACM TOMS 2021) is small, fast, passes
 //! BigCrush, and is fully specified by its 256-bit state; that state is seeded from a `u64` with

@@ -1,4 +1,4 @@
-//! The emulated test bench of `paper-experiment` (SPEC §8, the paper's Section 6): drive torque
+//! The emulated test bench of `paper-experiment` (docs/scenarios.md, the paper's Section 6): drive torque
 //! limit and per-mille resolution, sensor quantisation and velocity noise from a seeded PRNG,
 //! link-mass mismatch, unmodelled reflected rotor inertia, underwater operating point, and one
 //! period of actuation delay.
@@ -39,15 +39,15 @@ pub const PAPER_EXPERIMENT_TOML: &str =
 /// Drive and reducer facts (the same hardware on every joint, paper Table 4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DriveParams {
-    /// Reducer ratio N [1]. Allowed [1, 1000].
+    /// Reducer ratio N \[1\]. Allowed [1, 1000].
     pub gear_ratio: f64,
-    /// Reducer efficiency η [1]. Allowed (0, 1].
+    /// Reducer efficiency η \[1\]. Allowed (0, 1].
     pub efficiency: f64,
     /// Motor torque constant Kt [N·m/A]. Allowed (0, 10].
     pub motor_kt_nm_per_a: f64,
-    /// Rated current, the per-mille basis of the torque command [A]. Allowed (0, 1000].
+    /// Rated current, the per-mille basis of the torque command \[A\]. Allowed (0, 1000].
     pub rated_current_a: f64,
-    /// Peak current of the drive [A]. Allowed [rated, 2000].
+    /// Peak current of the drive \[A\]. Allowed [rated, 2000].
     pub peak_current_a: f64,
     /// Command resolution [‰ of rated torque]. Allowed [0, 100]; 0 = continuous.
     pub resolution_per_mille: f64,
@@ -124,9 +124,9 @@ impl DriveParams {
 /// Sensor facts.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SensorParams {
-    /// Counts per joint revolution of the joint position sensor [1]. Allowed [16, 2^31].
+    /// Counts per joint revolution of the joint position sensor \[1\]. Allowed [16, 2^31].
     pub position_counts_per_joint_rev: f64,
-    /// Counts per motor revolution of the motor-side sensor giving the velocity [1].
+    /// Counts per motor revolution of the motor-side sensor giving the velocity \[1\].
     /// Allowed [16, 2^31].
     pub velocity_counts_per_motor_rev: f64,
     /// Standard deviation of the joint velocity noise [rad/s]. Allowed [0, 1].
@@ -134,7 +134,7 @@ pub struct SensorParams {
 }
 
 impl SensorParams {
-    /// Joint position per count [rad].
+    /// Joint position per count \[rad\].
     pub fn position_quantum(&self) -> f64 {
         2.0 * core::f64::consts::PI / self.position_counts_per_joint_rev
     }
@@ -278,15 +278,15 @@ pub struct BenchParams {
     pub drive: DriveParams,
     /// Sensors.
     pub sensor: SensorParams,
-    /// True/nominal factor on link masses and inertias [1]. Allowed [0.5, 2].
+    /// True/nominal factor on link masses and inertias \[1\]. Allowed [0.5, 2].
     pub link_mass_factor: f64,
     /// Motor rotor inertia Jm [kg·m²], reflected as N² Jm. Allowed [0, 0.1].
     pub motor_inertia_kgm2: f64,
     /// Underwater operating point and nominal split.
     pub underwater: UnderwaterBench,
-    /// Control period h [s]. Allowed (0, 0.1].
+    /// Control period h \[s\]. Allowed (0, 0.1].
     pub h_s: f64,
-    /// Actuation delay in control periods (0 or 1, SPEC §6).
+    /// Actuation delay in control periods (0 or 1, docs/discretisation.md).
     pub delay_periods: u8,
 }
 

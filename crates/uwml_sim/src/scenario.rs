@@ -1,4 +1,4 @@
-//! Named simulation scenarios as data (SPEC §8; the names are API).
+//! Named simulation scenarios as data (docs/scenarios.md; the names are API).
 //!
 //! A scenario fixes the plant, the initial state, the duration, the metrics window and the
 //! controller's run options (`observer_init`, `delay_periods`, `tau_max`, applied to a copy of
@@ -18,7 +18,7 @@ use uwml_core::math::Vec3;
 pub enum PlantModel {
     /// Rigid leg of Table 2 with the paper's schedule of disturbances (38)/(39).
     Rigid(PaperConditions),
-    /// The rigid leg with the schedule plus the true underwater terms of DISTURBANCES.md
+    /// The rigid leg with the schedule plus the true underwater terms of docs/disturbances.md
     /// (added mass in the plant and in Mn, no rotor inertia): `paper-sim-uw`.
     Underwater(PaperConditions),
     /// The plant of a bench ([`BenchModel::Bench`] / [`BenchModel::PaperExperiment`]):
@@ -41,7 +41,7 @@ pub enum BenchModel {
 /// Where the run starts.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum InitialState {
-    /// Given joint positions [rad] at rest.
+    /// Given joint positions \[rad\] at rest.
     At(Vec3),
     /// On the path: `q(0) = q_ref(0)`, `q̇(0) = q̇_ref(0)`.
     OnPath,
@@ -54,21 +54,21 @@ pub struct Scenario {
     pub name: &'static str,
     /// One-line description.
     pub description: &'static str,
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration: f64,
     /// Initial state of the plant.
     pub initial: InitialState,
     /// Run options imposed on the controller.
     pub run_options: RunOptions,
-    /// The metrics window [s].
+    /// The metrics window \[s\].
     pub metrics_window: Interval,
-    /// Per-condition report windows [s].
+    /// Per-condition report windows \[s\].
     pub report_windows: &'static [Interval],
     /// True plant.
     pub plant: PlantModel,
     /// Sensor/actuator stages.
     pub bench: BenchModel,
-    /// RK4 sub-steps per control period (SPEC §6: 10).
+    /// RK4 sub-steps per control period (docs/discretisation.md: 10).
     pub substeps: usize,
 }
 
@@ -84,7 +84,7 @@ pub const PAPER_SIM_WINDOWS: [Interval; 5] = [
     },
 ];
 
-/// `paper-sim` (Section 5, SPEC §8): 100 s from q(0) = (0.294, 0.158, −0.105) at rest (135 mm
+/// `paper-sim` (Section 5, docs/scenarios.md): 100 s from q(0) = (0.294, 0.158, −0.105) at rest (135 mm
 /// below the path start), zero observer initialisation, no delay, no torque limit, rigid plant
 /// with (38) on [20, 40] and (39) on [60, 80], metrics over 2–100 s.
 pub const PAPER_SIM: Scenario = Scenario {
@@ -104,7 +104,7 @@ pub const PAPER_SIM: Scenario = Scenario {
     substeps: 10,
 };
 
-/// `paper-sim-uw` (SPEC §8): `paper-sim` plus the underwater terms of DISTURBANCES.md with the
+/// `paper-sim-uw` (docs/scenarios.md): `paper-sim` plus the underwater terms of docs/disturbances.md with the
 /// default nominal/true split, added mass in the plant and in Mn, rotor inertia off.
 pub const PAPER_SIM_UW: Scenario = Scenario {
     name: "paper-sim-uw",
@@ -116,7 +116,7 @@ pub const PAPER_SIM_UW: Scenario = Scenario {
 /// `paper-experiment`'s metrics window.
 pub const PAPER_EXPERIMENT_WINDOWS: [Interval; 1] = [Interval { t0: 8.0, t1: 40.0 }];
 
-/// `paper-experiment` (Section 6 emulated, SPEC §8): start on the path, measured observer
+/// `paper-experiment` (Section 6 emulated, docs/scenarios.md): start on the path, measured observer
 /// initialisation, 40 s, metrics over 8–40 s, all effects of the committed bench file. The
 /// delay and torque limit of `run_options` are replaced from the bench file when run.
 pub const PAPER_EXPERIMENT: Scenario = Scenario {

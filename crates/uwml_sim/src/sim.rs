@@ -1,5 +1,5 @@
 //! The closed-loop runner: plant, sensor, controller, actuator, stepped at a fixed period without
-//! allocation (SPEC §6, §8).
+//! allocation (docs/discretisation.md, docs/scenarios.md).
 //!
 //! # One step k (t_k = k h)
 //!
@@ -23,7 +23,7 @@
 //!   [`IdealSensor`] passes the truth through.
 //! - **Actuator**: implement [`Actuator::apply`] (torque limits and resolution of the drives,
 //!   one period of bus delay, …); [`IdealActuator`] applies the command, optionally one period
-//!   late (`delay_periods = 1`, matching the controller's observer bookkeeping of SPEC §6).
+//!   late (`delay_periods = 1`, matching the controller's observer bookkeeping of docs/discretisation.md).
 //! - **Scenario**: add a [`Scenario`] constant in [`crate::scenario`] with new
 //!   `PlantModel` / `BenchModel` variants and an arm in [`run_scenario`] that builds the plant,
 //!   the nominal model and the stages and calls [`run_closed_loop`]. The `seed` argument of
@@ -41,7 +41,7 @@ use uwml_core::traj::Gait;
 
 /// Turns the true joint state into what the controller measures.
 pub trait Sensor {
-    /// Measurement at step `k`, time `t` [s], from the true `q` [rad], `q̇` [rad/s].
+    /// Measurement at step `k`, time `t` \[s\], from the true `q` \[rad\], `q̇` [rad/s].
     fn measure(&mut self, k: u64, t: f64, q: &Vec3, dq: &Vec3) -> (Vec3, Vec3);
 }
 
@@ -96,7 +96,7 @@ impl Actuator for IdealActuator {
 
 /// The reference the loop tracks.
 pub trait ReferenceSource {
-    /// Joint reference and foot reference position [m] at `t` [s].
+    /// Joint reference and foot reference position \[m\] at `t` \[s\].
     fn sample(&self, t: f64) -> Result<(Reference, Vec3), IkError>;
 }
 
@@ -116,7 +116,7 @@ impl ReferenceSource for Gait {
 
 /// Foot position of the true plant, for the Cartesian metrics.
 pub trait FootKinematics {
-    /// Foot position [m] at joint positions `q` [rad].
+    /// Foot position \[m\] at joint positions `q` \[rad\].
     fn foot(&self, q: &Vec3) -> Vec3;
 }
 
@@ -132,17 +132,17 @@ impl FootKinematics for LegParams {
 pub struct StepRecord {
     /// Step index.
     pub k: u64,
-    /// `t_k = k h` [s].
+    /// `t_k = k h` \[s\].
     pub t: f64,
-    /// True joint positions at `t_k` [rad].
+    /// True joint positions at `t_k` \[rad\].
     pub q: Vec3,
     /// True joint velocities at `t_k` [rad/s].
     pub dq: Vec3,
     /// Reference at `t_k`.
     pub reference: Reference,
-    /// True foot position at `t_k` [m].
+    /// True foot position at `t_k` \[m\].
     pub foot: Vec3,
-    /// Reference foot position at `t_k` [m].
+    /// Reference foot position at `t_k` \[m\].
     pub foot_ref: Vec3,
     /// The controller's output (command and diagnostics).
     pub out: ControlOutput,
@@ -153,16 +153,16 @@ pub struct StepRecord {
 /// Why a run stopped early.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SimError {
-    /// The reference left the inverse kinematics' branch at `t` [s].
+    /// The reference left the inverse kinematics' branch at `t` \[s\].
     Reference {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
         /// The IK failure.
         err: IkError,
     },
-    /// The plant state became non-finite at `t` [s] (the closed loop diverged).
+    /// The plant state became non-finite at `t` \[s\] (the closed loop diverged).
     Diverged {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
     },
     /// The controller's parameters (after the scenario's run options) are invalid.
@@ -205,7 +205,7 @@ pub struct LoopConfig {
     pub x0: PlantState,
     /// Number of control steps (records k = 0 … n−1).
     pub n_steps: u64,
-    /// Control period `h` [s] (the controller's).
+    /// Control period `h` \[s\] (the controller's).
     pub h: f64,
     /// RK4 sub-steps per period.
     pub substeps: usize,
@@ -276,7 +276,7 @@ where
 pub struct ScenarioSummary {
     /// Steps run.
     pub n_steps: u64,
-    /// Control period [s].
+    /// Control period \[s\].
     pub h: f64,
     /// Metrics over the scenario's window and its report windows.
     pub metrics: ScenarioMetrics,
@@ -284,8 +284,8 @@ pub struct ScenarioSummary {
     pub params: AnyParams,
 }
 
-/// Run `scenario` with a copy of `params` whose run options the scenario replaces (SPEC §10);
-/// `duration` [s] overrides the scenario's; `seed` feeds the scenario's random stages (the
+/// Run `scenario` with a copy of `params` whose run options the scenario replaces (docs/api.md);
+/// `duration` \[s\] overrides the scenario's; `seed` feeds the scenario's random stages (the
 /// ideal stages of `paper-sim` have none). Calls `on_step` for every step; allocation-free.
 pub fn run_scenario<F: FnMut(&StepRecord)>(
     scenario: &Scenario,
@@ -379,7 +379,7 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
     })
 }
 
-/// Number of control steps in `duration` [s] at period `h` [s] (rounded, so 100 s at 1 ms is
+/// Number of control steps in `duration` \[s\] at period `h` \[s\] (rounded, so 100 s at 1 ms is
 /// exactly 100 000 steps despite binary rounding of h).
 pub fn steps_for(duration: f64, h: f64) -> u64 {
     let n = duration / h;

@@ -1,6 +1,6 @@
-//! Control laws against hand-written formulas: the φ sign of SPEC §4, the second adaptive
+//! Control laws against hand-written formulas: the φ sign of docs/control.md, the second adaptive
 //! layer (34)/(36), the L floor, anti-windup, the observer's applied-torque bookkeeping under
-//! delay (SPEC §6), and parameter errors.
+//! delay (docs/discretisation.md), and parameter errors.
 
 use uwml_core::control::{
     validate_gains, AfsmcParams, AstSmcEso, AstSmcEsoParams, Condition, Controller, ObserverInit,
@@ -62,7 +62,7 @@ fn phi_term_adds_plus_mn_ldot_over_l_times_s() {
     let out = c.step(&q, &dq, &r);
     // Measured init: x̂3 = 0 at the first step.
     let mut acc = [0.0; 3];
-    let mut v_plus = [0.0; 3]; // with −φ = +(L̇/L) s (SPEC §4)
+    let mut v_plus = [0.0; 3]; // with −φ = +(L̇/L) s (docs/control.md)
     let mut v_minus = [0.0; 3]; // with the printed +φ
     for i in 0..3 {
         let e1 = r.q[i] - q[i];

@@ -1,4 +1,4 @@
-//! Closed-loop acceptance of issue 3: `paper-sim` with Table 3 (SPEC §8) reaches the paper's
+//! Closed-loop check: `paper-sim` with Table 3 (docs/scenarios.md) reaches the paper's
 //! accuracy — max joint error ≤ 1e-5 rad and max foot error ≤ 1e-2 mm per axis over 2–100 s —
 //! and the baselines run the same scenario without diverging.
 //!

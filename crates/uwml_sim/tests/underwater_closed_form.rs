@@ -2,7 +2,7 @@
 //! pressure factors of τf, τs (`UnderwaterNominal`, `UnderwaterPlant`) against a plain reference:
 //! the straightforward per-node evaluation — a full 3-D point Jacobian at every quadrature node,
 //! normal velocity by projection, `Jvᵀ dF` summed node by node — and the seal/oil formulas of
-//! DISTURBANCES.md written out with std's `exp`/`tanh`. Agreement is required to 1e-12 relative
+//! docs/disturbances.md written out with std's `exp`/`tanh`. Agreement is required to 1e-12 relative
 //! over random states, geometries, depths and oil temperatures, and the memo must be exact
 //! (bit-identical) whichever way the environment or the parameters change.
 
@@ -29,7 +29,7 @@ const GL8: [(f64, f64); 8] = [
 ];
 
 /// The reference: per quadrature node, the 3-D point Jacobian of `point_on_link`, the normal
-/// velocity `(I − eeᵀ) Jv q̇`, the strip forces of DISTURBANCES.md and `Jvᵀ dF`, summed.
+/// velocity `(I − eeᵀ) Jv q̇`, the strip forces of docs/disturbances.md and `Jvᵀ dF`, summed.
 fn reference_hydro(hp: &HydroParams, q: &Vec3, dq: &Vec3, quad: Quadrature) -> HydroTerms {
     let mut out = HydroTerms {
         drag: ZERO3,
@@ -82,7 +82,7 @@ fn reference_hydro(hp: &HydroParams, q: &Vec3, dq: &Vec3, quad: Quadrature) -> H
     out
 }
 
-/// τf and τs of DISTURBANCES.md written out (std `exp`/`tanh`, not the crate's code).
+/// τf and τs of docs/disturbances.md written out (std `exp`/`tanh`, not the crate's code).
 fn reference_resistance(s: &SealParams, o: &OilParams, dq: f64, env: &Environment) -> (f64, f64) {
     let p = env.pressure_mpa;
     let tc = s.tc0 + s.kp * p;

@@ -1,5 +1,5 @@
 //! Underwater disturbance models: kinematic cross-check against the leg model, magnitudes along
-//! the paper's gait against the figures of DISTURBANCES.md, quadrature convergence, nominal/true
+//! the paper's gait against the figures of docs/disturbances.md, quadrature convergence, nominal/true
 //! structure, lookup tables, run-time environment, and property tests.
 
 use proptest::prelude::*;
@@ -137,7 +137,7 @@ fn magnitudes_along_the_gait_match_disturbances_md() {
     let amax = math::norm_inf(&am);
     std::println!("drag {drag:?} added-mass torque {am:?} buoyancy {buoy:?}");
     std::println!("seal {seal:?} oil {oil:?} MA/M diag [{ratio_min:.3}, {ratio_max:.3}]");
-    // DISTURBANCES.md: drag ≲ 1.3 N·m, added-mass torque ≲ 0.7 N·m, buoyancy up to
+    // docs/disturbances.md: drag ≲ 1.3 N·m, added-mass torque ≲ 0.7 N·m, buoyancy up to
     // (0, 51, 3.3) N·m, MA 12–28 % of the rigid diagonal, seal ≈ 6 N·m peak, oil 15–22 N·m.
     assert!(dmax > 0.3 && dmax <= 1.4, "drag {dmax}");
     assert!(amax > 0.1 && amax <= 0.8, "added-mass torque {amax}");

@@ -1,4 +1,4 @@
-//! Closed-loop acceptance of issue 4: `paper-sim-uw` with Table 3 keeps the paper's accuracy
+//! Closed-loop check: `paper-sim-uw` with Table 3 keeps the paper's accuracy
 //! (max joint error ≤ 1e-5 rad, max foot error ≤ 1e-2 mm per axis over 2–100 s), and the
 //! emulated `paper-experiment` runs every controller, reproducibly for a seed.
 //!
@@ -38,11 +38,11 @@ fn paper_sim_uw_table3_meets_the_papers_accuracy() {
     assert!(by_name("paper-sim-uw").is_some() && by_name("paper-experiment").is_some());
 }
 
-/// SPEC §8: with the added mass in the plant only (not in Mn), an independent implementation
+/// docs/scenarios.md: with the added mass in the plant only (not in Mn), an independent implementation
 /// finds ≈ 1.04e-5 rad — the choice matters. Same loop as `paper-sim-uw` with the nominal's
 /// added mass switched off.
 #[test]
-fn paper_sim_uw_without_added_mass_in_mn_matches_the_spec_figure() {
+fn paper_sim_uw_without_added_mass_in_mn_matches_the_documented_figure() {
     use uwml_core::leg::LegParams;
     use uwml_core::traj::Gait;
     use uwml_core::underwater::*;

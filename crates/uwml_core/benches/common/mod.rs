@@ -69,7 +69,7 @@ pub fn inputs() -> [Input; N_INPUTS] {
     out
 }
 
-/// The controller's nominal model with every underwater term DISTURBANCES.md lets it compensate
+/// The controller's nominal model with every underwater term docs/disturbances.md lets it compensate
 /// (τfn, τsn, τwn = drag + buoyancy, added mass in Mn: the `paper-sim-uw` choice), at 1000 m,
 /// over the rigid leg with its products precomputed (`RigidLeg`, what uwml's hot paths use).
 pub fn uw_nominal() -> UnderwaterNominal<RigidLeg> {

@@ -1,9 +1,9 @@
-//! The AFSMC baseline, eqs. (41)–(44) with SPEC §5's resolutions:
+//! The AFSMC baseline, eqs. (41)–(44) with docs/control.md's resolutions:
 //!
 //! ```text
 //! τ    = Mn (q̈_ref + λ1 e2) + Fn(q, q̇) + λ2 s + λr                          (41)
 //! λr,i = θ̂iᵀ ψ̄(si)                                                          (42)
-//! θ̂̇i  = +Γi si ψ̄(si), θ̂(0) = 0, |θ̂ij| ≤ θmax (projection)                  (43), sign per SPEC §5
+//! θ̂̇i  = +Γi si ψ̄(si), θ̂(0) = 0, |θ̂ij| ≤ θmax (projection)                  (43), sign per docs/control.md
 //! ψj(si) = exp(−((si − cj)/wi)²), cj = −π/12 + (j−1) π/24, j = 1…5             (44)
 //! ```
 //!
@@ -25,7 +25,7 @@ pub const N_RULES: usize = 5;
 /// AFSMC parameters (`Copy`). Table 6 names: λ → `lambda1`, k1 → `lambda2`, Γ → `gamma`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AfsmcParams {
-    /// Control period `h` [s].
+    /// Control period `h` \[s\].
     pub h: f64,
     /// Sliding-surface slope `λ1` [1/s].
     pub lambda1: Vec3,
@@ -34,7 +34,7 @@ pub struct AfsmcParams {
     /// Adaptation gain `Γ` (43) [N·m·s/rad · 1/s].
     pub gamma: Vec3,
     /// Gaussian widths `wi` of (44) [rad/s]: (3π/48, 20π/48, 3π/48) as printed (joint 2's may be
-    /// an extraction error of the paper's text; kept as printed, SPEC §5).
+    /// an extraction error of the paper's text; kept as printed, docs/control.md).
     pub widths: Vec3,
     /// Projection bound on every weight, `|θ̂ij| ≤ θmax` [N·m].
     pub theta_max: Vec3,
@@ -90,7 +90,7 @@ pub struct AfsmcState {
 /// `xj = (s − cj)/w` — a difference of squares without the squares, so neither cancellation far
 /// from the centres nor `∞ − ∞` for huge `s`: finite, summing to 1, for any finite `s` (the raw
 /// Gaussians all underflow for `|s| ≳ 30 w`). One `exp` per set; the controller's step uses the
-/// one-`exp`-per-joint form of [`Fuzzy`], equal to rounding.
+/// one-`exp`-per-joint form of `Fuzzy`, equal to rounding.
 #[inline]
 pub fn memberships(s: f64, w: f64) -> [f64; N_RULES] {
     let c = |j: usize| -PI / 12.0 + (j as f64) * PI / 24.0;

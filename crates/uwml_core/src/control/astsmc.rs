@@ -1,5 +1,5 @@
 //! ASTSMC-ESO: adaptive super-twisting sliding-mode control with the ESO, eqs. (13)–(36), with
-//! the typo resolutions of SPEC §4 and the discretisation of SPEC §6.
+//! the typo resolutions of docs/control.md and the discretisation of docs/discretisation.md.
 //!
 //! ```text
 //! e1 = q_ref − q,  e2 = q̇_ref − q̇,  s = e2 + λ1 e1                       (13)–(15)
@@ -28,7 +28,7 @@ use crate::math::{abs, add, mat_vec, sign, solve_spd_adj, sqrt, sub, Vec3};
 /// super-twisting gains, whose units are those of `s` [rad/s] and of the bracket of (20) [rad/s²].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AstSmcEsoParams {
-    /// Control period `h` [s] (default 1 ms).
+    /// Control period `h` \[s\] (default 1 ms).
     pub h: f64,
     /// ESO bandwidth `ω0` [rad/s] (paper: 60).
     pub omega0: f64,
@@ -42,23 +42,23 @@ pub struct AstSmcEsoParams {
     pub alpha0: Vec3,
     /// Integral switching gain `β0` (21) [rad/s³].
     pub beta0: Vec3,
-    /// Low-pass time constant `Tlp` of (31) (the paper's `τ`) [s].
+    /// Low-pass time constant `Tlp` of (31) (the paper's `τ`) \[s\].
     pub t_lp: Vec3,
-    /// `a` of (35), `0 < a < 1/β0` for the certificate [1].
+    /// `a` of (35), `0 < a < 1/β0` for the certificate \[1\].
     pub a: Vec3,
-    /// Initial adaptive value `l0` (32) [1].
+    /// Initial adaptive value `l0` (32) \[1\].
     pub l0: Vec3,
     /// First-layer adaptation rate `ρ0` (33) [1/s].
     pub rho0: Vec3,
     /// Second-layer adaptation gain `γ` (34) [1/s²].
     pub gamma: Vec3,
-    /// Dead zone `δ0` of (36) [1].
+    /// Dead zone `δ0` of (36) \[1\].
     pub delta0: Vec3,
-    /// `ε` of (35), also the floor of `L` [1].
+    /// `ε` of (35), also the floor of `L` \[1\].
     pub epsilon: Vec3,
-    /// Observer initialisation (SPEC §6).
+    /// Observer initialisation (docs/discretisation.md).
     pub observer_init: ObserverInit,
-    /// Actuation delay in periods, 0 or 1 (SPEC §6).
+    /// Actuation delay in periods, 0 or 1 (docs/discretisation.md).
     pub delay_periods: u8,
     /// Symmetric torque limit per joint [N·m]; `None` = unlimited.
     pub tau_max: Option<Vec3>,
@@ -89,7 +89,7 @@ impl AstSmcEsoParams {
         }
     }
 
-    /// Table 6 (the paper's experiment, Section 6) with `ω0 = 60` (Table 6 gives none, SPEC §3).
+    /// Table 6 (the paper's experiment, Section 6) with `ω0 = 60` (Table 6 gives none, docs/control.md).
     pub const fn table6() -> Self {
         AstSmcEsoParams {
             h: 1e-3,
@@ -149,7 +149,7 @@ pub struct AstSmcEsoState {
     pub xi: Vec3,
     /// Filtered equivalent control `ueq` (31) [rad/s³].
     pub ueq: Vec3,
-    /// First-layer adaptive state `l` (32), `L = max(l0 + l, ε)` [1].
+    /// First-layer adaptive state `l` (32), `L = max(l0 + l, ε)` \[1\].
     pub l: Vec3,
     /// Second-layer adaptive state `ρ` (34) [1/s].
     pub rho: Vec3,
@@ -160,9 +160,9 @@ pub struct AstSmcEsoState {
 /// The per-joint adaptive quantities at one step, from the states at k (eqs. 21, 32–36).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Adaptation {
-    /// `L = max(l0 + l, ε)` [1].
+    /// `L = max(l0 + l, ε)` \[1\].
     pub l_gain: f64,
-    /// `δ = L − |ueq|/(a β0) − ε` (35) [1].
+    /// `δ = L − |ueq|/(a β0) − ε` (35) \[1\].
     pub delta: f64,
     /// `l̇ = −(ρ0 + ρ) sign(δ)` (33) [1/s].
     pub l_dot: f64,
@@ -180,7 +180,7 @@ struct Derived {
     inv_a_beta0: Vec3,
     /// `h/Tlp` of the Euler step of (31) [1].
     h_over_tlp: Vec3,
-    /// The observer's gains times `h` (SPEC §6 step 1).
+    /// The observer's gains times `h` (docs/discretisation.md step 1).
     eso: EsoGains,
 }
 
@@ -289,7 +289,7 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
         // the underwater model's quadrature) do it once per step.
         let (mn, f) = self.model.mass_and_bias(q, dq);
 
-        // 1. Observer (SPEC §6): τa is the limited output applied over [k−1, k]. Its model term
+        // 1. Observer (docs/discretisation.md): τa is the limited output applied over [k−1, k]. Its model term
         // only moves x̂2, so the solve is off the torque's dependency chain.
         let tau_a = self.state.applied.applied(p.delay_periods);
         // A nominal inertia that is not positive definite cannot come from a rigid body; if a

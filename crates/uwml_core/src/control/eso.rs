@@ -1,6 +1,6 @@
-//! Linear extended state observer (ESO), eqs. (7)–(12), discretised as SPEC §6 step 1.
+//! Linear extended state observer (ESO), eqs. (7)–(12), discretised as docs/discretisation.md step 1.
 //!
-//! Per joint, `x̂1 ≈ q` [rad], `x̂2 ≈ q̇` [rad/s], `x̂3 ≈ −Mn⁻¹Δ` [rad/s²], the lumped uncertainty
+//! Per joint, `x̂1 ≈ q` \[rad\], `x̂2 ≈ q̇` [rad/s], `x̂3 ≈ −Mn⁻¹Δ` [rad/s²], the lumped uncertainty
 //! of eq. (5) as an acceleration. The gains place all observer poles at `−ω0`:
 //! `p(s) = (s + 1)³` (9) gives `l = (3, 3, 1)`:
 //!
@@ -22,7 +22,7 @@ use crate::math::{Mat3, Vec3};
 pub struct Eso {
     /// Observer bandwidth `ω0` [rad/s] (paper: 60).
     pub omega0: f64,
-    /// Step `h` [s].
+    /// Step `h` \[s\].
     pub h: f64,
 }
 
@@ -43,7 +43,7 @@ impl EsoState {
 }
 
 impl Eso {
-    /// SPEC §6 step 1. On the first call after reset, initialise from `init` and do not
+    /// docs/discretisation.md step 1. On the first call after reset, initialise from `init` and do not
     /// advance. Otherwise one forward-Euler step whose innovation uses the current sample `q(k)`
     /// and whose model term is `acc_model = Mn(q(k))⁻¹ (τa − Fn(q(k), q̇(k)))` [rad/s²] with `τa`
     /// the torque applied over `[k−1, k]`. `acc_model` is only called when advancing.
@@ -109,9 +109,9 @@ impl Eso {
 /// step is a few multiply-adds per joint. Parameter-only; computed by [`Eso::gains`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EsoGains {
-    /// Step `h` [s].
+    /// Step `h` \[s\].
     pub h: f64,
-    /// `h · 3 ω0` [1].
+    /// `h · 3 ω0` \[1\].
     pub h_g1: f64,
     /// `h · 3 ω0²` [1/s].
     pub h_g2: f64,

@@ -1,4 +1,4 @@
-//! Joint-space controllers of the paper, stepped at a fixed period `h` (SPEC §3–6).
+//! Joint-space controllers of the paper, stepped at a fixed period `h` (docs/control.md, docs/discretisation.md).
 //!
 //! - [`eso`]: the linear extended state observer, eqs. (7)–(12).
 //! - [`astsmc`]: ASTSMC-ESO, eqs. (13)–(36), the paper's contribution.
@@ -13,7 +13,7 @@
 //! The step never fails and never allocates: parameters were validated when the controller was
 //! built, and a non-finite measurement or reference yields zero torque with `input_fault` set.
 //!
-//! Each step follows SPEC §6 exactly: (1) observer, (2) control law and torque limit, (3) forward
+//! Each step follows docs/discretisation.md exactly: (1) observer, (2) control law and torque limit, (3) forward
 //! Euler advance of the controller's own states.
 
 pub mod afsmc;
@@ -35,7 +35,7 @@ pub use validate::{validate_gains, Condition, Finding, Findings};
 use crate::dynamics::NominalDynamics;
 use crate::math::Vec3;
 
-/// How the observer state is initialised at the first step after construction or reset (SPEC §6).
+/// How the observer state is initialised at the first step after construction or reset (docs/discretisation.md).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum ObserverInit {
     /// `x̂ = (q, q̇, 0)` from the first measurement (the default; what hardware wants).
@@ -63,11 +63,11 @@ impl ObserverInit {
     }
 }
 
-/// The joint reference at step k (the paper's subscript d): position [rad], velocity [rad/s],
+/// The joint reference at step k (the paper's subscript d): position \[rad\], velocity [rad/s],
 /// acceleration [rad/s²].
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Reference {
-    /// `q_ref` [rad].
+    /// `q_ref` \[rad\].
     pub q: Vec3,
     /// `q̇_ref` [rad/s].
     pub dq: Vec3,
@@ -85,10 +85,10 @@ pub struct ControlOutput {
     pub tau_unlimited: Vec3,
     /// Sliding variable `s = e2 + λ1 e1` (15) [rad/s].
     pub s: Vec3,
-    /// Observer state at step k after its update, rows `x̂1` [rad], `x̂2` [rad/s], `x̂3` [rad/s²];
+    /// Observer state at step k after its update, rows `x̂1` \[rad\], `x̂2` [rad/s], `x̂3` [rad/s²];
     /// NaN for controllers without an observer.
     pub x_hat: [Vec3; 3],
-    /// Adaptive function `L = max(l0 + l, ε)` (32) used at step k [1]; NaN where not applicable.
+    /// Adaptive function `L = max(l0 + l, ε)` (32) used at step k \[1\]; NaN where not applicable.
     pub l_gain: Vec3,
     /// Per joint: the torque limit clipped the output at this step.
     pub saturated: [bool; 3],
@@ -124,7 +124,7 @@ impl ControlOutput {
     }
 }
 
-/// The one step shape shared by all controllers (SPEC §6): measurement `q(k)` [rad],
+/// The one step shape shared by all controllers (docs/discretisation.md): measurement `q(k)` \[rad\],
 /// `q̇(k)` [rad/s] and the reference at `t_k = k h` in, torque and diagnostics out.
 pub trait Controller {
     /// One control period writing its torque and diagnostics into `out` (every field of `out`
@@ -142,16 +142,16 @@ pub trait Controller {
     }
     /// Back to the initial state; the next step initialises the observer again.
     fn reset(&mut self);
-    /// Control period `h` [s].
+    /// Control period `h` \[s\].
     fn period(&self) -> f64;
-    /// Periods between a command and its application by the drives (0 or 1, SPEC §6).
+    /// Periods between a command and its application by the drives (0 or 1, docs/discretisation.md).
     fn delay_periods(&self) -> u8;
-    /// Replace the run options a scenario fixes (SPEC §10) — `observer_init`, `delay_periods`,
+    /// Replace the run options a scenario fixes (docs/api.md) — `observer_init`, `delay_periods`,
     /// `tau_max` — keeping the gains, and reset. The options are validated first.
     fn set_run_options(&mut self, options: &RunOptions) -> Result<(), ParamError>;
 }
 
-/// The options a scenario imposes on a controller's parameters (SPEC §8, §10).
+/// The options a scenario imposes on a controller's parameters (docs/scenarios.md, docs/api.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RunOptions {
     /// Observer initialisation (ignored by controllers without an observer).
@@ -242,7 +242,7 @@ pub(crate) mod check {
 }
 
 /// The torques applied by the drives over the last two periods, for the observer's `τa`
-/// (SPEC §6: the output of step k−1, or of k−2 with one period of delay).
+/// (docs/discretisation.md: the output of step k−1, or of k−2 with one period of delay).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct AppliedTorque {
     /// Limited output of step k−1 [N·m].
@@ -318,7 +318,7 @@ pub enum AnyParams {
 }
 
 impl AnyParams {
-    /// Control period `h` [s].
+    /// Control period `h` \[s\].
     pub fn h(&self) -> f64 {
         match self {
             AnyParams::AstSmcEso(p) => p.h,

@@ -1,4 +1,4 @@
-//! The SMC baseline, eq. (40) with the boundary layer of Section 6.1 (SPEC §5):
+//! The SMC baseline, eq. (40) with the boundary layer of Section 6.1 (docs/control.md):
 //!
 //! ```text
 //! τ = Mn (q̈_ref + λ1 e2) + Fn(q, q̇) + λ2 s + λr sat(s/δ)
@@ -17,7 +17,7 @@ use crate::math::{add, mat_vec, sub, Vec3};
 /// SMC parameters (`Copy`). Table 6 names: λ → `lambda1`, k1 → `lambda2`, k2 → `lambda_r`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SmcParams {
-    /// Control period `h` [s].
+    /// Control period `h` \[s\].
     pub h: f64,
     /// Sliding-surface slope `λ1` [1/s].
     pub lambda1: Vec3,

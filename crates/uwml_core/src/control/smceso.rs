@@ -20,7 +20,7 @@ use crate::math::{add, mat_vec, sign, solve_spd_adj, sub, Vec3};
 /// SMC-ESO parameters (`Copy`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SmcEsoParams {
-    /// Control period `h` [s].
+    /// Control period `h` \[s\].
     pub h: f64,
     /// ESO bandwidth `ω0` [rad/s].
     pub omega0: f64,
@@ -41,7 +41,7 @@ pub struct SmcEsoParams {
 }
 
 impl SmcEsoParams {
-    /// SPEC §5: the paper gives no table for SMC-ESO; use SMC's Table 6 gains
+    /// docs/control.md: the paper gives no table for SMC-ESO; use SMC's Table 6 gains
     /// (λ1 = λ, λ2 = k1, λr = k2) with `ω0 = 60` and the `sign(s)` of (19) (δ = 0).
     pub const fn table6() -> Self {
         SmcEsoParams {

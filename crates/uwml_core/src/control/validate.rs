@@ -2,7 +2,7 @@
 //!
 //! The conditions certify finite-time convergence; violating them does not make a controller
 //! unusable (the paper's own Tables 3 and 6 violate several), so this module reports and never
-//! refuses (SPEC §4). Identifiers are those of SPEC §10:
+//! refuses (docs/control.md). Identifiers are those of docs/api.md:
 //!
 //! | id | condition |
 //! |----|-----------|
@@ -45,7 +45,7 @@ pub enum Condition {
 }
 
 impl Condition {
-    /// The identifier of SPEC §10.
+    /// The identifier of docs/api.md.
     pub fn id(self) -> &'static str {
         match self {
             Condition::A17 => "A17",
@@ -326,7 +326,7 @@ mod tests {
             assert!(f.has(Condition::AInvBeta0, j));
         }
         assert_eq!(f.len(), 9, "{:?}", f);
-        // SPEC §4's bounds: 3793, 10537, 365 against k20 = 200
+        // docs/control.md's bounds: 3793, 10537, 365 against k20 = 200
         let b: [f64; 3] = core::array::from_fn(|i| {
             let p = AstSmcEsoParams::table3();
             a17_bound(p.alpha0[i], p.beta0[i], p.k10[i])

@@ -51,7 +51,7 @@ pub struct HydroTerms {
     pub added_mass: Mat3,
 }
 
-/// The DH frames {0}…{3} of the leg (SPEC §1): rotation `R_0i` and origin `o_i` [m].
+/// The DH frames {0}…{3} of the leg (docs/conventions.md): rotation `R_0i` and origin `o_i` \[m\].
 ///
 /// Computed here from the standard distal DH table (θ1 = q1 + π/2, θ2 = q2, θ3 = q3 − π/2,
 /// a = (0, a2, a3), α = (π/2, 0, 0)) so that the hydrodynamics only needs the link lengths; a
@@ -84,7 +84,7 @@ pub fn link_frames(q: &Vec3, a2: f64, a3: f64) -> [(Mat3, Vec3); 4] {
     frames
 }
 
-/// Position and linear-velocity Jacobian of the point at `x` [m] along the x-axis of frame {link}
+/// Position and linear-velocity Jacobian of the point at `x` \[m\] along the x-axis of frame {link}
 /// (`link` ∈ 1..=3), from precomputed `frames`: `Jv[:, j] = z_{j−1} × (p − o_{j−1})` for j ≤ link.
 #[inline]
 pub fn point_on_link(frames: &[(Mat3, Vec3); 4], link: usize, x: f64) -> (Vec3, Mat3) {
@@ -150,7 +150,7 @@ fn int_lin2(m: &[f64; 3], alpha: f64, beta: f64, gamma: f64, delta: f64) -> f64 
 }
 
 /// Evaluate the Morison integrals (drag, buoyancy, added-mass matrix) at `(q, dq)`
-/// (DISTURBANCES.md "Hydrodynamics τw"; τw enters eq. (3) as −τw). Units: `q` [rad], `dq`
+/// (docs/disturbances.md "Hydrodynamics τw"; τw enters eq. (3) as −τw). Units: `q` \[rad\], `dq`
 /// [rad/s]; drag and buoyancy [N·m], added mass [kg·m²].
 ///
 /// The per-node sum of the chosen rule, rearranged (see `docs/disturbances.md`): in frame {1}
@@ -188,7 +188,7 @@ pub fn hydro_terms(
     }
     let (s2, c2) = math::sin_cos(q[1]);
     let (s3, c3) = math::sin_cos(q[2]);
-    // θ2 = q2, θ3 = q3 − π/2 (SPEC §1): e2 = (cos q2, sin q2), e3 = (sin(q2+q3), −cos(q2+q3))
+    // θ2 = q2, θ3 = q3 − π/2 (docs/conventions.md): e2 = (cos q2, sin q2), e3 = (sin(q2+q3), −cos(q2+q3))
     // in frame {1}, and e3·e2 = sin q3.
     let s23 = s2 * c3 + c2 * s3;
     let (a2, a3) = (hp.length_m[0], hp.length_m[1]);

@@ -4,7 +4,7 @@
 //!
 //! The paper takes τf and τs from bench tables (its Figs. 3–4) and τw from fitted hydrodynamic
 //! parameters of another article; neither is available, so the defaults here are the project's
-//! (`DISTURBANCES.md`, documented in `docs/disturbances.md`): physically grounded forms with
+//! (docs/disturbances.md): physically grounded forms with
 //! literature-anchored but assumed numbers. Every number is a parameter; τf and τs can be
 //! replaced by a lookup table over speed × pressure ([`SpeedPressureTable`]) as the paper did.
 //!
@@ -29,7 +29,7 @@
 //!   `TC = TC0 + kp p`, `TS = rS TC`, `bf = bf0 exp(αp p)`.
 //! - **Compensation oil**: `τs = N² cv μ(p, T) q̇`, `μ = μref exp(−bT (T − Tref)) exp(αp p)`.
 //!
-//! Pressure p [MPa] and oil temperature T [°C] are run-time inputs ([`Environment`]), held in the
+//! Pressure p \[MPa\] and oil temperature T [°C] are run-time inputs ([`Environment`]), held in the
 //! model and changeable between steps ([`UnderwaterNominal::set_environment`]).
 //!
 //! Everything is `Copy`, `no_std`, allocation-free; evaluation never fails once the parameters

@@ -9,17 +9,17 @@ use crate::math::{self, Mat3, Vec3, ZERO3};
 /// How the controller's nominal model derives from the true one (eq. 4's "testing errors").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NominalSplit {
-    /// τfn = `seal_factor` × τf [1]; 0.9 by default. Allowed [0, 2].
+    /// τfn = `seal_factor` × τf \[1\]; 0.9 by default. Allowed [0, 2].
     pub seal_factor: f64,
-    /// τsn = `oil_factor` × τs [1]; 0.9 by default. Allowed [0, 2].
+    /// τsn = `oil_factor` × τs \[1\]; 0.9 by default. Allowed [0, 2].
     pub oil_factor: f64,
-    /// τwn = `hydro_factor` × (drag + buoyancy) with the true CD and geometry [1]; 1.0 by
+    /// τwn = `hydro_factor` × (drag + buoyancy) with the true CD and geometry \[1\]; 1.0 by
     /// default. Allowed [0, 2].
     pub hydro_factor: f64,
 }
 
 impl NominalSplit {
-    /// The default split of DISTURBANCES.md.
+    /// The default split of docs/disturbances.md.
     pub const DEFAULT: NominalSplit = NominalSplit {
         seal_factor: 0.9,
         oil_factor: 0.9,

@@ -7,7 +7,7 @@ use crate::math;
 /// The run-time operating point: ambient (≈ internal oil) pressure and oil temperature.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Environment {
-    /// Ambient pressure [MPa] (joints are pressure-compensated, so internal ≈ ambient).
+    /// Ambient pressure \[MPa\] (joints are pressure-compensated, so internal ≈ ambient).
     /// 10.1 MPa ≈ 1000 m of seawater. Allowed [0, 120] (the deepest ocean is ≈ 110 MPa).
     pub pressure_mpa: f64,
     /// Compensation-oil temperature [°C]. Allowed [−5, 80].
@@ -15,7 +15,7 @@ pub struct Environment {
 }
 
 impl Environment {
-    /// The project's operating point: 1000 m depth (10.1 MPa), 2 °C (DISTURBANCES.md).
+    /// The project's operating point: 1000 m depth (10.1 MPa), 2 °C (docs/disturbances.md).
     pub const DEPTH_1000M: Environment = Environment {
         pressure_mpa: 10.1,
         temperature_c: 2.0,
@@ -55,20 +55,20 @@ pub struct HydroParams {
     pub rho_w: f64,
     /// Gravitational acceleration g [m/s²] for buoyancy; 9.81. Allowed [9.7, 9.9].
     pub g: f64,
-    /// Drag coefficient CD of a cylinder in cross-flow [1]; 1.2 (subcritical Reynolds number).
+    /// Drag coefficient CD of a cylinder in cross-flow \[1\]; 1.2 (subcritical Reynolds number).
     /// Allowed [0, 5].
     pub cd: f64,
-    /// Added-mass coefficient CA of a cylinder [1]; 1.0 (potential flow). Allowed [0, 3].
+    /// Added-mass coefficient CA of a cylinder \[1\]; 1.0 (potential flow). Allowed [0, 3].
     pub ca: f64,
-    /// Cylinder diameters (D2, D3) of links 2 and 3 [m]; (0.12, 0.08). Allowed (0, 0.5].
+    /// Cylinder diameters (D2, D3) of links 2 and 3 \[m\]; (0.12, 0.08). Allowed (0, 0.5].
     pub diameter_m: [f64; 2],
-    /// Cylinder lengths (a2, a3) of links 2 and 3 [m]; they must equal the leg's DH lengths
-    /// (0.66, 0.85) of SPEC §1. Allowed (0, 3].
+    /// Cylinder lengths (a2, a3) of links 2 and 3 \[m\]; they must equal the leg's DH lengths
+    /// (0.66, 0.85) of docs/conventions.md. Allowed (0, 3].
     pub length_m: [f64; 2],
 }
 
 impl HydroParams {
-    /// The defaults of DISTURBANCES.md.
+    /// The defaults of docs/disturbances.md.
     pub const DEFAULT: HydroParams = HydroParams {
         rho_w: 1025.0,
         g: 9.81,
@@ -124,7 +124,7 @@ pub struct SealParams {
     /// Pressure sensitivity of the Coulomb torque kp [N·m/MPa]; 0.3 (energiser squeeze grows
     /// with pressure). Allowed [0, 10].
     pub kp: f64,
-    /// Breakaway (static) to Coulomb ratio rS = TS/TC [1]; 1.5. Allowed [1, 5].
+    /// Breakaway (static) to Coulomb ratio rS = TS/TC \[1\]; 1.5. Allowed [1, 5].
     pub ts_ratio: f64,
     /// Stribeck velocity ωSt [rad/s]; 0.02. Allowed (0, 10].
     pub w_stribeck: f64,
@@ -139,7 +139,7 @@ pub struct SealParams {
 }
 
 impl SealParams {
-    /// The defaults of DISTURBANCES.md (≈ 5 N·m Coulomb at 10 MPa).
+    /// The defaults of docs/disturbances.md (≈ 5 N·m Coulomb at 10 MPa).
     pub const DEFAULT: SealParams = SealParams {
         tc0: 2.0,
         kp: 0.3,
@@ -168,8 +168,8 @@ impl SealParams {
         )
     }
 
-    /// τf of one joint at velocity `dq` [rad/s] and pressure `p_mpa` [MPa] [N·m]
-    /// (DISTURBANCES.md "Dynamic seal resistance τf").
+    /// τf of one joint at velocity `dq` [rad/s] and pressure `p_mpa` \[MPa\] [N·m]
+    /// (docs/disturbances.md "Dynamic seal resistance τf").
     #[inline]
     pub fn torque(&self, dq: f64, p_mpa: f64) -> f64 {
         self.torque_with(dq, p_mpa, math::exp(self.pressure_exponent(p_mpa)))
@@ -204,9 +204,9 @@ impl Default for SealParams {
 /// generator churning oil, reflected to the joint by the square of the gear ratio.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OilParams {
-    /// Gear ratio N [1]; 160 (Benrun BHS32-160). Allowed [1, 1000].
+    /// Gear ratio N \[1\]; 160 (Benrun BHS32-160). Allowed [1, 1000].
     pub gear_ratio: f64,
-    /// Geometric viscous coefficient cv [m³]; 1.8e-2 = 2 × 2π r³ ℓ / gap with r = 25 mm,
+    /// Geometric viscous coefficient cv \[m³\]; 1.8e-2 = 2 × 2π r³ ℓ / gap with r = 25 mm,
     /// ℓ = 46 mm, gap = 0.5 mm (Couette flow in the rotor and wave-generator gaps).
     /// Allowed [0, 1].
     pub cv: f64,
@@ -216,14 +216,14 @@ pub struct OilParams {
     /// Reference temperature Tref of `mu_ref` [°C]; 2. Allowed [−5, 80].
     pub t_ref_c: f64,
     /// Viscosity–temperature coefficient bT of Reynolds' law μ ∝ exp(−bT T) [1/K]; 0.077
-    /// (assumed: μ(20 °C) = μ(2 °C)/4, inside the 3–5× of DISTURBANCES.md). Allowed [0, 0.2].
+    /// (assumed: μ(20 °C) = μ(2 °C)/4, inside the 3–5× of docs/disturbances.md). Allowed [0, 0.2].
     pub b_temp: f64,
     /// Barus pressure–viscosity coefficient αp [1/MPa]; 0.017 (mineral oil). Allowed [0, 0.05].
     pub alpha_p: f64,
 }
 
 impl OilParams {
-    /// The defaults of DISTURBANCES.md (≈ 66 N·m·s/rad at 10 MPa and 2 °C).
+    /// The defaults of docs/disturbances.md (≈ 66 N·m·s/rad at 10 MPa and 2 °C).
     pub const DEFAULT: OilParams = OilParams {
         gear_ratio: 160.0,
         cv: 1.8e-2,
@@ -251,7 +251,7 @@ impl OilParams {
     }
 
     /// Oil viscosity μ(p, T) = μref exp(−bT (T − Tref)) exp(αp p) [Pa·s] at pressure `p_mpa`
-    /// [MPa] and temperature `t_c` [°C] (DISTURBANCES.md "Compensation-oil viscous resistance").
+    /// \[MPa\] and temperature `t_c` [°C] (docs/disturbances.md "Compensation-oil viscous resistance").
     #[inline]
     pub fn viscosity(&self, p_mpa: f64, t_c: f64) -> f64 {
         self.mu_ref * math::exp(self.exponent(p_mpa, t_c))
@@ -313,7 +313,7 @@ pub struct SpeedPressureTable {
 
 impl SpeedPressureTable {
     /// Build a table from speed breakpoints [rad/s] (strictly increasing, 2…25), pressure
-    /// breakpoints [MPa] (strictly increasing, 1…6) and torques [N·m], `torque[i_p][i_v]`,
+    /// breakpoints \[MPa\] (strictly increasing, 1…6) and torques [N·m], `torque[i_p][i_v]`,
     /// given row by row in `torque_rows` (length `pressure.len() × speed.len()`).
     pub fn new(speed: &[f64], pressure: &[f64], torque_rows: &[f64]) -> Result<Self, ParamError> {
         let err = ParamError::new;
@@ -411,7 +411,7 @@ impl SpeedPressureTable {
     pub fn speeds(&self) -> &[f64] {
         &self.speed[..self.n_speed]
     }
-    /// Pressure breakpoints [MPa].
+    /// Pressure breakpoints \[MPa\].
     pub fn pressures(&self) -> &[f64] {
         &self.pressure[..self.n_pressure]
     }
@@ -430,7 +430,7 @@ impl SpeedPressureTable {
         t0 + (t1 - t0) * (v - v0) / (v1 - v0)
     }
 
-    /// The tabulated torque at speed `dq` [rad/s] and pressure `p_mpa` [MPa] [N·m].
+    /// The tabulated torque at speed `dq` [rad/s] and pressure `p_mpa` \[MPa\] [N·m].
     pub fn eval(&self, dq: f64, p_mpa: f64) -> f64 {
         // Speeds beyond ±1000 rad/s are not physical for this leg; clamping keeps the
         // extrapolation finite for any finite input.
@@ -559,7 +559,7 @@ pub struct UnderwaterParams {
 }
 
 impl UnderwaterParams {
-    /// The true models of DISTURBANCES.md (same seal and oil parameters on every joint).
+    /// The true models of docs/disturbances.md (same seal and oil parameters on every joint).
     pub const DEFAULT: UnderwaterParams = UnderwaterParams {
         hydro: HydroParams::DEFAULT,
         seal: [SealModel::Parametric(SealParams::DEFAULT); 3],

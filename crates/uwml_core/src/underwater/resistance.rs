@@ -67,7 +67,7 @@ impl PressureFactors {
 }
 
 /// The joint torques τf (seal) and τs (oil) [N·m] of all joints at `dq` [rad/s] in `env`
-/// (DISTURBANCES.md "Dynamic seal resistance τf", "Compensation-oil viscous resistance τs").
+/// (docs/disturbances.md "Dynamic seal resistance τf", "Compensation-oil viscous resistance τs").
 #[inline]
 pub fn joint_resistance(params: &UnderwaterParams, dq: &Vec3, env: &Environment) -> (Vec3, Vec3) {
     let mut tf = ZERO3;

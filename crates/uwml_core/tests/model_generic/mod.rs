@@ -1,5 +1,5 @@
 //! A straightforward, generic rigid-body model of the leg used ONLY to cross-check the closed
-//! form in `uwml_core::leg`: D-H chain products from the table of SPEC §1 (not eq. (1)), COM
+//! form in `uwml_core::leg`: D-H chain products from the table of docs/conventions.md (not eq. (1)), COM
 //! Jacobians `z_{j−1} × (c − o_{j−1})`, `M = Σ m Jvᵀ Jv + Jωᵀ R I Rᵀ Jω`, and the Christoffel
 //! symbols from exact first derivatives of `M` (forward-mode dual numbers). Written for clarity,
 //! not speed; shares no code with `leg.rs` except `LegParams`.
@@ -146,7 +146,7 @@ fn tr<S: Scalar>(a: &M<S>) -> M<S> {
     c
 }
 
-/// D-H table of SPEC §1: θ offsets (π/2, 0, −π/2), α = (π/2, 0, 0), d = 0, a = lengths.
+/// D-H table of docs/conventions.md: θ offsets (π/2, 0, −π/2), α = (π/2, 0, 0), d = 0, a = lengths.
 pub const THETA_OFFSET: [f64; 3] = [
     core::f64::consts::FRAC_PI_2,
     0.0,
