@@ -17,7 +17,7 @@
 //! - [`scaled_leg`]: the true leg with masses and inertias scaled (mass mismatch).
 //!
 //! Modules by concern: [`params`] (the facts of the bench file and the effect switches),
-//! [`file`] (its reader), [`stages`] (drive, sensors, actuator stage, mass mismatch) and
+//! [`file`](mod@file) (its reader), [`stages`] (drive, sensors, actuator stage, mass mismatch) and
 //! [`run`] (building and running a rig scenario).
 
 pub mod file;
