@@ -70,6 +70,28 @@ impl DriveTrain {
     /// Check the ranges documented on the fields; the error names the field (as in the bench
     /// file, `drive.*` / `sensor.*`), its unit and the allowed range.
     pub fn validate(&self) -> Result<(), ParamError> {
+        self.validate_torque()?;
+        range(
+            "sensor.position_counts_per_joint_rev",
+            "count",
+            "[16, 2^31]",
+            self.position_counts_per_joint_rev,
+            16.0,
+            MAX_POSITION_COUNTS,
+        )?;
+        range(
+            "velocity_counts_per_joint_rev",
+            "count",
+            "[16, 2^31 × 1000]",
+            self.velocity_counts_per_joint_rev,
+            16.0,
+            MAX_VELOCITY_COUNTS,
+        )
+    }
+
+    /// Check the motor, reducer and command fields only (everything but the counts), in the
+    /// order of the fields: what a bench file's `[drive]` section holds.
+    pub fn validate_torque(&self) -> Result<(), ParamError> {
         range(
             "drive.gear_ratio",
             "1",
@@ -115,22 +137,6 @@ impl DriveTrain {
             "(0, 1e5]",
             self.gear_peak_torque_nm,
             1e5,
-        )?;
-        range(
-            "sensor.position_counts_per_joint_rev",
-            "count",
-            "[16, 2^31]",
-            self.position_counts_per_joint_rev,
-            16.0,
-            MAX_POSITION_COUNTS,
-        )?;
-        range(
-            "velocity_counts_per_joint_rev",
-            "count",
-            "[16, 2^31 × 1000]",
-            self.velocity_counts_per_joint_rev,
-            16.0,
-            MAX_VELOCITY_COUNTS,
         )
     }
 }

@@ -53,54 +53,10 @@ impl DriveParams {
     pub fn torque_step(&self) -> f64 {
         self.torque_train().torque_step_nm()
     }
-    /// Validate the ranges documented on the fields.
+    /// Validate the ranges documented on the fields ([`DriveTrain::validate_torque`]: the
+    /// ranges are defined once, with the drive train).
     pub fn validate(&self) -> Result<(), ParamError> {
-        check_range(
-            "drive.gear_ratio",
-            "1",
-            "[1, 1000]",
-            self.gear_ratio,
-            1.0,
-            1000.0,
-        )?;
-        check_pos("drive.efficiency", "1", "(0, 1]", self.efficiency, 1.0)?;
-        check_pos(
-            "drive.motor_kt_nm_per_a",
-            "N*m/A",
-            "(0, 10]",
-            self.motor_kt_nm_per_a,
-            10.0,
-        )?;
-        check_pos(
-            "drive.rated_current_a",
-            "A",
-            "(0, 1000]",
-            self.rated_current_a,
-            1000.0,
-        )?;
-        check_range(
-            "drive.peak_current_a",
-            "A",
-            "[rated_current_a, 2000]",
-            self.peak_current_a,
-            self.rated_current_a,
-            2000.0,
-        )?;
-        check_range(
-            "drive.resolution_per_mille",
-            "per mille",
-            "[0, 100]",
-            self.resolution_per_mille,
-            0.0,
-            100.0,
-        )?;
-        check_pos(
-            "drive.gear_peak_torque_nm",
-            "N*m",
-            "(0, 1e5]",
-            self.gear_peak_torque_nm,
-            1e5,
-        )
+        self.torque_train().validate_torque()
     }
 }
 
