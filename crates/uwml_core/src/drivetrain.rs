@@ -9,7 +9,7 @@
 //!
 //! The same hardware is on every joint.
 
-use crate::error::ParamError;
+use crate::error::{check_pos as pos, check_range as range, ParamError};
 
 /// Motor, reducer and drive scaling of one joint.
 ///
@@ -70,6 +70,28 @@ impl DriveTrain {
     /// Check the ranges documented on the fields; the error names the field (as in the bench
     /// file, `drive.*` / `sensor.*`), its unit and the allowed range.
     pub fn validate(&self) -> Result<(), ParamError> {
+        self.validate_torque()?;
+        range(
+            "sensor.position_counts_per_joint_rev",
+            "count",
+            "[16, 2^31]",
+            self.position_counts_per_joint_rev,
+            16.0,
+            MAX_POSITION_COUNTS,
+        )?;
+        range(
+            "velocity_counts_per_joint_rev",
+            "count",
+            "[16, 2^31 × 1000]",
+            self.velocity_counts_per_joint_rev,
+            16.0,
+            MAX_VELOCITY_COUNTS,
+        )
+    }
+
+    /// Check the motor, reducer and command fields only (everything but the counts), in the
+    /// order of the fields: what a bench file's `[drive]` section holds.
+    pub fn validate_torque(&self) -> Result<(), ParamError> {
         range(
             "drive.gear_ratio",
             "1",
@@ -115,54 +137,7 @@ impl DriveTrain {
             "(0, 1e5]",
             self.gear_peak_torque_nm,
             1e5,
-        )?;
-        range(
-            "sensor.position_counts_per_joint_rev",
-            "count",
-            "[16, 2^31]",
-            self.position_counts_per_joint_rev,
-            16.0,
-            MAX_POSITION_COUNTS,
-        )?;
-        range(
-            "velocity_counts_per_joint_rev",
-            "count",
-            "[16, 2^31 × 1000]",
-            self.velocity_counts_per_joint_rev,
-            16.0,
-            MAX_VELOCITY_COUNTS,
         )
-    }
-}
-
-/// `lo ≤ value ≤ hi`, finite.
-fn range(
-    field: &'static str,
-    unit: &'static str,
-    allowed: &'static str,
-    value: f64,
-    lo: f64,
-    hi: f64,
-) -> Result<(), ParamError> {
-    if value.is_finite() && value >= lo && value <= hi {
-        Ok(())
-    } else {
-        Err(ParamError::new(field, unit, allowed, value))
-    }
-}
-
-/// `0 < value ≤ hi`, finite.
-fn pos(
-    field: &'static str,
-    unit: &'static str,
-    allowed: &'static str,
-    value: f64,
-    hi: f64,
-) -> Result<(), ParamError> {
-    if value.is_finite() && value > 0.0 && value <= hi {
-        Ok(())
-    } else {
-        Err(ParamError::new(field, unit, allowed, value))
     }
 }
 

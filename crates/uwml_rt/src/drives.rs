@@ -109,7 +109,7 @@ mod tests {
     #[test]
     fn drive_train_gives_the_configured_bench_scaling() {
         // The bench's drive train and the [drives] section of the same hardware agree.
-        let t = uwml_core::bench::BenchParams::paper_experiment()
+        let t = uwml_sim::rig::BenchParams::paper_experiment()
             .unwrap()
             .drive_train();
         let m = master_config(&cfg(DRIVES).unwrap()).unwrap();

@@ -1,12 +1,12 @@
-//! Closed-loop acceptance of issue 3: `paper-sim` with Table 3 (SPEC §8) reaches the paper's
+//! Closed-loop check: `paper-sim` with Table 3 (docs/scenarios.md) reaches the paper's
 //! accuracy — max joint error ≤ 1e-5 rad and max foot error ≤ 1e-2 mm per axis over 2–100 s —
 //! and the baselines run the same scenario without diverging.
 //!
 //! Run with `--nocapture` to see the per-window figures and the wall time (informational only).
 
 use uwml_core::control::{AfsmcParams, AnyParams, AstSmcEsoParams, SmcEsoParams, SmcParams};
-use uwml_core::scenario::PAPER_SIM;
-use uwml_core::sim::run_scenario;
+use uwml_sim::scenario::PAPER_SIM;
+use uwml_sim::sim::run_scenario;
 
 #[test]
 fn paper_sim_table3_meets_the_papers_accuracy() {
