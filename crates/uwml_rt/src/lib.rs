@@ -7,6 +7,7 @@
 //! - [`cycle`]: one control cycle without I/O (hook, supervisor, controller, limits, metrics).
 //! - [`canopen_link`]: the `DriveLink` over `uwml_canopen`'s master and a `CanBus`.
 //! - [`drives`]: the `[drives]` section as the CANopen master's configuration.
+//! - [`gains_file`]: the gains file (TOML, gains only) shared with the Python API.
 //! - [`cli`]: `uwml rt` itself.
 //! - [`link`]: what a cycle needs from the CANopen master (the `DriveLink` trait).
 //! - [`runtime`]: the cyclic loop on absolute deadlines or in lock-step.
@@ -31,6 +32,7 @@ pub mod cli;
 pub mod config;
 pub mod cycle;
 pub mod drives;
+pub mod gains_file;
 pub mod link;
 pub mod report;
 #[allow(unsafe_code)]
