@@ -4,16 +4,14 @@
 //! way.
 
 use uwml_canopen::drive::MasterConfig;
-use uwml_core::control::{
-    AfsmcParams, AnyParams, AstSmcEsoParams, Controller, SmcEsoParams, SmcParams,
-};
+use uwml_core::control::{AnyParams, Controller, ObserverInit};
 use uwml_core::leg::LegParams;
 use uwml_core::traj::{CycloidParams, Gait, TrajError};
 use uwml_core::underwater::{
     Environment, NominalSplit, Terms, UnderwaterNominal, UnderwaterParams,
 };
 
-use crate::config::{ConfigError, ControllerKind, RtConfig};
+use crate::config::{ConfigError, RtConfig};
 
 /// Why the configuration could not be wired.
 #[derive(Debug, thiserror::Error)]
@@ -89,48 +87,48 @@ pub fn nominal_model(cfg: &RtConfig) -> Result<UnderwaterNominal<LegParams>, Con
     .map_err(|e| cfg.error("environment", e.to_string()))
 }
 
-/// Build the configured controller (Table 6 gains, `delay_periods = 1`, the configured torque
-/// limit as `tau_max`, measured observer initialisation).
+/// Build the configured controller: the configured gains (`[controller] gains`, Table 6 by
+/// default), `delay_periods = 1`, the configured torque limit as `tau_max`, the configured
+/// period as `h`, measured observer initialisation.
 pub fn build_controller(cfg: &RtConfig) -> Result<Box<dyn Controller + Send>, ConfigError> {
     let h = f64::from(cfg.run.period_us) * 1e-6;
     let tau_max = Some(cfg.limits.tau_max_nm);
     let om = cfg.controller.omega0;
-    let p = match cfg.controller.kind {
-        ControllerKind::AstSmcEso => {
-            let mut p = AstSmcEsoParams::table6();
+    let p = match cfg.controller.gains {
+        AnyParams::AstSmcEso(mut p) => {
             p.h = h;
             p.delay_periods = 1;
             p.tau_max = tau_max;
+            p.observer_init = ObserverInit::Measured;
             if let Some(w) = om {
                 p.omega0 = w;
             }
             AnyParams::AstSmcEso(p)
         }
-        ControllerKind::SmcEso => {
-            let mut p = SmcEsoParams::table6();
+        AnyParams::SmcEso(mut p) => {
             p.h = h;
             p.delay_periods = 1;
             p.tau_max = tau_max;
+            p.observer_init = ObserverInit::Measured;
             if let Some(w) = om {
                 p.omega0 = w;
             }
             AnyParams::SmcEso(p)
         }
-        ControllerKind::Smc => {
-            let mut p = SmcParams::table6();
+        AnyParams::Smc(mut p) => {
             p.h = h;
             p.delay_periods = 1;
             p.tau_max = tau_max;
             AnyParams::Smc(p)
         }
-        ControllerKind::Afsmc => {
-            let mut p = AfsmcParams::table6();
+        AnyParams::Afsmc(mut p) => {
             p.h = h;
             p.delay_periods = 1;
             p.tau_max = tau_max;
             AnyParams::Afsmc(p)
         }
     };
+    debug_assert_eq!(p.kind(), cfg.controller.kind);
     let model = nominal_model(cfg)?;
     let c = p
         .build(model)

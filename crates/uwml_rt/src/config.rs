@@ -8,6 +8,9 @@
 use std::path::{Path, PathBuf};
 
 use toml::{Table, Value};
+use uwml_core::control::{AfsmcParams, AnyParams, AstSmcEsoParams, SmcEsoParams, SmcParams};
+
+use crate::gains_file;
 
 /// A configuration error: `FILE: key: message (unit, allowed range)`.
 #[derive(Clone, Debug, PartialEq)]
@@ -41,6 +44,10 @@ pub use uwml_core::control::ControllerKind;
 pub struct ControllerConfig {
     /// Which controller.
     pub kind: ControllerKind,
+    /// The gains (`gains = "table6"` (default) | `"table3"` | `{ file = "PATH" }` | an inline
+    /// `[controller.gains]` table, read by [`crate::gains_file`]); `h`, `delay_periods` and
+    /// `tau_max` are set from this file when the controller is built.
+    pub gains: AnyParams,
     /// Observer bandwidth ω0 [rad/s] (`None` = the parameter set's own).
     pub omega0: Option<f64>,
     /// Nominal model compensated: the underwater one (drag, buoyancy, seal, oil at the
@@ -338,6 +345,65 @@ const TOP_KEYS: &[&str] = &[
     "drives",
 ];
 
+/// Table 6 of `kind` (the runtime's default gains).
+pub fn table6(kind: ControllerKind) -> AnyParams {
+    match kind {
+        ControllerKind::AstSmcEso => AnyParams::AstSmcEso(AstSmcEsoParams::table6()),
+        ControllerKind::SmcEso => AnyParams::SmcEso(SmcEsoParams::table6()),
+        ControllerKind::Smc => AnyParams::Smc(SmcParams::table6()),
+        ControllerKind::Afsmc => AnyParams::Afsmc(AfsmcParams::table6()),
+    }
+}
+
+/// `[controller] gains`: `"table6"` (default), `"table3"` (ASTSMC-ESO only), `{ file = "PATH" }`
+/// (a gains file, relative to this configuration file, whose `controller` must be `kind`) or an
+/// inline `[controller.gains]` table of the gains themselves.
+fn controller_gains(
+    c: &Ctx<'_>,
+    kind: ControllerKind,
+    v: Option<&Value>,
+) -> Result<AnyParams, ConfigError> {
+    const ALLOWED: &str = "allowed \"table6\" (the paper's experiment gains), \"table3\" (ASTSMC-ESO's simulation gains), { file = \"PATH\" } (a gains file) or a [controller.gains] table of gains";
+    match v {
+        None => Ok(table6(kind)),
+        Some(Value::String(s)) if s == "table6" => Ok(table6(kind)),
+        Some(Value::String(s)) if s == "table3" => match kind {
+            ControllerKind::AstSmcEso => Ok(AnyParams::AstSmcEso(AstSmcEsoParams::table3())),
+            _ => Err(c.err(
+                "controller.gains",
+                format!(
+                    "\"table3\" exists only for \"astsmc-eso\", not {:?}; {ALLOWED}",
+                    kind.name()
+                ),
+            )),
+        },
+        Some(Value::Table(t)) if t.contains_key("file") => {
+            if t.len() != 1 {
+                return Err(c.err(
+                    "controller.gains",
+                    "{ file = \"PATH\" } takes no other key (the gains are in the file)",
+                ));
+            }
+            let rel = match t.get("file") {
+                Some(Value::String(p)) => p,
+                _ => return Err(c.err("controller.gains.file", "must be a string (a path)")),
+            };
+            let path = c.file.parent().unwrap_or(Path::new("")).join(rel);
+            let text = std::fs::read_to_string(&path).map_err(|e| {
+                c.err(
+                    "controller.gains.file",
+                    format!("cannot read {}: {e}", path.display()),
+                )
+            })?;
+            gains_file::read_text(&text, Some(kind), table6)
+                .map_err(|e| c.err("controller.gains.file", format!("{}: {e}", path.display())))
+        }
+        Some(Value::Table(t)) => gains_file::apply_gains(&table6(kind), t, "controller.gains")
+            .map_err(|e| c.err(&e.key, e.message)),
+        Some(_) => Err(c.err("controller.gains", ALLOWED)),
+    }
+}
+
 impl RtConfig {
     /// Read and validate `path`.
     pub fn load(path: &Path) -> Result<RtConfig, ConfigError> {
@@ -454,21 +520,19 @@ impl RtConfig {
             }
             Some(_) => return Err(c.err("controller.kind", "must be a string")),
         };
-        match t.get("gains") {
-            None => {}
-            Some(Value::String(s)) if s == "table6" => {}
-            Some(_) => {
-                return Err(c.err(
-                    "controller.gains",
-                    "allowed \"table6\" (the paper's experiment gains; Table 3 is a simulation set without torque limits)",
-                ))
-            }
-        }
+        let gains = controller_gains(&c, kind, t.get("gains"))?;
         // The bus applies a setpoint at the next SYNC: a controller assuming no delay would
         // compensate the wrong torque in its observer (docs/discretisation.md).
         c.int(t, "controller", "delay_periods", "periods", 1, 1, Some(1))?;
         let omega0 = match t.get("omega0") {
             None => None,
+            // A tuned ω0 must not be overridden silently by a key of the same file.
+            Some(_) if matches!(t.get("gains"), Some(Value::Table(_))) => {
+                return Err(c.err(
+                    "controller.omega0",
+                    "the gains file (or [controller.gains]) sets the gains: remove omega0 here",
+                ))
+            }
             Some(_) => {
                 Some(c.float(t, "controller", "omega0", "rad/s", 0.0, 1000.0, true, None)?)
             }
@@ -486,6 +550,7 @@ impl RtConfig {
         };
         let controller = ControllerConfig {
             kind,
+            gains,
             omega0,
             underwater_nominal,
         };
@@ -756,6 +821,92 @@ dq_max_rad_s = [3, 3, 3]
             e.to_string()
                 .starts_with("/nonexistent/rt.toml: cannot read"),
             "{e}"
+        );
+    }
+
+    #[test]
+    fn controller_gains_choices() {
+        use uwml_core::control::AstSmcEsoParams;
+        let with = |g: &str| {
+            MINIMAL.replace(
+                "kind = \"astsmc-eso\"",
+                &format!("kind = \"astsmc-eso\"\n{g}"),
+            )
+        };
+        let c = parse(MINIMAL).unwrap();
+        assert_eq!(
+            c.controller.gains,
+            AnyParams::AstSmcEso(AstSmcEsoParams::table6())
+        );
+        let c = parse(&with("gains = \"table3\"")).unwrap();
+        assert_eq!(
+            c.controller.gains,
+            AnyParams::AstSmcEso(AstSmcEsoParams::table3())
+        );
+        expect_err(
+            &with("gains = \"table3\"").replace("astsmc-eso", "smc"),
+            "controller.gains",
+            "exists only for \"astsmc-eso\"",
+        );
+        expect_err(
+            &with("gains = \"table9\""),
+            "controller.gains",
+            "allowed \"table6\"",
+        );
+
+        // A gains file, relative to the configuration file.
+        let dir = std::env::temp_dir().join(format!("uwml-rt-gains-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut tuned = AstSmcEsoParams::table6();
+        tuned.k10 = [11.0, 21.0, 9.5];
+        tuned.omega0 = 70.0;
+        let text = gains_file::to_text(&AnyParams::AstSmcEso(tuned), "test");
+        std::fs::write(dir.join("g.toml"), &text).unwrap();
+        let cfg_path = dir.join("rt.toml");
+        let cfg = with("gains = { file = \"g.toml\" }");
+        let c = RtConfig::parse(&cfg, &cfg_path).unwrap();
+        assert_eq!(c.controller.gains, AnyParams::AstSmcEso(tuned));
+        // the file's controller must be `kind`
+        let e = RtConfig::parse(&cfg.replace("astsmc-eso", "smc-eso"), &cfg_path).unwrap_err();
+        assert_eq!(e.key, "controller.gains.file", "{e}");
+        assert!(
+            e.to_string().contains("the gains are for \"astsmc-eso\""),
+            "{e}"
+        );
+        // a file carrying a loop field is refused
+        std::fs::write(
+            dir.join("g.toml"),
+            text.replace("[gains]\n", "[gains]\ntau_max = 5\n"),
+        )
+        .unwrap();
+        let e = RtConfig::parse(&cfg, &cfg_path).unwrap_err();
+        assert!(e.to_string().contains("gains.tau_max: not a gain"), "{e}");
+        let e = RtConfig::parse(&with("gains = { file = \"nope.toml\" }"), &cfg_path).unwrap_err();
+        assert!(e.to_string().contains("cannot read"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+
+        // An inline table: the same rules.
+        let body = text.split("[gains]\n").nth(1).unwrap();
+        let inline = format!("{MINIMAL}\n[controller.gains]\n{body}");
+        let c = parse(&inline).unwrap();
+        assert_eq!(c.controller.gains, AnyParams::AstSmcEso(tuned));
+        expect_err(
+            &inline.replace("k10 = [11.0, 21.0, 9.5]", "k10 = [11.0, -1.0, 9.5]"),
+            "controller.gains",
+            "k10[joint 2]",
+        );
+        expect_err(
+            &format!("{inline}h = 0.002\n"),
+            "controller.gains.h",
+            "not a gain",
+        );
+        expect_err(
+            &inline.replace(
+                "kind = \"astsmc-eso\"",
+                "kind = \"astsmc-eso\"\nomega0 = 50",
+            ),
+            "controller.omega0",
+            "remove omega0",
         );
     }
 }

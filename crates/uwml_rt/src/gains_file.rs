@@ -274,11 +274,7 @@ pub fn apply_gains(base: &AnyParams, gains: &Table, prefix: &str) -> Result<AnyP
         if !fields.iter().any(|f| f.name == k) {
             return Err(err(
                 &key,
-                format!(
-                    "unknown gain of {}; gains: {}",
-                    kind.name(),
-                    names(kind)
-                ),
+                format!("unknown gain of {}; gains: {}", kind.name(), names(kind)),
             ));
         }
     }
@@ -302,7 +298,11 @@ pub fn apply_gains(base: &AnyParams, gains: &Table, prefix: &str) -> Result<AnyP
                     if a.len() != 3 {
                         return Err(err(
                             &key,
-                            format!("has {} entries; expected 3 (joints 1–3) [{}]", a.len(), f.unit),
+                            format!(
+                                "has {} entries; expected 3 (joints 1–3) [{}]",
+                                a.len(),
+                                f.unit
+                            ),
                         ));
                     }
                     let mut out = [0.0; 3];
