@@ -11,9 +11,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use uwml_core::control::{
-    self as core_ctl, AnyParams, Controller, ObserverInit, ParamError, Reference,
+    self as core_ctl, AnyParams, Controller, ControllerKind, ObserverInit, ParamError, Reference,
 };
 use uwml_core::leg::{LegParams, RigidLeg};
+use uwml_rt::gains_file;
 
 use crate::errors::{mat3_to_py, scalar, vec3, vec3_generic, vec3_to_py};
 use crate::stepargs::{self, Ndarray, Out3};
@@ -91,7 +92,7 @@ fn tau_max_repr(t: &Option<[f64; 3]>) -> String {
 /// `#[pymethods]` sees its block before any nested macro would expand.
 macro_rules! params_class {
     (
-        $py:ident, $core:ty, $pyname:literal, $doc:literal,
+        $py:ident, $core:ty, $variant:ident, $pyname:literal, $doc:literal,
         ctors { $($ctor:ident => $ctor_doc:literal),* },
         default = $default:ident,
         scalars { $($s:ident : $s_unit:literal),* },
@@ -186,6 +187,72 @@ macro_rules! params_class {
                 Self::FIELDS.to_vec()
             }
 
+            /// The names of the gains (the fields a gains file carries: every field but `h`,
+            /// `observer_init`, `delay_periods` and `tau_max`), in order.
+            #[staticmethod]
+            fn gain_fields() -> Vec<&'static str> {
+                gains_file::gain_fields(ControllerKind::$variant).iter().map(|f| f.name).collect()
+            }
+
+            /// Every field as a plain dict (floats, lists of 3 floats, str, int, None):
+            /// `from_dict(p.to_dict()) == p`.
+            fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
+                to_dict(slf.as_any(), Self::FIELDS)
+            }
+
+            /// The class default with the fields of `d` changed (validated like `replace`;
+            /// TypeError for an unknown field).
+            #[staticmethod]
+            fn from_dict(d: &Bound<'_, PyDict>) -> PyResult<Self> {
+                $py { inner: <$core>::$default() }.replace(Some(d))
+            }
+
+            /// The gains file of these gains (TOML: `controller = "...",` and a `[gains]` table;
+            /// docs/tuning.md): written to `path` when given, and returned as text. `header`
+            /// becomes `#` comment lines at the top (e.g. how the gains were obtained).
+            #[pyo3(signature = (path=None, header=""))]
+            fn to_toml(&self, path: Option<std::path::PathBuf>, header: &str) -> PyResult<String> {
+                let text = gains_file::to_text(&AnyParams::$variant(self.inner), header);
+                if let Some(p) = path {
+                    std::fs::write(&p, &text).map_err(|e| {
+                        pyo3::exceptions::PyOSError::new_err(format!("{}: cannot write: {e}", p.display()))
+                    })?;
+                }
+                Ok(text)
+            }
+
+            /// Read a gains file (its `controller` must be this class's): the gains from the
+            /// file, every other field (`h`, `observer_init`, `delay_periods`, `tau_max`) from
+            /// `base` (default: the class default). ValueError naming the file and key for a
+            /// bad file — the same rules and messages as `uwml rt` (a file carrying a field that
+            /// is not a gain is refused).
+            #[staticmethod]
+            #[pyo3(signature = (path, base=None))]
+            fn from_toml(path: std::path::PathBuf, base: Option<PyRef<'_, Self>>) -> PyResult<Self> {
+                let base = base.map(|b| b.inner).unwrap_or_else(<$core>::$default);
+                let text = std::fs::read_to_string(&path).map_err(|e| {
+                    pyo3::exceptions::PyOSError::new_err(format!("{}: cannot read: {e}", path.display()))
+                })?;
+                match gains_file::read_text(&text, Some(ControllerKind::$variant), |_| AnyParams::$variant(base)) {
+                    Ok(AnyParams::$variant(p)) => Ok($py { inner: p }),
+                    Ok(_) => unreachable!("read_text checks the controller"),
+                    Err(e) => Err(PyValueError::new_err(format!("{}: {e}", path.display()))),
+                }
+            }
+
+            fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (&'static str, Bound<'py, PyDict>))> {
+                let f = slf.py().import("uwml._uwml")?.getattr("_params_from_dict")?;
+                Ok((f, ($pyname, to_dict(slf.as_any(), Self::FIELDS)?)))
+            }
+
+            fn __copy__(&self) -> Self {
+                self.clone()
+            }
+
+            fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+                self.clone()
+            }
+
             fn __repr__(&self) -> String {
                 let mut parts: Vec<String> = Vec::new();
                 $(parts.push(format!("{}={}", stringify!($s), self.inner.$s));)*
@@ -200,6 +267,41 @@ macro_rules! params_class {
     };
 }
 
+/// Every field of a parameter object as a plain dict (ndarrays as lists).
+fn to_dict<'py>(obj: &Bound<'py, PyAny>, fields: &[&str]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(obj.py());
+    for f in fields {
+        let v = obj.getattr(*f)?;
+        let v = if v.hasattr("tolist")? {
+            v.call_method0("tolist")?
+        } else {
+            v
+        };
+        d.set_item(*f, v)?;
+    }
+    Ok(d)
+}
+
+/// Unpickling: the parameter class named `class` from its `to_dict`.
+#[pyfunction]
+fn _params_from_dict<'py>(
+    py: Python<'py>,
+    class: &str,
+    d: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match class {
+        "AstSmcEsoParams" => Bound::new(py, AstSmcEsoParams::from_dict(d)?)?.into_any(),
+        "SmcEsoParams" => Bound::new(py, SmcEsoParams::from_dict(d)?)?.into_any(),
+        "SmcParams" => Bound::new(py, SmcParams::from_dict(d)?)?.into_any(),
+        "AfsmcParams" => Bound::new(py, AfsmcParams::from_dict(d)?)?.into_any(),
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "unknown parameter class {other:?}"
+            )))
+        }
+    })
+}
+
 fn set_observer_init(p: &mut ObserverInit, key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
     if key == "observer_init" {
         *p = observer_init_field(v)?;
@@ -210,7 +312,7 @@ fn set_observer_init(p: &mut ObserverInit, key: &str, v: &Bound<'_, PyAny>) -> P
 }
 
 params_class!(
-    AstSmcEsoParams, core_ctl::AstSmcEsoParams, "AstSmcEsoParams",
+    AstSmcEsoParams, core_ctl::AstSmcEsoParams, AstSmcEso, "AstSmcEsoParams",
     "ASTSMC-ESO parameters (eqs. 13–36, docs/control.md): `table3()` (simulation) or `table6()` (experiment).",
     ctors {
         table3 => "Table 3 (Section 5) with ω0 = 60, h = 1 ms, observer_init \"measured\".",
@@ -235,7 +337,7 @@ params_class!(
 );
 
 params_class!(
-    SmcEsoParams, core_ctl::SmcEsoParams, "SmcEsoParams",
+    SmcEsoParams, core_ctl::SmcEsoParams, SmcEso, "SmcEsoParams",
     "SMC-ESO parameters (eqs. 17–19): `table6()` = SMC's Table 6 gains with ω0 = 60 (docs/control.md); delta = 0 is sign(s) as (19).",
     ctors { table6 => "SMC's Table 6 gains, ω0 = 60, delta = 0 (sign)." },
     default = table6,
@@ -254,7 +356,7 @@ params_class!(
 );
 
 params_class!(
-    SmcParams, core_ctl::SmcParams, "SmcParams",
+    SmcParams, core_ctl::SmcParams, Smc, "SmcParams",
     "SMC parameters (eq. 40 with boundary layer): `table6()`.",
     ctors { table6 => "Table 6: λ1 = (400, 600, 600), λ2 = (10, 20, 8), λr = (150, 180, 100), δ = 0.1." },
     default = table6,
@@ -267,7 +369,7 @@ params_class!(
 );
 
 params_class!(
-    AfsmcParams, core_ctl::AfsmcParams, "AfsmcParams",
+    AfsmcParams, core_ctl::AfsmcParams, Afsmc, "AfsmcParams",
     "AFSMC parameters (eqs. 41–44): `table6()`.",
     ctors { table6 => "Table 6: λ1 = (400, 600, 600), λ2 = (10, 20, 8), Γ = 1500; widths of (44); θmax = 500 N·m." },
     default = table6,
@@ -585,5 +687,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Afsmc>()?;
     m.add_class::<Finding>()?;
     m.add_function(wrap_pyfunction!(validate_gains, m)?)?;
+    m.add_function(wrap_pyfunction!(_params_from_dict, m)?)?;
     Ok(())
 }

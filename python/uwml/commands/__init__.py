@@ -5,4 +5,5 @@ from . import (  # noqa: F401
     demo,  # noqa: F401
     info,  # noqa: F401
     reproduce,
+    tune,
 )

@@ -246,10 +246,40 @@ def plots(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
     return files
 
 
+def with_gains(config: Path, gains: Path, out_dir: Path) -> Path:
+    """A copy of the runtime configuration `config` (in `out_dir`) whose `[controller] gains`
+    is the gains file `gains` (docs/tuning.md); the file's `controller` must match `kind`, which
+    `uwml rt` checks."""
+    import re
+
+    text = config.read_text()
+    line = f"gains = {{ file = {json.dumps(str(gains.resolve()))} }}"
+    head, sep, rest = text.partition("[controller]")
+    if not sep:
+        raise ValueError(f"{config}: no [controller] section")
+    # The [controller] section ends at the next table header.
+    m = re.search(r"(?m)^\[", rest)
+    section, tail = (rest, "") if m is None else (rest[: m.start()], rest[m.start() :])
+    section, n = re.subn(r"(?m)^gains\s*=.*$", line, section)
+    if n == 0:
+        section = "\n" + line + section
+    out = out_dir / f"{config.stem}.gains.toml"
+    out.write_text(head + sep + section + tail)
+    return out
+
+
 def run_demo(
-    out_dir: Path, config: Path, duration: float, timeout: float, lockstep: bool = False
+    out_dir: Path,
+    config: Path,
+    duration: float,
+    timeout: float,
+    lockstep: bool = False,
+    gains: Path | None = None,
+    scenario: str | None = None,
 ) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
+    if gains is not None:
+        config = with_gains(config, gains, out_dir)
     port = _free_port()
     bus = f"socketcand://127.0.0.1:{port}/vcan0"
     truth = out_dir / "truth.csv"
@@ -275,14 +305,23 @@ def run_demo(
             return 1
         ls = ["--lockstep"] if lockstep else []
         plant = subprocess.Popen(
-            _uwml("plant", "--bus", bus, "--truth", str(truth), *ls),
+            _uwml(
+                "plant",
+                "--bus",
+                bus,
+                "--truth",
+                str(truth),
+                *ls,
+                *(["--scenario", scenario] if scenario else []),
+            ),
             stdout=logs["plant"],
             stderr=subprocess.STDOUT,
         )
         sched.append(_realtime(plant, "plant", 70, cpu=0))
         time.sleep(0.5)
         print(
-            f"uwml demo: hub on 127.0.0.1:{port}, plant (paper-experiment) and runtime (Table 6 ASTSMC-ESO) starting"
+            f"uwml demo: hub on 127.0.0.1:{port}, plant ({scenario or 'paper-experiment'}) and runtime "
+            f"({'gains ' + str(gains) if gains else 'Table 6 ASTSMC-ESO'}) starting"
         )
         rt = subprocess.Popen(
             _uwml(
@@ -383,10 +422,31 @@ def configure(parser: argparse.ArgumentParser) -> Command:
         "the timing figures are then not real-time figures",
     )
 
+    parser.add_argument(
+        "--gains",
+        type=Path,
+        help="a gains file (e.g. configs/gains/astsmc-eso-tuned.toml) run instead of the "
+        "configuration's gains (docs/tuning.md)",
+    )
+    parser.add_argument(
+        "--scenario", help="the plant's scenario (uwml plant --scenario; default paper-experiment)"
+    )
+
     def run(args: argparse.Namespace) -> int:
         if not (0 < args.duration <= 3600):
             print("uwml demo: --duration allowed (0, 3600] s", file=sys.stderr)
             return 2
-        return run_demo(args.out, args.config, args.duration, args.timeout, args.lockstep)
+        if args.gains is not None and not args.gains.is_file():
+            print(f"uwml demo: --gains {args.gains}: no such file", file=sys.stderr)
+            return 2
+        return run_demo(
+            args.out,
+            args.config,
+            args.duration,
+            args.timeout,
+            args.lockstep,
+            gains=args.gains,
+            scenario=args.scenario,
+        )
 
     return run
