@@ -30,7 +30,7 @@ import numpy as np
 from ..cli import Command, command
 
 if TYPE_CHECKING:
-    import uwml
+    pass
 
 #: The runtime's controller names (``kind``) -> the parameter class and its default gains.
 CONTROLLERS = ("astsmc-eso", "smc-eso", "smc", "afsmc")
@@ -41,8 +41,13 @@ TORQUE_BUDGET = 0.01
 #: CVaR level: the mean of the worst (1 - CVAR_ALPHA) share of runs.
 CVAR_ALPHA = 0.9
 #: Default search range of each gain: Table 6's value times [1/DEFAULT_SPAN, DEFAULT_SPAN],
-#: log scale.
-DEFAULT_SPAN = 4.0
+#: log scale. Wider ranges mostly find unstable gains (Table 6's basin is narrow on the rig).
+DEFAULT_SPAN = 2.0
+#: The gains searched by default (the rest stay at Table 6): the sliding surface, the reaching
+#: law's (A17)/(35) gains and the observer bandwidth. `--gains` widens or narrows the set.
+DEFAULT_GAINS = {
+    "astsmc-eso": ["omega0", "lambda1", "k10", "k20", "alpha0", "beta0", "a"],
+}
 #: A diverged or failed run's objective (μe [mm]): far above any real run, finite so the
 #: sampler can still rank it.
 FAILED_MU_MM = 1e4
@@ -87,32 +92,65 @@ def params_class(controller: str) -> Any:
 
 @dataclass(frozen=True)
 class Dim:
-    """One searched number: gain ``gain`` of joint ``joint`` (None for a scalar gain)."""
+    """One searched number: gain ``gain`` of joint ``joint`` (None for a scalar gain), log scale
+    in [low, high]. ``mode`` "value" searches the gain itself; ASTSMC-ESO's k20 and a are
+    searched relative to their Theorem-2 bounds instead (docs/tuning.md): "a17_margin" is
+    k20 / (A17's bound on k20), "a_fraction" is a · β0, so (A17) and a < 1/β0 (35) hold wherever
+    the margin exceeds 1 and the fraction stays below 1."""
 
     gain: str
     joint: int | None
     low: float
     high: float
+    mode: str = "value"
 
     @property
     def name(self) -> str:
-        return self.gain if self.joint is None else f"{self.gain}_{self.joint + 1}"
+        g = {"value": self.gain, "a17_margin": "k20_margin", "a_fraction": "a_fraction"}[self.mode]
+        return g if self.joint is None else f"{g}_{self.joint + 1}"
+
+
+#: ASTSMC-ESO's relative dimensions: (gain, mode, default bounds).
+RELATIVE = {"k20": ("a17_margin", (1.01, 10.0)), "a": ("a_fraction", (0.3, 0.99))}
+#: Lower limits of Theorem 2 on α0 (> 5^¼) and β0 (> 1), with a margin, applied to the bounds.
+STRICT_LOWER = {"alpha0": 1.5, "beta0": 1.05}
+
+
+def a17_bound(alpha0: np.ndarray, beta0: np.ndarray, k10: np.ndarray) -> np.ndarray:
+    """(A17)'s lower bound on k20 (docs/control.md): k10² (8 β0 + 22 + 9 α0²) / (4 (β0 − 1))."""
+    return np.asarray(k10**2 * (8 * beta0 + 22 + 9 * alpha0**2) / (4 * (beta0 - 1)), dtype=float)
 
 
 def search_space(
-    base: Any, gains: Sequence[str] | None, bounds: dict[str, tuple[float, float]]
+    base: Any,
+    gains: Sequence[str] | None,
+    bounds: dict[str, tuple[float, float]],
+    relative: bool = True,
 ) -> list[Dim]:
     """The dimensions: each listed gain (default: every gain), per joint, log scale, within
-    ``bounds[gain]`` (absolute) or Table 6's value × [1/4, 4]."""
+    ``bounds[gain]`` (absolute) or Table 6's value × [1/2, 2]. For ASTSMC-ESO (``relative``)
+    k20 and a are searched relative to their Theorem-2 bounds (names ``k20_margin``,
+    ``a_fraction`` in ``bounds``), and α0, β0 stay above Theorem 2's lower limits."""
     fields = list(base.gain_fields())
+    rel = relative and "k20" in fields and "beta0" in fields
+    names = fields + (["k20_margin", "a_fraction"] if rel else [])
     chosen = list(gains) if gains else fields
     for g in chosen:
         if g not in fields:
-            raise TuneError(f"--gains: {g!r} is not a gain of this controller; gains: {', '.join(fields)}")
+            raise TuneError(
+                f"--gains: {g!r} is not a gain of this controller; gains: {', '.join(fields)}"
+            )
     for g, (lo, hi) in bounds.items():
-        if g not in fields:
-            raise TuneError(f"--bound {g}: not a gain of this controller; gains: {', '.join(fields)}")
-        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo):
+        if g not in names:
+            raise TuneError(
+                f"--bound {g}: not a gain of this controller; allowed: {', '.join(names)}"
+            )
+        if rel and g in RELATIVE:
+            raise TuneError(
+                f"--bound {g}: {g} is searched relative to its Theorem-2 bound; give "
+                f"--bound {'k20_margin' if g == 'k20' else 'a_fraction'}=LOW:HIGH"
+            )
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo > 0):
             raise TuneError(f"--bound {g}={lo}:{hi}: bounds must be finite and > 0 (log scale)")
         if lo >= hi:
             raise TuneError(f"--bound {g}={lo}:{hi}: inverted bounds (low must be below high)")
@@ -120,6 +158,13 @@ def search_space(
     for g in chosen:
         value = np.atleast_1d(np.asarray(getattr(base, g), dtype=float))
         for j, v in enumerate(value):
+            joint = None if value.size == 1 else j
+            if rel and g in RELATIVE:
+                mode, default = RELATIVE[g]
+                key = "k20_margin" if g == "k20" else "a_fraction"
+                lo, hi = bounds.get(key, default)
+                dims.append(Dim(g, joint, float(lo), float(hi), mode))
+                continue
             if g in bounds:
                 lo, hi = bounds[g]
             elif v > 0:
@@ -127,7 +172,13 @@ def search_space(
             else:
                 # A zero default (e.g. delta0 = 0) has no log-scale neighbourhood.
                 continue
-            dims.append(Dim(g, None if value.size == 1 else j, float(lo), float(hi)))
+            if rel and g in STRICT_LOWER:
+                lo = max(lo, STRICT_LOWER[g])
+                if lo >= hi:
+                    raise TuneError(
+                        f"--bound {g}: the range must reach above {STRICT_LOWER[g]} (Theorem 2)"
+                    )
+            dims.append(Dim(g, joint, float(lo), float(hi)))
     if not dims:
         raise TuneError("nothing to tune: every chosen gain is 0 in Table 6 (give --bound)")
     return dims
@@ -136,13 +187,46 @@ def search_space(
 def params_from(base: Any, dims: Sequence[Dim], values: dict[str, float]) -> Any:
     """``base`` with the dimensions' values (a ValueError for values the core refuses)."""
     changes: dict[str, Any] = {}
+
+    def cur(g: str) -> Any:
+        if g not in changes:
+            v = getattr(base, g)
+            changes[g] = float(v) if np.ndim(v) == 0 else list(np.asarray(v, dtype=float))
+        return changes[g]
+
     for d in dims:
+        if d.mode != "value":
+            continue
         if d.joint is None:
             changes[d.gain] = values[d.name]
         else:
-            cur = changes.setdefault(d.gain, list(np.asarray(getattr(base, d.gain), dtype=float)))
-            cur[d.joint] = values[d.name]
+            cur(d.gain)[d.joint] = values[d.name]
+    for d in dims:
+        if d.mode == "value":
+            continue
+        j = d.joint if d.joint is not None else 0
+        al, be, k1 = (float(np.atleast_1d(cur(g))[j]) for g in ("alpha0", "beta0", "k10"))
+        if d.mode == "a17_margin":
+            bound = float(a17_bound(np.array(al), np.array(be), np.array(k1)))
+            cur("k20")[j] = values[d.name] * bound
+        else:
+            cur("a")[j] = values[d.name] / be
     return base.replace(**changes)
+
+
+def dim_value(p: Any, d: Dim) -> float:
+    """The value of dimension ``d`` at the parameters ``p`` (Table 6's starting point)."""
+
+    def at(g: str) -> float:
+        v = np.atleast_1d(np.asarray(getattr(p, g), dtype=float))
+        return float(v[0 if d.joint is None else d.joint])
+
+    if d.mode == "a17_margin":
+        b = float(a17_bound(np.array(at("alpha0")), np.array(at("beta0")), np.array(at("k10"))))
+        return at("k20") / b
+    if d.mode == "a_fraction":
+        return at("a") * at("beta0")
+    return at(d.gain)
 
 
 # --- Evaluation ----------------------------------------------------------------------------
@@ -162,7 +246,21 @@ class Stats:
         return sum(e is not None for e in self.errors)
 
 
-def _legacy_stats(d: dict[str, Any]) -> tuple[float, float, float, str | None]:
+def _legacy_limit(scenario: str) -> float | None:
+    # The committed bench's joint torque limit [N·m] (the emulated-rig scenarios); None = none.
+    if not scenario.startswith("paper-experiment"):
+        return None
+    import tempfile
+
+    import uwml
+
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "bench.toml"
+        f.write_text(uwml.paper_experiment_bench_toml())
+        return float(uwml.read_bench(str(f))["joint_torque_limit_nm"])
+
+
+def _legacy_stats(d: dict[str, Any], limit: float | None) -> tuple[float, float, float, str | None]:
     # simulate_batch before the typed results: figures from the recorded arrays.
     if "metrics" not in d:
         return (math.nan, math.nan, math.nan, str(d.get("error", "failed")))
@@ -171,8 +269,9 @@ def _legacy_stats(d: dict[str, Any]) -> tuple[float, float, float, str | None]:
     t0, t1 = d["metrics_window"]
     w = (t >= t0) & (t <= t1)
     tau = np.asarray(d["tau"])[w]
-    applied = np.asarray(d["tau_applied"])[w]
-    sat = float(np.mean(np.any(np.abs(tau - applied) > 1e-9, axis=1))) if len(tau) else 0.0
+    sat = 0.0
+    if limit is not None and len(tau):
+        sat = float(np.mean(np.any(np.abs(tau) >= limit * (1 - 1e-9), axis=1)))
     dt = np.diff(tau, axis=0)
     chat = float(np.sqrt(np.mean(dt**2))) if len(dt) else 0.0
     return (mu, sat, chat, None)
@@ -186,10 +285,10 @@ def run_batch(
     error (``on_error="nan"``): one diverging perturbation does not lose the batch."""
     import uwml
 
+    # Typed loosely: this also runs against builds whose simulate_batch predates on_error.
+    batch: Any = uwml.simulate_batch
     try:
-        results = uwml.simulate_batch(
-            runs, record=False, progress=progress, threads=threads, on_error="nan"
-        )
+        results = batch(runs, record=False, progress=progress, threads=threads, on_error="nan")
     except TypeError as e:
         if "on_error" not in str(e):
             raise
@@ -215,6 +314,7 @@ def _run_batch_legacy(
 ) -> list[tuple[float, float, float, str | None]]:
     import uwml
 
+    limit = _legacy_limit(str(runs[0].get("scenario", ""))) if runs else None
     legacy = []
     for r in runs:
         r = dict(r)
@@ -222,11 +322,18 @@ def _run_batch_legacy(
         if "params" in r:
             r["controller"] = r.pop("params")
         legacy.append(r)
+    try:
+        return [
+            _legacy_stats(d, limit)
+            for d in uwml.simulate_batch(legacy, record=True, progress=False, threads=threads)
+        ]
+    except (ValueError, RuntimeError):
+        pass  # one run failed: run them one by one to keep the others
     out: list[tuple[float, float, float, str | None]] = []
     for r in legacy:
         try:
             (d,) = uwml.simulate_batch([r], record=True, progress=False, threads=threads)
-            out.append(_legacy_stats(d))
+            out.append(_legacy_stats(d, limit))
         except (ValueError, RuntimeError) as e:
             out.append((math.nan, math.nan, math.nan, str(e)))
     return out
@@ -236,8 +343,9 @@ def supports_perturb() -> bool:
     """Whether this build's ``simulate_batch`` draws perturbed models (``perturb=True``)."""
     import uwml
 
+    batch: Any = uwml.simulate_batch
     try:
-        uwml.simulate_batch([], record=False, progress=False, on_error="nan")
+        batch([], record=False, progress=False, on_error="nan")
         return True
     except TypeError:
         return False
@@ -275,7 +383,7 @@ class Pool:
             n = len(runs)
             k = min(self.chunks, n) or 1
             bounds = [round(i * n / k) for i in range(k + 1)]
-            refs = [self._remote.remote(runs[a:b]) for a, b in zip(bounds, bounds[1:])]
+            refs = [self._remote.remote(runs[a:b]) for a, b in zip(bounds, bounds[1:], strict=True)]
             rows = [row for part in self.ray.get(refs) for row in part]
         return Stats(
             mu=np.array([r[0] for r in rows], dtype=float),
@@ -337,6 +445,8 @@ def constraints(params: Any, s: Stats, chat_ref: float) -> list[float]:
 
 
 CONSTRAINT_NAMES = ("theorem2_findings", "torque_budget", "chattering_budget", "failed_runs")
+#: Whether the installed Optuna takes constraints on the trial (set by _sampler).
+NATIVE_CONSTRAINTS = False
 
 
 # --- The study -----------------------------------------------------------------------------
@@ -382,17 +492,32 @@ class TuneResult:
     summary: dict[str, Any]
 
 
-def _runs(cfg: TuneConfig, params: Any, seeds: Sequence[int], perturb: bool) -> list[dict[str, Any]]:
+def _runs(
+    cfg: TuneConfig, params: Any, seeds: Sequence[int], perturb: bool
+) -> list[dict[str, Any]]:
     runs = []
     for s in seeds:
-        r: dict[str, Any] = {"params": params, "scenario": cfg.scenario, "seed": int(s), "perturb": perturb}
+        r: dict[str, Any] = {
+            "params": params,
+            "scenario": cfg.scenario,
+            "seed": int(s),
+            "perturb": perturb,
+        }
         if cfg.duration is not None:
             r["duration"] = cfg.duration
         runs.append(r)
     return runs
 
 
-def _sampler(optuna: Any, cfg: TuneConfig, constraints_func: Callable[[Any], Sequence[float]]) -> Any:
+def _sampler(
+    optuna: Any, cfg: TuneConfig, constraints_func: Callable[[Any], Sequence[float]]
+) -> Any:
+    global NATIVE_CONSTRAINTS
+    # Optuna ≥ 5 reads constraints set on the trial (Trial.set_constraint); before, the sampler
+    # takes a constraints_func. Either way the same values.
+    NATIVE_CONSTRAINTS = hasattr(optuna.trial.Trial, "set_constraint")
+    if NATIVE_CONSTRAINTS:
+        constraints_func = None  # type: ignore[assignment]
     if cfg.sampler == "tpe":
         return optuna.samplers.TPESampler(
             seed=cfg.seed, constraints_func=constraints_func, multivariate=True, n_startup_trials=10
@@ -414,7 +539,9 @@ def _storage(optuna: Any, cfg: TuneConfig) -> tuple[Any, str]:
     url = cfg.storage or f"sqlite:///{(cfg.out / 'study.db').resolve()}"
     try:
         return optuna.storages.RDBStorage(url), url
-    except Exception as e:  # SQLAlchemy raises many kinds (ArgumentError, OperationalError, ImportError)
+    except (
+        Exception
+    ) as e:  # SQLAlchemy raises many kinds (ArgumentError, OperationalError, ImportError)
         raise TuneError(f"--storage {url!r}: cannot open the study database: {e}") from None
 
 
@@ -435,7 +562,7 @@ def tune(cfg: TuneConfig) -> TuneResult:
         raise TuneError("--trials and --perturbations must be at least 1")
     cls = params_class(cfg.controller)
     base = cls.table6()
-    dims = search_space(base, cfg.gains, cfg.bounds)
+    dims = search_space(base, cfg.gains or DEFAULT_GAINS.get(cfg.controller), cfg.bounds)
     cfg.out.mkdir(parents=True, exist_ok=True)
     storage, url = _storage(optuna, cfg)
     name = cfg.study_name or (
@@ -466,14 +593,22 @@ def tune(cfg: TuneConfig) -> TuneResult:
             study.set_user_attr("table6", ref)
             study.set_user_attr(
                 "config",
-                {"controller": cfg.controller, "scenario": cfg.scenario, "objective": cfg.objective,
-                 "perturbations": cfg.perturbations, "seed": cfg.seed, "duration": cfg.duration,
-                 "perturb": perturb, "dims": [d.name for d in dims]},
+                {
+                    "controller": cfg.controller,
+                    "scenario": cfg.scenario,
+                    "objective": cfg.objective,
+                    "perturbations": cfg.perturbations,
+                    "seed": cfg.seed,
+                    "duration": cfg.duration,
+                    "perturb": perturb,
+                    "dims": [d.name for d in dims],
+                },
             )
             # Table 6 (its gains clipped into the bounds) is the first trial: the sampler starts
             # from the paper's point.
             study.enqueue_trial(
-                {d.name: min(max(_value(base, d), d.low), d.high) for d in dims}, skip_if_exists=True
+                {d.name: min(max(dim_value(base, d), d.low), d.high) for d in dims},
+                skip_if_exists=True,
             )
         chat_ref = float(ref["chattering_rms"])
         done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
@@ -487,15 +622,26 @@ def tune(cfg: TuneConfig) -> TuneResult:
             try:
                 p = params_from(base, dims, values)
             except ValueError as e:
-                trial.set_user_attr("constraints", [1.0, 1.0, 1.0, float(cfg.perturbations)])
+                c = [1.0, 1.0, 1.0, float(cfg.perturbations)]
+                trial.set_user_attr("constraints", c)
+                if NATIVE_CONSTRAINTS:
+                    for k, v in zip(CONSTRAINT_NAMES, c, strict=True):
+                        trial.set_constraint(k, v)
                 trial.set_user_attr("error", str(e))
                 return FAILED_MU_MM
             s = pool.evaluate(_runs(cfg, p, seeds, perturb))
             rollouts += len(seeds)
             c = constraints(p, s, chat_ref)
             trial.set_user_attr("constraints", c)
-            trial.set_user_attr("chattering_rms", float(np.nanmean(s.chat)) if np.isfinite(s.chat).any() else None)
-            trial.set_user_attr("tau_saturated_max", float(np.nanmax(s.sat)) if np.isfinite(s.sat).any() else None)
+            if NATIVE_CONSTRAINTS:
+                for k, v in zip(CONSTRAINT_NAMES, c, strict=True):
+                    trial.set_constraint(k, v)
+            trial.set_user_attr(
+                "chattering_rms", float(np.nanmean(s.chat)) if np.isfinite(s.chat).any() else None
+            )
+            trial.set_user_attr(
+                "tau_saturated_max", float(np.nanmax(s.sat)) if np.isfinite(s.sat).any() else None
+            )
             if s.failed:
                 trial.set_user_attr("errors", [e for e in s.errors if e][:3])
             return objective_value(s.mu, cfg.objective)
@@ -504,7 +650,8 @@ def tune(cfg: TuneConfig) -> TuneResult:
             if bar is not None:
                 best = _best_feasible(study, optuna)
                 bar.set_postfix_str(
-                    "best " + (f"{best.value:.4g} mm (#{best.number})" if best else "— (none feasible yet)")
+                    "best "
+                    + (f"{best.value:.4g} mm (#{best.number})" if best else "— (none feasible yet)")
                     + f" · Table 6 {ref['value']:.4g} mm",
                     refresh=False,
                 )
@@ -525,14 +672,11 @@ def tune(cfg: TuneConfig) -> TuneResult:
         if bar is not None:
             bar.close()
         wall = time.perf_counter() - t_start
-        return _finish(cfg, study, optuna, pool, base, dims, ref, url, todo, wall, rollouts, perturb)
+        return _finish(
+            cfg, study, optuna, pool, base, dims, ref, url, todo, wall, rollouts, perturb
+        )
     finally:
         pool.close()
-
-
-def _value(base: Any, d: Dim) -> float:
-    v = np.atleast_1d(np.asarray(getattr(base, d.gain), dtype=float))
-    return float(v[0 if d.joint is None else d.joint])
 
 
 def _progress(cfg: TuneConfig, todo: int, done: int) -> Any:
@@ -540,20 +684,38 @@ def _progress(cfg: TuneConfig, todo: int, done: int) -> Any:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=todo + done, initial=done, desc="uwml tune", unit="trial", file=sys.stderr, dynamic_ncols=True)
+    return tqdm(
+        total=todo + done,
+        initial=done,
+        desc="uwml tune",
+        unit="trial",
+        file=sys.stderr,
+        dynamic_ncols=True,
+    )
 
 
 def _best_feasible(study: Any, optuna: Any) -> Any:
     ok = [
-        t for t in study.trials
+        t
+        for t in study.trials
         if t.state == optuna.trial.TrialState.COMPLETE and t.value is not None and _feasible(t)
     ]
     return min(ok, key=lambda t: (t.value, t.number)) if ok else None
 
 
 def _finish(
-    cfg: TuneConfig, study: Any, optuna: Any, pool: Pool, base: Any, dims: list[Dim],
-    ref: dict[str, Any], url: str, trials_run: int, wall: float, rollouts: int, perturb: bool,
+    cfg: TuneConfig,
+    study: Any,
+    optuna: Any,
+    pool: Pool,
+    base: Any,
+    dims: list[Dim],
+    ref: dict[str, Any],
+    url: str,
+    trials_run: int,
+    wall: float,
+    rollouts: int,
+    perturb: bool,
 ) -> TuneResult:
     import uwml
 
@@ -600,8 +762,10 @@ def _finish(
     cert = {
         "controller": cfg.controller,
         "holds": not findings,
-        "findings": [{"condition": f.condition, "joint": f.joint, "detail": f.detail} for f in findings],
-        "constraints": dict(zip(CONSTRAINT_NAMES, _constraints_of(best_t))),
+        "findings": [
+            {"condition": f.condition, "joint": f.joint, "detail": f.detail} for f in findings
+        ],
+        "constraints": dict(zip(CONSTRAINT_NAMES, _constraints_of(best_t), strict=True)),
         "torque_budget": TORQUE_BUDGET,
         "chattering_reference_rms_nm": ref["chattering_rms"],
     }
@@ -626,8 +790,18 @@ def _finish(
     (cfg.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if cfg.plots:
         _plots(cfg, study, optuna, complete, ref)
-    return TuneResult(best, float(best_t.value), best_t.number, feasible, float(ref["value"]),
-                      trials_run, len(complete), wall, rollouts, summary)
+    return TuneResult(
+        best,
+        float(best_t.value),
+        best_t.number,
+        feasible,
+        float(ref["value"]),
+        trials_run,
+        len(complete),
+        wall,
+        rollouts,
+        summary,
+    )
 
 
 def _figures(s: Stats) -> dict[str, Any]:
@@ -642,7 +816,9 @@ def _figures(s: Stats) -> dict[str, Any]:
     }
 
 
-def _plots(cfg: TuneConfig, study: Any, optuna: Any, complete: list[Any], ref: dict[str, Any]) -> None:
+def _plots(
+    cfg: TuneConfig, study: Any, optuna: Any, complete: list[Any], ref: dict[str, Any]
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -653,12 +829,18 @@ def _plots(cfg: TuneConfig, study: Any, optuna: Any, complete: list[Any], ref: d
     feas = [_feasible(t) for t in complete]
     best = []
     cur = math.inf
-    for val, f in zip(v, feas):
+    for val, f in zip(v, feas, strict=True):
         if f:
             cur = min(cur, val)
         best.append(cur)
     fig, ax = plt.subplots(figsize=(7, 4))
-    ax.scatter(n, v, s=10, c=["tab:green" if f else "tab:gray" for f in feas], label="trial (green: feasible)")
+    ax.scatter(
+        n,
+        v,
+        s=10,
+        c=["tab:green" if f else "tab:gray" for f in feas],
+        label="trial (green: feasible)",
+    )
     ax.plot(n, best, color="tab:blue", label="best feasible")
     ax.axhline(ref["value"], color="tab:red", ls="--", label="Table 6")
     ax.set_yscale("log")
@@ -684,12 +866,18 @@ def _plots(cfg: TuneConfig, study: Any, optuna: Any, complete: list[Any], ref: d
         plt.close(fig)
 
     c = [t.user_attrs.get("chattering_rms") for t in complete]
-    pts = [(ci, vi, f) for ci, vi, f in zip(c, v, feas) if ci is not None]
+    pts = [(ci, vi, f) for ci, vi, f in zip(c, v, feas, strict=True) if ci is not None]
     if pts:
         fig, ax = plt.subplots(figsize=(6, 4))
-        ax.scatter([p[0] for p in pts], [p[1] for p in pts], s=10,
-                   c=["tab:green" if p[2] else "tab:gray" for p in pts])
-        ax.axvline(ref["chattering_rms"], color="tab:red", ls="--", label="Table 6's chattering (budget)")
+        ax.scatter(
+            [p[0] for p in pts],
+            [p[1] for p in pts],
+            s=10,
+            c=["tab:green" if p[2] else "tab:gray" for p in pts],
+        )
+        ax.axvline(
+            ref["chattering_rms"], color="tab:red", ls="--", label="Table 6's chattering (budget)"
+        )
         ax.axhline(ref["value"], color="tab:red", ls=":", label="Table 6's objective")
         ax.set_xlabel("mean RMS Δτ per period [N·m]")
         ax.set_ylabel(f"{cfg.objective} of max-axis μe [mm]")
@@ -709,40 +897,108 @@ def _bound(text: str) -> tuple[str, tuple[float, float]]:
         lo, hi = rng.split(":", 1)
         return name.strip(), (float(lo), float(hi))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected GAIN=LOW:HIGH, e.g. k10=1:100") from None
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected GAIN=LOW:HIGH, e.g. k10=1:100"
+        ) from None
 
 
-@command("tune", "tune a controller's gains robustly (Optuna; perturbed models; validator-certified)")
+@command(
+    "tune", "tune a controller's gains robustly (Optuna; perturbed models; validator-certified)"
+)
 def configure(p: argparse.ArgumentParser) -> Command:
-    p.add_argument("--controller", default="astsmc-eso", help=f"one of {', '.join(CONTROLLERS)} (default astsmc-eso)")
-    p.add_argument("--scenario", default="paper-experiment",
-                   help="scenario name or .toml file whose [uncertainty] the runs draw from (default paper-experiment; the twin: scenarios/twin.toml)")
-    p.add_argument("--trials", type=int, default=200, help="trials of the study in total (default 200; a resumed study runs the rest)")
-    p.add_argument("--perturbations", type=int, default=16, help="perturbed runs per trial (default 16)")
-    p.add_argument("--objective", choices=OBJECTIVES, default="p95", help="over runs of the max-axis μe (default p95)")
-    p.add_argument("--out", type=Path, default=Path("tune-out"), help="output folder (default tune-out)")
-    p.add_argument("--storage", help="SQLAlchemy URL of the study database (default sqlite:///OUT/study.db)")
-    p.add_argument("--study-name", help="study name in the storage (default from controller, scenario, objective, P, seed)")
-    p.add_argument("--ray", metavar="auto|ADDRESS", help="split each trial's runs across a Ray cluster")
-    p.add_argument("--seed", type=int, default=0, help="sampler seed and tuning-seed offset (default 0)")
+    p.add_argument(
+        "--controller",
+        default="astsmc-eso",
+        help=f"one of {', '.join(CONTROLLERS)} (default astsmc-eso)",
+    )
+    p.add_argument(
+        "--scenario",
+        default="paper-experiment",
+        help="scenario name or .toml file whose [uncertainty] the runs draw from (default paper-experiment; the twin: scenarios/twin.toml)",
+    )
+    p.add_argument(
+        "--trials",
+        type=int,
+        default=200,
+        help="trials of the study in total (default 200; a resumed study runs the rest)",
+    )
+    p.add_argument(
+        "--perturbations", type=int, default=16, help="perturbed runs per trial (default 16)"
+    )
+    p.add_argument(
+        "--objective",
+        choices=OBJECTIVES,
+        default="p95",
+        help="over runs of the max-axis μe (default p95)",
+    )
+    p.add_argument(
+        "--out", type=Path, default=Path("tune-out"), help="output folder (default tune-out)"
+    )
+    p.add_argument(
+        "--storage", help="SQLAlchemy URL of the study database (default sqlite:///OUT/study.db)"
+    )
+    p.add_argument(
+        "--study-name",
+        help="study name in the storage (default from controller, scenario, objective, P, seed)",
+    )
+    p.add_argument(
+        "--ray", metavar="auto|ADDRESS", help="split each trial's runs across a Ray cluster"
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="sampler seed and tuning-seed offset (default 0)"
+    )
     p.add_argument("--duration", type=float, help="run length [s] (default: the scenario's)")
-    p.add_argument("--sampler", choices=SAMPLERS, default="tpe", help="Optuna sampler (default tpe, constraint-aware)")
-    p.add_argument("--gains", help="comma-separated gains to tune (default: all)")
-    p.add_argument("--bound", type=_bound, action="append", default=[], metavar="GAIN=LOW:HIGH",
-                   help="absolute log-scale bounds of a gain, every joint (default Table 6 × [1/4, 4])")
-    p.add_argument("--heldout", type=int, default=64, help="held-out perturbed runs on fresh seeds (default 64; 0 = none)")
+    p.add_argument(
+        "--sampler",
+        choices=SAMPLERS,
+        default="tpe",
+        help="Optuna sampler (default tpe, constraint-aware)",
+    )
+    p.add_argument(
+        "--gains",
+        help="comma-separated gains to tune (default for astsmc-eso: "
+        + ",".join(DEFAULT_GAINS["astsmc-eso"])
+        + "; others: all)",
+    )
+    p.add_argument(
+        "--bound",
+        type=_bound,
+        action="append",
+        default=[],
+        metavar="GAIN=LOW:HIGH",
+        help="absolute log-scale bounds of a gain, every joint (default Table 6 × [1/2, 2]; "
+        "k20_margin 1.01:10, a_fraction 0.3:0.99)",
+    )
+    p.add_argument(
+        "--heldout",
+        type=int,
+        default=64,
+        help="held-out perturbed runs on fresh seeds (default 64; 0 = none)",
+    )
     p.add_argument("--threads", type=int, help="worker threads per batch (default: every core)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plots", action="store_true", help="no plots")
 
     def run(a: argparse.Namespace) -> int:
         cfg = TuneConfig(
-            controller=a.controller, scenario=a.scenario, trials=a.trials,
-            perturbations=a.perturbations, objective=a.objective, out=a.out, storage=a.storage,
-            study_name=a.study_name, ray=a.ray, seed=a.seed, duration=a.duration,
-            sampler=a.sampler, gains=[g.strip() for g in a.gains.split(",")] if a.gains else None,
-            bounds=dict(a.bound), heldout=a.heldout, threads=a.threads,
-            progress=not a.no_progress, plots=not a.no_plots,
+            controller=a.controller,
+            scenario=a.scenario,
+            trials=a.trials,
+            perturbations=a.perturbations,
+            objective=a.objective,
+            out=a.out,
+            storage=a.storage,
+            study_name=a.study_name,
+            ray=a.ray,
+            seed=a.seed,
+            duration=a.duration,
+            sampler=a.sampler,
+            gains=[g.strip() for g in a.gains.split(",")] if a.gains else None,
+            bounds=dict(a.bound),
+            heldout=a.heldout,
+            threads=a.threads,
+            progress=not a.no_progress,
+            plots=not a.no_plots,
         )
         try:
             r = tune(cfg)
@@ -752,14 +1008,20 @@ def configure(p: argparse.ArgumentParser) -> Command:
         except KeyboardInterrupt:
             return 130
         s = r.summary
-        print(f"best trial #{r.best_trial}: {cfg.objective} {r.best_value:.4g} mm "
-              f"(Table 6 {r.table6_value:.4g} mm), {'feasible' if r.feasible else 'NOT feasible'}")
+        print(
+            f"best trial #{r.best_trial}: {cfg.objective} {r.best_value:.4g} mm "
+            f"(Table 6 {r.table6_value:.4g} mm), {'feasible' if r.feasible else 'NOT feasible'}"
+        )
         h = s["heldout"]
         if h:
-            print(f"held-out ({h['runs']} runs): p95 Table 6 {h['table6']['p95_mm']:.4g} mm, "
-                  f"tuned {h['tuned']['p95_mm']:.4g} mm (ratio {h['p95_ratio_table6_over_tuned']:.3g})")
-        print(f"{r.trials_run} trials in {r.wall_s:.1f} s, {r.rollouts} rollouts "
-              f"({s['rollouts_per_s']:.1f}/s); wrote {cfg.out}/best.toml, certificate.json, summary.json")
+            print(
+                f"held-out ({h['runs']} runs): p95 Table 6 {h['table6']['p95_mm']:.4g} mm, "
+                f"tuned {h['tuned']['p95_mm']:.4g} mm (ratio {h['p95_ratio_table6_over_tuned']:.3g})"
+            )
+        print(
+            f"{r.trials_run} trials in {r.wall_s:.1f} s, {r.rollouts} rollouts "
+            f"({s['rollouts_per_s']:.1f}/s); wrote {cfg.out}/best.toml, certificate.json, summary.json"
+        )
         return 0
 
     return run
