@@ -459,6 +459,7 @@ def main() -> None:
         import uwml
 
         ref = uwml.simulate(uwml.AstSmcEso(), scenario="paper-sim", duration=args.duration)
+        assert ref.q is not None  # recorded (simulate's default)
         n = min(len(ref.q), len(res["q"]))
         out["compare_uwml_max_abs_q_diff_rad"] = float(
             np.max(np.abs(np.asarray(ref.q)[:n] - res["q"][:n]))

@@ -124,7 +124,7 @@ def test_custom_scenario_from_toml(tmp_path):
         '[scenario]\nbase = "paper-experiment"\nduration_s = 9.0\n'
         'metrics_window_s = [8.0, 9.0]\neffects = ["delay"]\n'
     )
-    (o,) = simulate_batch([{"controller": "SMC", "scenario": str(f)}], progress=False)
+    (o,) = simulate_batch([{"controller": "SMC", "scenario": str(f)}], progress=False, record=True)
     assert o["metrics_window"] == (8.0, 9.0)
     assert o["t"].shape == (9000,)
     # One period of delay only: the applied torque is the previous command.
@@ -191,10 +191,10 @@ def test_same_seed_gives_identical_runs(seed):
         "controller": "ASTSMC-ESO",
         "gains": "table6",
         "scenario": "paper-experiment",
-        "duration": 0.3,
+        "duration": 8.3,
         "seed": seed,
     }
-    a, b = simulate_batch([run, run], progress=False)
+    a, b = simulate_batch([run, run], progress=False, record=True)
     for k in ("q", "dq", "tau", "tau_applied", "x3_hat"):
         assert np.array_equal(a[k], b[k])
 
@@ -218,11 +218,12 @@ def test_simulate_batch_sweeps_parameter_sets_and_matches_simulate():
     out = uwml.simulate_batch(
         [{"controller": p, "scenario": "paper-sim-uw", "duration": 2.5} for p in sets],
         progress=False,
+        record=True,
     )
     assert out[0]["controller"] == "ASTSMC-ESO"
     assert not np.array_equal(out[0]["x3_hat"], out[1]["x3_hat"])
     single = uwml.simulate(uwml.AstSmcEso(base), "paper-sim-uw", duration=2.5)
-    assert np.array_equal(single.q, out[0]["q"])
+    assert single.q is not None and np.array_equal(single.q, out[0]["q"])
     assert np.array_equal(single.metrics()["Me"], out[0]["metrics"]["Me"])
     with pytest.raises(ValueError, match="gains"):
         uwml.simulate_batch([{"controller": base, "gains": "table6"}], progress=False)

@@ -10,12 +10,19 @@ import hashlib
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 AXES = ("x", "y", "z")
 JOINTS = ("joint 1", "joint 2", "joint 3")
+
+
+class Run(Protocol):
+    """A recorded run: a ``uwml.SimResult`` (or a dict with the same keys)."""
+
+    def __getitem__(self, key: str, /) -> Any: ...
+    def get(self, key: str, default: Any = None, /) -> Any: ...
 
 
 def _plt() -> ModuleType:
@@ -82,7 +89,7 @@ def md_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     return "\n".join(lines)
 
 
-def plot_foot(run: dict[str, Any], path: Path, title: str) -> None:
+def plot_foot(run: Run, path: Path, title: str) -> None:
     """Fig. 7 analogue: the foot path (x–z plane, reference and actual) and the foot error."""
     plt = _plt()
     t, foot, ref = run["t"], run["foot"], run["foot_ref"]
@@ -111,7 +118,7 @@ def plot_foot(run: dict[str, Any], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def plot_joints(run: dict[str, Any], path: Path, title: str) -> None:
+def plot_joints(run: Run, path: Path, title: str) -> None:
     """Fig. 8 analogue: joint positions (reference and actual) and joint errors."""
     plt = _plt()
     t, q, qr = run["t"], run["q"], run["q_ref"]
@@ -138,7 +145,7 @@ def plot_joints(run: dict[str, Any], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def plot_uncertainty_torque(run: dict[str, Any], path: Path, title: str) -> None:
+def plot_uncertainty_torque(run: Run, path: Path, title: str) -> None:
     """Fig. 9 analogue: x̂3 against the true injected uncertainty, per joint, and the torques."""
     plt = _plt()
     t, x3, x3t, tau = run["t"], run["x3_hat"], run["x3_true"], run["tau"]
@@ -173,7 +180,7 @@ def plot_uncertainty_torque(run: dict[str, Any], path: Path, title: str) -> None
     plt.close(fig)
 
 
-def plot_l(run: dict[str, Any], path: Path, title: str) -> None:
+def plot_l(run: Run, path: Path, title: str) -> None:
     """Fig. 10 analogue: the adaptive function L_i(t)."""
     plt = _plt()
     t, big_l = run["t"], run["L"]
@@ -221,7 +228,7 @@ def plot_metric_bars(
     plt.close(fig)
 
 
-def plot_foot_errors(runs: dict[str, dict[str, Any]], path: Path, title: str, t0: float) -> None:
+def plot_foot_errors(runs: dict[str, Run], path: Path, title: str, t0: float) -> None:
     """Foot error norm per controller over time (Fig. 12b analogue), from ``t0``."""
     plt = _plt()
     fig, ax = plt.subplots(3, 1, figsize=(11, 8), sharex=True)

@@ -10,12 +10,11 @@
 //! `record` (overrides the call's `record` for this run).
 //! Runs are independent and deterministic, so the results do not depend on the thread count.
 use std::io::{IsTerminal, Write};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use std::path::Path;
 
-use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
@@ -32,41 +31,216 @@ use uwml_core::underwater::{
 use uwml_sim::rig::{BenchParams, Effects};
 use uwml_sim::scenario::{self, BenchModel, PlantModel, Scenario};
 use uwml_sim::scenario_file::{self, ScenarioFileError};
-use uwml_sim::sim::{run_scenario, ScenarioSummary};
+use uwml_sim::sim::{plan_run, run_scenario, with_run_options, ScenarioSummary};
+
+use crate::sim::SimResult;
+
+/// Longest run a call may ask for [s].
+const MAX_DURATION_S: f64 = scenario_file::MAX_DURATION_S;
+
+/// Most steps a call may record (the arrays of 10⁶ steps are 272 MB; paper-sim is 10⁵).
+pub(crate) const MAX_RECORDED_STEPS: u64 = 1_000_000;
 
 use crate::errors::value_error;
 
 /// One run, parsed and validated while holding the GIL.
-struct RunSpec {
-    controller: String,
-    params: AnyParams,
-    scenario: Scenario,
-    duration: Option<f64>,
-    seed: u64,
-    label: Option<Py<PyAny>>,
+pub(crate) struct RunSpec {
+    pub(crate) params: AnyParams,
+    pub(crate) scenario: Scenario,
+    pub(crate) duration: Option<f64>,
+    pub(crate) seed: u64,
+    pub(crate) perturb: bool,
+    pub(crate) label: Option<Py<PyAny>>,
     record: Option<bool>,
+}
+
+impl RunSpec {
+    /// The run of `uwml.simulate(controller, scenario, duration, seed, perturb=, record=)`.
+    pub(crate) fn for_simulate(
+        controller: &Bound<'_, PyAny>,
+        scenario: &str,
+        duration: Option<f64>,
+        seed: u64,
+        perturb: bool,
+        record: bool,
+    ) -> PyResult<RunSpec> {
+        let params = crate::control::any_params(controller)?;
+        let base = if scenario.ends_with(".toml") {
+            scenario_file(scenario)?
+        } else {
+            *scenario::by_name(scenario).ok_or_else(|| {
+                value_error(format!(
+                    "scenario: unknown {scenario:?}; known: {}",
+                    scenario_names().join(", ")
+                ))
+            })?
+        };
+        if let Some(d) = duration {
+            if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
+                return Err(value_error(format!(
+                    "duration = {d} [s]: must be finite, > 0 and <= 1e6 (or None for the \
+                     scenario's)"
+                )));
+            }
+        }
+        let spec = RunSpec {
+            params,
+            scenario: base,
+            duration,
+            seed,
+            perturb,
+            label: None,
+            record: Some(record),
+        };
+        spec.check(record)?;
+        Ok(spec)
+    }
+
+    /// The names of the active bench effects (empty without a bench).
+    pub(crate) fn effect_names(&self) -> Vec<&'static str> {
+        let fx = match self.scenario.bench {
+            BenchModel::Ideal => return Vec::new(),
+            BenchModel::PaperExperiment(fx) => fx,
+            BenchModel::Bench(b) => b.effects,
+        };
+        Effects::NAMES
+            .iter()
+            .copied()
+            .filter(|n| Effects::only(n).is_some_and(|e| fx.union(e) == fx))
+            .collect()
+    }
+
+    /// The bounds of one call, checked before the first step (docs/api.md, "Limits"): the
+    /// parameters are valid for the scenario, the run has at most `MAX_STEPS` steps and, when
+    /// recorded, at most `MAX_RECORDED_STEPS` rows.
+    fn check(&self, record: bool) -> PyResult<()> {
+        let plan = plan_run(&self.scenario, &self.params, self.duration)
+            .map_err(|e| value_error(e.to_string()))?;
+        if record && plan.n_steps > MAX_RECORDED_STEPS {
+            return Err(value_error(format!(
+                "duration = {} s at h = {} s is {} steps: recording more than {} steps ({} MB of \
+                 arrays) is refused; pass record=False (the metrics are still computed) or run \
+                 shorter chunks",
+                fmt_g(plan.duration),
+                fmt_g(plan.h),
+                plan.n_steps,
+                MAX_RECORDED_STEPS,
+                MAX_RECORDED_STEPS * RECORDED_BYTES_PER_STEP / 1_000_000
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Bytes of arrays one recorded step keeps (t and 11 rows of 3 floats).
+const RECORDED_BYTES_PER_STEP: u64 = 8 * (1 + 11 * 3);
+
+/// A float in at most 6 significant digits (no 300-digit decimals in messages).
+pub(crate) fn fmt_g(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+        let e = format!("{x:.5e}");
+        let (m, ex) = e.split_once('e').unwrap_or((&e, "0"));
+        let m = if m.contains('.') {
+            m.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            m
+        };
+        format!("{m}e{ex}")
+    } else {
+        let s = format!("{x:.6}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    }
 }
 
 /// The recorded arrays of one run (one row per control step).
 #[derive(Default)]
-struct Trace {
-    t: Vec<f64>,
-    q: Vec<[f64; 3]>,
-    dq: Vec<[f64; 3]>,
-    q_ref: Vec<[f64; 3]>,
-    tau: Vec<[f64; 3]>,
-    tau_applied: Vec<[f64; 3]>,
-    foot: Vec<[f64; 3]>,
-    foot_ref: Vec<[f64; 3]>,
-    x3_hat: Vec<[f64; 3]>,
-    l_gain: Vec<[f64; 3]>,
+pub(crate) struct Trace {
+    pub(crate) t: Vec<f64>,
+    pub(crate) q: Vec<[f64; 3]>,
+    pub(crate) dq: Vec<[f64; 3]>,
+    pub(crate) q_ref: Vec<[f64; 3]>,
+    pub(crate) tau: Vec<[f64; 3]>,
+    pub(crate) tau_applied: Vec<[f64; 3]>,
+    pub(crate) foot: Vec<[f64; 3]>,
+    pub(crate) foot_ref: Vec<[f64; 3]>,
+    pub(crate) x3_hat: Vec<[f64; 3]>,
+    pub(crate) l_gain: Vec<[f64; 3]>,
 }
 
-struct RunOut {
-    summary: Result<ScenarioSummary, String>,
-    trace: Trace,
-    x3_true: Vec<[f64; 3]>,
-    wall_s: f64,
+impl Trace {
+    fn with_capacity(n: usize) -> Self {
+        Trace {
+            t: Vec::with_capacity(n),
+            q: Vec::with_capacity(n),
+            dq: Vec::with_capacity(n),
+            q_ref: Vec::with_capacity(n),
+            tau: Vec::with_capacity(n),
+            tau_applied: Vec::with_capacity(n),
+            foot: Vec::with_capacity(n),
+            foot_ref: Vec::with_capacity(n),
+            x3_hat: Vec::with_capacity(n),
+            l_gain: Vec::with_capacity(n),
+        }
+    }
+}
+
+/// Torque figures over the metrics window, streamed: how often the command reached the limit
+/// and the RMS of its change per period (chattering).
+#[derive(Default)]
+pub(crate) struct TorqueStats {
+    n: u64,
+    saturated: u64,
+    dtau_sq: f64,
+    n_dtau: u64,
+    prev: Option<[f64; 3]>,
+}
+
+impl TorqueStats {
+    fn push(&mut self, in_window: bool, tau: &[f64; 3], tau_max: Option<[f64; 3]>) {
+        if in_window {
+            self.n += 1;
+            if let Some(m) = tau_max {
+                // The controller clamps to exactly ±tau_max; the margin absorbs nothing else.
+                if (0..3).any(|i| tau[i].abs() >= m[i] * (1.0 - 1e-12)) {
+                    self.saturated += 1;
+                }
+            }
+            if let Some(p) = self.prev {
+                for i in 0..3 {
+                    let d = tau[i] - p[i];
+                    self.dtau_sq += d * d;
+                }
+                self.n_dtau += 1;
+            }
+        }
+        self.prev = Some(*tau);
+    }
+    pub(crate) fn saturated_fraction(&self) -> f64 {
+        if self.n == 0 {
+            f64::NAN
+        } else {
+            self.saturated as f64 / self.n as f64
+        }
+    }
+    pub(crate) fn chattering_rms(&self) -> f64 {
+        if self.n_dtau == 0 {
+            f64::NAN
+        } else {
+            (self.dtau_sq / (3.0 * self.n_dtau as f64)).sqrt()
+        }
+    }
+}
+
+pub(crate) struct RunOut {
+    pub(crate) summary: Result<ScenarioSummary, String>,
+    pub(crate) trace: Trace,
+    pub(crate) x3_true: Vec<[f64; 3]>,
+    pub(crate) torque: TorqueStats,
+    pub(crate) wall_s: f64,
 }
 
 /// Controller parameters from a name and a gain table.
@@ -171,10 +345,15 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
             "bench_file",
             "label",
             "record",
+            "perturb",
+            "params",
         ]
         .contains(&k.as_str())
         {
-            return Err(value_error(format!("run: unknown key {k:?}")));
+            return Err(value_error(format!(
+                "run: unknown key {k:?}; allowed: controller (or params), gains, scenario, \
+                 duration, seed, perturb, effects, bench_file, label, record"
+            )));
         }
     }
     let get_str = |k: &str| -> PyResult<Option<String>> {
@@ -189,7 +368,14 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
     };
     // A controller name (with `gains`), or any controller / parameter object of uwml (its own
     // gains: parameter sets sweep this way).
-    let (controller, params) = match run.get_item("controller")? {
+    if run.get_item("controller")?.is_some() && run.get_item("params")?.is_some() {
+        return Err(value_error("run: give `controller` or `params`, not both"));
+    }
+    let ctrl_item = match run.get_item("params")? {
+        Some(p) => Some(p),
+        None => run.get_item("controller")?,
+    };
+    let (_controller, params) = match ctrl_item {
         Some(obj) if !obj.is_none() && obj.extract::<String>().is_err() => {
             if run.get_item("gains")?.is_some() {
                 return Err(value_error(
@@ -255,16 +441,19 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
             .map_err(|_| value_error("run[\"seed\"] must be a non-negative integer"))?,
     };
     let label = run.get_item("label")?.map(|v| v.unbind());
-    let record = match run.get_item("record")? {
-        None => None,
-        Some(v) => Some(
-            v.extract::<bool>()
-                .map_err(|_| value_error("run[\"record\"] must be a bool"))?,
-        ),
+    let flag = |k: &str| -> PyResult<Option<bool>> {
+        match run.get_item(k)? {
+            None => Ok(None),
+            Some(v) => {
+                Ok(Some(v.extract::<bool>().map_err(|_| {
+                    value_error(format!("run[{k:?}] must be a bool"))
+                })?))
+            }
+        }
     };
     Ok(RunSpec {
-        record,
-        controller,
+        record: flag("record")?,
+        perturb: flag("perturb")?.unwrap_or(false),
         params,
         scenario,
         duration,
@@ -340,13 +529,35 @@ fn true_uncertainty(trace: &Trace, nominal: &Nominal, h: f64) -> Vec<[f64; 3]> {
 
 fn run_one(spec: &RunSpec, record: bool) -> RunOut {
     let start = Instant::now();
-    let mut trace = Trace::default();
+    let plan = match plan_run(&spec.scenario, &spec.params, spec.duration) {
+        Ok(p) => p,
+        Err(e) => {
+            return RunOut {
+                summary: Err(e.to_string()),
+                trace: Trace::default(),
+                x3_true: Vec::new(),
+                torque: TorqueStats::default(),
+                wall_s: 0.0,
+            }
+        }
+    };
+    // Checked by RunSpec::check before the call; the capacity is bounded by it.
+    let cap = if record {
+        plan.n_steps.min(MAX_RECORDED_STEPS) as usize
+    } else {
+        0
+    };
+    let mut trace = Trace::with_capacity(cap);
+    let mut torque = TorqueStats::default();
+    let window = spec.scenario.metrics_window;
+    let tau_max = run_tau_max(spec);
     let summary = run_scenario(
         &spec.scenario,
         &spec.params,
         spec.duration,
         spec.seed,
         |r| {
+            torque.push(window.contains(r.t), &r.out.tau, tau_max);
             if record {
                 trace.t.push(r.t);
                 trace.q.push(r.q);
@@ -373,52 +584,83 @@ fn run_one(spec: &RunSpec, record: bool) -> RunOut {
         summary,
         trace,
         x3_true,
+        torque,
         wall_s: start.elapsed().as_secs_f64(),
     }
 }
 
-fn rows<'py>(py: Python<'py>, v: &[[f64; 3]]) -> Bound<'py, PyArray2<f64>> {
-    let flat: Vec<f64> = v.iter().flat_map(|r| r.iter().copied()).collect();
-    numpy::ndarray::Array2::from_shape_vec((v.len(), 3), flat)
-        .map(|a| PyArray2::from_owned_array(py, a))
-        .expect("n×3 shape")
+/// The torque limit the controller runs with (the scenario's run options replace the
+/// caller's).
+fn run_tau_max(spec: &RunSpec) -> Option<[f64; 3]> {
+    let resolved = uwml_sim::rig::resolve_scenario(&spec.scenario).ok()?;
+    match with_run_options(&spec.params, &resolved).ok()? {
+        AnyParams::AstSmcEso(p) => p.tau_max,
+        AnyParams::SmcEso(p) => p.tau_max,
+        AnyParams::Smc(p) => p.tau_max,
+        AnyParams::Afsmc(p) => p.tau_max,
+    }
 }
 
-fn window_dict<'py>(
-    py: Python<'py>,
-    w: &uwml_sim::metrics::WindowMetrics,
-) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    let f = w.foot();
-    d.set_item("t0", w.window.t0)?;
-    d.set_item("t1", w.window.t1)?;
-    d.set_item("Me", PyArray1::from_slice(py, &f.me))?;
-    d.set_item("mu_e", PyArray1::from_slice(py, &f.mu_e))?;
-    d.set_item("sigma_e", PyArray1::from_slice(py, &f.sigma_e))?;
-    d.set_item("joint_err_max", PyArray1::from_slice(py, &w.joint_err_max))?;
-    d.set_item("tau_peak", PyArray1::from_slice(py, &w.tau_peak))?;
-    d.set_item("n", w.foot_mm.n)?;
-    Ok(d)
+/// [`run_one`] with every panic caught: a panic becomes the run's error (so none crosses into
+/// Python as `PanicException`, and one failed run of a batch does not take the others down).
+pub(crate) fn run_guarded(spec: &RunSpec, record: bool) -> RunOut {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_one(spec, record))).unwrap_or_else(
+        |payload| {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown".into());
+            RunOut {
+                summary: Err(format!("internal error (a bug, please report it): {what}")),
+                trace: Trace::default(),
+                x3_true: Vec::new(),
+                torque: TorqueStats::default(),
+                wall_s: 0.0,
+            }
+        },
+    )
+}
+
+/// A run not started because the batch was interrupted or stopped at a failure.
+fn not_run(why: &str) -> RunOut {
+    RunOut {
+        summary: Err(why.to_string()),
+        trace: Trace::default(),
+        x3_true: Vec::new(),
+        torque: TorqueStats::default(),
+        wall_s: 0.0,
+    }
 }
 
 /// Run many closed-loop simulations in parallel.
 ///
-/// `runs`: a list of run dicts (see the module doc). `record`: keep the per-step arrays
-/// (`t`, `q`, `dq`, `q_ref`, `tau`, `tau_applied`, `foot`, `foot_ref`, `x3_hat`, `L`,
-/// `x3_true`). `progress`: a progress bar on stderr. `threads`: worker threads (default: all
-/// cores). Returns one dict per run, in order, with `metrics` ({"Me", "mu_e", "sigma_e"} in mm
-/// over the scenario's window), `joint_err_max` [rad], `windows` (per-condition figures),
-/// `controller`, `scenario`, `seed`, `label`, `wall_s` and, if recorded, the arrays. A run that
-/// fails (e.g. diverges) raises `RuntimeError` naming it, after all runs finished.
+/// `runs`: a list of run dicts (see the module doc). `record`: keep the per-step arrays (else
+/// they are None; the metrics are computed either way). `progress`: a progress bar on stderr.
+/// `threads`: worker threads (default and cap: the machine's CPU count). `on_error`: "raise"
+/// (the first failed run raises `RuntimeError` naming it; the remaining runs are not started)
+/// or "nan" (a failed run gives a `SimResult` whose `error` is the message and whose metrics
+/// are NaN; the others are kept). Returns one `SimResult` per run, in order. Ctrl-C stops the
+/// batch between runs and raises `KeyboardInterrupt`.
 #[pyfunction]
-#[pyo3(signature = (runs, *, record = true, progress = true, threads = None))]
+#[pyo3(signature = (runs, *, record = false, progress = true, threads = None, on_error = "raise"))]
 fn simulate_batch<'py>(
     py: Python<'py>,
     runs: &Bound<'py, PyAny>,
     record: bool,
     progress: bool,
     threads: Option<usize>,
+    on_error: &str,
 ) -> PyResult<Bound<'py, PyList>> {
+    let keep_going = match on_error {
+        "raise" => false,
+        "nan" => true,
+        other => {
+            return Err(value_error(format!(
+                "on_error = {other:?}: expected \"raise\" or \"nan\""
+            )))
+        }
+    };
     let list: Vec<Bound<'py, PyAny>> = runs
         .try_iter()
         .map_err(|_| value_error("runs: expected a list of dicts"))?
@@ -428,114 +670,120 @@ fn simulate_batch<'py>(
         let d = item
             .cast::<PyDict>()
             .map_err(|_| value_error(format!("runs[{i}]: expected a dict")))?;
-        specs.push(parse_run(d).map_err(|e| value_error(format!("runs[{i}]: {}", e.value(py))))?);
+        let spec = parse_run(d).map_err(|e| value_error(format!("runs[{i}]: {}", e.value(py))))?;
+        spec.check(spec.record.unwrap_or(record))
+            .map_err(|e| value_error(format!("runs[{i}]: {}", e.value(py))))?;
+        specs.push(spec);
     }
     if threads == Some(0) {
         return Err(value_error(
             "threads = 0: must be >= 1 (or None for all cores)",
         ));
     }
+    // Never more workers than cores: more only adds OS threads and memory.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = threads.unwrap_or(cores).clamp(1, cores);
     let n = specs.len();
     let done = AtomicUsize::new(0);
-    let outs: Vec<RunOut> = py.detach(|| {
+    // Set on Ctrl-C (or, with on_error="raise", at the first failure): runs not yet started
+    // are skipped.
+    let stop = AtomicBool::new(false);
+    let failed = AtomicBool::new(false);
+    let (outs, interrupted): (Vec<RunOut>, Option<PyErr>) = py.detach(|| {
         let work = || -> Vec<RunOut> {
             specs
                 .par_iter()
                 .map(|s| {
-                    let o = run_one(s, s.record.unwrap_or(record));
+                    if stop.load(Ordering::Relaxed) {
+                        done.fetch_add(1, Ordering::Relaxed);
+                        return not_run(if failed.load(Ordering::Relaxed) {
+                            "not run: an earlier run failed (on_error=\"raise\")"
+                        } else {
+                            "not run: interrupted"
+                        });
+                    }
+                    let o = run_guarded(s, s.record.unwrap_or(record));
+                    if o.summary.is_err() && !keep_going {
+                        failed.store(true, Ordering::Relaxed);
+                        stop.store(true, Ordering::Relaxed);
+                    }
                     done.fetch_add(1, Ordering::Relaxed);
                     o
                 })
                 .collect()
         };
         std::thread::scope(|scope| {
-            let handle = scope.spawn(|| match threads {
-                Some(t) => rayon::ThreadPoolBuilder::new()
-                    .num_threads(t)
-                    .build()
-                    .map(|pool| pool.install(work))
-                    .unwrap_or_else(|_| work()),
-                None => work(),
+            let handle = scope.spawn(|| {
+                // A pool of our own (not rayon's global one): its size is the call's.
+                match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+                    Ok(pool) => pool.install(work),
+                    Err(_) => work(),
+                }
             });
-            if progress && n > 0 {
-                // A redrawn bar on a terminal; one line per finished run otherwise (logs, CI).
-                let tty = std::io::stderr().is_terminal();
-                let start = Instant::now();
-                let mut shown = usize::MAX;
-                loop {
-                    let d = done.load(Ordering::Relaxed);
-                    if tty || d != shown {
-                        draw_progress(d, n, start.elapsed(), tty);
-                        shown = d;
-                    }
-                    if d >= n || handle.is_finished() {
-                        break;
-                    }
-                    std::thread::sleep(Duration::from_millis(200));
+            // The calling thread watches for Ctrl-C (Python's handler only sets a flag while
+            // the GIL is released) and draws the progress bar.
+            let tty = progress && std::io::stderr().is_terminal();
+            let start = Instant::now();
+            let mut shown = usize::MAX;
+            let mut last_draw = Instant::now() - Duration::from_secs(1);
+            let mut interrupted = None;
+            loop {
+                let d = done.load(Ordering::Relaxed);
+                if progress
+                    && n > 0
+                    && (d != shown || (tty && last_draw.elapsed() >= Duration::from_millis(200)))
+                {
+                    draw_progress(d, n, start.elapsed(), tty);
+                    shown = d;
+                    last_draw = Instant::now();
                 }
-                if tty {
-                    eprintln!();
+                if handle.is_finished() {
+                    break;
                 }
+                if interrupted.is_none() {
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        stop.store(true, Ordering::Relaxed);
+                        interrupted = Some(e);
+                    }
+                }
+                std::thread::sleep(Duration::from_millis(20));
             }
-            handle.join().expect("simulation worker panicked")
+            if tty && n > 0 {
+                eprintln!();
+            }
+            let outs = handle.join().unwrap_or_else(|_| {
+                (0..n)
+                    .map(|_| not_run("internal error: the batch's worker thread panicked"))
+                    .collect()
+            });
+            (outs, interrupted)
         })
     });
-    let out = PyList::empty(py);
-    let mut failures = Vec::new();
-    for (spec, o) in specs.iter().zip(outs) {
-        let d = PyDict::new(py);
-        d.set_item("controller", &spec.controller)?;
-        d.set_item("scenario", spec.scenario.name)?;
-        d.set_item("seed", spec.seed)?;
-        d.set_item("label", spec.label.as_ref().map(|l| l.bind(py).clone()))?;
-        d.set_item("wall_s", o.wall_s)?;
-        match &o.summary {
-            Ok(s) => {
-                let m = s.metrics.overall;
-                let f = m.foot();
-                let md = PyDict::new(py);
-                md.set_item("Me", PyArray1::from_slice(py, &f.me))?;
-                md.set_item("mu_e", PyArray1::from_slice(py, &f.mu_e))?;
-                md.set_item("sigma_e", PyArray1::from_slice(py, &f.sigma_e))?;
-                d.set_item("metrics", md)?;
-                d.set_item("metrics_window", (m.window.t0, m.window.t1))?;
-                d.set_item("joint_err_max", PyArray1::from_slice(py, &m.joint_err_max))?;
-                d.set_item("tau_peak", PyArray1::from_slice(py, &m.tau_peak))?;
-                let ws = PyList::empty(py);
-                for w in s.metrics.windows() {
-                    ws.append(window_dict(py, w)?)?;
-                }
-                d.set_item("windows", ws)?;
-                d.set_item("h", s.h)?;
-                d.set_item("n_steps", s.n_steps)?;
-            }
-            Err(e) => failures.push(format!(
-                "{} on {} seed {}: {e}",
-                spec.controller, spec.scenario.name, spec.seed
-            )),
-        }
-        if spec.record.unwrap_or(record) {
-            let tr = &o.trace;
-            d.set_item("t", PyArray1::from_slice(py, &tr.t))?;
-            d.set_item("q", rows(py, &tr.q))?;
-            d.set_item("dq", rows(py, &tr.dq))?;
-            d.set_item("q_ref", rows(py, &tr.q_ref))?;
-            d.set_item("tau", rows(py, &tr.tau))?;
-            d.set_item("tau_applied", rows(py, &tr.tau_applied))?;
-            d.set_item("foot", rows(py, &tr.foot))?;
-            d.set_item("foot_ref", rows(py, &tr.foot_ref))?;
-            d.set_item("x3_hat", rows(py, &tr.x3_hat))?;
-            d.set_item("L", rows(py, &tr.l_gain))?;
-            d.set_item("x3_true", rows(py, &o.x3_true))?;
-        }
-        out.append(d)?;
+    if let Some(e) = interrupted {
+        return Err(e);
     }
-    if !failures.is_empty() {
-        return Err(pyo3::exceptions::PyRuntimeError::new_err(format!(
-            "{} of {n} runs failed: {}",
-            failures.len(),
-            failures.join("; ")
-        )));
+    let out = PyList::empty(py);
+    let mut first_failure = None;
+    for (spec, o) in specs.iter().zip(outs) {
+        if let Err(e) = &o.summary {
+            if first_failure.is_none() && !e.starts_with("not run:") {
+                first_failure = Some(format!(
+                    "{} on {} seed {}: {e}",
+                    canonical_name(&spec.params),
+                    spec.scenario.name,
+                    spec.seed
+                ));
+            }
+        }
+        let rec = spec.record.unwrap_or(record);
+        out.append(Py::new(py, SimResult::from_run(py, spec, o, rec))?)?;
+    }
+    if !keep_going {
+        if let Some(f) = first_failure {
+            return Err(pyo3::exceptions::PyRuntimeError::new_err(format!(
+                "a run of the batch of {n} failed: {f}"
+            )));
+        }
     }
     Ok(out)
 }

@@ -31,7 +31,7 @@
 
 use crate::metrics::ScenarioMetrics;
 use crate::plant::PlantDynamics;
-use crate::plant::{integrate, PlantState, RigidPlant};
+use crate::plant::{integrate, Interval, PlantState, RigidPlant};
 use crate::scenario::{BenchModel, InitialState, PlantModel, Scenario};
 use core::fmt;
 use uwml_core::control::{AnyParams, ControlOutput, Controller, ParamError, Reference};
@@ -167,6 +167,23 @@ pub enum SimError {
     },
     /// The controller's parameters (after the scenario's run options) are invalid.
     Params(ParamError),
+    /// The run would take more than [`MAX_STEPS`] steps (checked before the first step).
+    TooManySteps {
+        /// Duration asked for \[s\].
+        duration: f64,
+        /// Control period \[s\].
+        h: f64,
+        /// `duration / h`.
+        steps: f64,
+    },
+    /// The metrics window has no sample in the simulated time (e.g. a run shorter than the
+    /// window's start).
+    EmptyWindow {
+        /// The metrics window \[s\].
+        window: Interval,
+        /// Time of the last step \[s\].
+        last_t: f64,
+    },
     /// A run setting is out of range.
     Config {
         /// Field name.
@@ -187,6 +204,23 @@ impl fmt::Display for SimError {
                 "the closed loop diverged at t = {t} s (plant state not finite)"
             ),
             SimError::Params(e) => write!(f, "controller parameters: {e}"),
+            SimError::TooManySteps { duration, h, steps } => write!(
+                f,
+                "duration = {} s at h = {} s is {} steps: more than the {MAX_STEPS} steps one run \
+                 may take ({} s at h = 1 ms); run it in chunks, or with a longer h",
+                Short(*duration),
+                Short(*h),
+                Short(*steps),
+                MAX_STEPS / 1000
+            ),
+            SimError::EmptyWindow { window, last_t } => write!(
+                f,
+                "the metrics window [{}, {}] s has no sample: the run ends at t = {} s; give a \
+                 longer duration or a window within the run",
+                Short(window.t0),
+                Short(window.t1),
+                Short(*last_t)
+            ),
             SimError::Config {
                 field,
                 allowed,
@@ -197,6 +231,114 @@ impl fmt::Display for SimError {
 }
 
 impl core::error::Error for SimError {}
+
+/// Most control steps one run may take (10⁸: a day of simulated time at 1 ms would be 8.6·10⁷;
+/// about a minute of CPU at ~0.5 µs/step). Checked before the first step.
+pub const MAX_STEPS: u64 = 100_000_000;
+
+/// A float in at most 6 significant digits, for messages (no 300-digit decimals).
+pub struct Short(pub f64);
+
+impl fmt::Display for Short {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        if x != 0.0 && x.is_finite() && !(1e-4..1e6).contains(&x.abs()) {
+            // 1.50000e-9 -> 1.5e-9
+            let mut buf = [0u8; 32];
+            let s = fmt_into(&mut buf, format_args!("{x:.5e}"));
+            let (m, e) = s.split_once('e').unwrap_or((s, "0"));
+            let m = m.trim_end_matches('0').trim_end_matches('.');
+            write!(f, "{m}e{e}")
+        } else {
+            let mut buf = [0u8; 48];
+            let s = fmt_into(&mut buf, format_args!("{x:.6}"));
+            let s = if s.contains('.') {
+                s.trim_end_matches('0').trim_end_matches('.')
+            } else {
+                s
+            };
+            f.write_str(s)
+        }
+    }
+}
+
+/// Format into a stack buffer (the crate stays allocation-free).
+fn fmt_into<'a>(buf: &'a mut [u8], args: fmt::Arguments<'_>) -> &'a str {
+    struct W<'b> {
+        buf: &'b mut [u8],
+        n: usize,
+    }
+    impl fmt::Write for W<'_> {
+        fn write_str(&mut self, s: &str) -> fmt::Result {
+            let b = s.as_bytes();
+            let end = (self.n + b.len()).min(self.buf.len());
+            let k = end - self.n;
+            self.buf[self.n..end].copy_from_slice(&b[..k]);
+            self.n = end;
+            Ok(())
+        }
+    }
+    let mut w = W { buf, n: 0 };
+    let _ = fmt::write(&mut w, args);
+    let n = w.n;
+    core::str::from_utf8(&buf[..n]).unwrap_or("?")
+}
+
+/// What a run of a scenario will do, known before its first step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunPlan {
+    /// Duration \[s\] (the caller's or the scenario's).
+    pub duration: f64,
+    /// Control period \[s\] (the controller's).
+    pub h: f64,
+    /// Steps the run takes.
+    pub n_steps: u64,
+    /// The metrics window ends after the last step: the metrics cover `[t0, last step]`.
+    pub metrics_truncated: bool,
+}
+
+/// Check a run before its first step: the duration is in range, the parameters are valid with
+/// the scenario's run options, the run takes at most [`MAX_STEPS`] steps and its metrics window
+/// holds at least one step.
+pub fn plan_run(
+    scenario: &Scenario,
+    params: &AnyParams,
+    duration: Option<f64>,
+) -> Result<RunPlan, SimError> {
+    let duration = duration.unwrap_or(scenario.duration);
+    if !(duration.is_finite() && duration > 0.0 && duration <= 1e6) {
+        return Err(SimError::Config {
+            field: "duration",
+            allowed: "finite, > 0 and <= 1e6 s",
+            value: duration,
+        });
+    }
+    let resolved = crate::rig::resolve_scenario(scenario)?;
+    let p = with_run_options(params, &resolved)?;
+    let h = p.h();
+    let steps = duration / h;
+    if !(steps <= MAX_STEPS as f64) {
+        return Err(SimError::TooManySteps { duration, h, steps });
+    }
+    let n_steps = steps_for(duration, h);
+    let last_t = n_steps.saturating_sub(1) as f64 * h;
+    let w = resolved.metrics_window;
+    // The first step in the window is about k0 = ceil(t0 / h); its neighbours absorb the
+    // rounding of t0 / h. The metrics sample t = k h exactly as here.
+    let k0 = libm::ceil(w.t0.max(0.0) / h).min(n_steps as f64) as u64;
+    let has_sample =
+        (k0.saturating_sub(1)..(k0 + 2).min(n_steps)).any(|k| w.contains(k as f64 * h));
+    if !has_sample {
+        return Err(SimError::EmptyWindow { window: w, last_t });
+    }
+    Ok(RunPlan {
+        duration,
+        h,
+        n_steps,
+        // The run covers [0, n h]; its last sample is at (n − 1) h.
+        metrics_truncated: w.t1 > n_steps as f64 * h * (1.0 + 1e-12),
+    })
+}
 
 /// Settings of one closed-loop run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -282,6 +424,8 @@ pub struct ScenarioSummary {
     pub metrics: ScenarioMetrics,
     /// The run options the scenario imposed.
     pub params: AnyParams,
+    /// The metrics window ends after the last step: the metrics cover `[t0, last step]`.
+    pub metrics_truncated: bool,
 }
 
 /// Run `scenario` with a copy of `params` whose run options the scenario replaces (docs/api.md);
@@ -294,20 +438,13 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
     seed: u64,
     mut on_step: F,
 ) -> Result<ScenarioSummary, SimError> {
-    let duration = duration.unwrap_or(scenario.duration);
-    if !(duration.is_finite() && duration > 0.0 && duration <= 1e6) {
-        return Err(SimError::Config {
-            field: "duration",
-            allowed: "finite, > 0 and <= 1e6 s",
-            value: duration,
-        });
-    }
+    let plan = plan_run(scenario, params, duration)?;
     // Benches impose their run options and carry their parsed parameters.
     let resolved = crate::rig::resolve_scenario(scenario)?;
     let scenario = &resolved;
     let p = with_run_options(params, scenario)?;
     let h = p.h();
-    let n_steps = steps_for(duration, h);
+    let n_steps = plan.n_steps;
     let gait = Gait::paper();
     let x0 = match scenario.initial {
         InitialState::At(q) => PlantState { q, dq: [0.0; 3] },
@@ -376,6 +513,7 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
         h,
         metrics,
         params: p,
+        metrics_truncated: plan.metrics_truncated,
     })
 }
 
@@ -392,9 +530,22 @@ pub fn steps_for(duration: f64, h: f64) -> u64 {
 }
 
 /// `params` with the scenario's run options (validated).
+///
+/// A bench scenario also imposes its control period (`[timing] h_s` of the bench file): the
+/// drives and the bus run at that period, whatever `params.h` says.
 pub fn with_run_options(params: &AnyParams, scenario: &Scenario) -> Result<AnyParams, SimError> {
     let o = scenario.run_options;
-    let p = match *params {
+    let mut params = *params;
+    if let BenchModel::Bench(b) = scenario.bench {
+        let h = b.params.h_s;
+        match &mut params {
+            AnyParams::AstSmcEso(p) => p.h = h,
+            AnyParams::SmcEso(p) => p.h = h,
+            AnyParams::Smc(p) => p.h = h,
+            AnyParams::Afsmc(p) => p.h = h,
+        }
+    }
+    let p = match params {
         AnyParams::AstSmcEso(mut p) => {
             p.observer_init = o.observer_init;
             p.delay_periods = o.delay_periods;

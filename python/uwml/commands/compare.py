@@ -17,12 +17,16 @@ from __future__ import annotations
 import argparse
 import json
 import subprocess
+import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .. import report as rp
 
 from ..cli import Command, command
 
@@ -76,11 +80,11 @@ def _git_commit_of(path: Path) -> str | None:
         return None
 
 
-def _mean_metrics(runs: Sequence[dict[str, Any]]) -> dict[str, list[float]]:
+def _mean_metrics(runs: Sequence[rp.Run]) -> dict[str, list[float]]:
     return {m: np.mean([r["metrics"][m] for r in runs], axis=0).tolist() for m in METRICS}
 
 
-def _spread(runs: Sequence[dict[str, Any]]) -> dict[str, list[float]]:
+def _spread(runs: Sequence[rp.Run]) -> dict[str, list[float]]:
     return {m: np.std([r["metrics"][m] for r in runs], axis=0).tolist() for m in METRICS}
 
 
@@ -191,7 +195,7 @@ def run_compare(
     main: dict[str, dict[str, list[float]]] = {}
     spread: dict[str, dict[str, list[float]]] = {}
     per_seed: dict[str, dict[str, Any]] = {}
-    traces: dict[str, dict[str, Any]] = {}
+    traces: dict[str, rp.Run] = {}
     for c in CONTROLLERS:
         rs = [r for r in results if r["label"][0] == "main" and r["label"][1] == c]
         main[c] = _mean_metrics(rs)
@@ -497,7 +501,13 @@ def configure(parser: argparse.ArgumentParser) -> Command:
             parser.error(f"--seeds {args.seeds!r}: expected comma-separated integers")
         if not seeds or any(s < 0 for s in seeds):
             parser.error("--seeds: at least one non-negative integer")
-        doc = run_compare(args.out, seeds, args.duration, progress=not args.no_progress)
+        if args.out.exists() and not args.out.is_dir():
+            parser.error(f"--out {args.out}: exists and is not a directory")
+        try:
+            doc = run_compare(args.out, seeds, args.duration, progress=not args.no_progress)
+        except (ValueError, RuntimeError, OSError) as e:
+            print(f"uwml compare: error: {e}", file=sys.stderr)
+            return 2
         for c, v in doc["controllers"].items():
             m = v["mean"]
             print(

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -45,6 +46,7 @@ def run_reproduce(
             for s in SCENARIOS
         ],
         progress=progress,
+        record=True,
     )
     sim_wall = time.perf_counter() - start
     lines = [
@@ -80,6 +82,13 @@ def run_reproduce(
         jmax = np.asarray(run["joint_err_max"])
         me = np.asarray(run["metrics"]["Me"])
         ok = bool(np.all(jmax <= JOINT_LIMIT_RAD) and np.all(me <= FOOT_LIMIT_MM))
+        # A window cut short by --duration is computed over what was simulated, and says so.
+        cut = bool(run.window_truncated)
+        verdict = ("met" if ok else "NOT met") + (
+            f" (over the simulated {t0:g}–{t1:g} s only: the window was cut short by the duration)"
+            if cut
+            else ""
+        )
         # Estimation quality of the ESO (Fig. 9): RMS of x̂3 − x3_true after the first 2 s.
         keep = (run["t"] >= 2.0) & np.all(np.isfinite(run["x3_true"]), axis=1)
         est_rms = (
@@ -98,7 +107,7 @@ def run_reproduce(
             f"Metrics window {t0:g}–{t1:g} s: max joint error {rp.vec(jmax)} rad "
             f"(limit {JOINT_LIMIT_RAD:g}), foot Me {rp.vec(me)} mm (limit {FOOT_LIMIT_MM:g}), "
             f"μe {rp.vec(run['metrics']['mu_e'])} mm, σe {rp.vec(run['metrics']['sigma_e'])} mm, "
-            f"peak |τ| {rp.vec(run['tau_peak'])} N·m. **Acceptance: {'met' if ok else 'NOT met'}.**",
+            f"peak |τ| {rp.vec(run['tau_peak'])} N·m. **Acceptance: {verdict}.**",
             "",
             f"ESO (Fig. 9): RMS of x̂3 − x3_true over t ≥ 2 s {rp.vec(est_rms)} rad/s² against an "
             f"RMS true uncertainty of {rp.vec(true_rms)} rad/s² (x3_true = q̈ − Mn⁻¹(τa − Fn), "
@@ -146,6 +155,7 @@ def run_reproduce(
             "mu_e_mm": np.asarray(run["metrics"]["mu_e"]).tolist(),
             "sigma_e_mm": np.asarray(run["metrics"]["sigma_e"]).tolist(),
             "acceptance_met": ok,
+            "window_truncated": cut,
             "figures": files,
         }
     wall = time.perf_counter() - start
@@ -176,7 +186,13 @@ def configure(parser: argparse.ArgumentParser) -> Command:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     def run(args: argparse.Namespace) -> int:
-        s = run_reproduce(args.out, args.duration, progress=not args.no_progress)
+        if args.out.exists() and not args.out.is_dir():
+            parser.error(f"--out {args.out}: exists and is not a directory")
+        try:
+            s = run_reproduce(args.out, args.duration, progress=not args.no_progress)
+        except (ValueError, RuntimeError, OSError) as e:
+            print(f"uwml reproduce: error: {e}", file=sys.stderr)
+            return 2
         for name, r in s["scenarios"].items():
             print(
                 f"{name}: joint err max {r['joint_err_max_rad']} rad, foot Me {r['Me_mm']} mm, "
