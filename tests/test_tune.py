@@ -40,8 +40,8 @@ def test_params_round_trip_dict_toml_pickle_copy(cls: Any, tmp_path: Path) -> No
     base = cls.table6().replace(delay_periods=1, tau_max=100.0)
     r = cls.from_toml(f, base=base)
     assert r.delay_periods == 1 and list(r.tau_max) == [100.0] * 3
-    for k in ("h", "observer_init", "delay_periods", "tau_max"):
-        assert k not in text.split("[gains]")[1]
+    keys = {line.split("=")[0].strip() for line in text.splitlines() if "=" in line}
+    assert keys == {"controller", *cls.gain_fields()}
 
 
 def test_gains_file_refusals(tmp_path: Path) -> None:
@@ -199,10 +199,6 @@ EXAMPLES = REPO / "examples"
     ],
 )
 def test_examples_run(script: str, args: list[str]) -> None:
-    if not T.supports_perturb():
-        pytest.skip(
-            "the examples use simulate_batch(on_error=..., perturb=...) and SimResult results"
-        )
     if script.startswith("ray"):
         pytest.importorskip("ray")
     if script.startswith("optuna"):

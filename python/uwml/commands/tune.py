@@ -246,37 +246,6 @@ class Stats:
         return sum(e is not None for e in self.errors)
 
 
-def _legacy_limit(scenario: str) -> float | None:
-    # The committed bench's joint torque limit [N·m] (the emulated-rig scenarios); None = none.
-    if not scenario.startswith("paper-experiment"):
-        return None
-    import tempfile
-
-    import uwml
-
-    with tempfile.TemporaryDirectory() as d:
-        f = Path(d) / "bench.toml"
-        f.write_text(uwml.paper_experiment_bench_toml())
-        return float(uwml.read_bench(str(f))["joint_torque_limit_nm"])
-
-
-def _legacy_stats(d: dict[str, Any], limit: float | None) -> tuple[float, float, float, str | None]:
-    # simulate_batch before the typed results: figures from the recorded arrays.
-    if "metrics" not in d:
-        return (math.nan, math.nan, math.nan, str(d.get("error", "failed")))
-    mu = float(np.max(d["metrics"]["mu_e"]))
-    t = np.asarray(d["t"])
-    t0, t1 = d["metrics_window"]
-    w = (t >= t0) & (t <= t1)
-    tau = np.asarray(d["tau"])[w]
-    sat = 0.0
-    if limit is not None and len(tau):
-        sat = float(np.mean(np.any(np.abs(tau) >= limit * (1 - 1e-9), axis=1)))
-    dt = np.diff(tau, axis=0)
-    chat = float(np.sqrt(np.mean(dt**2))) if len(dt) else 0.0
-    return (mu, sat, chat, None)
-
-
 def run_batch(
     runs: list[dict[str, Any]], threads: int | None = None, progress: bool = False
 ) -> list[tuple[float, float, float, str | None]]:
@@ -285,19 +254,13 @@ def run_batch(
     error (``on_error="nan"``): one diverging perturbation does not lose the batch."""
     import uwml
 
-    # Typed loosely: this also runs against builds whose simulate_batch predates on_error.
-    batch: Any = uwml.simulate_batch
-    try:
-        results = batch(runs, record=False, progress=progress, threads=threads, on_error="nan")
-    except TypeError as e:
-        if "on_error" not in str(e):
-            raise
-        return _run_batch_legacy(runs, threads, progress)
+    results = uwml.simulate_batch(
+        runs, record=False, progress=progress, threads=threads, on_error="nan"
+    )
     out: list[tuple[float, float, float, str | None]] = []
     for r in results:
-        err = getattr(r, "error", None)
-        if err is not None:
-            out.append((math.nan, math.nan, math.nan, str(err)))
+        if r.error is not None:
+            out.append((math.nan, math.nan, math.nan, r.error))
             continue
         mu = float(np.max(r.metrics()["mu_e"]))
         sat = float(r.tau_saturated_fraction)
@@ -309,46 +272,15 @@ def run_batch(
     return out
 
 
-def _run_batch_legacy(
-    runs: list[dict[str, Any]], threads: int | None, progress: bool
-) -> list[tuple[float, float, float, str | None]]:
+def uncertainty_of(scenario: str) -> dict[str, Any] | None:
+    """What the scenario's ``[uncertainty]`` table declares (``uwml.scenario_uncertainty``), or
+    None when this build cannot say (then ``perturb=True`` runs differ by their noise only)."""
     import uwml
 
-    limit = _legacy_limit(str(runs[0].get("scenario", ""))) if runs else None
-    legacy = []
-    for r in runs:
-        r = dict(r)
-        r.pop("perturb", None)
-        if "params" in r:
-            r["controller"] = r.pop("params")
-        legacy.append(r)
-    try:
-        return [
-            _legacy_stats(d, limit)
-            for d in uwml.simulate_batch(legacy, record=True, progress=False, threads=threads)
-        ]
-    except (ValueError, RuntimeError):
-        pass  # one run failed: run them one by one to keep the others
-    out: list[tuple[float, float, float, str | None]] = []
-    for r in legacy:
-        try:
-            (d,) = uwml.simulate_batch([r], record=True, progress=False, threads=threads)
-            out.append(_legacy_stats(d, limit))
-        except (ValueError, RuntimeError) as e:
-            out.append((math.nan, math.nan, math.nan, str(e)))
-    return out
-
-
-def supports_perturb() -> bool:
-    """Whether this build's ``simulate_batch`` draws perturbed models (``perturb=True``)."""
-    import uwml
-
-    batch: Any = uwml.simulate_batch
-    try:
-        batch([], record=False, progress=False, on_error="nan")
-        return True
-    except TypeError:
-        return False
+    f = getattr(uwml, "scenario_uncertainty", None)
+    if f is None:
+        return None
+    return dict(f(scenario))
 
 
 class Pool:
@@ -574,7 +506,8 @@ def tune(cfg: TuneConfig) -> TuneResult:
         study_name=name, storage=storage, sampler=sampler, direction="minimize", load_if_exists=True
     )
     seeds = [cfg.seed * cfg.perturbations + i for i in range(cfg.perturbations)]
-    perturb = supports_perturb()
+    perturb = True
+    uncertainty = uncertainty_of(cfg.scenario)
     pool = Pool(cfg.ray, cfg.threads)
     t_start = time.perf_counter()
     rollouts = 0
@@ -601,6 +534,7 @@ def tune(cfg: TuneConfig) -> TuneResult:
                     "seed": cfg.seed,
                     "duration": cfg.duration,
                     "perturb": perturb,
+                    "uncertainty": uncertainty,
                     "dims": [d.name for d in dims],
                 },
             )
@@ -752,7 +686,7 @@ def _finish(
     header = (
         f"ASTSMC-ESO gains tuned by `uwml tune` (docs/tuning.md) — {cfg.controller} on {cfg.scenario}\n"
         f"objective {cfg.objective} of the max-axis mu_e over {cfg.perturbations} perturbed runs"
-        f"{'' if perturb else ' (noise seeds only: this build has no perturb)'}, seed {cfg.seed}, "
+        f"{'' if _uncertain(study) else ' (no [uncertainty] known: the runs differ by noise only)'}, seed {cfg.seed}, "
         f"{len(complete)} trials ({cfg.sampler}); best trial #{best_t.number}: {best_t.value:.6g} mm "
         f"(Table 6: {ref['value']:.6g} mm)\n"
         f"validator: {'every Theorem-2 condition holds' if not findings else f'{len(findings)} finding(s)'}; "
@@ -802,6 +736,10 @@ def _finish(
         rollouts,
         summary,
     )
+
+
+def _uncertain(study: Any) -> bool:
+    return bool((study.user_attrs.get("config") or {}).get("uncertainty"))
 
 
 def _figures(s: Stats) -> dict[str, Any]:
@@ -1028,3 +966,120 @@ def configure(p: argparse.ArgumentParser) -> Command:
 
 
 __all__ = ["TuneConfig", "TuneError", "TuneResult", "tune", "run_batch", "objective_value"]
+
+
+# --- Table 6 against tuned gains, in simulation and over the bus --------------------------
+
+
+def compare_deployed(
+    gains: Path,
+    out: Path,
+    scenario: str = "paper-experiment",
+    runs: int = 16,
+    duration: float = 16.0,
+    bus_duration: float = 16.0,
+    lockstep: bool = True,
+) -> dict[str, Any]:
+    """Table 6 and the gains file `gains` on the same scenario: in simulation (``runs`` perturbed
+    runs on held-out seeds, p95 of the max-axis μe) and over the bus (``uwml demo`` in
+    lock-step: hub, simulated drives, the 1 kHz runtime; the true plant's mean foot error over
+    the gait), with the improvement ratios Table 6 / tuned of both (docs/tuning.md). Writes
+    ``out/compare.json`` and ``out/compare.md``."""
+    import uwml
+
+    from .demo import REPO, run_demo
+
+    out.mkdir(parents=True, exist_ok=True)
+    tuned = uwml.AstSmcEsoParams.from_toml(gains)
+    base = uwml.AstSmcEsoParams.table6()
+    cfg = TuneConfig(scenario=scenario, duration=duration)
+    seeds = [HELDOUT_SEED0 + 7919 + i for i in range(runs)]
+    pool = Pool()
+    perturb = True
+    sim = {
+        "table6": _figures(pool.evaluate(_runs(cfg, base, seeds, perturb))),
+        "tuned": _figures(pool.evaluate(_runs(cfg, tuned, seeds, perturb))),
+    }
+    sim_ratio = sim["table6"]["p95_mm"] / sim["tuned"]["p95_mm"]
+    bus: dict[str, Any] = {}
+    for name, g in (("table6", None), ("tuned", gains)):
+        d = out / f"bus-{name}"
+        code = run_demo(
+            d,
+            REPO / "configs" / "demo.toml",
+            bus_duration,
+            600.0,
+            lockstep,
+            gains=g,
+            scenario=None if scenario == "paper-experiment" else scenario,
+        )
+        rep = json.loads((d / "report.json").read_text()) if (d / "report.json").exists() else {}
+        fe = rep.get("foot_error_mm", {})
+        bus[name] = {
+            "exit": code,
+            "foot_error_mean_mm": fe.get("mean"),
+            "foot_error_max_mm": fe.get("max"),
+            "mean_max_axis_mm": max(fe["mean"]) if fe.get("mean") else None,
+            "faults": rep.get("faults"),
+        }
+    b6, bt = bus["table6"]["mean_max_axis_mm"], bus["tuned"]["mean_max_axis_mm"]
+    bus_ratio = b6 / bt if b6 and bt else None
+    result = {
+        "gains": str(gains),
+        "scenario": scenario,
+        "perturb": perturb,
+        "simulation": {"runs": runs, "duration_s": duration, **sim, "ratio_p95": sim_ratio},
+        "bus": {"lockstep": lockstep, "gait_s": bus_duration, **bus, "ratio_mean": bus_ratio},
+        "bus_over_sim": (bus_ratio / sim_ratio) if bus_ratio else None,
+    }
+    (out / "compare.json").write_text(json.dumps(result, indent=2) + "\n")
+    lines = [
+        f"# Table 6 against {gains} on {scenario}",
+        "",
+        f"Simulation: {runs} runs (perturb={perturb}), {duration} s, held-out seeds.",
+        "",
+        "| | p95 μe [mm] | mean μe [mm] | max saturated share | mean RMS Δτ [N·m] |",
+        "|---|---|---|---|---|",
+    ]
+    for k in ("table6", "tuned"):
+        f = sim[k]
+        lines.append(
+            f"| {k} | {f['p95_mm']:.5g} | {f['mean_mm']:.5g} | {f['tau_saturated_max']} | "
+            f"{f['chattering_rms_mean']} |"
+        )
+    lines += [
+        "",
+        f"Improvement ratio (Table 6 / tuned), simulation p95: {sim_ratio:.3g}",
+        "",
+        f"Over the bus ({'lock-step' if lockstep else 'real time'}, gait {bus_duration} s): true "
+        "mean foot error, max over axes [mm]: "
+        f"Table 6 {b6}, tuned {bt}; ratio {bus_ratio if bus_ratio is None else f'{bus_ratio:.3g}'}"
+        + (f"; bus / simulation = {result['bus_over_sim']:.3g}" if result["bus_over_sim"] else ""),
+        "",
+    ]
+    (out / "compare.md").write_text("\n".join(lines))
+    return result
+
+
+@command("tune-compare", "Table 6 against a gains file in simulation and over the bus (lock-step)")
+def configure_compare(p: argparse.ArgumentParser) -> Command:
+    p.add_argument("--gains", type=Path, required=True, help="the ASTSMC-ESO gains file")
+    p.add_argument(
+        "--scenario", default="paper-experiment", help="scenario (default paper-experiment)"
+    )
+    p.add_argument("--runs", type=int, default=16, help="simulated perturbed runs (default 16)")
+    p.add_argument("--duration", type=float, default=16.0, help="simulated run length [s]")
+    p.add_argument("--bus-duration", type=float, default=16.0, help="gait over the bus [s]")
+    p.add_argument(
+        "--real-time", action="store_true", help="over the bus in real time, not lock-step"
+    )
+    p.add_argument("--out", type=Path, default=Path("out/tune-compare"), help="output folder")
+
+    def run(a: argparse.Namespace) -> int:
+        r = compare_deployed(
+            a.gains, a.out, a.scenario, a.runs, a.duration, a.bus_duration, not a.real_time
+        )
+        print((a.out / "compare.md").read_text())
+        return 0 if r["bus"]["table6"]["exit"] == 0 and r["bus"]["tuned"]["exit"] == 0 else 1
+
+    return run
