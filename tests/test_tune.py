@@ -18,6 +18,11 @@ import uwml
 from uwml.commands import tune as T
 
 REPO = Path(__file__).resolve().parents[1]
+# Ray on loopback only: without this, Ray resolves 127.0.0.1 to the host's routable address
+# (and its nodes then fail to reach each other where only loopback is open). Read at `import
+# ray`, so set before any test imports it.
+os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
 CLASSES = [uwml.AstSmcEsoParams, uwml.SmcEsoParams, uwml.SmcParams, uwml.AfsmcParams]
 # Runs just past the metrics window's start (8 s): enough for the machinery, short for CI.
 SHORT = 9.0
@@ -165,7 +170,6 @@ def test_ray_two_node_cluster_same_best_trial(tmp_path: Path) -> None:
     ray = pytest.importorskip("ray")
     from ray.cluster_utils import Cluster
 
-    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
     cluster = Cluster(
         initialize_head=True,
         head_node_args={"num_cpus": 1, "include_dashboard": False, "node_ip_address": "127.0.0.1"},

@@ -475,7 +475,7 @@ mod tests {
         }
         // awkward values survive too
         let mut q = AstSmcEsoParams::table6();
-        q.lambda1 = [0.1 + 0.2, 1e-300, 123456789.123456789];
+        q.lambda1 = [0.1 + 0.2, 1e-300, 123_456_789.123_456_79];
         q.omega0 = 1.0 / 3.0;
         let p = AnyParams::AstSmcEso(q);
         assert_eq!(read_text(&to_text(&p, ""), None, base).unwrap(), p);

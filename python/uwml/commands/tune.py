@@ -315,7 +315,9 @@ class Pool:
             n = len(runs)
             k = min(self.chunks, n) or 1
             bounds = [round(i * n / k) for i in range(k + 1)]
-            refs = [self._remote.remote(runs[a:b]) for a, b in zip(bounds, bounds[1:], strict=True)]
+            refs = [
+                self._remote.remote(runs[a:b]) for a, b in zip(bounds, bounds[1:], strict=False)
+            ]
             rows = [row for part in self.ray.get(refs) for row in part]
         return Stats(
             mu=np.array([r[0] for r in rows], dtype=float),
