@@ -248,3 +248,110 @@ def test_reproduce_short_duration_never_claims_acceptance_on_an_empty_window(
     assert "no sample" in p.stderr and "Traceback" not in p.stderr
     report = tmp_path / "o" / "report.md"
     assert not report.exists() or "Acceptance: met." not in report.read_text()
+
+
+# --- model uncertainty ------------------------------------------------------------------------
+
+UNCERTAIN_SIM = """
+[scenario]
+base = "paper-sim"
+duration_s = 3.0
+
+[uncertainty.link_mass_factor]
+dist = "uniform"
+low = 0.8
+high = 1.2
+
+[uncertainty.link_inertia_factor]
+dist = "lognormal"
+mean = 1.0
+std = 0.1
+
+[uncertainty.disturbance_amplitude_factor]
+dist = "normal"
+mean = 1.0
+std = 0.2
+"""
+
+
+def test_scenario_uncertainty_lists_the_table(tmp_path: Path) -> None:
+    f = tmp_path / "u.toml"
+    f.write_text(UNCERTAIN_SIM)
+    u = uwml.scenario_uncertainty(str(f))
+    assert u == {
+        "link_mass_factor": {"dist": "uniform", "low": 0.8, "high": 1.2, "mode": "factor"},
+        "link_inertia_factor": {"dist": "lognormal", "mean": 1.0, "std": 0.1, "mode": "factor"},
+        "disturbance_amplitude_factor": {
+            "dist": "normal",
+            "mean": 1.0,
+            "std": 0.2,
+            "mode": "factor",
+        },
+    }
+    assert uwml.scenario_uncertainty("paper-sim") == {}
+    assert "pressure_mpa" in uwml.uncertainty_names()
+
+
+def test_perturb_draws_one_model_by_seed(tmp_path: Path) -> None:
+    f = tmp_path / "u.toml"
+    f.write_text(UNCERTAIN_SIM)
+    c = uwml.AstSmcEso()
+    plain = uwml.simulate(c, "paper-sim", duration=3.0, record=False)
+    nominal = uwml.simulate(c, str(f), seed=1, record=False)
+    # Without perturb, the table is ignored: the nominal model.
+    assert np.array_equal(plain.metrics()["Me"], nominal.metrics()["Me"]) and not nominal.perturbed
+    a = uwml.simulate(c, str(f), seed=1, perturb=True, record=False)
+    a2 = uwml.simulate(c, str(f), seed=1, perturb=True, record=False)
+    b = uwml.simulate(c, str(f), seed=2, perturb=True, record=False)
+    assert a.perturbed and a.seed == 1
+    assert np.array_equal(a.metrics()["Me"], a2.metrics()["Me"])
+    assert not np.array_equal(a.metrics()["Me"], b.metrics()["Me"])
+    assert not np.array_equal(a.metrics()["Me"], nominal.metrics()["Me"])
+    (batch,) = uwml.simulate_batch(
+        [{"controller": c, "scenario": str(f), "seed": 1, "perturb": True}], progress=False
+    )
+    assert batch.perturbed and np.array_equal(batch.metrics()["Me"], a.metrics()["Me"])
+
+
+def test_perturb_on_a_bench(tmp_path: Path) -> None:
+    f = tmp_path / "b.toml"
+    f.write_text(
+        '[scenario]\nbase = "paper-experiment"\nduration_s = 9.0\n'
+        '[uncertainty.seal_friction_factor]\ndist = "uniform"\nlow = 0.5\nhigh = 1.5\n'
+        '[uncertainty.pressure_mpa]\ndist = "uniform"\nlow = 5.0\nhigh = 12.0\n'
+        'mode = "absolute"\n'
+    )
+    run = {"controller": "SMC", "scenario": str(f), "seed": 4}
+    plain, pert = uwml.simulate_batch([run, {**run, "perturb": True}], progress=False)
+    assert not np.array_equal(plain.metrics()["mu_e"], pert.metrics()["mu_e"])
+
+
+def test_uncertainty_errors(tmp_path: Path) -> None:
+    f = tmp_path / "u.toml"
+    with pytest.raises(ValueError, match="no \\[uncertainty\\]"):
+        uwml.simulate(uwml.Smc(), "paper-sim", duration=3.0, perturb=True)
+    f.write_text('[scenario]\nbase = "paper-sim"\n[uncertainty.gravity]\ndist = "uniform"\n')
+    with pytest.raises(ValueError, match="unknown name"):
+        uwml.scenario_uncertainty(str(f))
+    f.write_text(
+        '[scenario]\nbase = "paper-sim"\n'
+        '[uncertainty.link_mass_factor]\ndist = "uniform"\nlow = 1.2\nhigh = 0.8\n'
+    )
+    with pytest.raises(ValueError, match="must be > low"):
+        uwml.scenario_uncertainty(str(f))
+    f.write_text(
+        '[scenario]\nbase = "paper-sim"\nduration_s = 3.0\n'
+        '[uncertainty.pressure_mpa]\ndist = "uniform"\nlow = 1.0\nhigh = 2.0\n'
+    )
+    with pytest.raises(ValueError, match="pressure_mpa"):
+        uwml.simulate(uwml.Smc(), str(f), perturb=True)
+    (r,) = uwml.simulate_batch(
+        [{"scenario": str(f), "perturb": True}], progress=False, on_error="nan"
+    )
+    assert r.error is not None and "pressure_mpa" in r.error
+    f.write_text(
+        '[scenario]\nbase = "paper-sim"\nduration_s = 3.0\n'
+        '[uncertainty.link_mass_factor]\ndist = "normal"\nmean = -1.0\nstd = 0.01\n'
+    )
+    with pytest.raises(ValueError, match="physical range"):
+        uwml.simulate(uwml.Smc(), str(f), seed=0, perturb=True)

@@ -26,9 +26,11 @@ from ._uwml import (
     bench_effects,
     paper_experiment_bench_toml,
     read_bench,
+    scenario_uncertainty,
     scenarios,
     simulate,
     simulate_batch,
+    uncertainty_names,
     underwater_terms,
     validate_gains,
 )
@@ -55,6 +57,8 @@ __all__ = [
     "paper_experiment_bench_toml",
     "read_bench",
     "simulate_batch",
+    "scenario_uncertainty",
+    "uncertainty_names",
     "bench_drive_apply",
     "underwater_terms",
 ]

@@ -31,7 +31,8 @@ use uwml_core::underwater::{
 use uwml_sim::rig::{BenchParams, Effects};
 use uwml_sim::scenario::{self, BenchModel, PlantModel, Scenario};
 use uwml_sim::scenario_file::{self, ScenarioFileError};
-use uwml_sim::sim::{plan_run, run_scenario, with_run_options, ScenarioSummary};
+use uwml_sim::sim::{plan_run, run_scenario_perturbed, with_run_options, ScenarioSummary};
+use uwml_sim::uncertainty::{Dist, Mode, Perturbation, Uncertainty};
 
 use crate::sim::SimResult;
 
@@ -52,6 +53,8 @@ pub(crate) struct RunSpec {
     pub(crate) perturb: bool,
     pub(crate) label: Option<Py<PyAny>>,
     record: Option<bool>,
+    /// The scenario file's `[uncertainty]` table (empty for the named scenarios).
+    pub(crate) uncertainty: Uncertainty,
 }
 
 impl RunSpec {
@@ -65,15 +68,20 @@ impl RunSpec {
         record: bool,
     ) -> PyResult<RunSpec> {
         let params = crate::control::any_params(controller)?;
-        let base = if scenario.ends_with(".toml") {
-            scenario_file(scenario)?
+        let (base, uncertainty) = if scenario.ends_with(".toml") {
+            let spec =
+                scenario_file::read_scenario_file(Path::new(scenario)).map_err(file_error)?;
+            (spec.scenario, spec.uncertainty)
         } else {
-            *scenario::by_name(scenario).ok_or_else(|| {
-                value_error(format!(
-                    "scenario: unknown {scenario:?}; known: {}",
-                    scenario_names().join(", ")
-                ))
-            })?
+            (
+                *scenario::by_name(scenario).ok_or_else(|| {
+                    value_error(format!(
+                        "scenario: unknown {scenario:?}; known: {}",
+                        scenario_names().join(", ")
+                    ))
+                })?,
+                Uncertainty::default(),
+            )
         };
         if let Some(d) = duration {
             if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
@@ -91,6 +99,7 @@ impl RunSpec {
             perturb,
             label: None,
             record: Some(record),
+            uncertainty,
         };
         spec.check(record)?;
         Ok(spec)
@@ -114,6 +123,13 @@ impl RunSpec {
     /// parameters are valid for the scenario, the run has at most `MAX_STEPS` steps and, when
     /// recorded, at most `MAX_RECORDED_STEPS` rows.
     fn check(&self, record: bool) -> PyResult<()> {
+        if self.perturb && self.uncertainty.is_empty() {
+            return Err(value_error(format!(
+                "perturb=True: scenario {:?} declares no [uncertainty] table (a scenario file \
+                 may carry one, docs/scenarios.md)",
+                self.scenario.name
+            )));
+        }
         let plan = plan_run(&self.scenario, &self.params, self.duration)
             .map_err(|e| value_error(e.to_string()))?;
         if record && plan.n_steps > MAX_RECORDED_STEPS {
@@ -314,19 +330,6 @@ fn with_bench(
     scenario_file::with_bench(base, bench, effects, "run").map_err(file_error)
 }
 
-/// A custom scenario from a TOML file (the reader of `uwml_sim::scenario_file`, shared with
-/// `uwml plant`), with the file's default seed.
-fn scenario_from_file(path: &str) -> PyResult<(Scenario, Option<u64>)> {
-    let spec = scenario_file::read_scenario_file(Path::new(path)).map_err(file_error)?;
-    Ok((spec.scenario, spec.seed))
-}
-
-/// A custom scenario from a TOML file, for `uwml.simulate` (its `seed` key is ignored there: the
-/// seed is `simulate`'s argument).
-pub fn scenario_file(path: &str) -> PyResult<Scenario> {
-    scenario_from_file(path).map(|(s, _)| s)
-}
-
 fn scenario_names() -> Vec<&'static str> {
     scenario::SCENARIOS.iter().map(|s| s.name).collect()
 }
@@ -392,8 +395,9 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
         }
     };
     let scen = get_str("scenario")?.unwrap_or_else(|| "paper-sim".into());
-    let (base, file_seed) = if scen.ends_with(".toml") {
-        scenario_from_file(&scen)?
+    let (base, file_seed, uncertainty) = if scen.ends_with(".toml") {
+        let spec = scenario_file::read_scenario_file(Path::new(&scen)).map_err(file_error)?;
+        (spec.scenario, spec.seed, spec.uncertainty)
     } else {
         (
             *scenario::by_name(&scen).ok_or_else(|| {
@@ -403,6 +407,7 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
                 ))
             })?,
             None,
+            Uncertainty::default(),
         )
     };
     let effects = match run.get_item("effects")? {
@@ -454,6 +459,7 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
     Ok(RunSpec {
         record: flag("record")?,
         perturb: flag("perturb")?.unwrap_or(false),
+        uncertainty,
         params,
         scenario,
         duration,
@@ -551,11 +557,28 @@ fn run_one(spec: &RunSpec, record: bool) -> RunOut {
     let mut torque = TorqueStats::default();
     let window = spec.scenario.metrics_window;
     let tau_max = run_tau_max(spec);
-    let summary = run_scenario(
+    let pert = if spec.perturb {
+        spec.uncertainty.draw(spec.seed)
+    } else {
+        Perturbation::NONE
+    };
+    if let Some((name, v)) = pert.out_of_range() {
+        let mut o = not_run("");
+        o.summary = Err(format!(
+            "perturb: seed {} draws {name} = {}: outside its physical range (factors > 0, \
+             pressure_mpa >= 0, temperature_c in [-2, 40] °C); narrow the [uncertainty.{name}] \
+             distribution",
+            spec.seed,
+            fmt_g(v)
+        ));
+        return o;
+    }
+    let summary = run_scenario_perturbed(
         &spec.scenario,
         &spec.params,
         spec.duration,
         spec.seed,
+        &pert,
         |r| {
             torque.push(window.contains(r.t), &r.out.tau, tau_max);
             if record {
@@ -841,8 +864,65 @@ fn bench_effects() -> Vec<&'static str> {
     Effects::NAMES.to_vec()
 }
 
+/// What a scenario's `[uncertainty]` table declares: {name: {"dist", "low"/"high" or
+/// "mean"/"std", "mode"}} (empty for the named scenarios, which declare none).
+#[pyfunction]
+fn scenario_uncertainty<'py>(py: Python<'py>, scenario: &str) -> PyResult<Bound<'py, PyDict>> {
+    let u = if scenario.ends_with(".toml") {
+        scenario_file::read_scenario_file(Path::new(scenario))
+            .map_err(file_error)?
+            .uncertainty
+    } else if scenario::by_name(scenario).is_some() {
+        Uncertainty::default()
+    } else {
+        return Err(value_error(format!(
+            "scenario = {scenario:?}: expected one of {:?} or a path to a .toml file",
+            scenario_names()
+        )));
+    };
+    let d = PyDict::new(py);
+    for (i, e) in u.entries.iter().enumerate() {
+        let Some(e) = e else { continue };
+        let x = PyDict::new(py);
+        match e.dist {
+            Dist::Uniform { low, high } => {
+                x.set_item("dist", "uniform")?;
+                x.set_item("low", low)?;
+                x.set_item("high", high)?;
+            }
+            Dist::Normal { mean, std } => {
+                x.set_item("dist", "normal")?;
+                x.set_item("mean", mean)?;
+                x.set_item("std", std)?;
+            }
+            Dist::LogNormal { mean, std } => {
+                x.set_item("dist", "lognormal")?;
+                x.set_item("mean", mean)?;
+                x.set_item("std", std)?;
+            }
+        }
+        x.set_item(
+            "mode",
+            match e.mode {
+                Mode::Factor => "factor",
+                Mode::Absolute => "absolute",
+            },
+        )?;
+        d.set_item(uwml_sim::uncertainty::NAMES[i], x)?;
+    }
+    Ok(d)
+}
+
+/// The names an `[uncertainty]` table may carry.
+#[pyfunction]
+fn uncertainty_names() -> Vec<&'static str> {
+    uwml_sim::uncertainty::NAMES.to_vec()
+}
+
 /// Register this area's functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(scenario_uncertainty, m)?)?;
+    m.add_function(wrap_pyfunction!(uncertainty_names, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(read_bench, m)?)?;
     m.add_function(wrap_pyfunction!(paper_experiment_bench_toml, m)?)?;

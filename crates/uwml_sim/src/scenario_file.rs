@@ -26,6 +26,7 @@ use std::path::{Path, PathBuf};
 use crate::plant::Interval;
 use crate::rig::{bench_scenario, BenchParams, BenchSetup, Effects};
 use crate::scenario::{by_name, BenchModel, Scenario, SCENARIOS};
+use crate::uncertainty::{Dist, Entry, Mode, Uncertainty, NAMES as UNCERTAIN};
 
 /// The keys of the `[scenario]` table.
 pub const SCENARIO_KEYS: [&str; 6] = [
@@ -47,6 +48,8 @@ pub struct ScenarioSpec {
     pub scenario: Scenario,
     /// The file's `seed`, if it gives one.
     pub seed: Option<u64>,
+    /// The file's `[uncertainty]` table (empty without one), see [`crate::uncertainty`].
+    pub uncertainty: Uncertainty,
 }
 
 /// Why a scenario file, a bench file or an effect list was rejected.
@@ -249,14 +252,22 @@ pub fn parse_scenario_file(text: &str, path: &Path) -> Result<ScenarioSpec, Scen
                 effects: Effects::ALL,
             }),
             seed: None,
+            uncertainty: Uncertainty::default(),
         });
     };
-    if let Some(k) = doc.keys().find(|k| k.as_str() != "scenario") {
+    if let Some(k) = doc
+        .keys()
+        .find(|k| k.as_str() != "scenario" && k.as_str() != "uncertainty")
+    {
         return Err(key_err(
             k,
-            "unknown key: a scenario file has only the [scenario] table".into(),
+            "unknown key: a scenario file has only the [scenario] and [uncertainty] tables".into(),
         ));
     }
+    let uncertainty = match doc.get("uncertainty") {
+        None => Uncertainty::default(),
+        Some(u) => parse_uncertainty(u, &file)?,
+    };
     let Some(t) = t.as_table() else {
         return Err(key_err("scenario", "must be a table ([scenario])".into()));
     };
@@ -384,7 +395,105 @@ pub fn parse_scenario_file(text: &str, path: &Path) -> Result<ScenarioSpec, Scen
                 .ok_or_else(|| key_err(&key("seed"), format!("{v}: must be a whole number ≥ 0")))?,
         ),
     };
-    Ok(ScenarioSpec { scenario: s, seed })
+    Ok(ScenarioSpec {
+        scenario: s,
+        seed,
+        uncertainty,
+    })
+}
+
+/// Parse the `[uncertainty]` table: `[uncertainty.<name>]` with `dist`, its two parameters and
+/// an optional `mode` (default "factor"); names of [`crate::uncertainty::NAMES`].
+fn parse_uncertainty(u: &toml::Value, file: &Path) -> Result<Uncertainty, ScenarioFileError> {
+    let err = |key: String, message: String| ScenarioFileError::Key {
+        file: file.to_path_buf(),
+        key,
+        message,
+    };
+    let Some(t) = u.as_table() else {
+        return Err(err(
+            "uncertainty".into(),
+            "must be a table of [uncertainty.<name>] tables".into(),
+        ));
+    };
+    let mut out = Uncertainty::default();
+    for (name, v) in t {
+        let Some(i) = UNCERTAIN.iter().position(|n| n == name) else {
+            return Err(err(
+                format!("[uncertainty.{name}]"),
+                format!("unknown name; allowed {}", UNCERTAIN.join(", ")),
+            ));
+        };
+        let key = |k: &str| format!("[uncertainty.{name}] {k}");
+        let Some(e) = v.as_table() else {
+            return Err(err(
+                format!("[uncertainty.{name}]"),
+                "must be a table with dist and its parameters".into(),
+            ));
+        };
+        let dist_name = e.get("dist").and_then(|d| d.as_str()).ok_or_else(|| {
+            err(
+                key("dist"),
+                "required: \"uniform\", \"normal\" or \"lognormal\"".into(),
+            )
+        })?;
+        let (a, b, allowed): (&str, &str, &[&str]) = match dist_name {
+            "uniform" => ("low", "high", &["dist", "low", "high", "mode"]),
+            "normal" | "lognormal" => ("mean", "std", &["dist", "mean", "std", "mode"]),
+            other => {
+                return Err(err(
+                    key("dist"),
+                    format!("{other:?}: expected \"uniform\", \"normal\" or \"lognormal\""),
+                ))
+            }
+        };
+        if let Some(k) = e.keys().find(|k| !allowed.contains(&k.as_str())) {
+            return Err(err(
+                key(k),
+                format!(
+                    "unknown key for dist = {dist_name:?}; allowed {}",
+                    allowed.join(", ")
+                ),
+            ));
+        }
+        let num = |k: &str| -> Result<f64, ScenarioFileError> {
+            e.get(k)
+                .and_then(number)
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| {
+                    err(
+                        key(k),
+                        "required: a finite number (units of the target)".into(),
+                    )
+                })
+        };
+        let (x, y) = (num(a)?, num(b)?);
+        let dist = match dist_name {
+            "uniform" if x < y => Dist::Uniform { low: x, high: y },
+            "uniform" => return Err(err(key("high"), format!("{y}: must be > low ({x})"))),
+            _ if y < 0.0 => return Err(err(key("std"), format!("{y}: must be >= 0"))),
+            "normal" => Dist::Normal { mean: x, std: y },
+            _ if x <= 0.0 => {
+                return Err(err(
+                    key("mean"),
+                    format!("{x}: the median of a lognormal must be > 0"),
+                ))
+            }
+            _ => Dist::LogNormal { mean: x, std: y },
+        };
+        let mode = match e.get("mode").map(|m| m.as_str()) {
+            None | Some(Some("factor")) => Mode::Factor,
+            Some(Some("absolute")) => Mode::Absolute,
+            Some(_) => {
+                return Err(err(
+                    key("mode"),
+                    "expected \"factor\" or \"absolute\"".into(),
+                ))
+            }
+        };
+        out.entries[i] = Some(Entry { dist, mode });
+    }
+    Ok(out)
 }
 
 /// A TOML number (float, or integer read as `f64`).

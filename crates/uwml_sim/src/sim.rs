@@ -33,6 +33,10 @@ use crate::metrics::ScenarioMetrics;
 use crate::plant::PlantDynamics;
 use crate::plant::{integrate, Interval, PlantState, RigidPlant};
 use crate::scenario::{BenchModel, InitialState, PlantModel, Scenario};
+use crate::uncertainty::{
+    perturbed_conditions, scaled_leg, Perturbation, HYDRO_DRAG, LINK_INERTIA, LINK_MASS,
+    OIL_VISCOSITY, PRESSURE, SEAL_FRICTION, TEMPERATURE,
+};
 use core::fmt;
 use uwml_core::control::{AnyParams, ControlOutput, Controller, ParamError, Reference};
 use uwml_core::leg::{IkError, LegParams, RigidLeg};
@@ -436,8 +440,30 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
     params: &AnyParams,
     duration: Option<f64>,
     seed: u64,
+    on_step: F,
+) -> Result<ScenarioSummary, SimError> {
+    run_scenario_perturbed(
+        scenario,
+        params,
+        duration,
+        seed,
+        &Perturbation::NONE,
+        on_step,
+    )
+}
+
+/// [`run_scenario`] on a true plant perturbed by `perturbation` (a model drawn from the
+/// scenario's `[uncertainty]` table, [`crate::uncertainty`]); the controller's nominal model
+/// stays the scenario's. `Perturbation::NONE` is exactly [`run_scenario`].
+pub fn run_scenario_perturbed<F: FnMut(&StepRecord)>(
+    scenario: &Scenario,
+    params: &AnyParams,
+    duration: Option<f64>,
+    seed: u64,
+    perturbation: &Perturbation,
     mut on_step: F,
 ) -> Result<ScenarioSummary, SimError> {
+    let pert = perturbation;
     let plan = plan_run(scenario, params, duration)?;
     // Benches impose their run options and carry their parsed parameters.
     let resolved = crate::rig::resolve_scenario(scenario)?;
@@ -471,9 +497,41 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
     match (scenario.plant, scenario.bench) {
         (PlantModel::Rigid(conditions), BenchModel::Ideal) => {
             let leg = LegParams::paper();
+            for i in [
+                SEAL_FRICTION,
+                OIL_VISCOSITY,
+                HYDRO_DRAG,
+                PRESSURE,
+                TEMPERATURE,
+            ] {
+                if pert.values[i].is_some() {
+                    return Err(SimError::Config {
+                        field: crate::uncertainty::NAMES[i],
+                        allowed: "declared for underwater or bench scenarios only (the rigid \
+                                  plant has no seals, oil, drag, pressure or temperature)",
+                        value: f64::NAN,
+                    });
+                }
+            }
+            let (true_leg, conditions) = if pert.is_none() {
+                (leg, conditions)
+            } else {
+                (
+                    scaled_leg(
+                        &leg,
+                        pert.apply(LINK_MASS, 1.0),
+                        pert.apply(LINK_INERTIA, 1.0),
+                    ),
+                    perturbed_conditions(&conditions, pert),
+                )
+            };
             // Prepared once: the leg's parameter-only products are not re-formed at each of the
             // 4 × sub-steps plant evaluations and the controller's step (bit-identical).
-            let plant = RigidPlant { leg, conditions }.prepared();
+            let plant = RigidPlant {
+                leg: true_leg,
+                conditions,
+            }
+            .prepared();
             let mut ctrl = p.build(RigidLeg::new(leg)).map_err(SimError::Params)?;
             let mut actuator = IdealActuator::new(scenario.run_options.delay_periods);
             run_closed_loop(
@@ -494,11 +552,12 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
                 &p,
                 &cfg,
                 scenario.run_options.delay_periods,
+                pert,
                 &mut record,
             )?;
         }
         (PlantModel::Bench, BenchModel::Bench(setup)) => {
-            crate::rig::run_bench(&setup, &p, &cfg, seed, &mut record)?;
+            crate::rig::run_bench(&setup, &p, &cfg, seed, pert, &mut record)?;
         }
         _ => {
             return Err(SimError::Config {

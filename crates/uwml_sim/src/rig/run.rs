@@ -5,6 +5,10 @@ use super::*;
 use crate::plant::{PaperConditions, RigidPlant};
 use crate::scenario::{BenchModel, Scenario};
 use crate::sim::{self, run_closed_loop, LoopConfig, SimError, StepRecord};
+use crate::uncertainty::{
+    perturbed_conditions, perturbed_env, perturbed_underwater, scaled_leg as scaled_leg2,
+    Perturbation, LINK_INERTIA, LINK_MASS,
+};
 use crate::underwater_plant::UnderwaterPlant;
 use uwml_core::control::{AnyParams, ObserverInit, RunOptions};
 use uwml_core::error::ParamError;
@@ -71,6 +75,7 @@ pub fn run_underwater<F: FnMut(&StepRecord)>(
     params: &AnyParams,
     cfg: &LoopConfig,
     delay_periods: u8,
+    pert: &Perturbation,
     record: &mut F,
 ) -> Result<(), SimError> {
     let leg = LegParams::paper();
@@ -81,13 +86,31 @@ pub fn run_underwater<F: FnMut(&StepRecord)>(
         allowed: e.allowed,
         value: e.value,
     };
-    let plant = UnderwaterPlant::new(
-        RigidPlant { leg, conditions },
-        uw,
-        Terms::ALL,
-        [0.0; 3],
-        env,
-    )
+    // The drawn model acts on the true plant only; the controller keeps the nominal one.
+    let plant = if pert.is_none() {
+        UnderwaterPlant::new(
+            RigidPlant { leg, conditions },
+            uw,
+            Terms::ALL,
+            [0.0; 3],
+            env,
+        )
+    } else {
+        UnderwaterPlant::new(
+            RigidPlant {
+                leg: scaled_leg2(
+                    &leg,
+                    pert.apply(LINK_MASS, 1.0),
+                    pert.apply(LINK_INERTIA, 1.0),
+                ),
+                conditions: perturbed_conditions(&conditions, pert),
+            },
+            perturbed_underwater(&uw, pert),
+            Terms::ALL,
+            [0.0; 3],
+            perturbed_env(&env, pert),
+        )
+    }
     .map_err(bad)?;
     let nominal =
         UnderwaterNominal::new(leg, uw, NominalSplit::DEFAULT, Terms::ALL, env).map_err(bad)?;
@@ -114,6 +137,7 @@ pub fn run_bench<F: FnMut(&StepRecord)>(
     params: &AnyParams,
     cfg: &LoopConfig,
     seed: u64,
+    pert: &Perturbation,
     record: &mut F,
 ) -> Result<(), SimError> {
     let b = &setup.params;
@@ -132,6 +156,25 @@ pub fn run_bench<F: FnMut(&StepRecord)>(
     };
     let uw = UnderwaterParams::DEFAULT;
     let env = b.underwater.env;
+    // The drawn model acts on the true plant only; the controller keeps the bench's nominal one.
+    let (true_leg, true_uw, true_env) = if pert.is_none() {
+        (true_leg, uw, env)
+    } else {
+        let base = if e.mass_mismatch {
+            b.link_mass_factor
+        } else {
+            1.0
+        };
+        (
+            scaled_leg2(
+                &leg,
+                pert.apply(LINK_MASS, base),
+                pert.apply(LINK_INERTIA, base),
+            ),
+            perturbed_underwater(&uw, pert),
+            perturbed_env(&env, pert),
+        )
+    };
     let (plant_terms, nominal_terms) = if e.underwater {
         (
             Terms::ALL,
@@ -153,10 +196,10 @@ pub fn run_bench<F: FnMut(&StepRecord)>(
             leg: true_leg,
             conditions: PaperConditions::none(),
         },
-        uw,
+        true_uw,
         plant_terms,
         rotor,
-        env,
+        true_env,
     )
     .map_err(bad)?;
     let nominal =
