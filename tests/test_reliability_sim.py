@@ -355,3 +355,61 @@ def test_uncertainty_errors(tmp_path: Path) -> None:
     )
     with pytest.raises(ValueError, match="physical range"):
         uwml.simulate(uwml.Smc(), str(f), seed=0, perturb=True)
+
+
+# --- controller inputs outside the physical bounds --------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "ctor", [uwml.AstSmcEso, uwml.SmcEso, uwml.Smc, uwml.Afsmc], ids=lambda c: c.__name__
+)
+def test_absurd_input_is_refused_and_does_not_poison(ctor: type) -> None:
+    a, b = ctor(), ctor()
+    q, z = [0.3, 0.2, -0.1], [0.0, 0.0, 0.0]
+    qr = [0.31, 0.2, -0.1]
+    for c in (a, b):
+        c.step_tuple(q, z, qr, z, z)
+    with pytest.raises(ValueError, match="dq: .*exceeds the input bound 1000 rad/s") as e:
+        a.step_tuple(q, [1e308] * 3, qr, z, z)
+    assert "0000000000" not in str(e.value)
+    with pytest.raises(ValueError, match="ddq_ref"):
+        a.step_tuple(q, z, qr, z, [1e7, 0, 0])
+    for _ in range(1000):
+        ta, tb = a.step_tuple(q, z, qr, z, z), b.step_tuple(q, z, qr, z, z)
+        assert ta == tb and all(np.isfinite(ta))
+
+
+# --- uwml.fit ---------------------------------------------------------------------------------
+
+
+def _csv(tmp_path: Path, rows: list[str]) -> Path:
+    f = tmp_path / "bench.csv"
+    f.write_text("speed_rad_s,pressure_mpa,torque_nm\n" + "\n".join(rows) + "\n")
+    return f
+
+
+def test_fit_rejects_bad_files_and_arguments(tmp_path: Path) -> None:
+    from uwml import fit
+
+    good = [f"{0.1 * (k + 1)},10.0,{1.0 + 0.1 * k}" for k in range(10)]
+    f = _csv(tmp_path, [*good[:5], good[5] + ",99", *good[6:]])
+    with pytest.raises(ValueError, match="line 7: 4 fields, the header has 3"):
+        fit.read_bench_csv(f)
+    f.write_bytes(b"speed_rad_s,pressure_mpa,torque_nm\n\xff\xfe,1,2\n")
+    with pytest.raises(ValueError, match="not UTF-8"):
+        fit.read_bench_csv(f)
+    f = _csv(tmp_path, [f"0.0,10.0,{k}" for k in range(10)])
+    with pytest.raises(ValueError, match="every speed is 0"):
+        fit.fit_bench_csv(f, "seal")
+    v = np.linspace(0.1, 1.0, 10)
+    with pytest.raises(ValueError, match="gear_ratio = 0"):
+        fit.fit_oil(v, np.full(10, 10.0), v * 2.0, gear_ratio=0.0)
+
+
+def test_messages_have_short_numbers() -> None:
+    with pytest.raises(ValueError, match=r"duration = 1e300 \[s\]") as e:
+        uwml.simulate(uwml.Smc(), duration=1e300)
+    assert len(str(e.value)) < 200
+    with pytest.raises(ValueError, match="duration = 1e300 s") as e:
+        uwml.simulate_batch([{"duration": 1e300}], progress=False)
+    assert "NaN" not in str(e.value)

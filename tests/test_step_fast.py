@@ -309,9 +309,10 @@ def test_the_fast_path_keeps_reference_counts() -> None:
         def __float__(self) -> float:
             return self.x
 
-    # exact floats, a float subclass and a (non-cached) int on the fast path; objects with
-    # __float__ on the generic path
-    nums = [0.1, np.float64(0.2), 10**6 + 1]
+    # exact floats, a float subclass and a (non-cached: CPython caches -5..256) int on the fast
+    # path; objects with __float__ on the generic path. Values within the step's input bounds
+    # (docs/control.md), so every call runs the step.
+    nums = [0.1, np.float64(0.2), -7]
     others = [Num(0.1), Num(0.2), Num(0.3)]
     tup, lst, arr, out = tuple(nums), list(nums), np.array([0.1, 0.2, 0.3]), np.empty(3)
     slow = tuple(others)

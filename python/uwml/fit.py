@@ -21,6 +21,7 @@ residual [N·m]. numpy only.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Iterable
 from pathlib import Path
@@ -38,8 +39,22 @@ _F64 = npt.NDArray[np.float64]
 def read_bench_csv(path: PathLike) -> dict[str, _F64]:
     """Read a bench CSV into float64 columns; errors name the file, the row and the column."""
     path = Path(path)
-    with path.open(newline="") as f:
-        reader = csv.DictReader(f)
+    try:
+        size = path.stat().st_size
+    except OSError as e:
+        raise ValueError(f"{path}: cannot read: {e.strerror}") from None
+    if size > MAX_CSV_BYTES:
+        raise ValueError(
+            f"{path}: {size} bytes; a bench CSV may have at most {MAX_CSV_BYTES} bytes (split it)"
+        )
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise ValueError(
+            f"{path}: not UTF-8 text (byte {e.start}: {e.reason}); a bench CSV is plain text"
+        ) from None
+    with io.StringIO(text, newline="") as f:
+        reader = csv.DictReader(f, restkey=_EXTRA)
         if reader.fieldnames is None:
             raise ValueError(f"{path}: empty file")
         required = {"speed_rad_s", "pressure_mpa", "torque_nm"}
@@ -50,6 +65,11 @@ def read_bench_csv(path: PathLike) -> dict[str, _F64]:
             )
         cols: dict[str, list[float]] = {k: [] for k in reader.fieldnames}
         for i, row in enumerate(reader, start=2):
+            if _EXTRA in row:
+                raise ValueError(
+                    f"{path}: line {i}: {len(reader.fieldnames) + len(row[_EXTRA])} fields, the "
+                    f"header has {len(reader.fieldnames)}"
+                )
             for k in reader.fieldnames:
                 try:
                     v = float(row[k])
@@ -114,6 +134,12 @@ def _seal_linear(
     return cast(_F64, coef), float(np.sqrt(np.mean(resid**2)))
 
 
+# DictReader's key for the fields of a row beyond the header's (a row too long).
+_EXTRA = "\x00extra"
+# Largest bench CSV read [bytes] (a bench log of 10^6 rows is ~40 MB).
+MAX_CSV_BYTES = 256 * 1024 * 1024
+
+
 def _check(
     speed: npt.ArrayLike, pressure: npt.ArrayLike, torque: npt.ArrayLike
 ) -> tuple[_F64, _F64, _F64]:
@@ -125,6 +151,10 @@ def _check(
     for name, x in (("speed_rad_s", v), ("pressure_mpa", p), ("torque_nm", tau)):
         if not np.all(np.isfinite(x)):
             raise ValueError(f"{name}: contains non-finite values")
+    if not np.any(v != 0.0):
+        raise ValueError(
+            "speed_rad_s: every speed is 0 rad/s; friction cannot be identified without motion"
+        )
     return v, p, tau
 
 
@@ -193,6 +223,9 @@ def fit_oil(
     """Fit OilParams to samples; ``temperature`` [°C] optional (then bT is not identifiable and
     is reported as NaN, the data being at one temperature). ``mu_ref`` [Pa·s] follows from the
     fitted coefficient with the given gear ratio and geometric coefficient cv [m³]."""
+    for name, x, unit in (("gear_ratio", gear_ratio, "1"), ("cv", cv, "m³")):
+        if not (math.isfinite(x) and x > 0):
+            raise ValueError(f"{name} = {x} [{unit}]: must be finite and > 0")
     v, p, tau = _check(speed, pressure, torque)
     t = None if temperature is None else np.asarray(list(temperature), dtype=float).ravel()
     if t is not None and len(t) != len(v):

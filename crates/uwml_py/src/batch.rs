@@ -86,8 +86,9 @@ impl RunSpec {
         if let Some(d) = duration {
             if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
                 return Err(value_error(format!(
-                    "duration = {d} [s]: must be finite, > 0 and <= 1e6 (or None for the \
-                     scenario's)"
+                    "duration = {} [s]: must be finite, > 0 and <= 1e6 (or None for the \
+                     scenario's)",
+                    fmt_g(d)
                 )));
             }
         }
@@ -131,6 +132,7 @@ impl RunSpec {
             )));
         }
         let plan = plan_run(&self.scenario, &self.params, self.duration)
+            .and_then(|p| p.require_metrics().map(|()| p))
             .map_err(|e| value_error(e.to_string()))?;
         if record && plan.n_steps > MAX_RECORDED_STEPS {
             return Err(value_error(format!(
@@ -433,7 +435,8 @@ fn parse_run(run: &Bound<'_, PyDict>) -> PyResult<RunSpec> {
                 .map_err(|_| value_error("run[\"duration\"] must be a number of seconds"))?;
             if !(d.is_finite() && d > 0.0 && d <= 1e6) {
                 return Err(value_error(format!(
-                    "duration = {d} s: must be finite, > 0 and <= 1e6"
+                    "duration = {} s: must be finite, > 0 and <= 1e6",
+                    fmt_g(d)
                 )));
             }
             Some(d)

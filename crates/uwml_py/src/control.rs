@@ -301,14 +301,30 @@ fn step_inputs(
     ddq_ref: &Bound<'_, PyAny>,
     nd: Ndarray,
 ) -> PyResult<([f64; 3], [f64; 3], Reference)> {
-    Ok((
-        vec3_fast("q", q, nd)?,
-        vec3_fast("dq", dq, nd)?,
-        Reference {
-            q: vec3_fast("q_ref", q_ref, nd)?,
-            dq: vec3_fast("dq_ref", dq_ref, nd)?,
-            ddq: vec3_fast("ddq_ref", ddq_ref, nd)?,
-        },
+    let q = vec3_fast("q", q, nd)?;
+    let dq = vec3_fast("dq", dq, nd)?;
+    let r = Reference {
+        q: vec3_fast("q_ref", q_ref, nd)?,
+        dq: vec3_fast("dq_ref", dq_ref, nd)?,
+        ddq: vec3_fast("ddq_ref", ddq_ref, nd)?,
+    };
+    if let Some((name, norm, bound, unit)) = uwml_core::control::input_out_of_bounds(&q, &dq, &r) {
+        return Err(out_of_bounds(name, norm, bound, unit));
+    }
+    Ok((q, dq, r))
+}
+
+/// The error of a step input outside the physical bounds (the step is not run, so the
+/// controller's state is unchanged).
+#[cold]
+#[inline(never)]
+fn out_of_bounds(name: &str, norm: f64, bound: f64, unit: &str) -> PyErr {
+    PyValueError::new_err(format!(
+        "{name}: norm over the 3 joints {} {unit} exceeds the input bound {} {unit} \
+         (docs/control.md, \"Input bounds\"); the step was refused and the controller's state \
+         is unchanged",
+        crate::batch::fmt_g(norm),
+        crate::batch::fmt_g(bound)
     ))
 }
 

@@ -225,11 +225,17 @@ impl fmt::Display for SimError {
                 Short(window.t1),
                 Short(*last_t)
             ),
+            // No "= NaN" for settings that have no number (a scenario, a file).
             SimError::Config {
                 field,
                 allowed,
                 value,
-            } => write!(f, "{field} = {value}: must be {allowed}"),
+            } if value.is_nan() => write!(f, "{field}: must be {allowed}"),
+            SimError::Config {
+                field,
+                allowed,
+                value,
+            } => write!(f, "{field} = {}: must be {allowed}", Short(*value)),
         }
     }
 }
@@ -299,11 +305,32 @@ pub struct RunPlan {
     pub n_steps: u64,
     /// The metrics window ends after the last step: the metrics cover `[t0, last step]`.
     pub metrics_truncated: bool,
+    /// The metrics window \[s\].
+    pub window: Interval,
+    /// Time of the last step \[s\].
+    pub last_t: f64,
+    /// No step falls in the metrics window (its figures would be those of no sample).
+    pub metrics_empty: bool,
+}
+
+impl RunPlan {
+    /// [`SimError::EmptyWindow`] when no step falls in the metrics window: callers that report
+    /// metrics (the Python API, `uwml reproduce`) refuse such a run rather than print 0.0 mm.
+    pub fn require_metrics(&self) -> Result<(), SimError> {
+        if self.metrics_empty {
+            Err(SimError::EmptyWindow {
+                window: self.window,
+                last_t: self.last_t,
+            })
+        } else {
+            Ok(())
+        }
+    }
 }
 
 /// Check a run before its first step: the duration is in range, the parameters are valid with
-/// the scenario's run options, the run takes at most [`MAX_STEPS`] steps and its metrics window
-/// holds at least one step.
+/// the scenario's run options and the run takes at most [`MAX_STEPS`] steps; the plan also says
+/// whether the metrics window holds a step ([`RunPlan::require_metrics`]).
 pub fn plan_run(
     scenario: &Scenario,
     params: &AnyParams,
@@ -332,13 +359,13 @@ pub fn plan_run(
     let k0 = libm::ceil(w.t0.max(0.0) / h).min(n_steps as f64) as u64;
     let has_sample =
         (k0.saturating_sub(1)..(k0 + 2).min(n_steps)).any(|k| w.contains(k as f64 * h));
-    if !has_sample {
-        return Err(SimError::EmptyWindow { window: w, last_t });
-    }
     Ok(RunPlan {
         duration,
         h,
         n_steps,
+        window: w,
+        last_t,
+        metrics_empty: !has_sample,
         // The run covers [0, n h]; its last sample is at (n − 1) h.
         metrics_truncated: w.t1 > n_steps as f64 * h * (1.0 + 1e-12),
     })

@@ -12,7 +12,7 @@
 //! under `θ̂̇ = +Γ s ψ̄`; the printed minus sign would make the fuzzy term push `s` away from 0.
 
 use super::{
-    check, inputs_finite, limit_torque, ControlOutput, Controller, ParamError, Reference,
+    check, inputs_valid, limit_torque, ControlOutput, Controller, ParamError, Reference,
     RunOptions, NAN3,
 };
 use crate::dynamics::NominalDynamics;
@@ -227,7 +227,7 @@ impl<N: NominalDynamics> Afsmc<N> {
 impl<N: NominalDynamics> Controller for Afsmc<N> {
     #[inline]
     fn step_into(&mut self, q: &Vec3, dq: &Vec3, r: &Reference, out: &mut ControlOutput) {
-        if !inputs_finite(q, dq, r) {
+        if !inputs_valid(q, dq, r) {
             *out = ControlOutput::fault();
             return;
         }

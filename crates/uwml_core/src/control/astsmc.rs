@@ -17,7 +17,7 @@
 
 use super::eso::{Eso, EsoGains, EsoState};
 use super::{
-    check, inputs_finite, limit_torque, AppliedTorque, ControlOutput, Controller, ObserverInit,
+    check, inputs_valid, limit_torque, AppliedTorque, ControlOutput, Controller, ObserverInit,
     ParamError, Reference, RunOptions,
 };
 use crate::dynamics::NominalDynamics;
@@ -279,7 +279,7 @@ fn adapt(p: &AstSmcEsoParams, d: &Derived, st: &AstSmcEsoState, i: usize) -> Ada
 impl<N: NominalDynamics> Controller for AstSmcEso<N> {
     #[inline]
     fn step_into(&mut self, q: &Vec3, dq: &Vec3, r: &Reference, out: &mut ControlOutput) {
-        if !inputs_finite(q, dq, r) {
+        if !inputs_valid(q, dq, r) {
             *out = ControlOutput::fault();
             return;
         }
@@ -401,8 +401,98 @@ impl<N: NominalDynamics> Controller for AstSmcEso<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::{input_out_of_bounds, inputs_finite, AnyParams};
+    use crate::control::{AfsmcParams, SmcEsoParams, SmcParams};
     use crate::leg::{LegParams, RigidLeg};
     use crate::math::is_finite3;
+
+    #[test]
+    fn inputs_valid_refuses_what_inputs_finite_refuses_and_absurd_values() {
+        let specials = [
+            0.0,
+            1.0,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            1e308,
+        ];
+        let base = [0.1, -0.2, 0.3];
+        for slot in 0..15 {
+            for &v in &specials {
+                let mut a = [base; 5];
+                a[slot / 3][slot % 3] = v;
+                let r = Reference {
+                    q: a[2],
+                    dq: a[3],
+                    ddq: a[4],
+                };
+                if !inputs_finite(&a[0], &a[1], &r) {
+                    assert!(!inputs_valid(&a[0], &a[1], &r), "slot {slot}, value {v}");
+                }
+                assert_eq!(
+                    inputs_valid(&a[0], &a[1], &r),
+                    input_out_of_bounds(&a[0], &a[1], &r).is_none(),
+                    "slot {slot}, value {v}"
+                );
+                if v.abs() >= 1e308 || v.is_nan() {
+                    assert!(!inputs_valid(&a[0], &a[1], &r), "slot {slot}, value {v}");
+                }
+            }
+        }
+    }
+
+    /// Issue: `step([.3,.2,-.1], [1e308]*3, 0, 0, 0)` returned NaN and every later step too.
+    /// Now the step is refused (zero torque, input_fault) and leaves the state unchanged: the
+    /// steps after it equal those of a controller that never saw it, for every controller.
+    #[test]
+    fn an_absurd_finite_input_does_not_poison_the_state() {
+        let all = [
+            AnyParams::AstSmcEso(AstSmcEsoParams::table3()),
+            AnyParams::AstSmcEso(AstSmcEsoParams {
+                tau_max: Some([50.0; 3]),
+                ..AstSmcEsoParams::table6()
+            }),
+            AnyParams::SmcEso(SmcEsoParams::table6()),
+            AnyParams::Smc(SmcParams::table6()),
+            AnyParams::Afsmc(AfsmcParams::table6()),
+        ];
+        let q = [0.3, 0.2, -0.1];
+        let r = Reference {
+            q: [0.31, 0.2, -0.1],
+            dq: [0.0; 3],
+            ddq: [0.0; 3],
+        };
+        for p in all {
+            let mut a = p.build(RigidLeg::new(LegParams::paper())).unwrap();
+            let mut b = a.clone();
+            let mut out = ControlOutput::fault();
+            for k in 0..5 {
+                a.step_into(&q, &[0.01 * k as f64; 3], &r, &mut out);
+                b.step_into(&q, &[0.01 * k as f64; 3], &r, &mut out);
+            }
+            for bad in [[1e308; 3], [2000.0, 0.0, 0.0], [f64::NAN; 3]] {
+                a.step_into(&q, &bad, &r, &mut out);
+                assert!(out.input_fault && out.tau == [0.0; 3], "{p:?}");
+            }
+            for k in 0..1000 {
+                let dq = [0.001 * (k % 7) as f64; 3];
+                let mut oa = ControlOutput::fault();
+                let mut ob = ControlOutput::fault();
+                a.step_into(&q, &dq, &r, &mut oa);
+                b.step_into(&q, &dq, &r, &mut ob);
+                assert_eq!(oa.tau, ob.tau, "{p:?} step {k}");
+                assert!(oa.tau.iter().all(|t| t.is_finite()));
+            }
+        }
+    }
+
+    #[test]
+    fn the_torque_limit_clamps_nan() {
+        let (t, sat) = limit_torque(&[f64::NAN, -10.0, f64::NAN], &Some([5.0; 3]));
+        assert_eq!(t, [0.0, -5.0, 0.0]);
+        assert_eq!(sat, [0, -1, 0]);
+    }
 
     /// The branchy definition `inputs_finite` replaces.
     fn each_finite(q: &Vec3, dq: &Vec3, r: &Reference) -> bool {

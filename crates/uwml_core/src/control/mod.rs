@@ -92,7 +92,8 @@ pub struct ControlOutput {
     pub l_gain: Vec3,
     /// Per joint: the torque limit clipped the output at this step.
     pub saturated: [bool; 3],
-    /// A measurement or reference was not finite: the output is zero torque and no state moved.
+    /// A measurement or reference was not finite or out of the input bounds (docs/control.md,
+    /// "Input bounds"): the output is zero torque and no state moved.
     pub input_fault: bool,
 }
 
@@ -269,8 +270,9 @@ impl AppliedTorque {
     }
 }
 
-/// Clip `tau` to `±tau_max` element-wise; returns the clipped torque and per-joint saturation
-/// direction (+1 clipped at the upper limit, −1 at the lower, 0 not clipped).
+/// Clip `tau` to `±tau_max` element-wise (a NaN element becomes 0); returns the clipped torque
+/// and per-joint saturation direction (+1 clipped at the upper limit, −1 at the lower, 0 not
+/// clipped).
 #[inline]
 pub fn limit_torque(tau: &Vec3, tau_max: &Option<Vec3>) -> (Vec3, [i8; 3]) {
     match tau_max {
@@ -285,6 +287,10 @@ pub fn limit_torque(tau: &Vec3, tau_max: &Option<Vec3>) -> (Vec3, [i8; 3]) {
                 } else if tau[i] < -m[i] {
                     out[i] = -m[i];
                     dir[i] = -1;
+                } else if tau[i].is_nan() {
+                    // Never send NaN: a NaN command becomes no torque (reported as clipped).
+                    out[i] = 0.0;
+                    dir[i] = 0;
                 }
             }
             (out, dir)
@@ -292,12 +298,60 @@ pub fn limit_torque(tau: &Vec3, tau_max: &Option<Vec3>) -> (Vec3, [i8; 3]) {
     }
 }
 
-/// True when the measurement and the reference are finite (the step's only refusal).
+/// Largest Euclidean norm over the 3 joints of a joint position (measured `q` or reference
+/// `q_ref`) a step accepts \[rad\] (docs/control.md, "Input bounds"). About 16 turns: no joint
+/// of the leg comes near it; it refuses absurd values, the runtime's joint limits do the rest.
+pub const Q_NORM_MAX: f64 = 100.0;
+/// Largest norm of a joint velocity (`q̇`, `q̇_ref`) a step accepts [rad/s]: ~10⁴ rpm at the
+/// joint, far beyond what the drives reach through their gears (docs/control.md).
+pub const DQ_NORM_MAX: f64 = 1000.0;
+/// Largest norm of the reference acceleration `q̈_ref` a step accepts [rad/s²].
+pub const DDQ_NORM_MAX: f64 = 1e6;
+
+/// True when the measurement and the reference are finite and within the input bounds
+/// ([`Q_NORM_MAX`], [`DQ_NORM_MAX`], [`DDQ_NORM_MAX`]) — the step's only refusal.
+///
+/// Branch-free: a squared norm is NaN for a NaN element and +∞ for an infinite one or on
+/// overflow, and `NaN <= b` is false, so five comparisons refuse non-finite and out-of-bounds
+/// inputs alike (the same refusal as [`inputs_finite`] for non-finite values; see the tests).
+#[inline]
+pub(crate) fn inputs_valid(q: &Vec3, dq: &Vec3, r: &Reference) -> bool {
+    let n2 = |v: &Vec3| (v[0] * v[0] + v[1] * v[1]) + v[2] * v[2];
+    const Q2: f64 = Q_NORM_MAX * Q_NORM_MAX;
+    const DQ2: f64 = DQ_NORM_MAX * DQ_NORM_MAX;
+    const DDQ2: f64 = DDQ_NORM_MAX * DDQ_NORM_MAX;
+    // `&`, not `&&`: all five are computed, no branch per vector.
+    (n2(q) <= Q2) & (n2(&r.q) <= Q2) & (n2(dq) <= DQ2) & (n2(&r.dq) <= DQ2) & (n2(&r.ddq) <= DDQ2)
+}
+
+/// Which input of a step is out of its bounds, for callers that report it (the bindings):
+/// `(name, norm, bound, unit)` of the first one, `None` when the step would run.
+pub fn input_out_of_bounds(
+    q: &Vec3,
+    dq: &Vec3,
+    r: &Reference,
+) -> Option<(&'static str, f64, f64, &'static str)> {
+    let norm = |v: &Vec3| libm::sqrt((v[0] * v[0] + v[1] * v[1]) + v[2] * v[2]);
+    let checks: [(&'static str, &Vec3, f64, &'static str); 5] = [
+        ("q", q, Q_NORM_MAX, "rad"),
+        ("dq", dq, DQ_NORM_MAX, "rad/s"),
+        ("q_ref", &r.q, Q_NORM_MAX, "rad"),
+        ("dq_ref", &r.dq, DQ_NORM_MAX, "rad/s"),
+        ("ddq_ref", &r.ddq, DDQ_NORM_MAX, "rad/s²"),
+    ];
+    checks.into_iter().find_map(|(name, v, b, unit)| {
+        let n = norm(v);
+        (!(n <= b)).then_some((name, n, b, unit))
+    })
+}
+
+/// True when the measurement and the reference are finite.
 ///
 /// Branch-free: `x · 0` is `±0` for finite `x` and NaN for ±∞ or NaN, and a sum is NaN as soon
 /// as one term is, so one comparison replaces fifteen `is_finite` branches. Same answer as
 /// `is_finite3` on every vector (checked in the tests).
 #[inline]
+#[cfg_attr(not(test), allow(dead_code))]
 pub(crate) fn inputs_finite(q: &Vec3, dq: &Vec3, r: &Reference) -> bool {
     let z = |v: &Vec3| (v[0] * 0.0 + v[1] * 0.0) + v[2] * 0.0;
     ((z(q) + z(dq)) + (z(&r.q) + z(&r.dq)) + z(&r.ddq)) == 0.0

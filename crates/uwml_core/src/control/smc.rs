@@ -8,7 +8,7 @@
 
 use super::smceso::switching;
 use super::{
-    check, inputs_finite, limit_torque, ControlOutput, Controller, ParamError, Reference,
+    check, inputs_valid, limit_torque, ControlOutput, Controller, ParamError, Reference,
     RunOptions, NAN3,
 };
 use crate::dynamics::NominalDynamics;
@@ -95,7 +95,7 @@ impl<N: NominalDynamics> Smc<N> {
 impl<N: NominalDynamics> Controller for Smc<N> {
     #[inline]
     fn step_into(&mut self, q: &Vec3, dq: &Vec3, r: &Reference, out: &mut ControlOutput) {
-        if !inputs_finite(q, dq, r) {
+        if !inputs_valid(q, dq, r) {
             *out = ControlOutput::fault();
             return;
         }

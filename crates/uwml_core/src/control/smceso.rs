@@ -11,7 +11,7 @@
 
 use super::eso::{Eso, EsoGains, EsoState};
 use super::{
-    check, inputs_finite, limit_torque, AppliedTorque, ControlOutput, Controller, ObserverInit,
+    check, inputs_valid, limit_torque, AppliedTorque, ControlOutput, Controller, ObserverInit,
     ParamError, Reference, RunOptions, NAN3,
 };
 use crate::dynamics::NominalDynamics;
@@ -133,7 +133,7 @@ impl<N: NominalDynamics> SmcEso<N> {
 impl<N: NominalDynamics> Controller for SmcEso<N> {
     #[inline]
     fn step_into(&mut self, q: &Vec3, dq: &Vec3, r: &Reference, out: &mut ControlOutput) {
-        if !inputs_finite(q, dq, r) {
+        if !inputs_valid(q, dq, r) {
             *out = ControlOutput::fault();
             return;
         }
