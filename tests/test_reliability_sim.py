@@ -248,3 +248,168 @@ def test_reproduce_short_duration_never_claims_acceptance_on_an_empty_window(
     assert "no sample" in p.stderr and "Traceback" not in p.stderr
     report = tmp_path / "o" / "report.md"
     assert not report.exists() or "Acceptance: met." not in report.read_text()
+
+
+# --- model uncertainty ------------------------------------------------------------------------
+
+UNCERTAIN_SIM = """
+[scenario]
+base = "paper-sim"
+duration_s = 3.0
+
+[uncertainty.link_mass_factor]
+dist = "uniform"
+low = 0.8
+high = 1.2
+
+[uncertainty.link_inertia_factor]
+dist = "lognormal"
+mean = 1.0
+std = 0.1
+
+[uncertainty.disturbance_amplitude_factor]
+dist = "normal"
+mean = 1.0
+std = 0.2
+"""
+
+
+def test_scenario_uncertainty_lists_the_table(tmp_path: Path) -> None:
+    f = tmp_path / "u.toml"
+    f.write_text(UNCERTAIN_SIM)
+    u = uwml.scenario_uncertainty(str(f))
+    assert u == {
+        "link_mass_factor": {"dist": "uniform", "low": 0.8, "high": 1.2, "mode": "factor"},
+        "link_inertia_factor": {"dist": "lognormal", "mean": 1.0, "std": 0.1, "mode": "factor"},
+        "disturbance_amplitude_factor": {
+            "dist": "normal",
+            "mean": 1.0,
+            "std": 0.2,
+            "mode": "factor",
+        },
+    }
+    assert uwml.scenario_uncertainty("paper-sim") == {}
+    assert "pressure_mpa" in uwml.uncertainty_names()
+
+
+def test_perturb_draws_one_model_by_seed(tmp_path: Path) -> None:
+    f = tmp_path / "u.toml"
+    f.write_text(UNCERTAIN_SIM)
+    c = uwml.AstSmcEso()
+    plain = uwml.simulate(c, "paper-sim", duration=3.0, record=False)
+    nominal = uwml.simulate(c, str(f), seed=1, record=False)
+    # Without perturb, the table is ignored: the nominal model.
+    assert np.array_equal(plain.metrics()["Me"], nominal.metrics()["Me"]) and not nominal.perturbed
+    a = uwml.simulate(c, str(f), seed=1, perturb=True, record=False)
+    a2 = uwml.simulate(c, str(f), seed=1, perturb=True, record=False)
+    b = uwml.simulate(c, str(f), seed=2, perturb=True, record=False)
+    assert a.perturbed and a.seed == 1
+    assert np.array_equal(a.metrics()["Me"], a2.metrics()["Me"])
+    assert not np.array_equal(a.metrics()["Me"], b.metrics()["Me"])
+    assert not np.array_equal(a.metrics()["Me"], nominal.metrics()["Me"])
+    (batch,) = uwml.simulate_batch(
+        [{"controller": c, "scenario": str(f), "seed": 1, "perturb": True}], progress=False
+    )
+    assert batch.perturbed and np.array_equal(batch.metrics()["Me"], a.metrics()["Me"])
+
+
+def test_perturb_on_a_bench(tmp_path: Path) -> None:
+    f = tmp_path / "b.toml"
+    f.write_text(
+        '[scenario]\nbase = "paper-experiment"\nduration_s = 9.0\n'
+        '[uncertainty.seal_friction_factor]\ndist = "uniform"\nlow = 0.5\nhigh = 1.5\n'
+        '[uncertainty.pressure_mpa]\ndist = "uniform"\nlow = 5.0\nhigh = 12.0\n'
+        'mode = "absolute"\n'
+    )
+    run = {"controller": "SMC", "scenario": str(f), "seed": 4}
+    plain, pert = uwml.simulate_batch([run, {**run, "perturb": True}], progress=False)
+    assert not np.array_equal(plain.metrics()["mu_e"], pert.metrics()["mu_e"])
+
+
+def test_uncertainty_errors(tmp_path: Path) -> None:
+    f = tmp_path / "u.toml"
+    with pytest.raises(ValueError, match="no \\[uncertainty\\]"):
+        uwml.simulate(uwml.Smc(), "paper-sim", duration=3.0, perturb=True)
+    f.write_text('[scenario]\nbase = "paper-sim"\n[uncertainty.gravity]\ndist = "uniform"\n')
+    with pytest.raises(ValueError, match="unknown name"):
+        uwml.scenario_uncertainty(str(f))
+    f.write_text(
+        '[scenario]\nbase = "paper-sim"\n'
+        '[uncertainty.link_mass_factor]\ndist = "uniform"\nlow = 1.2\nhigh = 0.8\n'
+    )
+    with pytest.raises(ValueError, match="must be > low"):
+        uwml.scenario_uncertainty(str(f))
+    f.write_text(
+        '[scenario]\nbase = "paper-sim"\nduration_s = 3.0\n'
+        '[uncertainty.pressure_mpa]\ndist = "uniform"\nlow = 1.0\nhigh = 2.0\n'
+    )
+    with pytest.raises(ValueError, match="pressure_mpa"):
+        uwml.simulate(uwml.Smc(), str(f), perturb=True)
+    (r,) = uwml.simulate_batch(
+        [{"scenario": str(f), "perturb": True}], progress=False, on_error="nan"
+    )
+    assert r.error is not None and "pressure_mpa" in r.error
+    f.write_text(
+        '[scenario]\nbase = "paper-sim"\nduration_s = 3.0\n'
+        '[uncertainty.link_mass_factor]\ndist = "normal"\nmean = -1.0\nstd = 0.01\n'
+    )
+    with pytest.raises(ValueError, match="physical range"):
+        uwml.simulate(uwml.Smc(), str(f), seed=0, perturb=True)
+
+
+# --- controller inputs outside the physical bounds --------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "ctor", [uwml.AstSmcEso, uwml.SmcEso, uwml.Smc, uwml.Afsmc], ids=lambda c: c.__name__
+)
+def test_absurd_input_is_refused_and_does_not_poison(ctor: type) -> None:
+    a, b = ctor(), ctor()
+    q, z = [0.3, 0.2, -0.1], [0.0, 0.0, 0.0]
+    qr = [0.31, 0.2, -0.1]
+    for c in (a, b):
+        c.step_tuple(q, z, qr, z, z)
+    with pytest.raises(ValueError, match="dq: .*exceeds the input bound 1000 rad/s") as e:
+        a.step_tuple(q, [1e308] * 3, qr, z, z)
+    assert "0000000000" not in str(e.value)
+    with pytest.raises(ValueError, match="ddq_ref"):
+        a.step_tuple(q, z, qr, z, [1e7, 0, 0])
+    for _ in range(1000):
+        ta, tb = a.step_tuple(q, z, qr, z, z), b.step_tuple(q, z, qr, z, z)
+        assert ta == tb and all(np.isfinite(ta))
+
+
+# --- uwml.fit ---------------------------------------------------------------------------------
+
+
+def _csv(tmp_path: Path, rows: list[str]) -> Path:
+    f = tmp_path / "bench.csv"
+    f.write_text("speed_rad_s,pressure_mpa,torque_nm\n" + "\n".join(rows) + "\n")
+    return f
+
+
+def test_fit_rejects_bad_files_and_arguments(tmp_path: Path) -> None:
+    from uwml import fit
+
+    good = [f"{0.1 * (k + 1)},10.0,{1.0 + 0.1 * k}" for k in range(10)]
+    f = _csv(tmp_path, [*good[:5], good[5] + ",99", *good[6:]])
+    with pytest.raises(ValueError, match="line 7: 4 fields, the header has 3"):
+        fit.read_bench_csv(f)
+    f.write_bytes(b"speed_rad_s,pressure_mpa,torque_nm\n\xff\xfe,1,2\n")
+    with pytest.raises(ValueError, match="not UTF-8"):
+        fit.read_bench_csv(f)
+    f = _csv(tmp_path, [f"0.0,10.0,{k}" for k in range(10)])
+    with pytest.raises(ValueError, match="every speed is 0"):
+        fit.fit_bench_csv(f, "seal")
+    v = np.linspace(0.1, 1.0, 10)
+    with pytest.raises(ValueError, match="gear_ratio = 0"):
+        fit.fit_oil(v, np.full(10, 10.0), v * 2.0, gear_ratio=0.0)
+
+
+def test_messages_have_short_numbers() -> None:
+    with pytest.raises(ValueError, match=r"duration = 1e300 \[s\]") as e:
+        uwml.simulate(uwml.Smc(), duration=1e300)
+    assert len(str(e.value)) < 200
+    with pytest.raises(ValueError, match="duration = 1e300 s") as e:
+        uwml.simulate_batch([{"duration": 1e300}], progress=False)
+    assert "NaN" not in str(e.value)

@@ -33,6 +33,10 @@ use crate::metrics::ScenarioMetrics;
 use crate::plant::PlantDynamics;
 use crate::plant::{integrate, Interval, PlantState, RigidPlant};
 use crate::scenario::{BenchModel, InitialState, PlantModel, Scenario};
+use crate::uncertainty::{
+    perturbed_conditions, scaled_leg, Perturbation, HYDRO_DRAG, LINK_INERTIA, LINK_MASS,
+    OIL_VISCOSITY, PRESSURE, SEAL_FRICTION, TEMPERATURE,
+};
 use core::fmt;
 use uwml_core::control::{AnyParams, ControlOutput, Controller, ParamError, Reference};
 use uwml_core::leg::{IkError, LegParams, RigidLeg};
@@ -221,11 +225,17 @@ impl fmt::Display for SimError {
                 Short(window.t1),
                 Short(*last_t)
             ),
+            // No "= NaN" for settings that have no number (a scenario, a file).
             SimError::Config {
                 field,
                 allowed,
                 value,
-            } => write!(f, "{field} = {value}: must be {allowed}"),
+            } if value.is_nan() => write!(f, "{field}: must be {allowed}"),
+            SimError::Config {
+                field,
+                allowed,
+                value,
+            } => write!(f, "{field} = {}: must be {allowed}", Short(*value)),
         }
     }
 }
@@ -295,11 +305,32 @@ pub struct RunPlan {
     pub n_steps: u64,
     /// The metrics window ends after the last step: the metrics cover `[t0, last step]`.
     pub metrics_truncated: bool,
+    /// The metrics window \[s\].
+    pub window: Interval,
+    /// Time of the last step \[s\].
+    pub last_t: f64,
+    /// No step falls in the metrics window (its figures would be those of no sample).
+    pub metrics_empty: bool,
+}
+
+impl RunPlan {
+    /// [`SimError::EmptyWindow`] when no step falls in the metrics window: callers that report
+    /// metrics (the Python API, `uwml reproduce`) refuse such a run rather than print 0.0 mm.
+    pub fn require_metrics(&self) -> Result<(), SimError> {
+        if self.metrics_empty {
+            Err(SimError::EmptyWindow {
+                window: self.window,
+                last_t: self.last_t,
+            })
+        } else {
+            Ok(())
+        }
+    }
 }
 
 /// Check a run before its first step: the duration is in range, the parameters are valid with
-/// the scenario's run options, the run takes at most [`MAX_STEPS`] steps and its metrics window
-/// holds at least one step.
+/// the scenario's run options and the run takes at most [`MAX_STEPS`] steps; the plan also says
+/// whether the metrics window holds a step ([`RunPlan::require_metrics`]).
 pub fn plan_run(
     scenario: &Scenario,
     params: &AnyParams,
@@ -328,13 +359,13 @@ pub fn plan_run(
     let k0 = libm::ceil(w.t0.max(0.0) / h).min(n_steps as f64) as u64;
     let has_sample =
         (k0.saturating_sub(1)..(k0 + 2).min(n_steps)).any(|k| w.contains(k as f64 * h));
-    if !has_sample {
-        return Err(SimError::EmptyWindow { window: w, last_t });
-    }
     Ok(RunPlan {
         duration,
         h,
         n_steps,
+        window: w,
+        last_t,
+        metrics_empty: !has_sample,
         // The run covers [0, n h]; its last sample is at (n − 1) h.
         metrics_truncated: w.t1 > n_steps as f64 * h * (1.0 + 1e-12),
     })
@@ -436,8 +467,30 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
     params: &AnyParams,
     duration: Option<f64>,
     seed: u64,
+    on_step: F,
+) -> Result<ScenarioSummary, SimError> {
+    run_scenario_perturbed(
+        scenario,
+        params,
+        duration,
+        seed,
+        &Perturbation::NONE,
+        on_step,
+    )
+}
+
+/// [`run_scenario`] on a true plant perturbed by `perturbation` (a model drawn from the
+/// scenario's `[uncertainty]` table, [`crate::uncertainty`]); the controller's nominal model
+/// stays the scenario's. `Perturbation::NONE` is exactly [`run_scenario`].
+pub fn run_scenario_perturbed<F: FnMut(&StepRecord)>(
+    scenario: &Scenario,
+    params: &AnyParams,
+    duration: Option<f64>,
+    seed: u64,
+    perturbation: &Perturbation,
     mut on_step: F,
 ) -> Result<ScenarioSummary, SimError> {
+    let pert = perturbation;
     let plan = plan_run(scenario, params, duration)?;
     // Benches impose their run options and carry their parsed parameters.
     let resolved = crate::rig::resolve_scenario(scenario)?;
@@ -471,9 +524,41 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
     match (scenario.plant, scenario.bench) {
         (PlantModel::Rigid(conditions), BenchModel::Ideal) => {
             let leg = LegParams::paper();
+            for i in [
+                SEAL_FRICTION,
+                OIL_VISCOSITY,
+                HYDRO_DRAG,
+                PRESSURE,
+                TEMPERATURE,
+            ] {
+                if pert.values[i].is_some() {
+                    return Err(SimError::Config {
+                        field: crate::uncertainty::NAMES[i],
+                        allowed: "declared for underwater or bench scenarios only (the rigid \
+                                  plant has no seals, oil, drag, pressure or temperature)",
+                        value: f64::NAN,
+                    });
+                }
+            }
+            let (true_leg, conditions) = if pert.is_none() {
+                (leg, conditions)
+            } else {
+                (
+                    scaled_leg(
+                        &leg,
+                        pert.apply(LINK_MASS, 1.0),
+                        pert.apply(LINK_INERTIA, 1.0),
+                    ),
+                    perturbed_conditions(&conditions, pert),
+                )
+            };
             // Prepared once: the leg's parameter-only products are not re-formed at each of the
             // 4 × sub-steps plant evaluations and the controller's step (bit-identical).
-            let plant = RigidPlant { leg, conditions }.prepared();
+            let plant = RigidPlant {
+                leg: true_leg,
+                conditions,
+            }
+            .prepared();
             let mut ctrl = p.build(RigidLeg::new(leg)).map_err(SimError::Params)?;
             let mut actuator = IdealActuator::new(scenario.run_options.delay_periods);
             run_closed_loop(
@@ -494,11 +579,12 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
                 &p,
                 &cfg,
                 scenario.run_options.delay_periods,
+                pert,
                 &mut record,
             )?;
         }
         (PlantModel::Bench, BenchModel::Bench(setup)) => {
-            crate::rig::run_bench(&setup, &p, &cfg, seed, &mut record)?;
+            crate::rig::run_bench(&setup, &p, &cfg, seed, pert, &mut record)?;
         }
         _ => {
             return Err(SimError::Config {
