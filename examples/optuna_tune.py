@@ -3,11 +3,17 @@ perturbed models (docs/tuning.md). Usage: python examples/optuna_tune.py [TRIALS
 
 import os
 import sys
+from pathlib import Path
 
 import numpy as np
 import optuna
 
 import uwml
+
+# The emulated rig with model uncertainty: each seed draws one true plant (perturb=True).
+SCENARIO = str(
+    Path(__file__).resolve().parents[1] / "scenarios" / "paper-experiment-uncertain.toml"
+)
 
 TRIALS, RUNS = (int(a) for a in (sys.argv[1:] + ["30", "8"])[:2])
 DURATION = float(os.environ.get("UWML_EXAMPLE_DURATION", "16"))  # [s]; metrics from 8 s
@@ -21,7 +27,7 @@ def objective(trial: optuna.Trial) -> float:
     runs = [
         {
             "params": p,
-            "scenario": "paper-experiment",
+            "scenario": SCENARIO,
             "seed": s,
             "perturb": True,
             "duration": DURATION,

@@ -4,11 +4,17 @@ given. Usage: python examples/ray_rollouts.py [RUNS] [ADDRESS] (docs/tuning.md).
 
 import os
 import sys
+from pathlib import Path
 
 import numpy as np
 import ray
 
 import uwml
+
+# The emulated rig with model uncertainty: each seed draws one true plant (perturb=True).
+SCENARIO = str(
+    Path(__file__).resolve().parents[1] / "scenarios" / "paper-experiment-uncertain.toml"
+)
 
 RUNS = int(sys.argv[1]) if len(sys.argv) > 1 else 16
 DURATION = float(os.environ.get("UWML_EXAMPLE_DURATION", "16"))  # [s]
@@ -26,7 +32,7 @@ else:
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
 p = uwml.AstSmcEsoParams.table6()  # parameter objects pickle: they travel to the workers
 runs = [
-    {"params": p, "scenario": "paper-experiment", "seed": s, "perturb": True, "duration": DURATION}
+    {"params": p, "scenario": SCENARIO, "seed": s, "perturb": True, "duration": DURATION}
     for s in range(RUNS)
 ]
 chunks = max(1, int(ray.cluster_resources().get("CPU", 1)))

@@ -4,11 +4,17 @@ Usage: python examples/scipy_de.py [GENERATIONS] [RUNS] (docs/tuning.md)."""
 
 import os
 import sys
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import differential_evolution
 
 import uwml
+
+# The emulated rig with model uncertainty: each seed draws one true plant (perturb=True).
+SCENARIO = str(
+    Path(__file__).resolve().parents[1] / "scenarios" / "paper-experiment-uncertain.toml"
+)
 
 GENS, RUNS = (int(a) for a in (sys.argv[1:] + ["10", "4"])[:2])
 DURATION = float(os.environ.get("UWML_EXAMPLE_DURATION", "16"))  # [s]
@@ -21,7 +27,7 @@ def p95(x: np.ndarray) -> np.ndarray:
     runs = [
         {
             "params": p,
-            "scenario": "paper-experiment",
+            "scenario": SCENARIO,
             "seed": s,
             "perturb": True,
             "duration": DURATION,

@@ -508,8 +508,17 @@ def tune(cfg: TuneConfig) -> TuneResult:
         study_name=name, storage=storage, sampler=sampler, direction="minimize", load_if_exists=True
     )
     seeds = [cfg.seed * cfg.perturbations + i for i in range(cfg.perturbations)]
-    perturb = True
-    uncertainty = uncertainty_of(cfg.scenario)
+    try:
+        uncertainty = uncertainty_of(cfg.scenario)
+    except ValueError as e:
+        raise TuneError(f"--scenario {cfg.scenario!r}: {e}") from None
+    perturb = bool(uncertainty)
+    if not uncertainty:
+        print(
+            f"uwml tune: {cfg.scenario} declares no [uncertainty]: the runs differ by their noise "
+            "only (e.g. scenarios/paper-experiment-uncertain.toml has one)",
+            file=sys.stderr,
+        )
     pool = Pool(cfg.ray, cfg.threads)
     t_start = time.perf_counter()
     rollouts = 0
@@ -997,7 +1006,7 @@ def compare_deployed(
     cfg = TuneConfig(scenario=scenario, duration=duration)
     seeds = [HELDOUT_SEED0 + 7919 + i for i in range(runs)]
     pool = Pool()
-    perturb = True
+    perturb = bool(uncertainty_of(scenario))
     sim = {
         "table6": _figures(pool.evaluate(_runs(cfg, base, seeds, perturb))),
         "tuned": _figures(pool.evaluate(_runs(cfg, tuned, seeds, perturb))),
