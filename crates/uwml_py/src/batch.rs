@@ -7,8 +7,12 @@
 //! others, as docs/api.md), `scenario` (a name of docs/scenarios.md or a path to a scenario TOML file),
 //! `duration` [s], `seed`, `effects` (bench scenarios: a list of effect names, "all" or "none"),
 //! `bench_file` (a bench TOML file replacing the committed one), `label` (echoed back),
-//! `record` (overrides the call's `record` for this run).
+//! `record` (overrides the call's `record` for this run), `params` (a parameter object, instead
+//! of `controller`), `perturb` (draw the true plant from the scenario file's `[uncertainty]`
+//! table by `seed`, docs/scenarios.md).
 //! Runs are independent and deterministic, so the results do not depend on the thread count.
+//! Each run is checked before any starts (docs/api.md, "Limits") and runs under
+//! `catch_unwind`, so no panic reaches Python; the results are `SimResult`s (crate::sim).
 use std::io::{IsTerminal, Write};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};

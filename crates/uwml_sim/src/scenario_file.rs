@@ -9,6 +9,11 @@
 //! effects = ["torque", "delay"]      # optional, bench scenarios: effect names, "all" or "none"
 //! bench_file = "my.bench.toml"       # optional, relative to this file: replaces the bench
 //! seed = 4                           # optional default seed, a whole number ≥ 0
+//!
+//! [uncertainty.link_mass_factor]     # optional: model uncertainty (crate::uncertainty)
+//! dist = "uniform"
+//! low = 0.9
+//! high = 1.1
 //! ```
 //!
 //! The reader is strict, so a typo never silently runs another experiment: unknown keys (in

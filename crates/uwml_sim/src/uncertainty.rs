@@ -30,7 +30,8 @@
 
 use crate::prng::{splitmix64, Xoshiro256StarStar};
 
-/// The names an `[uncertainty]` table may carry, in this order.
+/// The names an `[uncertainty]` table may carry, in this order (a new target: a name here, an
+/// index constant below and its use where the true plant is built, `sim::run_scenario_perturbed`).
 pub const NAMES: [&str; 8] = [
     "link_mass_factor",
     "link_inertia_factor",
@@ -107,19 +108,21 @@ pub struct Entry {
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Uncertainty {
     /// Entries by index of [`NAMES`].
-    pub entries: [Option<Entry>; 8],
+    pub entries: [Option<Entry>; NAMES.len()],
 }
 
 /// One drawn model: the value and mode of every declared name.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Perturbation {
     /// Drawn values by index of [`NAMES`] (`None`: not declared, the scenario's value).
-    pub values: [Option<(f64, Mode)>; 8],
+    pub values: [Option<(f64, Mode)>; NAMES.len()],
 }
 
 impl Perturbation {
     /// No perturbation.
-    pub const NONE: Perturbation = Perturbation { values: [None; 8] };
+    pub const NONE: Perturbation = Perturbation {
+        values: [None; NAMES.len()],
+    };
     /// The target `i` of [`NAMES`] given the scenario's value `nominal`.
     #[inline]
     pub fn apply(&self, i: usize, nominal: f64) -> f64 {
