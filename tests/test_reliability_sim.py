@@ -413,3 +413,21 @@ def test_messages_have_short_numbers() -> None:
     with pytest.raises(ValueError, match="duration = 1e300 s") as e:
         uwml.simulate_batch([{"duration": 1e300}], progress=False)
     assert "NaN" not in str(e.value)
+
+
+def test_perturb_on_the_underwater_plant(tmp_path: Path) -> None:
+    f = tmp_path / "uw.toml"
+    f.write_text(
+        '[scenario]\nbase = "paper-sim-uw"\nduration_s = 3.0\n'
+        '[uncertainty.oil_viscosity_factor]\ndist = "lognormal"\nmean = 1.0\nstd = 0.3\n'
+        '[uncertainty.hydro_drag_factor]\ndist = "uniform"\nlow = 0.5\nhigh = 2.0\n'
+        '[uncertainty.temperature_c]\ndist = "uniform"\nlow = 0.0\nhigh = 10.0\n'
+        'mode = "absolute"\n'
+    )
+    c = uwml.AstSmcEso()
+    plain = uwml.simulate(c, "paper-sim-uw", duration=3.0, record=False)
+    nominal = uwml.simulate(c, str(f), record=False)
+    pert = uwml.simulate(c, str(f), seed=3, perturb=True, record=False)
+    assert np.array_equal(plain.metrics()["Me"], nominal.metrics()["Me"])
+    assert not np.array_equal(pert.metrics()["Me"], nominal.metrics()["Me"])
+    assert np.all(np.isfinite(pert.metrics()["Me"]))
