@@ -197,6 +197,7 @@ def configure(parser: argparse.ArgumentParser) -> Command:
             print(
                 f"{name}: joint err max {r['joint_err_max_rad']} rad, foot Me {r['Me_mm']} mm, "
                 f"acceptance {'met' if r['acceptance_met'] else 'NOT met'}"
+                + (" (window cut short by --duration)" if r["window_truncated"] else "")
             )
         print(f"wrote {args.out / 'report.md'} in {s['wall_s']:.1f} s")
         return (
