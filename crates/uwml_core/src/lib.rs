@@ -26,4 +26,5 @@ pub mod scenario;
 pub mod sim;
 pub mod stats;
 pub mod traj;
+pub mod twin;
 pub mod underwater;
