@@ -557,7 +557,8 @@ pub struct TwinSummary {
     /// Metrics over the window, foot error = FK(q_ref) − FK(q_measured) (what the joint
     /// sensors report; docs/twin.md "Which signal").
     pub metrics: ScenarioMetrics,
-    /// Fraction of window steps where the drive clipped the command at its current limit.
+    /// Fraction of window steps where the torque saturates: the controller clipped its command
+    /// at the limit it knows, or the command reaches the drive's current limit.
     pub saturated_fraction: f64,
     /// Per joint: RMS of the measured joint error above ≈ 8 Hz over its total RMS (a sustained
     /// limit cycle puts this near 1).
@@ -692,8 +693,10 @@ pub fn run_twin<F: FnMut(f64, &Vec3, &Vec3, &ControlOutput)>(
         transport.send(t, &out.tau);
         if in_win {
             n_win += 1;
+            // Saturated: the controller clipped at the limit it knows, or the drive's current
+            // limit clips what arrives (a command at the limit counts: the torque saturates).
             let sent = transport.value[(transport.next - 1) % SLOTS];
-            if sent.iter().any(|v| v.abs() > limit) {
+            if out.saturated.iter().any(|&s| s) || sent.iter().any(|v| v.abs() >= limit) {
                 n_sat += 1;
             }
         }
@@ -724,3 +727,6 @@ pub fn run_twin<F: FnMut(f64, &Vec3, &Vec3, &ControlOutput)>(
     })
 }
 
+
+#[cfg(test)]
+mod tests;

@@ -442,6 +442,18 @@ impl TwinParams {
         Ok(())
     }
 
+    /// Set one boolean by `section.key` (an effect or `numerics.slow_every_substep`).
+    pub fn set_flag(&mut self, section: &str, key: &str, on: bool) -> Result<(), &'static str> {
+        match self.slot(section, key) {
+            Some(Slot::Flag(v)) => {
+                *v = on;
+                Ok(())
+            }
+            Some(_) => Err("not a boolean key"),
+            None => Err("unknown key"),
+        }
+    }
+
     /// Parse a twin file. Sections `[calibration]` and `[fit]` (bounds, residuals, seeds of
     /// the calibration, read by `uwml calibrate`) are skipped here.
     pub fn from_toml_str(text: &str) -> Result<TwinParams, TwinFileError<'_>> {
