@@ -1,5 +1,5 @@
 //! The closed-loop runner: plant, sensor, controller, actuator, stepped at a fixed period without
-//! allocation (SPEC §6, §8).
+//! allocation (docs/discretisation.md, docs/scenarios.md).
 //!
 //! # One step k (t_k = k h)
 //!
@@ -17,31 +17,31 @@
 //! - **Plant**: any [`PlantDynamics`] (e.g. an underwater plant with added mass and the true
 //!   τf, τs, τw) is integrated by the same RK4 ([`crate::plant::integrate`]).
 //! - **Nominal model of the controller**: controllers are generic over
-//!   [`NominalDynamics`](crate::dynamics::NominalDynamics); build the controller from
+//!   [`NominalDynamics`](uwml_core::dynamics::NominalDynamics); build the controller from
 //!   [`AnyParams::build`] with the scenario's nominal model.
 //! - **Sensor**: implement [`Sensor::measure`] (quantisation, noise from a seeded PRNG, …);
 //!   [`IdealSensor`] passes the truth through.
 //! - **Actuator**: implement [`Actuator::apply`] (torque limits and resolution of the drives,
 //!   one period of bus delay, …); [`IdealActuator`] applies the command, optionally one period
-//!   late (`delay_periods = 1`, matching the controller's observer bookkeeping of SPEC §6).
+//!   late (`delay_periods = 1`, matching the controller's observer bookkeeping of docs/discretisation.md).
 //! - **Scenario**: add a [`Scenario`] constant in [`crate::scenario`] with new
 //!   `PlantModel` / `BenchModel` variants and an arm in [`run_scenario`] that builds the plant,
 //!   the nominal model and the stages and calls [`run_closed_loop`]. The `seed` argument of
 //!   [`run_scenario`] is for those stages' PRNGs.
 
-use crate::control::{AnyParams, ControlOutput, Controller, ParamError, Reference};
-use crate::dynamics::PlantDynamics;
-use crate::leg::{IkError, LegParams, RigidLeg};
-use crate::math::{is_finite3, sub, Vec3};
 use crate::metrics::ScenarioMetrics;
+use crate::plant::PlantDynamics;
 use crate::plant::{integrate, PlantState, RigidPlant};
 use crate::scenario::{BenchModel, InitialState, PlantModel, Scenario};
-use crate::traj::Gait;
 use core::fmt;
+use uwml_core::control::{AnyParams, ControlOutput, Controller, ParamError, Reference};
+use uwml_core::leg::{IkError, LegParams, RigidLeg};
+use uwml_core::math::{is_finite3, sub, Vec3};
+use uwml_core::traj::Gait;
 
 /// Turns the true joint state into what the controller measures.
 pub trait Sensor {
-    /// Measurement at step `k`, time `t` [s], from the true `q` [rad], `q̇` [rad/s].
+    /// Measurement at step `k`, time `t` \[s\], from the true `q` \[rad\], `q̇` [rad/s].
     fn measure(&mut self, k: u64, t: f64, q: &Vec3, dq: &Vec3) -> (Vec3, Vec3);
 }
 
@@ -96,7 +96,7 @@ impl Actuator for IdealActuator {
 
 /// The reference the loop tracks.
 pub trait ReferenceSource {
-    /// Joint reference and foot reference position [m] at `t` [s].
+    /// Joint reference and foot reference position \[m\] at `t` \[s\].
     fn sample(&self, t: f64) -> Result<(Reference, Vec3), IkError>;
 }
 
@@ -116,7 +116,7 @@ impl ReferenceSource for Gait {
 
 /// Foot position of the true plant, for the Cartesian metrics.
 pub trait FootKinematics {
-    /// Foot position [m] at joint positions `q` [rad].
+    /// Foot position \[m\] at joint positions `q` \[rad\].
     fn foot(&self, q: &Vec3) -> Vec3;
 }
 
@@ -132,17 +132,17 @@ impl FootKinematics for LegParams {
 pub struct StepRecord {
     /// Step index.
     pub k: u64,
-    /// `t_k = k h` [s].
+    /// `t_k = k h` \[s\].
     pub t: f64,
-    /// True joint positions at `t_k` [rad].
+    /// True joint positions at `t_k` \[rad\].
     pub q: Vec3,
     /// True joint velocities at `t_k` [rad/s].
     pub dq: Vec3,
     /// Reference at `t_k`.
     pub reference: Reference,
-    /// True foot position at `t_k` [m].
+    /// True foot position at `t_k` \[m\].
     pub foot: Vec3,
-    /// Reference foot position at `t_k` [m].
+    /// Reference foot position at `t_k` \[m\].
     pub foot_ref: Vec3,
     /// The controller's output (command and diagnostics).
     pub out: ControlOutput,
@@ -153,16 +153,16 @@ pub struct StepRecord {
 /// Why a run stopped early.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SimError {
-    /// The reference left the inverse kinematics' branch at `t` [s].
+    /// The reference left the inverse kinematics' branch at `t` \[s\].
     Reference {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
         /// The IK failure.
         err: IkError,
     },
-    /// The plant state became non-finite at `t` [s] (the closed loop diverged).
+    /// The plant state became non-finite at `t` \[s\] (the closed loop diverged).
     Diverged {
-        /// Time [s].
+        /// Time \[s\].
         t: f64,
     },
     /// The controller's parameters (after the scenario's run options) are invalid.
@@ -205,7 +205,7 @@ pub struct LoopConfig {
     pub x0: PlantState,
     /// Number of control steps (records k = 0 … n−1).
     pub n_steps: u64,
-    /// Control period `h` [s] (the controller's).
+    /// Control period `h` \[s\] (the controller's).
     pub h: f64,
     /// RK4 sub-steps per period.
     pub substeps: usize,
@@ -276,7 +276,7 @@ where
 pub struct ScenarioSummary {
     /// Steps run.
     pub n_steps: u64,
-    /// Control period [s].
+    /// Control period \[s\].
     pub h: f64,
     /// Metrics over the scenario's window and its report windows.
     pub metrics: ScenarioMetrics,
@@ -284,8 +284,8 @@ pub struct ScenarioSummary {
     pub params: AnyParams,
 }
 
-/// Run `scenario` with a copy of `params` whose run options the scenario replaces (SPEC §10);
-/// `duration` [s] overrides the scenario's; `seed` feeds the scenario's random stages (the
+/// Run `scenario` with a copy of `params` whose run options the scenario replaces (docs/api.md);
+/// `duration` \[s\] overrides the scenario's; `seed` feeds the scenario's random stages (the
 /// ideal stages of `paper-sim` have none). Calls `on_step` for every step; allocation-free.
 pub fn run_scenario<F: FnMut(&StepRecord)>(
     scenario: &Scenario,
@@ -303,7 +303,7 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
         });
     }
     // Benches impose their run options and carry their parsed parameters.
-    let resolved = crate::bench::resolve_scenario(scenario)?;
+    let resolved = crate::rig::resolve_scenario(scenario)?;
     let scenario = &resolved;
     let p = with_run_options(params, scenario)?;
     let h = p.h();
@@ -350,9 +350,9 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
                 &mut record,
             )?;
         }
-        // paper-sim-uw and the benches (crate::bench).
+        // paper-sim-uw and the benches (crate::rig).
         (PlantModel::Underwater(conditions), BenchModel::Ideal) => {
-            crate::bench::run_underwater(
+            crate::rig::run_underwater(
                 conditions,
                 &p,
                 &cfg,
@@ -361,7 +361,7 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
             )?;
         }
         (PlantModel::Bench, BenchModel::Bench(setup)) => {
-            crate::bench::run_bench(&setup, &p, &cfg, seed, &mut record)?;
+            crate::rig::run_bench(&setup, &p, &cfg, seed, &mut record)?;
         }
         _ => {
             return Err(SimError::Config {
@@ -379,7 +379,7 @@ pub fn run_scenario<F: FnMut(&StepRecord)>(
     })
 }
 
-/// Number of control steps in `duration` [s] at period `h` [s] (rounded, so 100 s at 1 ms is
+/// Number of control steps in `duration` \[s\] at period `h` \[s\] (rounded, so 100 s at 1 ms is
 /// exactly 100 000 steps despite binary rounding of h).
 pub fn steps_for(duration: f64, h: f64) -> u64 {
     let n = duration / h;

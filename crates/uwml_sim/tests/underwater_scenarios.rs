@@ -1,13 +1,13 @@
-//! Closed-loop acceptance of issue 4: `paper-sim-uw` with Table 3 keeps the paper's accuracy
+//! Closed-loop check: `paper-sim-uw` with Table 3 keeps the paper's accuracy
 //! (max joint error ≤ 1e-5 rad, max foot error ≤ 1e-2 mm per axis over 2–100 s), and the
 //! emulated `paper-experiment` runs every controller, reproducibly for a seed.
 //!
 //! Run with `--nocapture` to see the figures (informational).
 
-use uwml_core::bench::{bench_scenario, BenchParams, BenchSetup, Effects};
 use uwml_core::control::{AfsmcParams, AnyParams, AstSmcEsoParams, SmcEsoParams, SmcParams};
-use uwml_core::scenario::{by_name, PAPER_EXPERIMENT, PAPER_SIM_UW};
-use uwml_core::sim::run_scenario;
+use uwml_sim::rig::{bench_scenario, BenchParams, BenchSetup, Effects};
+use uwml_sim::scenario::{by_name, PAPER_EXPERIMENT, PAPER_SIM_UW};
+use uwml_sim::sim::run_scenario;
 
 #[test]
 fn paper_sim_uw_table3_meets_the_papers_accuracy() {
@@ -38,16 +38,17 @@ fn paper_sim_uw_table3_meets_the_papers_accuracy() {
     assert!(by_name("paper-sim-uw").is_some() && by_name("paper-experiment").is_some());
 }
 
-/// SPEC §8: with the added mass in the plant only (not in Mn), an independent implementation
+/// docs/scenarios.md: with the added mass in the plant only (not in Mn), an independent implementation
 /// finds ≈ 1.04e-5 rad — the choice matters. Same loop as `paper-sim-uw` with the nominal's
 /// added mass switched off.
 #[test]
-fn paper_sim_uw_without_added_mass_in_mn_matches_the_spec_figure() {
+fn paper_sim_uw_without_added_mass_in_mn_matches_the_documented_figure() {
     use uwml_core::leg::LegParams;
-    use uwml_core::plant::{PaperConditions, PlantState, RigidPlant};
-    use uwml_core::sim::{run_closed_loop, IdealActuator, IdealSensor, LoopConfig};
     use uwml_core::traj::Gait;
     use uwml_core::underwater::*;
+    use uwml_sim::plant::{PaperConditions, PlantState, RigidPlant};
+    use uwml_sim::sim::{run_closed_loop, IdealActuator, IdealSensor, LoopConfig};
+    use uwml_sim::UnderwaterPlant;
 
     let leg = LegParams::paper();
     let env = Environment::DEPTH_1000M;
@@ -68,7 +69,7 @@ fn paper_sim_uw_without_added_mass_in_mn_matches_the_spec_figure() {
         ..Terms::ALL
     };
     let nominal = UnderwaterNominal::new(leg, uw, NominalSplit::DEFAULT, terms, env).unwrap();
-    let resolved = uwml_core::sim::with_run_options(
+    let resolved = uwml_sim::sim::with_run_options(
         &AnyParams::AstSmcEso(AstSmcEsoParams::table3()),
         &PAPER_SIM_UW,
     )
