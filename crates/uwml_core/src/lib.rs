@@ -20,5 +20,4 @@ pub mod leg;
 pub mod math;
 pub mod stats;
 pub mod traj;
-pub mod twin;
 pub mod underwater;

@@ -19,6 +19,7 @@ pub mod rig;
 pub mod scenario;
 pub mod scenario_file;
 pub mod sim;
+pub mod twin;
 pub mod underwater_plant;
 
 pub use underwater_plant::UnderwaterPlant;

@@ -16,7 +16,7 @@ rejection rules. This command
    numbers determine), every start that fits within ``tolerance``, the seeds and the command line,
    and writes ``scenarios/twin.toml``.
 
-The rollouts run in the Rust program ``twin_eval`` (``cargo build --release -p uwml_core
+The rollouts run in the Rust program ``twin_eval`` (``cargo build --release -p uwml_sim
 --example twin_eval``; override with ``UWML_TWIN_EVAL``). Reproducible: Sobol starts with a
 fixed scrambling seed, deterministic rollouts.
 
@@ -95,7 +95,7 @@ class TwinEval:
         exe = os.environ.get("UWML_TWIN_EVAL") or str(ROOT / "target" / "release" / "examples" / "twin_eval")
         if not Path(exe).exists():
             raise SystemExit(
-                f"{exe} not found: build it with `cargo build --release -p uwml_core --example twin_eval`"
+                f"{exe} not found: build it with `cargo build --release -p uwml_sim --example twin_eval`"
             )
         self.procs = [
             subprocess.Popen([exe, str(twin_file)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)

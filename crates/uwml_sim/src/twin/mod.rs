@@ -20,18 +20,18 @@ mod params;
 
 pub use params::{FrictionParams, TwinEffects, TwinFileError, TwinParams};
 
-use crate::control::{AnyController, AnyParams, ControlOutput, Controller, Reference};
-use crate::dynamics::PlantDynamics;
-use crate::leg::LegParams;
-use crate::math::{self, Mat3, Vec3};
 use crate::metrics::ScenarioMetrics;
 use crate::plant::{Interval, PaperConditions, RigidPlant};
 use crate::prng::Xoshiro256StarStar;
 use crate::sim::{ReferenceSource, SimError};
-use crate::traj::Gait;
-use crate::underwater::{
+use crate::UnderwaterPlant;
+use uwml_core::control::{AnyController, AnyParams, ControlOutput, Controller, Reference};
+use crate::plant::PlantDynamics;
+use uwml_core::leg::LegParams;
+use uwml_core::math::{self, Mat3, Vec3};
+use uwml_core::traj::Gait;
+use uwml_core::underwater::{
     Environment, NominalSplit, SealParams, Terms, UnderwaterNominal, UnderwaterParams,
-    UnderwaterPlant,
 };
 
 const TAU: f64 = 2.0 * core::f64::consts::PI;
@@ -131,7 +131,7 @@ impl TwinPlant {
         let e = p.effects;
         let leg = LegParams::paper();
         let true_leg = if e.mass_mismatch {
-            crate::bench::scaled_leg(&leg, p.link_mass_factor)
+            crate::rig::scaled_leg(&leg, p.link_mass_factor)
         } else {
             leg
         };
@@ -156,7 +156,7 @@ impl TwinPlant {
         .map_err(bad)?;
         let mut seal = [seal_friction(&SealParams::DEFAULT, p.pressure_mpa); 3];
         for (j, s) in seal.iter_mut().enumerate() {
-            if let crate::underwater::SealModel::Parametric(sp) = UnderwaterParams::DEFAULT.seal[j]
+            if let uwml_core::underwater::SealModel::Parametric(sp) = UnderwaterParams::DEFAULT.seal[j]
             {
                 *s = seal_friction(&sp, p.pressure_mpa);
             }
@@ -368,7 +368,7 @@ fn env(p: &TwinParams) -> Environment {
     }
 }
 
-fn bad(e: crate::error::ParamError) -> SimError {
+fn bad(e: uwml_core::error::ParamError) -> SimError {
     SimError::Config {
         field: e.field,
         allowed: e.allowed,
@@ -597,24 +597,24 @@ pub fn run_twin<F: FnMut(f64, &Vec3, &Vec3, &ControlOutput)>(
     };
     let nominal = UnderwaterNominal::new(leg, uw, NominalSplit::DEFAULT, nominal_terms, env(p))
         .map_err(bad)?;
-    let opts = crate::control::RunOptions {
-        observer_init: crate::control::ObserverInit::Measured,
+    let opts = uwml_core::control::RunOptions {
+        observer_init: uwml_core::control::ObserverInit::Measured,
         delay_periods: p.controller_delay_periods as u8,
         tau_max: Some([p.joint_torque_limit(); 3]),
     };
     let params = match which {
         TwinController::Smc => {
-            let mut s = crate::control::SmcParams::table6();
+            let mut s = uwml_core::control::SmcParams::table6();
             s.h = p.h_s;
             AnyParams::Smc(s)
         }
         TwinController::Afsmc => {
-            let mut s = crate::control::AfsmcParams::table6();
+            let mut s = uwml_core::control::AfsmcParams::table6();
             s.h = p.h_s;
             AnyParams::Afsmc(s)
         }
         TwinController::AstSmcEso => {
-            let mut s = crate::control::AstSmcEsoParams::table6();
+            let mut s = uwml_core::control::AstSmcEsoParams::table6();
             s.h = p.h_s;
             s.omega0 = p.eso_omega0;
             AnyParams::AstSmcEso(s)
@@ -623,7 +623,7 @@ pub fn run_twin<F: FnMut(f64, &Vec3, &Vec3, &ControlOutput)>(
     let mut ctrl = params.build(nominal).map_err(SimError::Params)?;
     ctrl.set_run_options(&opts).map_err(SimError::Params)?;
     if let AnyController::Afsmc(c) = &mut ctrl {
-        c.state.theta = [[p.afsmc_theta0_nm; crate::control::afsmc::N_RULES]; 3];
+        c.state.theta = [[p.afsmc_theta0_nm; uwml_core::control::afsmc::N_RULES]; 3];
     }
     let gait = Gait::paper();
     let (r0, _) = gait

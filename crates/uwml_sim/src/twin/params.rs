@@ -8,8 +8,8 @@
 
 use core::fmt;
 
-use crate::error::ParamError;
-use crate::math::Vec3;
+use uwml_core::error::ParamError;
+use uwml_core::math::Vec3;
 
 /// Every switchable effect of the twin (each has parameters in its own section).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -8,7 +8,7 @@
 use std::io::{BufRead, Write};
 use std::time::Instant;
 
-use uwml_core::twin::{run_twin, TwinController, TwinParams};
+use uwml_sim::twin::{run_twin, TwinController, TwinParams};
 
 fn arr(v: &[f64; 3]) -> String {
     format!("[{:e}, {:e}, {:e}]", v[0], v[1], v[2])

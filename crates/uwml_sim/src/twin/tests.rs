@@ -1,5 +1,3 @@
-extern crate std;
-
 use super::*;
 
 /// The committed prior, compiled in for the tests.
