@@ -8,7 +8,8 @@
 use std::io::{BufRead, Write};
 use std::time::Instant;
 
-use uwml_sim::twin::{run_twin, TwinController, TwinParams};
+use uwml_core::control::AnyParams;
+use uwml_sim::twin::{run_twin_with, table6_params, TwinController, TwinParams};
 
 fn arr(v: &[f64; 3]) -> String {
     format!("[{:e}, {:e}, {:e}]", v[0], v[1], v[2])
@@ -24,10 +25,21 @@ fn one(base: &TwinParams, line: &str) -> Result<String, String> {
         .parse()
         .map_err(|_| "seed must be an unsigned integer")?;
     let mut p = *base;
+    // Gain changes (exploration only: `gain.delta_scale`, `gain.switch_scale` scale SMC's δ and
+    // λr; `gain.lambda_scale` every controller's surface slope λ1); applied after the twin file so ω0 and h come from it.
+    let (mut delta_scale, mut switch_scale, mut lambda_scale) = (1.0, 1.0, 1.0);
     for kv in it {
         let (k, v) = kv.split_once('=').ok_or(format!("expected key=value: {kv}"))?;
         let (sec, key) = k.split_once('.').ok_or(format!("expected section.key: {k}"))?;
-        if v == "true" || v == "false" {
+        if sec == "gain" {
+            let x: f64 = v.parse().map_err(|_| format!("{k} must be a number"))?;
+            match key {
+                "delta_scale" => delta_scale = x,
+                "switch_scale" => switch_scale = x,
+                "lambda_scale" => lambda_scale = x,
+                _ => return Err(format!("unknown gain key {k}")),
+            }
+        } else if v == "true" || v == "false" {
             p.set_flag(sec, key, v == "true")
                 .map_err(|e| format!("{k}: {e}"))?;
         } else {
@@ -37,7 +49,18 @@ fn one(base: &TwinParams, line: &str) -> Result<String, String> {
     }
     p.validate().map_err(|e| e.to_string())?;
     let t0 = Instant::now();
-    let s = run_twin(&p, which, seed, |_, _, _, _| {}).map_err(|e| e.to_string())?;
+    let mut params = table6_params(&p, which);
+    if let AnyParams::Smc(s) = &mut params {
+        s.delta = s.delta.map(|d| d * delta_scale);
+        s.lambda_r = s.lambda_r.map(|d| d * switch_scale);
+    }
+    match &mut params {
+        AnyParams::Smc(s) => s.lambda1 = s.lambda1.map(|d| d * lambda_scale),
+        AnyParams::Afsmc(s) => s.lambda1 = s.lambda1.map(|d| d * lambda_scale),
+        AnyParams::AstSmcEso(s) => s.lambda1 = s.lambda1.map(|d| d * lambda_scale),
+        AnyParams::SmcEso(s) => s.lambda1 = s.lambda1.map(|d| d * lambda_scale),
+    }
+    let s = run_twin_with(&p, &params, seed, |_, _, _, _| {}).map_err(|e| e.to_string())?;
     let secs = t0.elapsed().as_secs_f64();
     let f = s.metrics.overall.foot();
     Ok(format!(

@@ -104,6 +104,9 @@ pub struct TwinPlant {
     spring: Spring,
     out_friction: FrictionParams,
     seal: [FrictionParams; 3],
+    /// The output friction and the seal share their Stribeck and smoothing velocities, so
+    /// `seal` holds their sum as one law (one exp and one tanh per evaluation instead of two).
+    merged: bool,
     jr: f64,
     limit: f64,
     lag: f64,
@@ -161,6 +164,28 @@ impl TwinPlant {
                 *s = seal_friction(&sp, p.pressure_mpa);
             }
         }
+        // Same form and same velocities: (F1 + F2)(1 + w exp(−r²)) tanh(v/vε) + (b1 + b2) v with
+        // w the Coulomb-weighted excess of the breakaway ratios.
+        let of = p.friction_output;
+        let merged = e.friction_output
+            && e.seal
+            && seal
+                .iter()
+                .all(|s| s.stribeck_rad_s == of.stribeck_rad_s && s.eps_rad_s == of.eps_rad_s);
+        if merged {
+            for s in seal.iter_mut() {
+                let fc = s.coulomb_nm + of.coulomb_nm;
+                let excess =
+                    s.coulomb_nm * (s.static_ratio - 1.0) + of.coulomb_nm * (of.static_ratio - 1.0);
+                *s = FrictionParams {
+                    coulomb_nm: fc,
+                    static_ratio: if fc > 0.0 { 1.0 + excess / fc } else { 1.0 },
+                    stribeck_rad_s: of.stribeck_rad_s,
+                    viscous_nms_per_rad: s.viscous_nms_per_rad + of.viscous_nms_per_rad,
+                    eps_rad_s: of.eps_rad_s,
+                };
+            }
+        }
         let n_sub = p.fast_substeps as usize;
         let dt = p.h_s / n_sub as f64;
         Ok(TwinPlant {
@@ -170,6 +195,7 @@ impl TwinPlant {
             spring: Spring::new(p),
             out_friction: p.friction_output,
             seal,
+            merged,
             jr: p.gear_ratio * p.gear_ratio * p.motor_inertia_kgm2,
             limit: if e.saturation {
                 p.joint_torque_limit()
@@ -200,6 +226,9 @@ impl TwinPlant {
     /// Output-side friction (reducer output + seal) at link rate `v` of joint `j` [N·m].
     #[inline]
     fn friction_out(&self, j: usize, v: f64) -> f64 {
+        if self.merged {
+            return self.seal[j].torque(v);
+        }
         let mut f = 0.0;
         if self.e.friction_output {
             f += self.out_friction.torque(v);
@@ -569,11 +598,44 @@ pub struct TwinSummary {
     pub dtau_rms: Vec3,
 }
 
-/// Run one closed loop on the twin with seed `seed`, calling `on_step(t, q_true, q_meas,
-/// tau_cmd)` each period. Allocation-free.
+/// Table 6's parameters of `which` with the twin file's period, ω0 (ASTSMC-ESO).
+pub fn table6_params(p: &TwinParams, which: TwinController) -> AnyParams {
+    match which {
+        TwinController::Smc => {
+            let mut s = uwml_core::control::SmcParams::table6();
+            s.h = p.h_s;
+            AnyParams::Smc(s)
+        }
+        TwinController::Afsmc => {
+            let mut s = uwml_core::control::AfsmcParams::table6();
+            s.h = p.h_s;
+            AnyParams::Afsmc(s)
+        }
+        TwinController::AstSmcEso => {
+            let mut s = uwml_core::control::AstSmcEsoParams::table6();
+            s.h = p.h_s;
+            s.omega0 = p.eso_omega0;
+            AnyParams::AstSmcEso(s)
+        }
+    }
+}
+
+/// Run one closed loop on the twin with Table 6's `which` and seed `seed`, calling
+/// `on_step(t, q_true, q_meas, out)` each period. Allocation-free.
 pub fn run_twin<F: FnMut(f64, &Vec3, &Vec3, &ControlOutput)>(
     p: &TwinParams,
     which: TwinController,
+    seed: u64,
+    on_step: F,
+) -> Result<TwinSummary, SimError> {
+    run_twin_with(p, &table6_params(p, which), seed, on_step)
+}
+
+/// [`run_twin`] with any controller parameters (their run options are replaced by the twin's:
+/// measured observer start, the file's assumed delay, the drive's torque limit).
+pub fn run_twin_with<F: FnMut(f64, &Vec3, &Vec3, &ControlOutput)>(
+    p: &TwinParams,
+    params: &AnyParams,
     seed: u64,
     mut on_step: F,
 ) -> Result<TwinSummary, SimError> {
@@ -601,24 +663,6 @@ pub fn run_twin<F: FnMut(f64, &Vec3, &Vec3, &ControlOutput)>(
         observer_init: uwml_core::control::ObserverInit::Measured,
         delay_periods: p.controller_delay_periods as u8,
         tau_max: Some([p.joint_torque_limit(); 3]),
-    };
-    let params = match which {
-        TwinController::Smc => {
-            let mut s = uwml_core::control::SmcParams::table6();
-            s.h = p.h_s;
-            AnyParams::Smc(s)
-        }
-        TwinController::Afsmc => {
-            let mut s = uwml_core::control::AfsmcParams::table6();
-            s.h = p.h_s;
-            AnyParams::Afsmc(s)
-        }
-        TwinController::AstSmcEso => {
-            let mut s = uwml_core::control::AstSmcEsoParams::table6();
-            s.h = p.h_s;
-            s.omega0 = p.eso_omega0;
-            AnyParams::AstSmcEso(s)
-        }
     };
     let mut ctrl = params.build(nominal).map_err(SimError::Params)?;
     ctrl.set_run_options(&opts).map_err(SimError::Params)?;
