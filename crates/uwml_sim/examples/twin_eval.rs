@@ -29,8 +29,12 @@ fn one(base: &TwinParams, line: &str) -> Result<String, String> {
     // λr; `gain.lambda_scale` every controller's surface slope λ1); applied after the twin file so ω0 and h come from it.
     let (mut delta_scale, mut switch_scale, mut lambda_scale) = (1.0, 1.0, 1.0);
     for kv in it {
-        let (k, v) = kv.split_once('=').ok_or(format!("expected key=value: {kv}"))?;
-        let (sec, key) = k.split_once('.').ok_or(format!("expected section.key: {k}"))?;
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or(format!("expected key=value: {kv}"))?;
+        let (sec, key) = k
+            .split_once('.')
+            .ok_or(format!("expected section.key: {k}"))?;
         if sec == "gain" {
             let x: f64 = v.parse().map_err(|_| format!("{k} must be a number"))?;
             match key {

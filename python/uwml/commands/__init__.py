@@ -2,3 +2,4 @@
 from . import info  # noqa: F401
 from . import compare, reproduce  # noqa: F401
 from . import demo  # noqa: F401
+from . import calibrate  # noqa: F401

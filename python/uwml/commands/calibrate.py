@@ -30,7 +30,6 @@ import itertools
 import json
 import math
 import os
-import re
 import subprocess
 import sys
 import time
@@ -254,13 +253,25 @@ def identifiability(pb: Problem, u_best: Sequence[float]) -> dict:
 
 def write_twin(prior_text: str, values: Dict[str, float], fit: dict, path: Path) -> None:
     """The prior with the fitted values substituted and the [fit] record appended."""
-    text = prior_text
-    for name, v in values.items():
-        sec, key = name.split(".")
-        pat = re.compile(r"(\[" + re.escape(sec) + r"\][^\[]*?^" + re.escape(key) + r"\s*=\s*)([^#\n]+)", re.M | re.S)
-        text, n = pat.subn(lambda m: m.group(1) + f"{v:.6g}", text, count=1)
-        if n != 1:
-            raise SystemExit(f"{PRIOR}: cannot substitute {name}")
+    lines_in = prior_text.splitlines()
+    section = ""
+    done = set()
+    for i, line in enumerate(lines_in):
+        bare = line.split("#", 1)[0].strip()
+        if bare.startswith("[") and bare.endswith("]"):
+            section = bare[1:-1].strip()
+            continue
+        if "=" not in bare or section == "calibration":
+            continue
+        key = bare.split("=", 1)[0].strip()
+        name = f"{section}.{key}"
+        if name in values and name not in done:
+            lines_in[i] = f"{key} = {values[name]:.6g}"
+            done.add(name)
+    missing = set(values) - done
+    if missing:
+        raise SystemExit(f"{PRIOR}: cannot substitute {sorted(missing)}")
+    text = "\n".join(lines_in) + "\n"
     head = (
         "# The digital twin of the paper's test rig: CALIBRATED (written by `uwml calibrate`; do not\n"
         "# edit by hand). It is scenarios/twin.prior.toml with the parameters of [calibration]\n"

@@ -21,12 +21,12 @@ mod params;
 pub use params::{FrictionParams, TwinEffects, TwinFileError, TwinParams};
 
 use crate::metrics::ScenarioMetrics;
+use crate::plant::PlantDynamics;
 use crate::plant::{Interval, PaperConditions, RigidPlant};
 use crate::prng::Xoshiro256StarStar;
 use crate::sim::{ReferenceSource, SimError};
 use crate::UnderwaterPlant;
 use uwml_core::control::{AnyController, AnyParams, ControlOutput, Controller, Reference};
-use crate::plant::PlantDynamics;
 use uwml_core::leg::LegParams;
 use uwml_core::math::{self, Mat3, Vec3};
 use uwml_core::traj::Gait;
@@ -159,7 +159,8 @@ impl TwinPlant {
         .map_err(bad)?;
         let mut seal = [seal_friction(&SealParams::DEFAULT, p.pressure_mpa); 3];
         for (j, s) in seal.iter_mut().enumerate() {
-            if let uwml_core::underwater::SealModel::Parametric(sp) = UnderwaterParams::DEFAULT.seal[j]
+            if let uwml_core::underwater::SealModel::Parametric(sp) =
+                UnderwaterParams::DEFAULT.seal[j]
             {
                 *s = seal_friction(&sp, p.pressure_mpa);
             }
@@ -289,10 +290,8 @@ impl TwinPlant {
     fn accel_rigid(&self, x: &TwinState, minv: &Mat3, bias: &Vec3, tau_m: &Vec3) -> Vec3 {
         let mut rhs = [0.0; 3];
         for j in 0..3 {
-            rhs[j] = tau_m[j]
-                - bias[j]
-                - self.friction_out(j, x.dq[j])
-                - self.friction_motor(x.dq[j]);
+            rhs[j] =
+                tau_m[j] - bias[j] - self.friction_out(j, x.dq[j]) - self.friction_motor(x.dq[j]);
         }
         math::mat_vec(minv, &rhs)
     }
@@ -343,10 +342,9 @@ impl TwinPlant {
                 let motor_angle = n * x.th[j];
                 let mut eff = tm;
                 if self.e.ripple {
-                    eff += tm
-                        * p.ripple_fraction
-                        * libm::sin(p.ripple_cycles_per_rev * motor_angle)
-                        + n * p.cogging_nm * libm::sin(p.cogging_cycles_per_rev * motor_angle);
+                    eff +=
+                        tm * p.ripple_fraction * libm::sin(p.ripple_cycles_per_rev * motor_angle)
+                            + n * p.cogging_nm * libm::sin(p.cogging_cycles_per_rev * motor_angle);
                 }
                 tm_eff[j] = eff;
                 if self.e.transmission_error && self.e.elastic {
@@ -430,7 +428,7 @@ impl TwinSensors {
             v_filt: [0.0; 3],
             alpha: 1.0 - libm::exp(-TAU * p.velocity_filter_hz * p.h_s),
             started: false,
-            rng: Xoshiro256StarStar::seed_from_u64(seed ^ 0x5EED_0F_7E1E),
+            rng: Xoshiro256StarStar::seed_from_u64(seed ^ 0x005E_ED0F_7E1E),
         }
     }
 
@@ -770,7 +768,6 @@ pub fn run_twin_with<F: FnMut(f64, &Vec3, &Vec3, &ControlOutput)>(
         dtau_rms,
     })
 }
-
 
 #[cfg(test)]
 mod tests;

@@ -136,7 +136,8 @@ impl FrictionParams {
     #[inline]
     pub fn torque(&self, v: f64) -> f64 {
         let r = v / self.stribeck_rad_s;
-        self.coulomb_nm * (1.0 + (self.static_ratio - 1.0) * libm::exp(-r * r))
+        self.coulomb_nm
+            * (1.0 + (self.static_ratio - 1.0) * libm::exp(-r * r))
             * libm::tanh(v / self.eps_rad_s)
             + self.viscous_nms_per_rad * v
     }
@@ -397,9 +398,7 @@ impl TwinParams {
             ("sensor", "position_quantum_rad") => Slot::Num(&mut self.position_quantum_rad),
             ("sensor", "motor_counts_per_rev") => Slot::Num(&mut self.motor_counts_per_rev),
             ("sensor", "position_accuracy_rad") => Slot::Arr(&mut self.position_accuracy_rad),
-            ("sensor", "position_accuracy_cycles") => {
-                Slot::Arr(&mut self.position_accuracy_cycles)
-            }
+            ("sensor", "position_accuracy_cycles") => Slot::Arr(&mut self.position_accuracy_cycles),
             ("sensor", "position_noise_rad") => Slot::Num(&mut self.position_noise_rad),
             ("sensor", "velocity_filter_hz") => Slot::Num(&mut self.velocity_filter_hz),
             ("transport", "delay_s") => Slot::Num(&mut self.delay_s),
@@ -708,7 +707,13 @@ impl TwinParams {
                 "friction_output.eps_rad_s",
             ],
         )?;
-        pos("motor.kt_nm_per_a", "N*m/A", "(0, 10]", self.kt_nm_per_a, 10.0)?;
+        pos(
+            "motor.kt_nm_per_a",
+            "N*m/A",
+            "(0, 10]",
+            self.kt_nm_per_a,
+            10.0,
+        )?;
         pos(
             "motor.rated_current_a",
             "A",
@@ -748,7 +753,14 @@ impl TwinParams {
             0.0,
             1000.0,
         )?;
-        r("motor.cogging_nm", "N*m", "[0, 10]", self.cogging_nm, 0.0, 10.0)?;
+        r(
+            "motor.cogging_nm",
+            "N*m",
+            "[0, 10]",
+            self.cogging_nm,
+            0.0,
+            10.0,
+        )?;
         r(
             "motor.cogging_cycles_per_rev",
             "1",
@@ -826,7 +838,14 @@ impl TwinParams {
             1.0,
             1e5,
         )?;
-        r("transport.delay_s", "s", "[0, 0.01]", self.delay_s, 0.0, 0.01)?;
+        r(
+            "transport.delay_s",
+            "s",
+            "[0, 0.01]",
+            self.delay_s,
+            0.0,
+            0.01,
+        )?;
         r(
             "transport.jitter_s",
             "s",
