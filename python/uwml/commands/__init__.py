@@ -3,3 +3,4 @@ from . import info  # noqa: F401
 from . import compare, reproduce  # noqa: F401
 from . import demo  # noqa: F401
 from . import calibrate  # noqa: F401
+from . import twin_compare  # noqa: F401

@@ -86,3 +86,33 @@ fn every_effect_can_be_switched_off() {
         run_twin(&p, TwinController::AstSmcEso, 1, |_, _, _, _| {}).unwrap();
     }
 }
+
+#[test]
+fn multirate_matches_the_10x_reference_within_1_percent() {
+    // A calm loop (SMC with λ1 × 0.1 and δ × 10: Table 6's chatter on the twin is chaotic, so
+    // no integration scheme can be compared on it): the 9 foot numbers of the multi-rate
+    // scheme against every term at 10× finer steps.
+    let mut p = TwinParams::from_toml_str(PRIOR).unwrap();
+    p.duration_s = 4.0;
+    p.window_t0_s = 1.0;
+    p.window_t1_s = 4.0;
+    let mut smc = uwml_core::control::SmcParams::table6();
+    smc.lambda1 = smc.lambda1.map(|x| 0.1 * x);
+    smc.delta = smc.delta.map(|x| 10.0 * x);
+    let params = AnyParams::Smc(smc);
+    let fast = run_twin_with(&p, &params, 1, |_, _, _, _| {}).unwrap();
+    let mut r = p;
+    r.fast_substeps = 10.0 * p.fast_substeps;
+    r.slow_every_substep = true;
+    let reference = run_twin_with(&r, &params, 1, |_, _, _, _| {}).unwrap();
+    let (a, b) = (
+        fast.metrics.overall.foot(),
+        reference.metrics.overall.foot(),
+    );
+    for (x, y) in [(a.me, b.me), (a.mu_e, b.mu_e), (a.sigma_e, b.sigma_e)] {
+        for j in 0..3 {
+            assert!((x[j] / y[j] - 1.0).abs() < 0.01, "{x:?} vs {y:?}");
+        }
+    }
+    assert_eq!(fast.saturated_fraction, 0.0);
+}
