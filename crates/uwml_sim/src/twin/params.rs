@@ -136,10 +136,24 @@ impl FrictionParams {
     #[inline]
     pub fn torque(&self, v: f64) -> f64 {
         let r = v / self.stribeck_rad_s;
-        self.coulomb_nm
-            * (1.0 + (self.static_ratio - 1.0) * libm::exp(-r * r))
-            * libm::tanh(v / self.eps_rad_s)
-            + self.viscous_nms_per_rad * v
+        let r2 = r * r;
+        // Beyond r² = 40, (Fs/Fc − 1) e^{−r²} ≤ 4 × 4.3e-18 is below half an ulp of 1, so the
+        // bracket is exactly 1: skipping the exp changes no bit. Likewise tanh(x) rounds to
+        // exactly ±1 beyond |x| = 20.
+        let stribeck = if r2 > 40.0 {
+            1.0
+        } else {
+            1.0 + (self.static_ratio - 1.0) * libm::exp(-r2)
+        };
+        let x = v / self.eps_rad_s;
+        let sign = if x > 20.0 {
+            1.0
+        } else if x < -20.0 {
+            -1.0
+        } else {
+            libm::tanh(x)
+        };
+        self.coulomb_nm * stribeck * sign + self.viscous_nms_per_rad * v
     }
 }
 
