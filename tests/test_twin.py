@@ -50,10 +50,8 @@ def test_write_twin_substitutes_only_the_calibrated_values(tmp_path):
     vals = {"sensor.position_quantum_rad": 1.234e-4, "transport.delay_s": 0.0015}
     out = tmp_path / "twin.toml"
     cal.write_twin(text, vals, {"command": "uwml calibrate", "residuals_pct": {"Me x": 1.0}}, out)
-    import tomllib
-
-    got = tomllib.loads(out.read_text())
-    prior = tomllib.loads(text)
+    got = cal._toml().loads(out.read_text())
+    prior = cal._toml().loads(text)
     assert got["sensor"]["position_quantum_rad"] == pytest.approx(1.234e-4)
     assert got["transport"]["delay_s"] == pytest.approx(0.0015)
     # Everything else is the prior's.

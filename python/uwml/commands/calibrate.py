@@ -68,11 +68,17 @@ def nine(d: Dict[str, Sequence[float]]) -> List[float]:
     return [float(v) for k in KINDS for v in d[k]]
 
 
-def read_prior(path: Path = PRIOR) -> dict:
-    import tomllib
+def _toml():
+    try:
+        import tomllib  # Python 3.11+
+    except ImportError:  # pragma: no cover - Python 3.10: the `tomli` backport
+        import tomli as tomllib  # type: ignore[no-redef]
+    return tomllib
 
+
+def read_prior(path: Path = PRIOR) -> dict:
     with open(path, "rb") as f:
-        return tomllib.load(f)
+        return _toml().load(f)
 
 
 def calibrated_params(prior: dict) -> List[Tuple[str, float, float]]:
