@@ -1,8 +1,10 @@
 """Subcommands of ``uwml``; each module registers itself with :func:`uwml.cli.command`."""
 
 from . import (  # noqa: F401
+    calibrate,
     compare,
-    demo,  # noqa: F401
-    info,  # noqa: F401
+    demo,
+    info,
     reproduce,
+    twin_compare,
 )

@@ -1,4 +1,4 @@
-//! The runtime's own per-cycle work WITHOUT I/O (issue 9 item 4: "the runtime's share"): the
+//! The runtime's own per-cycle work WITHOUT I/O: the
 //! master's cyclic calls (SYNC, three TPDO1 decoded, three RPDOs encoded, 402 bookkeeping) plus
 //! `uwml_rt::cycle::CycleCore::step` (schedule, supervisor, the configured controller of
 //! configs/demo.toml with its underwater nominal model, torque clamp, tracking metrics), timed
