@@ -89,13 +89,6 @@ def test_relative_links_in_the_docs_resolve() -> None:
     assert not broken, "broken links:\n" + "\n".join(broken)
 
 
-# Strict: once the Rust sources and CHANGELOG.md no longer carry such references this test
-# passes, xfail_strict turns that into a failure, and the mark must go — it cannot linger.
-@pytest.mark.xfail(
-    strict=True,
-    reason="Rust sources (crates/, firmware_sim/) and CHANGELOG.md still carry references; "
-    "remove this mark when git grep finds none",
-)
 def test_no_references_to_files_outside_the_repository() -> None:
     if shutil.which("git") is None:
         pytest.skip("git not installed")
