@@ -123,12 +123,12 @@
 #define UWML_E_TERMS 6
 
 /*
- Pressure outside [0, 120] MPa (or not finite).
+ Pressure outside `[0, 120]` MPa (or not finite).
  */
 #define UWML_E_PRESSURE 7
 
 /*
- Oil temperature outside [-5, 80] degC (or not finite).
+ Oil temperature outside `[-5, 80]` degC (or not finite).
  */
 #define UWML_E_TEMPERATURE 8
 
@@ -155,7 +155,7 @@
 #define UWML_E_PARAM_H 100
 
 /*
- `omega0` not finite and > 0 [rad/s].
+ `omega0` not finite and > 0 `[rad/s]`.
  */
 #define UWML_E_PARAM_OMEGA0 101
 
@@ -170,17 +170,17 @@
 #define UWML_E_PARAM_TAU_MAX 103
 
 /*
- `lambda1` not finite and > 0 [1/s] on some joint.
+ `lambda1` not finite and > 0 `[1/s]` on some joint.
  */
 #define UWML_E_PARAM_LAMBDA1 104
 
 /*
- `k10` not finite and > 0 [1/s].
+ `k10` not finite and > 0 `[1/s]`.
  */
 #define UWML_E_PARAM_K10 105
 
 /*
- `k20` not finite and > 0 [1/s^2].
+ `k20` not finite and > 0 `[1/s^2]`.
  */
 #define UWML_E_PARAM_K20 106
 
@@ -190,27 +190,27 @@
 #define UWML_E_PARAM_ALPHA0 107
 
 /*
- `beta0` not finite and > 0 [rad/s^3].
+ `beta0` not finite and > 0 `[rad/s^3]`.
  */
 #define UWML_E_PARAM_BETA0 108
 
 /*
- `t_lp` not finite and > 0 [s].
+ `t_lp` not finite and > 0 `[s]`.
  */
 #define UWML_E_PARAM_T_LP 109
 
 /*
- `a` not finite and > 0 [1].
+ `a` not finite and > 0 `[1]`.
  */
 #define UWML_E_PARAM_A 110
 
 /*
- `l0` not finite and > 0 [1].
+ `l0` not finite and > 0 `[1]`.
  */
 #define UWML_E_PARAM_L0 111
 
 /*
- `rho0` not finite and > 0 [1/s].
+ `rho0` not finite and > 0 `[1/s]`.
  */
 #define UWML_E_PARAM_RHO0 112
 
@@ -220,12 +220,12 @@
 #define UWML_E_PARAM_GAMMA 113
 
 /*
- `delta0` not finite and >= 0 [1].
+ `delta0` not finite and >= 0 `[1]`.
  */
 #define UWML_E_PARAM_DELTA0 114
 
 /*
- `epsilon` not finite and > 0 [1].
+ `epsilon` not finite and > 0 `[1]`.
  */
 #define UWML_E_PARAM_EPSILON 115
 
@@ -240,17 +240,17 @@
 #define UWML_E_PARAM_LAMBDA_R 117
 
 /*
- `delta` out of range (SMC-ESO: finite and >= 0; SMC: finite and > 0) [rad/s].
+ `delta` out of range (SMC-ESO: finite and >= 0; SMC: finite and > 0) `[rad/s]`.
  */
 #define UWML_E_PARAM_DELTA 118
 
 /*
- `widths` not finite and > 0 [rad/s].
+ `widths` not finite and > 0 `[rad/s]`.
  */
 #define UWML_E_PARAM_WIDTHS 119
 
 /*
- `theta_max` not finite and > 0 [N.m].
+ `theta_max` not finite and > 0 `[N.m]`.
  */
 #define UWML_E_PARAM_THETA_MAX 120
 
@@ -260,63 +260,63 @@
  */
 typedef struct UwmlAstSmcEsoParams {
     /*
-     Control period `h` [s], in (0, 1] (the paper: 1e-3).
+     Control period `h` `[s]`, in (0, 1] (the paper: 1e-3).
      */
     double h;
     /*
-     ESO bandwidth `omega0` [rad/s] (9) (the paper: 60).
+     ESO bandwidth `omega0` `[rad/s]` (9) (the paper: 60).
      */
     double omega0;
     /*
-     Sliding-surface slope `lambda1` (15) [1/s].
+     Sliding-surface slope `lambda1` (15) `[1/s]`.
      */
     double lambda1[3];
     /*
-     Linear gain `k10` (21) [1/s].
+     Linear gain `k10` (21) `[1/s]`.
      */
     double k10[3];
     /*
-     Integral linear gain `k20` (21) [1/s^2].
+     Integral linear gain `k20` (21) `[1/s^2]`.
      */
     double k20[3];
     /*
-     Super-twisting gain `alpha0` (21) [rad^0.5/s^1.5].
+     Super-twisting gain `alpha0` (21) `[rad^0.5/s^1.5]`.
      */
     double alpha0[3];
     /*
-     Integral switching gain `beta0` (21) [rad/s^3].
+     Integral switching gain `beta0` (21) `[rad/s^3]`.
      */
     double beta0[3];
     /*
-     Low-pass time constant `Tlp` of (31) [s].
+     Low-pass time constant `Tlp` of (31) `[s]`.
      */
     double t_lp[3];
     /*
-     `a` of (35) [1].
+     `a` of (35) `[1]`.
      */
     double a[3];
     /*
-     Initial adaptive value `l0` (32) [1].
+     Initial adaptive value `l0` (32) `[1]`.
      */
     double l0[3];
     /*
-     First-layer adaptation rate `rho0` (33) [1/s].
+     First-layer adaptation rate `rho0` (33) `[1/s]`.
      */
     double rho0[3];
     /*
-     Second-layer adaptation gain `gamma` (34) [1/s^2].
+     Second-layer adaptation gain `gamma` (34) `[1/s^2]`.
      */
     double gamma[3];
     /*
-     Dead zone `delta0` of (36) [1], >= 0.
+     Dead zone `delta0` of (36) `[1]`, >= 0.
      */
     double delta0[3];
     /*
-     `epsilon` of (35), the floor of `L` [1].
+     `epsilon` of (35), the floor of `L` `[1]`.
      */
     double epsilon[3];
     /*
-     Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
+     Symmetric torque limit per joint `[N.m]`; `INFINITY` = no limit on that joint.
      */
     double tau_max[3];
     /*
@@ -352,31 +352,31 @@ typedef struct UwmlAstSmcEso {
  */
 typedef struct UwmlDiagnostics {
     /*
-     Torque command after the limit [N.m] (what the last step wrote).
+     Torque command after the limit `[N.m]` (what the last step wrote).
      */
     double tau[3];
     /*
-     Torque before the limit [N.m].
+     Torque before the limit `[N.m]`.
      */
     double tau_unlimited[3];
     /*
-     Sliding variable `s = e2 + lambda1 e1` (15) [rad/s].
+     Sliding variable `s = e2 + lambda1 e1` (15) `[rad/s]`.
      */
     double s[3];
     /*
-     Observer state after its update, rows `x_hat1` [rad], `x_hat2` [rad/s], `x_hat3` [rad/s^2].
+     Observer state after its update, rows `x_hat1` `[rad]`, `x_hat2` `[rad/s]`, `x_hat3` `[rad/s^2]`.
      */
     double x_hat[3][3];
     /*
-     Adaptive function `L = max(l0 + l, epsilon)` (32) [1].
+     Adaptive function `L = max(l0 + l, epsilon)` (32) `[1]`.
      */
     double l_gain[3];
     /*
-     Operating point of the underwater terms: pressure [MPa].
+     Operating point of the underwater terms: pressure `[MPa]`.
      */
     double pressure_mpa;
     /*
-     Operating point of the underwater terms: oil temperature [degC].
+     Operating point of the underwater terms: oil temperature `[degC]`.
      */
     double temperature_c;
     /*
@@ -410,23 +410,23 @@ typedef struct UwmlDiagnostics {
  */
 typedef struct UwmlSmcEsoParams {
     /*
-     Control period `h` [s], in (0, 1].
+     Control period `h` `[s]`, in (0, 1].
      */
     double h;
     /*
-     ESO bandwidth `omega0` [rad/s] (9).
+     ESO bandwidth `omega0` `[rad/s]` (9).
      */
     double omega0;
     /*
-     Sliding-surface slope `lambda1` (15) [1/s].
+     Sliding-surface slope `lambda1` (15) `[1/s]`.
      */
     double lambda1[3];
     /*
-     Linear reaching gain `lambda2` (19) [1/s].
+     Linear reaching gain `lambda2` (19) `[1/s]`.
      */
     double lambda2[3];
     /*
-     Switching gain `lambdar` (19) [rad/s^2].
+     Switching gain `lambdar` (19) `[rad/s^2]`.
      */
     double lambda_r[3];
     /*
@@ -434,7 +434,7 @@ typedef struct UwmlSmcEsoParams {
      */
     double delta[3];
     /*
-     Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
+     Symmetric torque limit per joint `[N.m]`; `INFINITY` = no limit on that joint.
      */
     double tau_max[3];
     /*
@@ -468,27 +468,27 @@ typedef struct UwmlSmcEso {
  */
 typedef struct UwmlSmcParams {
     /*
-     Control period `h` [s], in (0, 1].
+     Control period `h` `[s]`, in (0, 1].
      */
     double h;
     /*
-     Sliding-surface slope `lambda1` [1/s].
+     Sliding-surface slope `lambda1` `[1/s]`.
      */
     double lambda1[3];
     /*
-     Linear gain `lambda2` [N.m.s/rad].
+     Linear gain `lambda2` `[N.m.s/rad]`.
      */
     double lambda2[3];
     /*
-     Switching gain `lambdar` [N.m].
+     Switching gain `lambdar` `[N.m]`.
      */
     double lambda_r[3];
     /*
-     Boundary-layer thickness `delta` [rad/s], > 0.
+     Boundary-layer thickness `delta` `[rad/s]`, > 0.
      */
     double delta[3];
     /*
-     Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
+     Symmetric torque limit per joint `[N.m]`; `INFINITY` = no limit on that joint.
      */
     double tau_max[3];
     /*
@@ -518,15 +518,15 @@ typedef struct UwmlSmc {
  */
 typedef struct UwmlAfsmcParams {
     /*
-     Control period `h` [s], in (0, 1].
+     Control period `h` `[s]`, in (0, 1].
      */
     double h;
     /*
-     Sliding-surface slope `lambda1` [1/s].
+     Sliding-surface slope `lambda1` `[1/s]`.
      */
     double lambda1[3];
     /*
-     Linear gain `lambda2` [N.m.s/rad].
+     Linear gain `lambda2` `[N.m.s/rad]`.
      */
     double lambda2[3];
     /*
@@ -534,15 +534,15 @@ typedef struct UwmlAfsmcParams {
      */
     double gamma[3];
     /*
-     Gaussian widths `wi` of (44) [rad/s].
+     Gaussian widths `wi` of (44) `[rad/s]`.
      */
     double widths[3];
     /*
-     Projection bound on every fuzzy weight [N.m].
+     Projection bound on every fuzzy weight `[N.m]`.
      */
     double theta_max[3];
     /*
-     Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
+     Symmetric torque limit per joint `[N.m]`; `INFINITY` = no limit on that joint.
      */
     double tau_max[3];
     /*
@@ -602,8 +602,8 @@ int32_t uwml_astsmc_eso_params_table6(struct UwmlAstSmcEsoParams *out);
 int32_t uwml_astsmc_eso_init(struct UwmlAstSmcEso *c, const struct UwmlAstSmcEsoParams *p);
 
 /*
- One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
- reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+ One control period (docs/discretisation.md): measurement `q` `[rad]`, `dq` `[rad/s]`,
+ reference `q_ref` `[rad]`, `dq_ref` `[rad/s]`, `ddq_ref` `[rad/s^2]` in, torque `tau` `[N.m]`
  out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
  `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
  `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
@@ -653,8 +653,8 @@ int32_t uwml_astsmc_eso_get_params(const struct UwmlAstSmcEso *c, struct UwmlAst
 
 /*
  Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
- and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
- and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
+ and set their operating point: ambient pressure `[MPa]` in `[0, 120]` (10.1 ~ 1000 m)
+ and oil temperature `[degC]` in `[-5, 80]` (docs/disturbances.md). The controller state is
  kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
  `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
  critical but bounded (a few us): call it between steps when depth or temperature
@@ -708,8 +708,8 @@ int32_t uwml_smc_eso_params_table6(struct UwmlSmcEsoParams *out);
 int32_t uwml_smc_eso_init(struct UwmlSmcEso *c, const struct UwmlSmcEsoParams *p);
 
 /*
- One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
- reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+ One control period (docs/discretisation.md): measurement `q` `[rad]`, `dq` `[rad/s]`,
+ reference `q_ref` `[rad]`, `dq_ref` `[rad/s]`, `ddq_ref` `[rad/s^2]` in, torque `tau` `[N.m]`
  out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
  `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
  `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
@@ -758,8 +758,8 @@ int32_t uwml_smc_eso_get_params(const struct UwmlSmcEso *c, struct UwmlSmcEsoPar
 
 /*
  Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
- and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
- and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
+ and set their operating point: ambient pressure `[MPa]` in `[0, 120]` (10.1 ~ 1000 m)
+ and oil temperature `[degC]` in `[-5, 80]` (docs/disturbances.md). The controller state is
  kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
  `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
  critical but bounded (a few us): call it between steps when depth or temperature
@@ -813,8 +813,8 @@ int32_t uwml_smc_params_table6(struct UwmlSmcParams *out);
 int32_t uwml_smc_init(struct UwmlSmc *c, const struct UwmlSmcParams *p);
 
 /*
- One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
- reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+ One control period (docs/discretisation.md): measurement `q` `[rad]`, `dq` `[rad/s]`,
+ reference `q_ref` `[rad]`, `dq_ref` `[rad/s]`, `ddq_ref` `[rad/s^2]` in, torque `tau` `[N.m]`
  out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
  `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
  `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
@@ -863,8 +863,8 @@ int32_t uwml_smc_get_params(const struct UwmlSmc *c, struct UwmlSmcParams *out);
 
 /*
  Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
- and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
- and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
+ and set their operating point: ambient pressure `[MPa]` in `[0, 120]` (10.1 ~ 1000 m)
+ and oil temperature `[degC]` in `[-5, 80]` (docs/disturbances.md). The controller state is
  kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
  `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
  critical but bounded (a few us): call it between steps when depth or temperature
@@ -918,8 +918,8 @@ int32_t uwml_afsmc_params_table6(struct UwmlAfsmcParams *out);
 int32_t uwml_afsmc_init(struct UwmlAfsmc *c, const struct UwmlAfsmcParams *p);
 
 /*
- One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
- reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+ One control period (docs/discretisation.md): measurement `q` `[rad]`, `dq` `[rad/s]`,
+ reference `q_ref` `[rad]`, `dq_ref` `[rad/s]`, `ddq_ref` `[rad/s^2]` in, torque `tau` `[N.m]`
  out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
  `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
  `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
@@ -968,8 +968,8 @@ int32_t uwml_afsmc_get_params(const struct UwmlAfsmc *c, struct UwmlAfsmcParams 
 
 /*
  Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
- and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
- and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
+ and set their operating point: ambient pressure `[MPa]` in `[0, 120]` (10.1 ~ 1000 m)
+ and oil temperature `[degC]` in `[-5, 80]` (docs/disturbances.md). The controller state is
  kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
  `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
  critical but bounded (a few us): call it between steps when depth or temperature
@@ -993,8 +993,8 @@ int32_t uwml_afsmc_set_underwater(struct UwmlAfsmc *c,
 int32_t uwml_afsmc_diagnostics(const struct UwmlAfsmc *c, struct UwmlDiagnostics *out);
 
 /*
- The paper's reference gait at `t` [s] (eq. 37 through the inverse kinematics,
- docs/scenarios.md): `q` [rad], `dq` [rad/s], `ddq` [rad/s^2], three `double` each. Returns 0,
+ The paper's reference gait at `t` `[s]` (eq. 37 through the inverse kinematics,
+ docs/scenarios.md): `q` `[rad]`, `dq` `[rad/s]`, `ddq` `[rad/s^2]`, three `double` each. Returns 0,
  `UWML_E_NULL`, or `UWML_E_INPUT_NOT_FINITE` when `t` is not finite or the path leaves the
  inverse kinematics' branch (never for a finite `t`); outputs untouched on error.
 
@@ -1005,7 +1005,7 @@ int32_t uwml_paper_reference(double t, double *q, double *dq, double *ddq);
 
 /*
  The paper leg's rigid dynamics (Table 2, eq. 3 without disturbances): inertia `m` (nine
- `double`, row-major) [kg.m^2] and bias `C(q, dq/dt) dq/dt + G(q)` [N.m] at `q` [rad], `dq` [rad/s] --
+ `double`, row-major) `[kg.m^2]` and bias `C(q, dq/dt) dq/dt + G(q)` `[N.m]` at `q` `[rad]`, `dq` `[rad/s]` --
  what a C test plant integrates. Returns 0, `UWML_E_NULL` or `UWML_E_INPUT_NOT_FINITE`.
 
  # Safety

@@ -1,7 +1,7 @@
 //! The `extern "C"` functions and the fixed-size controller states.
 //!
 //! Each controller's state (`UwmlAstSmcEso`, ...) is a plain array of `uint64_t` words that
-//! holds a [`Slot`]: a magic word (which controller, which ABI major version), the core's
+//! holds a `Slot`: a magic word (which controller, which ABI major version), the core's
 //! controller with its nominal model, and the last step's output (the diagnostics). Its size is
 //! fixed per ABI major version, with headroom, and checked at compile time against the Rust type.
 //!
@@ -77,19 +77,19 @@ pub const UWML_AFSMC_WORDS: usize = 1536;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UwmlDiagnostics {
-    /// Torque command after the limit [N.m] (what the last step wrote).
+    /// Torque command after the limit `[N.m]` (what the last step wrote).
     pub tau: [f64; 3],
-    /// Torque before the limit [N.m].
+    /// Torque before the limit `[N.m]`.
     pub tau_unlimited: [f64; 3],
-    /// Sliding variable `s = e2 + lambda1 e1` (15) [rad/s].
+    /// Sliding variable `s = e2 + lambda1 e1` (15) `[rad/s]`.
     pub s: [f64; 3],
-    /// Observer state after its update, rows `x_hat1` [rad], `x_hat2` [rad/s], `x_hat3` [rad/s^2].
+    /// Observer state after its update, rows `x_hat1` `[rad]`, `x_hat2` `[rad/s]`, `x_hat3` `[rad/s^2]`.
     pub x_hat: [[f64; 3]; 3],
-    /// Adaptive function `L = max(l0 + l, epsilon)` (32) [1].
+    /// Adaptive function `L = max(l0 + l, epsilon)` (32) `[1]`.
     pub l_gain: [f64; 3],
-    /// Operating point of the underwater terms: pressure [MPa].
+    /// Operating point of the underwater terms: pressure `[MPa]`.
     pub pressure_mpa: f64,
-    /// Operating point of the underwater terms: oil temperature [degC].
+    /// Operating point of the underwater terms: oil temperature `[degC]`.
     pub temperature_c: f64,
     /// Steps since `init` (wraps at 2^64).
     pub steps: u64,
@@ -577,8 +577,8 @@ pub unsafe extern "C" fn uwml_astsmc_eso_init(
     unsafe { init::<AstSmcEso<Model>>(c.cast(), p) }
 }
 
-/// One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
-/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+/// One control period (docs/discretisation.md): measurement `q` `[rad]`, `dq` `[rad/s]`,
+/// reference `q_ref` `[rad]`, `dq_ref` `[rad/s]`, `ddq_ref` `[rad/s^2]` in, torque `tau` `[N.m]`
 /// out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
 /// `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
 /// `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
@@ -643,8 +643,8 @@ pub unsafe extern "C" fn uwml_astsmc_eso_get_params(
 }
 
 /// Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
-/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
-/// and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
+/// and set their operating point: ambient pressure `[MPa]` in `[0, 120]` (10.1 ~ 1000 m)
+/// and oil temperature `[degC]` in `[-5, 80]` (docs/disturbances.md). The controller state is
 /// kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
 /// `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
 /// critical but bounded (a few us): call it between steps when depth or temperature
@@ -729,8 +729,8 @@ pub unsafe extern "C" fn uwml_smc_eso_init(c: *mut UwmlSmcEso, p: *const UwmlSmc
     unsafe { init::<SmcEso<Model>>(c.cast(), p) }
 }
 
-/// One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
-/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+/// One control period (docs/discretisation.md): measurement `q` `[rad]`, `dq` `[rad/s]`,
+/// reference `q_ref` `[rad]`, `dq_ref` `[rad/s]`, `ddq_ref` `[rad/s^2]` in, torque `tau` `[N.m]`
 /// out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
 /// `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
 /// `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
@@ -795,8 +795,8 @@ pub unsafe extern "C" fn uwml_smc_eso_get_params(
 }
 
 /// Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
-/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
-/// and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
+/// and set their operating point: ambient pressure `[MPa]` in `[0, 120]` (10.1 ~ 1000 m)
+/// and oil temperature `[degC]` in `[-5, 80]` (docs/disturbances.md). The controller state is
 /// kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
 /// `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
 /// critical but bounded (a few us): call it between steps when depth or temperature
@@ -881,8 +881,8 @@ pub unsafe extern "C" fn uwml_smc_init(c: *mut UwmlSmc, p: *const UwmlSmcParams)
     unsafe { init::<Smc<Model>>(c.cast(), p) }
 }
 
-/// One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
-/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+/// One control period (docs/discretisation.md): measurement `q` `[rad]`, `dq` `[rad/s]`,
+/// reference `q_ref` `[rad]`, `dq_ref` `[rad/s]`, `ddq_ref` `[rad/s^2]` in, torque `tau` `[N.m]`
 /// out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
 /// `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
 /// `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
@@ -941,8 +941,8 @@ pub unsafe extern "C" fn uwml_smc_get_params(c: *const UwmlSmc, out: *mut UwmlSm
 }
 
 /// Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
-/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
-/// and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
+/// and set their operating point: ambient pressure `[MPa]` in `[0, 120]` (10.1 ~ 1000 m)
+/// and oil temperature `[degC]` in `[-5, 80]` (docs/disturbances.md). The controller state is
 /// kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
 /// `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
 /// critical but bounded (a few us): call it between steps when depth or temperature
@@ -1024,8 +1024,8 @@ pub unsafe extern "C" fn uwml_afsmc_init(c: *mut UwmlAfsmc, p: *const UwmlAfsmcP
     unsafe { init::<Afsmc<Model>>(c.cast(), p) }
 }
 
-/// One control period (docs/discretisation.md): measurement `q` [rad], `dq` [rad/s],
-/// reference `q_ref` [rad], `dq_ref` [rad/s], `ddq_ref` [rad/s^2] in, torque `tau` [N.m]
+/// One control period (docs/discretisation.md): measurement `q` `[rad]`, `dq` `[rad/s]`,
+/// reference `q_ref` `[rad]`, `dq_ref` `[rad/s]`, `ddq_ref` `[rad/s^2]` in, torque `tau` `[N.m]`
 /// out -- each three `double`, joint order hip yaw, hip pitch, knee pitch. Returns 0,
 /// `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_INPUT_NOT_FINITE` or
 /// `UWML_E_OUTPUT_NOT_FINITE`; `tau` (when not null) is always written and always finite
@@ -1090,8 +1090,8 @@ pub unsafe extern "C" fn uwml_afsmc_get_params(
 }
 
 /// Switch the nominal model's underwater terms (`UWML_TERM_*` bits, 0 = rigid only)
-/// and set their operating point: ambient pressure [MPa] in [0, 120] (10.1 ~ 1000 m)
-/// and oil temperature [degC] in [-5, 80] (docs/disturbances.md). The controller state is
+/// and set their operating point: ambient pressure `[MPa]` in `[0, 120]` (10.1 ~ 1000 m)
+/// and oil temperature `[degC]` in `[-5, 80]` (docs/disturbances.md). The controller state is
 /// kept. Returns 0, `UWML_E_NULL`, `UWML_E_NOT_INITIALISED`, `UWML_E_TERMS`,
 /// `UWML_E_PRESSURE` or `UWML_E_TEMPERATURE`; on error nothing changes. Not real-time
 /// critical but bounded (a few us): call it between steps when depth or temperature
@@ -1160,8 +1160,8 @@ pub fn slot_sizes() -> [usize; 4] {
     ]
 }
 
-/// The paper's reference gait at `t` [s] (eq. 37 through the inverse kinematics,
-/// docs/scenarios.md): `q` [rad], `dq` [rad/s], `ddq` [rad/s^2], three `double` each. Returns 0,
+/// The paper's reference gait at `t` `[s]` (eq. 37 through the inverse kinematics,
+/// docs/scenarios.md): `q` `[rad]`, `dq` `[rad/s]`, `ddq` `[rad/s^2]`, three `double` each. Returns 0,
 /// `UWML_E_NULL`, or `UWML_E_INPUT_NOT_FINITE` when `t` is not finite or the path leaves the
 /// inverse kinematics' branch (never for a finite `t`); outputs untouched on error.
 ///
@@ -1195,7 +1195,7 @@ pub unsafe extern "C" fn uwml_paper_reference(
 }
 
 /// The paper leg's rigid dynamics (Table 2, eq. 3 without disturbances): inertia `m` (nine
-/// `double`, row-major) [kg.m^2] and bias `C(q, dq/dt) dq/dt + G(q)` [N.m] at `q` [rad], `dq` [rad/s] --
+/// `double`, row-major) `[kg.m^2]` and bias `C(q, dq/dt) dq/dt + G(q)` `[N.m]` at `q` `[rad]`, `dq` `[rad/s]` --
 /// what a C test plant integrates. Returns 0, `UWML_E_NULL` or `UWML_E_INPUT_NOT_FINITE`.
 ///
 /// # Safety

@@ -47,9 +47,9 @@ pub const UWML_E_OUTPUT_NOT_FINITE: i32 = 4;
 pub const UWML_E_OBSERVER_INIT: i32 = 5;
 /// The underwater term mask has bits outside `UWML_TERMS_ALL`.
 pub const UWML_E_TERMS: i32 = 6;
-/// Pressure outside [0, 120] MPa (or not finite).
+/// Pressure outside `[0, 120]` MPa (or not finite).
 pub const UWML_E_PRESSURE: i32 = 7;
-/// Oil temperature outside [-5, 80] degC (or not finite).
+/// Oil temperature outside `[-5, 80]` degC (or not finite).
 pub const UWML_E_TEMPERATURE: i32 = 8;
 /// The measured task cycle time differs from the controller period `h` by more than the
 /// tolerance (reported by the IEC 61131-3 block `FB_UwmlAstSmcEso`, never by the C functions).
@@ -62,45 +62,45 @@ pub const UWML_E_ABI_VERSION: i32 = 11;
 
 /// `h` outside (0, 1] s.
 pub const UWML_E_PARAM_H: i32 = 100;
-/// `omega0` not finite and > 0 [rad/s].
+/// `omega0` not finite and > 0 `[rad/s]`.
 pub const UWML_E_PARAM_OMEGA0: i32 = 101;
 /// `delay_periods` not 0 or 1.
 pub const UWML_E_PARAM_DELAY_PERIODS: i32 = 102;
 /// `tau_max`: a joint's limit is not > 0 (NaN, zero, negative or -inf); +inf means no limit.
 pub const UWML_E_PARAM_TAU_MAX: i32 = 103;
-/// `lambda1` not finite and > 0 [1/s] on some joint.
+/// `lambda1` not finite and > 0 `[1/s]` on some joint.
 pub const UWML_E_PARAM_LAMBDA1: i32 = 104;
-/// `k10` not finite and > 0 [1/s].
+/// `k10` not finite and > 0 `[1/s]`.
 pub const UWML_E_PARAM_K10: i32 = 105;
-/// `k20` not finite and > 0 [1/s^2].
+/// `k20` not finite and > 0 `[1/s^2]`.
 pub const UWML_E_PARAM_K20: i32 = 106;
 /// `alpha0` not finite and > 0.
 pub const UWML_E_PARAM_ALPHA0: i32 = 107;
-/// `beta0` not finite and > 0 [rad/s^3].
+/// `beta0` not finite and > 0 `[rad/s^3]`.
 pub const UWML_E_PARAM_BETA0: i32 = 108;
-/// `t_lp` not finite and > 0 [s].
+/// `t_lp` not finite and > 0 `[s]`.
 pub const UWML_E_PARAM_T_LP: i32 = 109;
-/// `a` not finite and > 0 [1].
+/// `a` not finite and > 0 `[1]`.
 pub const UWML_E_PARAM_A: i32 = 110;
-/// `l0` not finite and > 0 [1].
+/// `l0` not finite and > 0 `[1]`.
 pub const UWML_E_PARAM_L0: i32 = 111;
-/// `rho0` not finite and > 0 [1/s].
+/// `rho0` not finite and > 0 `[1/s]`.
 pub const UWML_E_PARAM_RHO0: i32 = 112;
 /// `gamma` not finite and > 0.
 pub const UWML_E_PARAM_GAMMA: i32 = 113;
-/// `delta0` not finite and >= 0 [1].
+/// `delta0` not finite and >= 0 `[1]`.
 pub const UWML_E_PARAM_DELTA0: i32 = 114;
-/// `epsilon` not finite and > 0 [1].
+/// `epsilon` not finite and > 0 `[1]`.
 pub const UWML_E_PARAM_EPSILON: i32 = 115;
 /// `lambda2` not finite and > 0.
 pub const UWML_E_PARAM_LAMBDA2: i32 = 116;
 /// `lambda_r` not finite and > 0.
 pub const UWML_E_PARAM_LAMBDA_R: i32 = 117;
-/// `delta` out of range (SMC-ESO: finite and >= 0; SMC: finite and > 0) [rad/s].
+/// `delta` out of range (SMC-ESO: finite and >= 0; SMC: finite and > 0) `[rad/s]`.
 pub const UWML_E_PARAM_DELTA: i32 = 118;
-/// `widths` not finite and > 0 [rad/s].
+/// `widths` not finite and > 0 `[rad/s]`.
 pub const UWML_E_PARAM_WIDTHS: i32 = 119;
-/// `theta_max` not finite and > 0 [N.m].
+/// `theta_max` not finite and > 0 `[N.m]`.
 pub const UWML_E_PARAM_THETA_MAX: i32 = 120;
 
 /// The code of a parameter the core's validation named (by its API field name).

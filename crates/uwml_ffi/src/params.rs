@@ -13,35 +13,35 @@ use uwml_core::math::Vec3;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UwmlAstSmcEsoParams {
-    /// Control period `h` [s], in (0, 1] (the paper: 1e-3).
+    /// Control period `h` `[s]`, in (0, 1] (the paper: 1e-3).
     pub h: f64,
-    /// ESO bandwidth `omega0` [rad/s] (9) (the paper: 60).
+    /// ESO bandwidth `omega0` `[rad/s]` (9) (the paper: 60).
     pub omega0: f64,
-    /// Sliding-surface slope `lambda1` (15) [1/s].
+    /// Sliding-surface slope `lambda1` (15) `[1/s]`.
     pub lambda1: [f64; 3],
-    /// Linear gain `k10` (21) [1/s].
+    /// Linear gain `k10` (21) `[1/s]`.
     pub k10: [f64; 3],
-    /// Integral linear gain `k20` (21) [1/s^2].
+    /// Integral linear gain `k20` (21) `[1/s^2]`.
     pub k20: [f64; 3],
-    /// Super-twisting gain `alpha0` (21) [rad^0.5/s^1.5].
+    /// Super-twisting gain `alpha0` (21) `[rad^0.5/s^1.5]`.
     pub alpha0: [f64; 3],
-    /// Integral switching gain `beta0` (21) [rad/s^3].
+    /// Integral switching gain `beta0` (21) `[rad/s^3]`.
     pub beta0: [f64; 3],
-    /// Low-pass time constant `Tlp` of (31) [s].
+    /// Low-pass time constant `Tlp` of (31) `[s]`.
     pub t_lp: [f64; 3],
-    /// `a` of (35) [1].
+    /// `a` of (35) `[1]`.
     pub a: [f64; 3],
-    /// Initial adaptive value `l0` (32) [1].
+    /// Initial adaptive value `l0` (32) `[1]`.
     pub l0: [f64; 3],
-    /// First-layer adaptation rate `rho0` (33) [1/s].
+    /// First-layer adaptation rate `rho0` (33) `[1/s]`.
     pub rho0: [f64; 3],
-    /// Second-layer adaptation gain `gamma` (34) [1/s^2].
+    /// Second-layer adaptation gain `gamma` (34) `[1/s^2]`.
     pub gamma: [f64; 3],
-    /// Dead zone `delta0` of (36) [1], >= 0.
+    /// Dead zone `delta0` of (36) `[1]`, >= 0.
     pub delta0: [f64; 3],
-    /// `epsilon` of (35), the floor of `L` [1].
+    /// `epsilon` of (35), the floor of `L` `[1]`.
     pub epsilon: [f64; 3],
-    /// Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
+    /// Symmetric torque limit per joint `[N.m]`; `INFINITY` = no limit on that joint.
     pub tau_max: [f64; 3],
     /// `UWML_OBSERVER_INIT_MEASURED` or `UWML_OBSERVER_INIT_ZERO`.
     pub observer_init: u8,
@@ -56,19 +56,19 @@ pub struct UwmlAstSmcEsoParams {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UwmlSmcEsoParams {
-    /// Control period `h` [s], in (0, 1].
+    /// Control period `h` `[s]`, in (0, 1].
     pub h: f64,
-    /// ESO bandwidth `omega0` [rad/s] (9).
+    /// ESO bandwidth `omega0` `[rad/s]` (9).
     pub omega0: f64,
-    /// Sliding-surface slope `lambda1` (15) [1/s].
+    /// Sliding-surface slope `lambda1` (15) `[1/s]`.
     pub lambda1: [f64; 3],
-    /// Linear reaching gain `lambda2` (19) [1/s].
+    /// Linear reaching gain `lambda2` (19) `[1/s]`.
     pub lambda2: [f64; 3],
-    /// Switching gain `lambdar` (19) [rad/s^2].
+    /// Switching gain `lambdar` (19) `[rad/s^2]`.
     pub lambda_r: [f64; 3],
     /// Boundary layer `delta` [rad/s]: 0 = `sign(s)` as (19), > 0 = `sat(s/delta)`.
     pub delta: [f64; 3],
-    /// Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
+    /// Symmetric torque limit per joint `[N.m]`; `INFINITY` = no limit on that joint.
     pub tau_max: [f64; 3],
     /// `UWML_OBSERVER_INIT_MEASURED` or `UWML_OBSERVER_INIT_ZERO`.
     pub observer_init: u8,
@@ -82,17 +82,17 @@ pub struct UwmlSmcEsoParams {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UwmlSmcParams {
-    /// Control period `h` [s], in (0, 1].
+    /// Control period `h` `[s]`, in (0, 1].
     pub h: f64,
-    /// Sliding-surface slope `lambda1` [1/s].
+    /// Sliding-surface slope `lambda1` `[1/s]`.
     pub lambda1: [f64; 3],
-    /// Linear gain `lambda2` [N.m.s/rad].
+    /// Linear gain `lambda2` `[N.m.s/rad]`.
     pub lambda2: [f64; 3],
-    /// Switching gain `lambdar` [N.m].
+    /// Switching gain `lambdar` `[N.m]`.
     pub lambda_r: [f64; 3],
-    /// Boundary-layer thickness `delta` [rad/s], > 0.
+    /// Boundary-layer thickness `delta` `[rad/s]`, > 0.
     pub delta: [f64; 3],
-    /// Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
+    /// Symmetric torque limit per joint `[N.m]`; `INFINITY` = no limit on that joint.
     pub tau_max: [f64; 3],
     /// Actuation delay in control periods, 0 or 1.
     pub delay_periods: u8,
@@ -104,19 +104,19 @@ pub struct UwmlSmcParams {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UwmlAfsmcParams {
-    /// Control period `h` [s], in (0, 1].
+    /// Control period `h` `[s]`, in (0, 1].
     pub h: f64,
-    /// Sliding-surface slope `lambda1` [1/s].
+    /// Sliding-surface slope `lambda1` `[1/s]`.
     pub lambda1: [f64; 3],
-    /// Linear gain `lambda2` [N.m.s/rad].
+    /// Linear gain `lambda2` `[N.m.s/rad]`.
     pub lambda2: [f64; 3],
     /// Adaptation gain `Gamma` (43).
     pub gamma: [f64; 3],
-    /// Gaussian widths `wi` of (44) [rad/s].
+    /// Gaussian widths `wi` of (44) `[rad/s]`.
     pub widths: [f64; 3],
-    /// Projection bound on every fuzzy weight [N.m].
+    /// Projection bound on every fuzzy weight `[N.m]`.
     pub theta_max: [f64; 3],
-    /// Symmetric torque limit per joint [N.m]; `INFINITY` = no limit on that joint.
+    /// Symmetric torque limit per joint `[N.m]`; `INFINITY` = no limit on that joint.
     pub tau_max: [f64; 3],
     /// Actuation delay in control periods, 0 or 1.
     pub delay_periods: u8,

@@ -37,7 +37,7 @@ use uwml_core::underwater::{
 const TAU: f64 = 2.0 * core::f64::consts::PI;
 
 /// Piecewise-linear torsional stiffness (harmonic-drive catalogue form): torque [N·m] of the
-/// deflection `d` [rad] with segments K1 up to T1, K2 up to T2, K3 beyond.
+/// deflection `d` \[rad\] with segments K1 up to T1, K2 up to T2, K3 beyond.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Spring {
     k: Vec3,
@@ -83,11 +83,11 @@ impl Spring {
 /// `τm = N τmotor` [N·m] (the current-loop state).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct TwinState {
-    /// Link positions [rad].
+    /// Link positions \[rad\].
     pub q: Vec3,
     /// Link velocities [rad/s].
     pub dq: Vec3,
-    /// Motor angles / N [rad].
+    /// Motor angles / N \[rad\].
     pub th: Vec3,
     /// Motor rates / N [rad/s].
     pub w: Vec3,
@@ -307,7 +307,7 @@ impl TwinPlant {
     }
 
     /// Integrate one control period; `target(t)` gives the drive's torque target at the joint
-    /// [N·m] (after transport) at sub-step start time `t` [s].
+    /// [N·m] (after transport) at sub-step start time `t` \[s\].
     pub fn step_period<F: FnMut(f64) -> Vec3>(
         &self,
         t0: f64,
@@ -520,7 +520,7 @@ impl Transport {
             rng: Xoshiro256StarStar::seed_from_u64(seed ^ 0x7A25_D0E1),
         }
     }
-    /// Send command `tau` [N·m] at `t` [s].
+    /// Send command `tau` [N·m] at `t` \[s\].
     fn send(&mut self, t: f64, tau: &Vec3) {
         let mut v = [0.0; 3];
         for j in 0..3 {
@@ -590,7 +590,7 @@ pub struct TwinSummary {
     /// Per joint: RMS of the measured joint error above ≈ 8 Hz over its total RMS (a sustained
     /// limit cycle puts this near 1).
     pub hf_ratio: Vec3,
-    /// Per joint: RMS of the measured joint error above ≈ 8 Hz [rad].
+    /// Per joint: RMS of the measured joint error above ≈ 8 Hz \[rad\].
     pub hf_rms: Vec3,
     /// Per joint: RMS of the torque command's change per period [N·m] (chatter).
     pub dtau_rms: Vec3,

@@ -121,7 +121,7 @@ impl TwinEffects {
 pub struct FrictionParams {
     /// Coulomb torque Fc [N·m]. Allowed [0, 500].
     pub coulomb_nm: f64,
-    /// Breakaway to Coulomb ratio Fs/Fc [1]. Allowed [1, 5].
+    /// Breakaway to Coulomb ratio Fs/Fc \[1\]. Allowed [1, 5].
     pub static_ratio: f64,
     /// Stribeck velocity vs [rad/s]. Allowed (0, 1000].
     pub stribeck_rad_s: f64,
@@ -160,22 +160,22 @@ impl FrictionParams {
 /// All parameters of the twin (one file).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TwinParams {
-    /// Reducer ratio N [1]. Allowed [1, 1000].
+    /// Reducer ratio N \[1\]. Allowed [1, 1000].
     pub gear_ratio: f64,
     /// Catalogue torsional stiffness of the three segments K1, K2, K3 [N·m/rad]. Allowed
     /// (0, 1e7], each.
     pub k_nm_per_rad: Vec3,
     /// Segment limits T1, T2 [N·m] (T3 unused). Allowed (0, 1e4], T1 < T2.
     pub t_nm: [f64; 2],
-    /// Factor on K1..K3 (a calibration candidate) [1]. Allowed [0.05, 20].
+    /// Factor on K1..K3 (a calibration candidate) \[1\]. Allowed [0.05, 20].
     pub stiffness_scale: f64,
     /// Torsional damping across the reducer [N·m·s/rad]. Allowed [0, 1e4].
     pub damping_nms_per_rad: f64,
-    /// Lost motion, full width of the dead band [rad] at the output. Allowed [0, 0.01].
+    /// Lost motion, full width of the dead band \[rad\] at the output. Allowed [0, 0.01].
     pub lost_motion_rad: f64,
-    /// Kinematic transmission error amplitude [rad] at the output. Allowed [0, 0.01].
+    /// Kinematic transmission error amplitude \[rad\] at the output. Allowed [0, 0.01].
     pub te_amplitude_rad: f64,
-    /// Cycles of the transmission error per wave-generator revolution [1]. Allowed [0, 20].
+    /// Cycles of the transmission error per wave-generator revolution \[1\]. Allowed [0, 20].
     pub te_cycles_per_rev: f64,
     /// Rotor plus wave-generator inertia Jm [kg·m²] at the motor. Allowed (0, 0.1].
     pub motor_inertia_kgm2: f64,
@@ -185,68 +185,68 @@ pub struct TwinParams {
     pub friction_output: FrictionParams,
     /// Motor torque constant Kt [N·m/A]. Allowed (0, 10].
     pub kt_nm_per_a: f64,
-    /// Rated current, the ‰ basis [A]. Allowed (0, 1000].
+    /// Rated current, the ‰ basis \[A\]. Allowed (0, 1000].
     pub rated_current_a: f64,
-    /// Peak current [A]. Allowed [rated, 2000].
+    /// Peak current \[A\]. Allowed [rated, 2000].
     pub peak_current_a: f64,
-    /// Current-loop bandwidth [Hz] (first-order lag). Allowed [10, 1e5].
+    /// Current-loop bandwidth \[Hz\] (first-order lag). Allowed [10, 1e5].
     pub current_bandwidth_hz: f64,
-    /// Torque ripple, relative amplitude [1]. Allowed [0, 0.5].
+    /// Torque ripple, relative amplitude \[1\]. Allowed [0, 0.5].
     pub ripple_fraction: f64,
-    /// Ripple cycles per motor revolution [1]. Allowed [0, 1000].
+    /// Ripple cycles per motor revolution \[1\]. Allowed [0, 1000].
     pub ripple_cycles_per_rev: f64,
     /// Cogging torque amplitude at the motor [N·m]. Allowed [0, 10].
     pub cogging_nm: f64,
-    /// Cogging cycles per motor revolution [1]. Allowed [0, 1000].
+    /// Cogging cycles per motor revolution \[1\]. Allowed [0, 1000].
     pub cogging_cycles_per_rev: f64,
     /// Command resolution [‰ of rated torque]. Allowed (0, 100].
     pub resolution_per_mille: f64,
     /// Per joint: 1 = the position sensor sits on the output (link side), 0 = the position is
     /// the motor resolver's divided by N. Allowed {0, 1}.
     pub position_on_output: Vec3,
-    /// Position converter quantum of an output-side sensor [rad]. Allowed [1e-7, 0.01].
+    /// Position converter quantum of an output-side sensor \[rad\]. Allowed [1e-7, 0.01].
     pub position_quantum_rad: f64,
     /// Counts per motor revolution of the motor resolver (velocity, and position where
-    /// `position_on_output` = 0) [1]. Allowed [16, 2^31].
+    /// `position_on_output` = 0) \[1\]. Allowed [16, 2^31].
     pub motor_counts_per_rev: f64,
     /// Per joint: accuracy harmonic amplitude of the position sensor [rad at the joint].
     /// Allowed [0, 0.01].
     pub position_accuracy_rad: Vec3,
-    /// Per joint: cycles of that error per sensor revolution [1]. Allowed [0, 100].
+    /// Per joint: cycles of that error per sensor revolution \[1\]. Allowed [0, 100].
     pub position_accuracy_cycles: Vec3,
-    /// Position noise, standard deviation [rad]. Allowed [0, 0.01].
+    /// Position noise, standard deviation \[rad\]. Allowed [0, 0.01].
     pub position_noise_rad: f64,
-    /// Velocity filter bandwidth of the drive's count-difference estimate [Hz]. Allowed
+    /// Velocity filter bandwidth of the drive's count-difference estimate \[Hz\]. Allowed
     /// [1, 1e5].
     pub velocity_filter_hz: f64,
-    /// PLC → drive transport delay [s]. Allowed [0, 0.01].
+    /// PLC → drive transport delay \[s\]. Allowed [0, 0.01].
     pub delay_s: f64,
-    /// Jitter of the delay, uniform ± this [s]. Allowed [0, 0.002].
+    /// Jitter of the delay, uniform ± this \[s\]. Allowed [0, 0.002].
     pub jitter_s: f64,
-    /// True/nominal factor on link masses and inertias [1]. Allowed [0.5, 2].
+    /// True/nominal factor on link masses and inertias \[1\]. Allowed [0.5, 2].
     pub link_mass_factor: f64,
-    /// Ambient pressure [MPa]. Allowed [0, 120].
+    /// Ambient pressure \[MPa\]. Allowed [0, 120].
     pub pressure_mpa: f64,
     /// Oil temperature [°C]. Allowed [-5, 60].
     pub temperature_c: f64,
-    /// Control period h [s]. Allowed [1e-4, 0.01].
+    /// Control period h \[s\]. Allowed [1e-4, 0.01].
     pub h_s: f64,
-    /// Fast (elastic) sub-steps per control period [1]. Allowed [1, 1000].
+    /// Fast (elastic) sub-steps per control period \[1\]. Allowed [1, 1000].
     pub fast_substeps: f64,
     /// Evaluate the slow (rigid-body and hydrodynamic) terms at every fast sub-step
     /// (the reference mode) instead of once per period.
     pub slow_every_substep: bool,
-    /// The delay the controllers assume (their observer bookkeeping) [periods]. Allowed {0, 1}.
+    /// The delay the controllers assume (their observer bookkeeping) \[periods\]. Allowed {0, 1}.
     pub controller_delay_periods: f64,
     /// ESO bandwidth ω0 of ASTSMC-ESO [rad/s] (Table 6 gives none). Allowed (0, 1e4].
     pub eso_omega0: f64,
     /// AFSMC's initial fuzzy weights θ̂(0) [N·m]. Allowed [-500, 500].
     pub afsmc_theta0_nm: f64,
-    /// Run duration [s]. Allowed (0, 1000].
+    /// Run duration \[s\]. Allowed (0, 1000].
     pub duration_s: f64,
-    /// Metrics window start [s]. Allowed [0, duration).
+    /// Metrics window start \[s\]. Allowed [0, duration).
     pub window_t0_s: f64,
-    /// Metrics window end [s]. Allowed (t0, duration].
+    /// Metrics window end \[s\]. Allowed (t0, duration].
     pub window_t1_s: f64,
     /// Active effects.
     pub effects: TwinEffects,
