@@ -4,6 +4,7 @@
 scipy; the rollout test needs the ``twin_eval`` example (``cargo build --release -p uwml_sim
 --example twin_eval``) and is skipped without it.
 """
+
 from __future__ import annotations
 
 import importlib.util
@@ -15,12 +16,16 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("twin_calibrate", ROOT / "python" / "uwml" / "commands" / "calibrate.py")
+_spec = importlib.util.spec_from_file_location(
+    "twin_calibrate", ROOT / "python" / "uwml" / "commands" / "calibrate.py"
+)
 assert _spec is not None and _spec.loader is not None
 cal = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(cal)
 
-EXE = Path(os.environ.get("UWML_TWIN_EVAL") or ROOT / "target" / "release" / "examples" / "twin_eval")
+EXE = Path(
+    os.environ.get("UWML_TWIN_EVAL") or ROOT / "target" / "release" / "examples" / "twin_eval"
+)
 
 
 def test_table7_has_three_rows_of_nine_and_the_papers_ranking():
@@ -29,7 +34,9 @@ def test_table7_has_three_rows_of_nine_and_the_papers_ranking():
     assert cal.nine(t["smc"])[:3] == [17.90, 22.76, 21.15]
     assert cal.nine(t["astsmc_eso"])[-3:] == [0.91, 1.49, 1.28]
     # The paper's ranking holds on all 9 numbers.
-    for a, b, c in zip(cal.nine(t["astsmc_eso"]), cal.nine(t["afsmc"]), cal.nine(t["smc"])):
+    for a, b, c in zip(
+        cal.nine(t["astsmc_eso"]), cal.nine(t["afsmc"]), cal.nine(t["smc"]), strict=False
+    ):
         assert a < b < c
 
 
@@ -74,11 +81,20 @@ def test_verdict_applies_the_rejection_rules():
 @pytest.mark.skipif(not EXE.exists(), reason="twin_eval not built")
 def test_short_rollout_is_deterministic_and_file_errors_name_file_key_unit_range(tmp_path):
     req = "smc 1 experiment.duration_s=1.0 experiment.window_t0_s=0.2 experiment.window_t1_s=1.0\n"
-    runs = [subprocess.run([str(EXE), str(cal.PRIOR)], input=req * 2, capture_output=True, text=True, check=True)]
+    runs = [
+        subprocess.run(
+            [str(EXE), str(cal.PRIOR)], input=req * 2, capture_output=True, text=True, check=True
+        )
+    ]
     a, b = [json.loads(x) for x in runs[0].stdout.splitlines()]
     assert a["me"] == b["me"] and a["mu"] == b["mu"]
     bad = tmp_path / "bad.toml"
     bad.write_text(cal.PRIOR.read_text().replace("delay_s = 0.002", "delay_s = 0.5"))
     r = subprocess.run([str(EXE), str(bad)], input="", capture_output=True, text=True)
     assert r.returncode == 2
-    assert str(bad) in r.stderr and "transport.delay_s" in r.stderr and "[s]" in r.stderr and "[0, 0.01]" in r.stderr
+    assert (
+        str(bad) in r.stderr
+        and "transport.delay_s" in r.stderr
+        and "[s]" in r.stderr
+        and "[0, 0.01]" in r.stderr
+    )

@@ -22,6 +22,7 @@ fixed scrambling seed, deterministic rollouts.
 
 Runnable without the extension module: ``python python/uwml/commands/calibrate.py``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,8 +34,8 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
 
 try:  # registered as `uwml calibrate` when imported inside the package
     from ..cli import command
@@ -49,9 +50,9 @@ AXES = ("x", "y", "z")
 KINDS = ("me", "mu", "sigma")
 
 
-def load_table7(path: Path = TABLE7) -> Dict[str, Dict[str, List[float]]]:
+def load_table7(path: Path = TABLE7) -> dict[str, dict[str, list[float]]]:
     """``{controller: {"me"|"mu"|"sigma": [x, y, z]}}`` in mm."""
-    rows: Dict[str, Dict[str, List[float]]] = {}
+    rows: dict[str, dict[str, list[float]]] = {}
     with open(path) as f:
         lines = [ln for ln in f if not ln.startswith("#")]
     for r in csv.DictReader(lines):
@@ -63,7 +64,7 @@ def load_table7(path: Path = TABLE7) -> Dict[str, Dict[str, List[float]]]:
     return rows
 
 
-def nine(d: Dict[str, Sequence[float]]) -> List[float]:
+def nine(d: dict[str, Sequence[float]]) -> list[float]:
     """The 9 numbers in the order Me x y z, μe x y z, σe x y z."""
     return [float(v) for k in KINDS for v in d[k]]
 
@@ -81,7 +82,7 @@ def read_prior(path: Path = PRIOR) -> dict:
         return _toml().load(f)
 
 
-def calibrated_params(prior: dict) -> List[Tuple[str, float, float]]:
+def calibrated_params(prior: dict) -> list[tuple[str, float, float]]:
     """``[(section.key, lower, upper)]`` of the prior's [calibration] section."""
     out = []
     for sec, table in prior["calibration"].items():
@@ -97,22 +98,30 @@ class TwinEval:
     """A pool of ``twin_eval`` processes on one twin file (requests are lines, replies JSON)."""
 
     def __init__(self, twin_file: Path, jobs: int = 1):
-        exe = os.environ.get("UWML_TWIN_EVAL") or str(ROOT / "target" / "release" / "examples" / "twin_eval")
+        exe = os.environ.get("UWML_TWIN_EVAL") or str(
+            ROOT / "target" / "release" / "examples" / "twin_eval"
+        )
         if not Path(exe).exists():
             raise SystemExit(
                 f"{exe} not found: build it with `cargo build --release -p uwml_sim --example twin_eval`"
             )
         self.procs = [
-            subprocess.Popen([exe, str(twin_file)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
+            subprocess.Popen(
+                [exe, str(twin_file)],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                text=True,
+                bufsize=1,
+            )
             for _ in range(max(1, jobs))
         ]
         self.calls = 0
 
-    def run_many(self, requests: List[str]) -> List[dict]:
-        out: List[Optional[dict]] = [None] * len(requests)
+    def run_many(self, requests: list[str]) -> list[dict]:
+        out: list[dict | None] = [None] * len(requests)
         for start in range(0, len(requests), len(self.procs)):
             batch = requests[start : start + len(self.procs)]
-            for p, r in zip(self.procs, batch):
+            for p, r in zip(self.procs, batch, strict=False):
                 assert p.stdin is not None
                 p.stdin.write(r + "\n")
                 p.stdin.flush()
@@ -132,11 +141,11 @@ class TwinEval:
             p.wait()
 
 
-def request(controller: str, seed: int, values: Dict[str, float]) -> str:
+def request(controller: str, seed: int, values: dict[str, float]) -> str:
     return " ".join([controller, str(seed)] + [f"{k}={v!r}" for k, v in values.items()])
 
 
-def verdict(reply: dict, rules: dict, quantum: float) -> Tuple[bool, str]:
+def verdict(reply: dict, rules: dict, quantum: float) -> tuple[bool, str]:
     """(accepted, reason) by the prior's rejection rules."""
     if "error" in reply:
         return False, "error: " + reply["error"]
@@ -148,7 +157,9 @@ def verdict(reply: dict, rules: dict, quantum: float) -> Tuple[bool, str]:
     return True, "ok"
 
 
-def mean_over_seeds(ev: TwinEval, controller: str, seeds: Sequence[int], values: Dict[str, float]) -> dict:
+def mean_over_seeds(
+    ev: TwinEval, controller: str, seeds: Sequence[int], values: dict[str, float]
+) -> dict:
     replies = ev.run_many([request(controller, s, values) for s in seeds])
     bad = [r for r in replies if "error" in r]
     if bad:
@@ -163,21 +174,41 @@ def mean_over_seeds(ev: TwinEval, controller: str, seeds: Sequence[int], values:
 
 
 class Problem:
-    def __init__(self, prior: dict, params: List[Tuple[str, float, float]], target: List[float], ev: TwinEval, seeds: Sequence[int]):
-        self.prior, self.params, self.target, self.ev, self.seeds = prior, params, target, ev, list(seeds)
+    def __init__(
+        self,
+        prior: dict,
+        params: list[tuple[str, float, float]],
+        target: list[float],
+        ev: TwinEval,
+        seeds: Sequence[int],
+    ):
+        self.prior, self.params, self.target, self.ev, self.seeds = (
+            prior,
+            params,
+            target,
+            ev,
+            list(seeds),
+        )
         self.rules = prior["calibration"]
         self.log_lo = [math.log(lo) for _, lo, _ in params]
         self.log_hi = [math.log(hi) for _, _, hi in params]
-        self.cache: Dict[Tuple[float, ...], Tuple[float, dict]] = {}
+        self.cache: dict[tuple[float, ...], tuple[float, dict]] = {}
 
-    def values(self, u: Sequence[float]) -> Dict[str, float]:
+    def values(self, u: Sequence[float]) -> dict[str, float]:
         u = [min(1.0, max(0.0, x)) for x in u]
-        return {name: math.exp(lo + x * (hi - lo)) for (name, _, _), x, lo, hi in zip(self.params, u, self.log_lo, self.log_hi)}
+        return {
+            name: math.exp(lo + x * (hi - lo))
+            for (name, _, _), x, lo, hi in zip(
+                self.params, u, self.log_lo, self.log_hi, strict=False
+            )
+        }
 
-    def quantum(self, values: Dict[str, float]) -> float:
-        return values.get("sensor.position_quantum_rad", self.prior["sensor"]["position_quantum_rad"])
+    def quantum(self, values: dict[str, float]) -> float:
+        return values.get(
+            "sensor.position_quantum_rad", self.prior["sensor"]["position_quantum_rad"]
+        )
 
-    def evaluate(self, u: Sequence[float]) -> Tuple[float, dict]:
+    def evaluate(self, u: Sequence[float]) -> tuple[float, dict]:
         key = tuple(round(min(1.0, max(0.0, x)), 12) for x in u)
         if key in self.cache:
             return self.cache[key]
@@ -188,7 +219,9 @@ class Problem:
             cost = 1e6
         else:
             model = nine(m)
-            cost = sum(math.log(max(a, 1e-9) / b) ** 2 for a, b in zip(model, self.target))
+            cost = sum(
+                math.log(max(a, 1e-9) / b) ** 2 for a, b in zip(model, self.target, strict=False)
+            )
             if not ok:
                 cost += 1e3
         m["accepted"], m["reason"], m["values"] = ok, why, vals
@@ -196,13 +229,13 @@ class Problem:
         return cost, m
 
 
-def stability_check(pb: Problem, progress) -> List[dict]:
+def stability_check(pb: Problem, progress) -> list[dict]:
     """SMC (seed 1) at the prior point, the box corners and 8 Sobol points."""
     from scipy.stats import qmc
 
     n = len(pb.params)
     prior_u = []
-    for (name, lo, hi) in pb.params:
+    for name, lo, hi in pb.params:
         sec, key = name.split(".")
         v = float(pb.prior[sec][key])
         prior_u.append((math.log(v) - math.log(lo)) / (math.log(hi) - math.log(lo)))
@@ -223,7 +256,7 @@ def identifiability(pb: Problem, u_best: Sequence[float]) -> dict:
 
     base = pb.values(u_best)
     cols = []
-    for i, (name, lo, hi) in enumerate(pb.params):
+    for i, (_name, lo, hi) in enumerate(pb.params):
         span = math.log(hi) - math.log(lo)
         du = math.log(1.05) / span
         up = list(u_best)
@@ -235,7 +268,12 @@ def identifiability(pb: Problem, u_best: Sequence[float]) -> dict:
         if "error" in mu or "error" in md:
             cols.append([float("nan")] * 9)
             continue
-        cols.append([(math.log(a) - math.log(b)) / (2 * math.log(1.05)) for a, b in zip(nine(mu), nine(md))])
+        cols.append(
+            [
+                (math.log(a) - math.log(b)) / (2 * math.log(1.05))
+                for a, b in zip(nine(mu), nine(md), strict=False)
+            ]
+        )
     J = np.array(cols).T  # 9 x n: d log(number) / d log(param)
     if not np.all(np.isfinite(J)):
         return {"jacobian": J.tolist(), "note": "not finite near the best fit"}
@@ -257,7 +295,7 @@ def identifiability(pb: Problem, u_best: Sequence[float]) -> dict:
     }
 
 
-def write_twin(prior_text: str, values: Dict[str, float], fit: dict, path: Path) -> None:
+def write_twin(prior_text: str, values: dict[str, float], fit: dict, path: Path) -> None:
     """The prior with the fitted values substituted and the [fit] record appended."""
     lines_in = prior_text.splitlines()
     section = ""
@@ -296,6 +334,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         from tqdm import tqdm as progress
     except ImportError:  # pragma: no cover
+
         def progress(it, **_):  # type: ignore[misc]
             return it
 
@@ -310,13 +349,25 @@ def run(args: argparse.Namespace) -> int:
     target = nine(table7["smc"])
     ev = TwinEval(prior_path, jobs=args.jobs)
     pb = Problem(prior, params, target, ev, seeds)
-    report: dict = {"command": " ".join(["uwml calibrate"] + list(getattr(args, "argv", sys.argv[2:]))), "seeds": seeds, "params": params}
+    report: dict = {
+        "command": " ".join(["uwml calibrate"] + list(getattr(args, "argv", sys.argv[2:]))),
+        "seeds": seeds,
+        "params": params,
+    }
     t0 = time.time()
 
     rows = stability_check(pb, progress)
-    report["stability"] = [{"values": r["values"], "stable": r["stable"], "reason": r["reason"],
-                            "mu": r["reply"].get("mu"), "sat": r["reply"].get("sat"),
-                            "tau_peak": r["reply"].get("tau_peak")} for r in rows]
+    report["stability"] = [
+        {
+            "values": r["values"],
+            "stable": r["stable"],
+            "reason": r["reason"],
+            "mu": r["reply"].get("mu"),
+            "sat": r["reply"].get("sat"),
+            "tau_peak": r["reply"].get("tau_peak"),
+        }
+        for r in rows
+    ]
     n_ok = sum(r["stable"] for r in rows)
     print(f"stability of Table 6's SMC on the prior: {n_ok} of {len(rows)} points stable")
     for r in rows:
@@ -327,7 +378,9 @@ def run(args: argparse.Namespace) -> int:
     report_path = Path(args.report)
     report_path.parent.mkdir(parents=True, exist_ok=True)
     if n_ok == 0 and not args.force:
-        report["result"] = "stopped: Table 6's SMC is stable nowhere on the prior over the declared ranges"
+        report["result"] = (
+            "stopped: Table 6's SMC is stable nowhere on the prior over the declared ranges"
+        )
         report["secs"] = time.time() - t0
         report_path.write_text(json.dumps(report, indent=1))
         print(report["result"] + f"; evidence in {report_path}; no {OUT.name} written")
@@ -337,16 +390,32 @@ def run(args: argparse.Namespace) -> int:
     sob = qmc.Sobol(len(params), scramble=True, seed=0).random(starts)
     fits = []
     for i, u0 in enumerate(progress(list(sob), desc=f"fit ({starts} starts x {len(seeds)} seeds)")):
-        res = minimize(lambda u: pb.evaluate(u)[0], u0, method="Nelder-Mead",
-                       bounds=[(0.0, 1.0)] * len(params),
-                       options={"maxfev": args.maxfev, "xatol": 1e-3, "fatol": 1e-4, "initial_simplex": None})
+        res = minimize(
+            lambda u: pb.evaluate(u)[0],
+            u0,
+            method="Nelder-Mead",
+            bounds=[(0.0, 1.0)] * len(params),
+            options={"maxfev": args.maxfev, "xatol": 1e-3, "fatol": 1e-4, "initial_simplex": None},
+        )
         cost, m = pb.evaluate(res.x)
         model = nine(m) if "error" not in m else [float("nan")] * 9
-        rel = [a / b - 1.0 for a, b in zip(model, target)]
-        fits.append({"start": i, "u": list(map(float, res.x)), "values": m["values"], "cost": cost,
-                     "accepted": m["accepted"], "reason": m["reason"], "model": model, "rel": rel,
-                     "per_seed": m.get("per_seed"),
-                     "within_tolerance": bool(m["accepted"] and all(abs(x) <= rules["tolerance"] for x in rel))})
+        rel = [a / b - 1.0 for a, b in zip(model, target, strict=False)]
+        fits.append(
+            {
+                "start": i,
+                "u": list(map(float, res.x)),
+                "values": m["values"],
+                "cost": cost,
+                "accepted": m["accepted"],
+                "reason": m["reason"],
+                "model": model,
+                "rel": rel,
+                "per_seed": m.get("per_seed"),
+                "within_tolerance": bool(
+                    m["accepted"] and all(abs(x) <= rules["tolerance"] for x in rel)
+                ),
+            }
+        )
     fits.sort(key=lambda f: f["cost"])
     best = fits[0]
     report["fits"] = fits
@@ -358,7 +427,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"best fit (start {best['start']}, cost {best['cost']:.4g}, {best['reason']}):")
     for k, v in best["values"].items():
         print(f"  {k} = {v:.6g}")
-    for n, m, t, r in zip(names, best["model"], target, best["rel"]):
+    for n, m, t, r in zip(names, best["model"], target, best["rel"], strict=False):
         print(f"  {n:12s} twin {m:8.3f}  Table 7 {t:8.3f}  residual {100 * r:+6.1f} %")
     ok = [f for f in fits if f["within_tolerance"]]
     print(f"{len(ok)} of {len(fits)} starts fit SMC within ±{100 * rules['tolerance']:.0f} %")
@@ -370,10 +439,18 @@ def run(args: argparse.Namespace) -> int:
         "best_start": best["start"],
         "best_cost": round(best["cost"], 6),
         "best_accepted": best["accepted"],
-        "residuals_pct": {n: round(100 * r, 2) for n, r in zip(names, best["rel"])},
+        "residuals_pct": {n: round(100 * r, 2) for n, r in zip(names, best["rel"], strict=False)},
         "identifiability_singular_values": [round(x, 4) for x in ident.get("singular_values", [])],
-        "identifiability_log_sd": dict(zip(ident.get("params", []), [round(x, 3) for x in ident.get("log_sd", [])])),
-        "within_tolerance_starts": json.dumps({f["start"]: {k: float(f"{v:.6g}") for k, v in f["values"].items()} for f in ok}),
+        "identifiability_log_sd": dict(
+            zip(
+                ident.get("params", []),
+                [round(x, 3) for x in ident.get("log_sd", [])],
+                strict=False,
+            )
+        ),
+        "within_tolerance_starts": json.dumps(
+            {f["start"]: {k: float(f"{v:.6g}") for k, v in f["values"].items()} for f in ok}
+        ),
         "evaluations": ev.calls,
         "wall_s": round(report["secs"], 1),
     }
@@ -386,20 +463,39 @@ def run(args: argparse.Namespace) -> int:
 
 def configure(p: argparse.ArgumentParser):
     p.add_argument("--prior", default=str(PRIOR), help="the prior twin file (default %(default)s)")
-    p.add_argument("--out", default=str(OUT), help="where to write the calibrated twin (default %(default)s)")
-    p.add_argument("--report", default=str(ROOT / "build" / "twin" / "calibrate.json"), help="JSON report (default %(default)s)")
-    p.add_argument("--starts", type=int, default=None, help="override the prior's number of starts (short checks only)")
-    p.add_argument("--maxfev", type=int, default=40, help="evaluations per start (default %(default)s)")
+    p.add_argument(
+        "--out", default=str(OUT), help="where to write the calibrated twin (default %(default)s)"
+    )
+    p.add_argument(
+        "--report",
+        default=str(ROOT / "build" / "twin" / "calibrate.json"),
+        help="JSON report (default %(default)s)",
+    )
+    p.add_argument(
+        "--starts",
+        type=int,
+        default=None,
+        help="override the prior's number of starts (short checks only)",
+    )
+    p.add_argument(
+        "--maxfev", type=int, default=40, help="evaluations per start (default %(default)s)"
+    )
     p.add_argument("--jobs", type=int, default=1, help="twin_eval processes (default %(default)s)")
-    p.add_argument("--force", action="store_true", help="fit even if the stability check fails everywhere (exploration only)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="fit even if the stability check fails everywhere (exploration only)",
+    )
     return run
 
 
 if command is not None:
-    command("calibrate", "fit the digital twin to Table 7's SMC row (writes scenarios/twin.toml)")(configure)
+    command("calibrate", "fit the digital twin to Table 7's SMC row (writes scenarios/twin.toml)")(
+        configure
+    )
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     p = argparse.ArgumentParser(prog="uwml calibrate", description=__doc__.splitlines()[0])
     run_fn = configure(p)

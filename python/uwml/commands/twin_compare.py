@@ -12,13 +12,13 @@ uncalibrated file) the output is labelled exploratory: it is not the held-out te
 
 Runnable without the extension module: ``python python/uwml/commands/twin_compare.py``.
 """
+
 from __future__ import annotations
 
 import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Dict, List, Optional
 
 try:
     from ..cli import command
@@ -34,16 +34,30 @@ else:
 CONTROLLERS = ("smc", "afsmc", "astsmc_eso")
 LABELS = {"smc": "SMC", "afsmc": "AFSMC", "astsmc_eso": "ASTSMC-ESO"}
 EFFECTS = (
-    "elastic", "lost_motion", "transmission_error", "friction_motor", "friction_output", "seal",
-    "hydro", "mass_mismatch", "current_loop", "ripple", "saturation", "torque_quantisation",
-    "position_quantisation", "sensor_errors", "velocity_estimation", "delay", "jitter",
+    "elastic",
+    "lost_motion",
+    "transmission_error",
+    "friction_motor",
+    "friction_output",
+    "seal",
+    "hydro",
+    "mass_mismatch",
+    "current_loop",
+    "ripple",
+    "saturation",
+    "torque_quantisation",
+    "position_quantisation",
+    "sensor_errors",
+    "velocity_estimation",
+    "delay",
+    "jitter",
 )
 NAMES = [f"{k} {a}" for k in ("Me", "mu_e", "sigma_e") for a in cal.AXES]
 
 
-def fit_variants(path: Path) -> List[Dict[str, float]]:
+def fit_variants(path: Path) -> list[dict[str, float]]:
     """The best fit (the file as is) plus every within-tolerance start of its [fit] record."""
-    variants: List[Dict[str, float]] = [{}]
+    variants: list[dict[str, float]] = [{}]
     for line in path.read_text().splitlines():
         if line.startswith("# within_tolerance_starts:"):
             starts = json.loads(line.split(":", 1)[1])
@@ -64,8 +78,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"EXPLORATORY: {path} is not a calibrated twin; this is not the held-out test.")
 
     # 27 numbers per variant (mean over seeds) and their spread over the variants.
-    per_variant: List[Dict[str, List[float]]] = []
-    diag: Dict[str, dict] = {}
+    per_variant: list[dict[str, list[float]]] = []
+    diag: dict[str, dict] = {}
     for v in variants:
         row = {}
         for c in CONTROLLERS:
@@ -87,11 +101,15 @@ def run(args: argparse.Namespace) -> int:
         t = cal.nine(table7[c])
         for i, n in enumerate(NAMES):
             r = best[c][i] / t[i]
-            print(f"{LABELS[c]:12s} {n:10s} {best[c][i]:9.3f} [{lo[c][i]:8.3f}, {hi[c][i]:8.3f}] {t[i]:8.3f} {r:6.2f}")
+            print(
+                f"{LABELS[c]:12s} {n:10s} {best[c][i]:9.3f} [{lo[c][i]:8.3f}, {hi[c][i]:8.3f}] {t[i]:8.3f} {r:6.2f}"
+            )
             lines.append(f"{c},{n},{best[c][i]:.6g},{lo[c][i]:.6g},{hi[c][i]:.6g},{t[i]},{r:.4g}")
         d = diag.get(c)
         if d:
-            print(f"{'':12s} torque saturated {100 * d['sat']:.1f} % of the window; peak |tau| {d['tau_peak']}")
+            print(
+                f"{'':12s} torque saturated {100 * d['sat']:.1f} % of the window; peak |tau| {d['tau_peak']}"
+            )
     (out_dir / "numbers.csv").write_text("\n".join(lines) + "\n")
 
     # Ranking ASTSMC-ESO < AFSMC < SMC per number, on every variant.
@@ -100,8 +118,10 @@ def run(args: argparse.Namespace) -> int:
 
     ok_best = ranked(best)
     ok_all = [all(ranked(r)[i] for r in per_variant) for i in range(9)]
-    print(f"ranking ASTSMC-ESO < AFSMC < SMC: {sum(ok_best)} of 9 numbers (best fit); "
-          f"{sum(ok_all)} of 9 on every variant; Table 7: 9 of 9")
+    print(
+        f"ranking ASTSMC-ESO < AFSMC < SMC: {sum(ok_best)} of 9 numbers (best fit); "
+        f"{sum(ok_all)} of 9 on every variant; Table 7: 9 of 9"
+    )
 
     # Acceptance of the held-out test (over the spread of fits).
     def within(c, idx, factor):
@@ -111,26 +131,43 @@ def run(args: argparse.Namespace) -> int:
     mu_idx, ms_idx = range(3, 6), [0, 1, 2, 6, 7, 8]
     checks = {
         "ranking on >= 8 of 9 numbers (every variant)": sum(ok_all) >= 8,
-        **{f"{LABELS[c]} mu_e within x1.5": within(c, mu_idx, 1.5) for c in ("afsmc", "astsmc_eso")},
-        **{f"{LABELS[c]} Me and sigma_e within x2": within(c, ms_idx, 2.0) for c in ("afsmc", "astsmc_eso")},
+        **{
+            f"{LABELS[c]} mu_e within x1.5": within(c, mu_idx, 1.5) for c in ("afsmc", "astsmc_eso")
+        },
+        **{
+            f"{LABELS[c]} Me and sigma_e within x2": within(c, ms_idx, 2.0)
+            for c in ("afsmc", "astsmc_eso")
+        },
     }
     for k, v in checks.items():
         print(f"  {'PASS' if v else 'FAIL'}  {k}")
 
     # Baselines: every controller as SMC; the ideal twin (every effect off).
     smc_t7 = cal.nine(table7["smc"])
-    print("baseline 'every controller as SMC': ratios to Table 7 "
-          + "; ".join(f"{LABELS[c]} mu_e " + ", ".join(f"{smc_t7[i] / cal.nine(table7[c])[i]:.2f}" for i in mu_idx)
-                      for c in ("afsmc", "astsmc_eso")))
+    print(
+        "baseline 'every controller as SMC': ratios to Table 7 "
+        + "; ".join(
+            f"{LABELS[c]} mu_e "
+            + ", ".join(f"{smc_t7[i] / cal.nine(table7[c])[i]:.2f}" for i in mu_idx)
+            for c in ("afsmc", "astsmc_eso")
+        )
+    )
     ideal = {e: False for e in EFFECTS}
     ideal_vals = {f"effects.{e}": "false" for e in EFFECTS}
     ideal_row = {}
     for c in CONTROLLERS:
-        reply = ev.run_many([" ".join([c, str(seeds[0])] + [f"{k}={v}" for k, v in ideal_vals.items()])])[0]
+        reply = ev.run_many(
+            [" ".join([c, str(seeds[0])] + [f"{k}={v}" for k, v in ideal_vals.items()])]
+        )[0]
         ideal_row[c] = cal.nine(reply) if "error" not in reply else [float("nan")] * 9
-    print("baseline 'ideal twin' (every effect off), mu_e ratios to Table 7: "
-          + "; ".join(f"{LABELS[c]} " + ", ".join(f"{ideal_row[c][i] / cal.nine(table7[c])[i]:.3g}" for i in mu_idx)
-                      for c in CONTROLLERS))
+    print(
+        "baseline 'ideal twin' (every effect off), mu_e ratios to Table 7: "
+        + "; ".join(
+            f"{LABELS[c]} "
+            + ", ".join(f"{ideal_row[c][i] / cal.nine(table7[c])[i]:.3g}" for i in mu_idx)
+            for c in CONTROLLERS
+        )
+    )
     del ideal
 
     # Ablation: each effect off in turn (seed 1, best fit), the largest change of mean μe.
@@ -140,7 +177,7 @@ def run(args: argparse.Namespace) -> int:
             base_mu = sum(best[c][3:6]) / 3
             changes = []
             reqs = [" ".join([c, str(seeds[0]), f"effects.{e}=false"]) for e in EFFECTS]
-            for e, reply in zip(EFFECTS, ev.run_many(reqs)):
+            for e, reply in zip(EFFECTS, ev.run_many(reqs), strict=False):
                 if "error" in reply:
                     continue
                 mu = reply["mu"]
@@ -149,7 +186,9 @@ def run(args: argparse.Namespace) -> int:
             changes.sort(reverse=True)
             if changes:
                 top = ", ".join(f"{e} ({d:+.2f} mm)" for d, e in changes[:3])
-                print(f"{LABELS[c]}: mean mu_e {base_mu:.3f} mm; largest contributors (mu_e removed when off): {top}")
+                print(
+                    f"{LABELS[c]}: mean mu_e {base_mu:.3f} mm; largest contributors (mu_e removed when off): {top}"
+                )
         (out_dir / "ablation.csv").write_text("\n".join(abl) + "\n")
 
     try:
@@ -162,8 +201,19 @@ def run(args: argparse.Namespace) -> int:
         for k, name in enumerate(("Me", "mu_e", "sigma_e")):
             for j, c in enumerate(CONTROLLERS):
                 idx = range(3 * k, 3 * k + 3)
-                ax[k].bar([3 * j + x * 0.8 for x in range(3)], [best[c][i] for i in idx], width=0.35, label=f"{LABELS[c]} twin" if k == 0 else None)
-                ax[k].bar([3 * j + x * 0.8 + 0.35 for x in range(3)], [cal.nine(table7[c])[i] for i in idx], width=0.35, alpha=0.5, label=f"{LABELS[c]} Table 7" if k == 0 else None)
+                ax[k].bar(
+                    [3 * j + x * 0.8 for x in range(3)],
+                    [best[c][i] for i in idx],
+                    width=0.35,
+                    label=f"{LABELS[c]} twin" if k == 0 else None,
+                )
+                ax[k].bar(
+                    [3 * j + x * 0.8 + 0.35 for x in range(3)],
+                    [cal.nine(table7[c])[i] for i in idx],
+                    width=0.35,
+                    alpha=0.5,
+                    label=f"{LABELS[c]} Table 7" if k == 0 else None,
+                )
             ax[k].set_title(f"{name} [mm] (x, y, z)")
             ax[k].set_yscale("log")
         fig.legend(loc="upper center", ncol=6, fontsize=7)
@@ -171,7 +221,9 @@ def run(args: argparse.Namespace) -> int:
         fig.savefig(out_dir / "twin_vs_table7.png", dpi=120)
     except ImportError:
         pass
-    print(f"wrote {out_dir}/numbers.csv" + ("" if args.no_ablation else f", {out_dir}/ablation.csv"))
+    print(
+        f"wrote {out_dir}/numbers.csv" + ("" if args.no_ablation else f", {out_dir}/ablation.csv")
+    )
     ev.close()
     return 0
 
@@ -181,7 +233,11 @@ def configure(p: argparse.ArgumentParser):
     p.add_argument("--seeds", default="1,2,3", help="comma-separated seeds (default %(default)s)")
     p.add_argument("--jobs", type=int, default=1, help="twin_eval processes (default %(default)s)")
     p.add_argument("--no-ablation", action="store_true", help="skip the ablation (the short check)")
-    p.add_argument("--out", default=str(cal.ROOT / "out" / "twin-compare"), help="output directory (default %(default)s)")
+    p.add_argument(
+        "--out",
+        default=str(cal.ROOT / "out" / "twin-compare"),
+        help="output directory (default %(default)s)",
+    )
     return run
 
 
@@ -189,7 +245,7 @@ if command is not None:
     command("twin-compare", "the three controllers on a twin file beside Table 7")(configure)
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="uwml twin-compare", description=__doc__.splitlines()[0])
     return configure(p)(p.parse_args(argv))
 
