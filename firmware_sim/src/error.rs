@@ -49,6 +49,6 @@ pub enum DriveSimError {
     #[error("bus: {0}")]
     Bus(BusError),
     /// The scenario or its bench file could not be used (the message names the key).
-    #[error("{0}")]
-    Scenario(String),
+    #[error(transparent)]
+    Scenario(#[from] crate::physics::PhysicsError),
 }

@@ -9,15 +9,16 @@
 //! free joints move under the full coupled dynamics with the locked joint's row and column taken
 //! out of the mass matrix. With every brake free the integration is the core's, bit for bit.
 
-use uwml_core::leg::LegParams;
+use uwml_core::error::ParamError;
+use uwml_core::leg::{IkError, LegParams};
 use uwml_core::math::{Mat3, Vec3};
 use uwml_core::traj::Gait;
 use uwml_core::underwater::{Environment, Terms, UnderwaterParams};
 use uwml_sim::plant::PlantDynamics;
 use uwml_sim::plant::{integrate, PaperConditions, PlantState, RigidPlant};
-use uwml_sim::rig::{resolve_scenario, scaled_leg, BenchParams, JointSensors};
+use uwml_sim::rig::{resolve_scenario, scaled_leg, BenchFileError, BenchParams, JointSensors};
 use uwml_sim::scenario::{BenchModel, InitialState, PlantModel, Scenario};
-use uwml_sim::sim::ReferenceSource;
+use uwml_sim::sim::{ReferenceSource, SimError};
 use uwml_sim::UnderwaterPlant;
 
 /// The true dynamics of a scenario.
@@ -117,15 +118,35 @@ pub struct Physics {
     pub scenario: Scenario,
 }
 
-fn cfg_err(e: impl core::fmt::Display) -> String {
-    format!("scenario: {e}")
+/// Why a scenario cannot become the drive simulator's physics. Every message starts with
+/// `scenario` and names what failed; `uwml plant` prints it as it is.
+#[derive(Debug, thiserror::Error)]
+pub enum PhysicsError {
+    /// The scenario could not be resolved (its rig, windows or run options).
+    #[error("scenario: {0}")]
+    Resolve(#[from] SimError),
+    /// The committed rig file did not read (the rig's own tests guard it).
+    #[error("scenario: {0}")]
+    RigFile(#[from] BenchFileError<'static>),
+    /// A plant or rig parameter outside its range.
+    #[error("scenario: {0}")]
+    Param(#[from] ParamError),
+    /// The reference at t = 0 has no joint solution (an on-path start).
+    #[error("scenario: reference at t = 0: {0}")]
+    Reference(#[from] IkError),
+    /// The scenario pairs a plant and a rig the drive simulator does not model.
+    #[error("scenario {name:?}: plant/bench pair not supported")]
+    Unsupported {
+        /// The scenario's name.
+        name: &'static str,
+    },
 }
 
 impl Physics {
     /// The plant, sensors and initial state of `scenario` (bench noise seeded with `seed`).
-    pub fn from_scenario(scenario: &Scenario, seed: u64) -> Result<Physics, String> {
-        let s = resolve_scenario(scenario).map_err(cfg_err)?;
-        let committed = BenchParams::paper_experiment().map_err(cfg_err)?;
+    pub fn from_scenario(scenario: &Scenario, seed: u64) -> Result<Physics, PhysicsError> {
+        let s = resolve_scenario(scenario)?;
+        let committed = BenchParams::paper_experiment()?;
         let paper = LegParams::paper();
         let (dynamics, sensors, bench) = match (s.plant, s.bench) {
             (PlantModel::Rigid(conditions), BenchModel::Ideal) => (
@@ -146,15 +167,14 @@ impl Physics {
                     Terms::ALL,
                     [0.0; 3],
                     Environment::DEPTH_1000M,
-                )
-                .map_err(cfg_err)?;
+                )?;
                 (TrueDynamics::Underwater(p), None, committed)
             }
             (PlantModel::Bench, BenchModel::Bench(setup)) => {
                 // As uwml_sim::rig::run_bench builds it.
                 let b = setup.params;
                 let e = setup.effects;
-                b.validate().map_err(cfg_err)?;
+                b.validate()?;
                 let true_leg = if e.mass_mismatch {
                     scaled_leg(&paper, b.link_mass_factor)
                 } else {
@@ -179,8 +199,7 @@ impl Physics {
                     terms,
                     rotor,
                     b.underwater.env,
-                )
-                .map_err(cfg_err)?;
+                )?;
                 let sensors = JointSensors::new(
                     &b.sensor,
                     b.drive.gear_ratio,
@@ -190,19 +209,12 @@ impl Physics {
                 );
                 (TrueDynamics::Underwater(p), Some(sensors), b)
             }
-            _ => {
-                return Err(format!(
-                    "scenario {:?}: plant/bench pair not supported",
-                    s.name
-                ))
-            }
+            _ => return Err(PhysicsError::Unsupported { name: s.name }),
         };
         let x = match s.initial {
             InitialState::At(q) => PlantState { q, dq: [0.0; 3] },
             InitialState::OnPath => {
-                let (r, _) = Gait::paper()
-                    .sample(0.0)
-                    .map_err(|e| format!("scenario: reference at t = 0: {e:?}"))?;
+                let (r, _) = Gait::paper().sample(0.0)?;
                 PlantState { q: r.q, dq: r.dq }
             }
         };
