@@ -12,23 +12,27 @@ import json
 import os
 import subprocess
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location(
-    "twin_calibrate", ROOT / "python" / "uwml" / "commands" / "calibrate.py"
-)
-assert _spec is not None and _spec.loader is not None
-cal = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(cal)
+if TYPE_CHECKING:  # the same file, type-checked as the package's module
+    from uwml.commands import calibrate as cal
+else:
+    _spec = importlib.util.spec_from_file_location(
+        "twin_calibrate", ROOT / "python" / "uwml" / "commands" / "calibrate.py"
+    )
+    assert _spec is not None and _spec.loader is not None
+    cal = importlib.util.module_from_spec(_spec)
+    _spec.loader.exec_module(cal)
 
 EXE = Path(
     os.environ.get("UWML_TWIN_EVAL") or ROOT / "target" / "release" / "examples" / "twin_eval"
 )
 
 
-def test_table7_has_three_rows_of_nine_and_the_papers_ranking():
+def test_table7_has_three_rows_of_nine_and_the_papers_ranking() -> None:
     t = cal.load_table7()
     assert set(t) == {"smc", "afsmc", "astsmc_eso"}
     assert cal.nine(t["smc"])[:3] == [17.90, 22.76, 21.15]
@@ -40,7 +44,7 @@ def test_table7_has_three_rows_of_nine_and_the_papers_ranking():
         assert a < b < c
 
 
-def test_prior_declares_at_most_four_bounded_parameters_inside_their_bounds():
+def test_prior_declares_at_most_four_bounded_parameters_inside_their_bounds() -> None:
     prior = cal.read_prior()
     params = cal.calibrated_params(prior)
     assert 1 <= len(params) <= 4
@@ -52,7 +56,7 @@ def test_prior_declares_at_most_four_bounded_parameters_inside_their_bounds():
     assert rules["tolerance"] == 0.15 and rules["max_saturated_fraction"] == 0.01
 
 
-def test_write_twin_substitutes_only_the_calibrated_values(tmp_path):
+def test_write_twin_substitutes_only_the_calibrated_values(tmp_path: Path) -> None:
     text = cal.PRIOR.read_text()
     vals = {"sensor.position_quantum_rad": 1.234e-4, "transport.delay_s": 0.0015}
     out = tmp_path / "twin.toml"
@@ -67,7 +71,7 @@ def test_write_twin_substitutes_only_the_calibrated_values(tmp_path):
     assert "# residuals_pct" in out.read_text()
 
 
-def test_verdict_applies_the_rejection_rules():
+def test_verdict_applies_the_rejection_rules() -> None:
     rules = {"max_saturated_fraction": 0.01, "max_hf_ratio": 0.5}
     calm = {"sat": 0.0, "hf_ratio": [0.1] * 3, "hf_rms": [1e-5] * 3}
     assert cal.verdict(calm, rules, 1e-4)[0]
@@ -79,7 +83,9 @@ def test_verdict_applies_the_rejection_rules():
 
 
 @pytest.mark.skipif(not EXE.exists(), reason="twin_eval not built")
-def test_short_rollout_is_deterministic_and_file_errors_name_file_key_unit_range(tmp_path):
+def test_short_rollout_is_deterministic_and_file_errors_name_file_key_unit_range(
+    tmp_path: Path,
+) -> None:
     req = "smc 1 experiment.duration_s=1.0 experiment.window_t0_s=0.2 experiment.window_t1_s=1.0\n"
     runs = [
         subprocess.run(

@@ -34,20 +34,39 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, TypeVar
 
-try:  # registered as `uwml calibrate` when imported inside the package
-    from ..cli import command
-except ImportError:  # run as a script
-    command = None  # type: ignore[assignment]
+if TYPE_CHECKING:
+    from ..cli import Command, Configure
+
+# A reply of ``twin_eval`` (JSON) and a parsed TOML table.
+Reply = dict[str, Any]
+Table = dict[str, Any]
+# A progress wrapper over an iterable (tqdm's signature: the iterable, then keywords like desc).
+Progress = Callable[..., Iterable[Any]]
+_T = TypeVar("_T")
+
+
+def cli_command() -> Callable[[str, str], Callable[[Configure], Configure]] | None:
+    """``uwml.cli.command`` inside the package; None when run as a script (nothing to register)."""
+    try:
+        from ..cli import command
+    except ImportError:  # run as a script: no parent package
+        return None
+    return command
+
+
+command = cli_command()
 
 ROOT = Path(__file__).resolve().parents[3]
 PRIOR = ROOT / "scenarios" / "twin.prior.toml"
 OUT = ROOT / "scenarios" / "twin.toml"
 TABLE7 = ROOT / "docs" / "data" / "table7.csv"
-AXES = ("x", "y", "z")
-KINDS = ("me", "mu", "sigma")
+AXES: tuple[str, ...] = ("x", "y", "z")
+KINDS: tuple[str, ...] = ("me", "mu", "sigma")
 
 
 def load_table7(path: Path = TABLE7) -> dict[str, dict[str, list[float]]]:
@@ -64,27 +83,31 @@ def load_table7(path: Path = TABLE7) -> dict[str, dict[str, list[float]]]:
     return rows
 
 
-def nine(d: dict[str, Sequence[float]]) -> list[float]:
+def nine(d: Mapping[str, Sequence[float]]) -> list[float]:
     """The 9 numbers in the order Me x y z, μe x y z, σe x y z."""
     return [float(v) for k in KINDS for v in d[k]]
 
 
-def _toml():
-    try:
-        import tomllib  # Python 3.11+
-    except ImportError:  # pragma: no cover - Python 3.10: the `tomli` backport
-        import tomli as tomllib  # type: ignore[no-redef]
-    return tomllib
+def _toml() -> ModuleType:
+    """The TOML reader: ``tomllib`` (Python 3.11+) or its backport ``tomli`` (the same API)."""
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover - Python 3.10: the `tomli` backport
+        import tomli as tomllib
+    reader: ModuleType = tomllib
+    return reader
 
 
-def read_prior(path: Path = PRIOR) -> dict:
+def read_prior(path: Path = PRIOR) -> Table:
+    """The twin file at ``path`` as nested tables."""
     with open(path, "rb") as f:
-        return _toml().load(f)
+        prior: Table = _toml().load(f)
+    return prior
 
 
-def calibrated_params(prior: dict) -> list[tuple[str, float, float]]:
+def calibrated_params(prior: Table) -> list[tuple[str, float, float]]:
     """``[(section.key, lower, upper)]`` of the prior's [calibration] section."""
-    out = []
+    out: list[tuple[str, float, float]] = []
     for sec, table in prior["calibration"].items():
         if isinstance(table, dict):
             for key, (lo, hi) in table.items():
@@ -97,7 +120,7 @@ def calibrated_params(prior: dict) -> list[tuple[str, float, float]]:
 class TwinEval:
     """A pool of ``twin_eval`` processes on one twin file (requests are lines, replies JSON)."""
 
-    def __init__(self, twin_file: Path, jobs: int = 1):
+    def __init__(self, twin_file: Path, jobs: int = 1) -> None:
         exe = os.environ.get("UWML_TWIN_EVAL") or str(
             ROOT / "target" / "release" / "examples" / "twin_eval"
         )
@@ -117,8 +140,8 @@ class TwinEval:
         ]
         self.calls = 0
 
-    def run_many(self, requests: list[str]) -> list[dict]:
-        out: list[dict | None] = [None] * len(requests)
+    def run_many(self, requests: list[str]) -> list[Reply]:
+        out: list[Reply | None] = [None] * len(requests)
         for start in range(0, len(requests), len(self.procs)):
             batch = requests[start : start + len(self.procs)]
             for p, r in zip(self.procs, batch, strict=False):
@@ -145,7 +168,7 @@ def request(controller: str, seed: int, values: dict[str, float]) -> str:
     return " ".join([controller, str(seed)] + [f"{k}={v!r}" for k, v in values.items()])
 
 
-def verdict(reply: dict, rules: dict, quantum: float) -> tuple[bool, str]:
+def verdict(reply: Reply, rules: Table, quantum: float) -> tuple[bool, str]:
     """(accepted, reason) by the prior's rejection rules."""
     if "error" in reply:
         return False, "error: " + reply["error"]
@@ -159,12 +182,12 @@ def verdict(reply: dict, rules: dict, quantum: float) -> tuple[bool, str]:
 
 def mean_over_seeds(
     ev: TwinEval, controller: str, seeds: Sequence[int], values: dict[str, float]
-) -> dict:
+) -> Reply:
     replies = ev.run_many([request(controller, s, values) for s in seeds])
     bad = [r for r in replies if "error" in r]
     if bad:
         return bad[0]
-    m = {k: [sum(r[k][i] for r in replies) / len(replies) for i in range(3)] for k in KINDS}
+    m: Reply = {k: [sum(r[k][i] for r in replies) / len(replies) for i in range(3)] for k in KINDS}
     m["sat"] = max(r["sat"] for r in replies)
     m["hf_ratio"] = [max(r["hf_ratio"][i] for r in replies) for i in range(3)]
     m["hf_rms"] = [max(r["hf_rms"][i] for r in replies) for i in range(3)]
@@ -176,12 +199,12 @@ def mean_over_seeds(
 class Problem:
     def __init__(
         self,
-        prior: dict,
+        prior: Table,
         params: list[tuple[str, float, float]],
         target: list[float],
         ev: TwinEval,
         seeds: Sequence[int],
-    ):
+    ) -> None:
         self.prior, self.params, self.target, self.ev, self.seeds = (
             prior,
             params,
@@ -189,10 +212,10 @@ class Problem:
             ev,
             list(seeds),
         )
-        self.rules = prior["calibration"]
+        self.rules: Table = prior["calibration"]
         self.log_lo = [math.log(lo) for _, lo, _ in params]
         self.log_hi = [math.log(hi) for _, _, hi in params]
-        self.cache: dict[tuple[float, ...], tuple[float, dict]] = {}
+        self.cache: dict[tuple[float, ...], tuple[float, Reply]] = {}
 
     def values(self, u: Sequence[float]) -> dict[str, float]:
         u = [min(1.0, max(0.0, x)) for x in u]
@@ -204,11 +227,11 @@ class Problem:
         }
 
     def quantum(self, values: dict[str, float]) -> float:
-        return values.get(
-            "sensor.position_quantum_rad", self.prior["sensor"]["position_quantum_rad"]
+        return float(
+            values.get("sensor.position_quantum_rad", self.prior["sensor"]["position_quantum_rad"])
         )
 
-    def evaluate(self, u: Sequence[float]) -> tuple[float, dict]:
+    def evaluate(self, u: Sequence[float]) -> tuple[float, Reply]:
         key = tuple(round(min(1.0, max(0.0, x)), 12) for x in u)
         if key in self.cache:
             return self.cache[key]
@@ -229,19 +252,19 @@ class Problem:
         return cost, m
 
 
-def stability_check(pb: Problem, progress) -> list[dict]:
+def stability_check(pb: Problem, progress: Progress) -> list[Reply]:
     """SMC (seed 1) at the prior point, the box corners and 8 Sobol points."""
     from scipy.stats import qmc
 
     n = len(pb.params)
-    prior_u = []
+    prior_u: list[float] = []
     for name, lo, hi in pb.params:
         sec, key = name.split(".")
         v = float(pb.prior[sec][key])
         prior_u.append((math.log(v) - math.log(lo)) / (math.log(hi) - math.log(lo)))
     points = [prior_u] + [list(c) for c in itertools.product([0.0, 1.0], repeat=n)]
     points += [list(x) for x in qmc.Sobol(n, scramble=True, seed=1).random(8)]
-    rows = []
+    rows: list[Reply] = []
     for u in progress(points, desc="stability (SMC, Table 6)"):
         vals = pb.values(u)
         r = pb.ev.run_many([request("smc", 1, vals)])[0]
@@ -250,12 +273,12 @@ def stability_check(pb: Problem, progress) -> list[dict]:
     return rows
 
 
-def identifiability(pb: Problem, u_best: Sequence[float]) -> dict:
+def identifiability(pb: Problem, u_best: Sequence[float]) -> Reply:
     """Jacobian of the 9 log numbers in the log parameters (central differences, ±5 %)."""
     import numpy as np
 
     base = pb.values(u_best)
-    cols = []
+    cols: list[list[float]] = []
     for i, (_name, lo, hi) in enumerate(pb.params):
         span = math.log(hi) - math.log(lo)
         du = math.log(1.05) / span
@@ -295,11 +318,11 @@ def identifiability(pb: Problem, u_best: Sequence[float]) -> dict:
     }
 
 
-def write_twin(prior_text: str, values: dict[str, float], fit: dict, path: Path) -> None:
+def write_twin(prior_text: str, values: dict[str, float], fit: Table, path: Path) -> None:
     """The prior with the fitted values substituted and the [fit] record appended."""
     lines_in = prior_text.splitlines()
     section = ""
-    done = set()
+    done: set[str] = set()
     for i, line in enumerate(lines_in):
         bare = line.split("#", 1)[0].strip()
         if bare.startswith("[") and bare.endswith("]"):
@@ -327,16 +350,22 @@ def write_twin(prior_text: str, values: dict[str, float], fit: dict, path: Path)
     path.write_text(head + text + "\n".join(lines) + "\n")
 
 
+def _no_progress(it: Iterable[_T], **_: object) -> Iterable[_T]:
+    """The iterable itself (tqdm absent)."""
+    return it
+
+
 def run(args: argparse.Namespace) -> int:
     from scipy.optimize import minimize
     from scipy.stats import qmc
 
+    progress: Progress = _no_progress
     try:
-        from tqdm import tqdm as progress
+        from tqdm import tqdm
     except ImportError:  # pragma: no cover
-
-        def progress(it, **_):  # type: ignore[misc]
-            return it
+        pass
+    else:
+        progress = tqdm
 
     prior_path = Path(args.prior)
     prior_text = prior_path.read_text()
@@ -349,7 +378,7 @@ def run(args: argparse.Namespace) -> int:
     target = nine(table7["smc"])
     ev = TwinEval(prior_path, jobs=args.jobs)
     pb = Problem(prior, params, target, ev, seeds)
-    report: dict = {
+    report: Reply = {
         "command": " ".join(["uwml calibrate"] + list(getattr(args, "argv", sys.argv[2:]))),
         "seeds": seeds,
         "params": params,
@@ -388,7 +417,7 @@ def run(args: argparse.Namespace) -> int:
         return 3
 
     sob = qmc.Sobol(len(params), scramble=True, seed=0).random(starts)
-    fits = []
+    fits: list[Reply] = []
     for i, u0 in enumerate(progress(list(sob), desc=f"fit ({starts} starts x {len(seeds)} seeds)")):
         res = minimize(
             lambda u: pb.evaluate(u)[0],
@@ -419,7 +448,9 @@ def run(args: argparse.Namespace) -> int:
     fits.sort(key=lambda f: f["cost"])
     best = fits[0]
     report["fits"] = fits
-    ident = identifiability(pb, best["u"]) if best["accepted"] else {"note": "best fit rejected"}
+    ident: Reply = (
+        identifiability(pb, best["u"]) if best["accepted"] else {"note": "best fit rejected"}
+    )
     report["identifiability"] = ident
     report["evaluations"] = ev.calls
     report["secs"] = time.time() - t0
@@ -461,7 +492,7 @@ def run(args: argparse.Namespace) -> int:
     return 0 if best["accepted"] else 4
 
 
-def configure(p: argparse.ArgumentParser):
+def configure(p: argparse.ArgumentParser) -> Command:
     p.add_argument("--prior", default=str(PRIOR), help="the prior twin file (default %(default)s)")
     p.add_argument(
         "--out", default=str(OUT), help="where to write the calibrated twin (default %(default)s)"
@@ -497,7 +528,9 @@ if command is not None:
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    p = argparse.ArgumentParser(prog="uwml calibrate", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="uwml calibrate", description=(__doc__ or "").partition("\n")[0]
+    )
     run_fn = configure(p)
     args = p.parse_args(argv)
     args.argv = argv

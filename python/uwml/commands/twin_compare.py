@@ -18,18 +18,21 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-try:
-    from ..cli import command
-except ImportError:  # run as a script
-    command = None  # type: ignore[assignment]
-
-if __package__ in (None, ""):
+if TYPE_CHECKING:
+    from ..cli import Command
+    from . import calibrate as cal
+elif __package__ in (None, ""):  # run as a script: calibrate.py is its neighbour
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    import calibrate as cal  # type: ignore[no-redef]
+    import calibrate as cal
 else:
     from . import calibrate as cal
+
+# `uwml.cli.command` inside the package; None when run as a script (nothing to register).
+command = cal.cli_command()
 
 CONTROLLERS = ("smc", "afsmc", "astsmc_eso")
 LABELS = {"smc": "SMC", "afsmc": "AFSMC", "astsmc_eso": "ASTSMC-ESO"}
@@ -79,9 +82,9 @@ def run(args: argparse.Namespace) -> int:
 
     # 27 numbers per variant (mean over seeds) and their spread over the variants.
     per_variant: list[dict[str, list[float]]] = []
-    diag: dict[str, dict] = {}
+    diag: dict[str, cal.Reply] = {}
     for v in variants:
-        row = {}
+        row: dict[str, list[float]] = {}
         for c in CONTROLLERS:
             m = cal.mean_over_seeds(ev, c, seeds, v)
             if "error" in m:
@@ -113,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     (out_dir / "numbers.csv").write_text("\n".join(lines) + "\n")
 
     # Ranking ASTSMC-ESO < AFSMC < SMC per number, on every variant.
-    def ranked(row):
+    def ranked(row: dict[str, list[float]]) -> list[bool]:
         return [row["astsmc_eso"][i] < row["afsmc"][i] < row["smc"][i] for i in range(9)]
 
     ok_best = ranked(best)
@@ -124,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
     )
 
     # Acceptance of the held-out test (over the spread of fits).
-    def within(c, idx, factor):
+    def within(c: str, idx: Iterable[int], factor: float) -> bool:
         t = cal.nine(table7[c])
         return all(t[i] / factor <= lo[c][i] and hi[c][i] <= t[i] * factor for i in idx)
 
@@ -139,8 +142,8 @@ def run(args: argparse.Namespace) -> int:
             for c in ("afsmc", "astsmc_eso")
         },
     }
-    for k, v in checks.items():
-        print(f"  {'PASS' if v else 'FAIL'}  {k}")
+    for check, passed in checks.items():
+        print(f"  {'PASS' if passed else 'FAIL'}  {check}")
 
     # Baselines: every controller as SMC; the ideal twin (every effect off).
     smc_t7 = cal.nine(table7["smc"])
@@ -154,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
     )
     ideal = {e: False for e in EFFECTS}
     ideal_vals = {f"effects.{e}": "false" for e in EFFECTS}
-    ideal_row = {}
+    ideal_row: dict[str, list[float]] = {}
     for c in CONTROLLERS:
         reply = ev.run_many(
             [" ".join([c, str(seeds[0])] + [f"{k}={v}" for k, v in ideal_vals.items()])]
@@ -175,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
         abl = ["controller,effect_off,mu_x,mu_y,mu_z"]
         for c in CONTROLLERS:
             base_mu = sum(best[c][3:6]) / 3
-            changes = []
+            changes: list[tuple[float, str]] = []
             reqs = [" ".join([c, str(seeds[0]), f"effects.{e}=false"]) for e in EFFECTS]
             for e, reply in zip(EFFECTS, ev.run_many(reqs), strict=False):
                 if "error" in reply:
@@ -228,7 +231,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def configure(p: argparse.ArgumentParser):
+def configure(p: argparse.ArgumentParser) -> Command:
     p.add_argument("--scenario", default=str(cal.OUT), help="twin file (default %(default)s)")
     p.add_argument("--seeds", default="1,2,3", help="comma-separated seeds (default %(default)s)")
     p.add_argument("--jobs", type=int, default=1, help="twin_eval processes (default %(default)s)")
@@ -246,7 +249,9 @@ if command is not None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="uwml twin-compare", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="uwml twin-compare", description=(__doc__ or "").partition("\n")[0]
+    )
     return configure(p)(p.parse_args(argv))
 
 
