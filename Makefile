@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd ffi ffi-bench demo bench fmt clean
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd ffi ffi-bench twin-eval twin-check calibrate twin-compare demo bench fmt clean
 
 all: test
 
@@ -77,8 +77,34 @@ stubtest: dev
 py-test: dev
 	$(PY) -m pytest -q $(PYTEST_ARGS) tests
 
-test: venv rust-test lint nostd ffi dev stubtest py-test
+test: venv rust-test lint nostd ffi dev twin-check stubtest py-test
 	@echo "make test: all green"
+
+# The digital twin (docs/twin.md). Its rollouts run in the Rust program twin_eval; the Python
+# commands drive it and run as scripts, without the extension module.
+twin-eval:
+	$(CARGO) build --release -p uwml_sim --example twin_eval
+
+# The twin's unit tests, its allocation test, the Python side and a one-seed comparison on the
+# prior without the ablation (~1 min). Part of `make test`.
+twin-check: venv twin-eval
+	$(CARGO) test -p uwml_sim --lib twin
+	$(CARGO) test -p uwml_sim --test twin_alloc
+	$(PY) -m pytest -q $(PYTEST_ARGS) tests/test_twin.py
+	$(PY) python/uwml/commands/twin_compare.py --scenario scenarios/twin.prior.toml --seeds 1 --no-ablation --out out/twin-check
+
+# Fit the twin to Table 7's SMC row; writes scenarios/twin.toml. Needs scipy (installed here, not
+# in requirements-dev.txt). Today it exits with status 3: Table 6's SMC is unstable everywhere on
+# the prior's ranges, so the stability check stops before the fit, writes its evidence to
+# build/twin/calibrate.json and writes no scenarios/twin.toml. Not part of `make test`.
+calibrate: venv twin-eval
+	$(PY) -m pip install -q --disable-pip-version-check "scipy>=1.10"
+	$(PY) python/uwml/commands/calibrate.py --jobs 2
+
+# The three controllers on the calibrated twin beside Table 7, with the ablation. Needs
+# scenarios/twin.toml from `make calibrate` (absent while calibrate exits 3). Not part of `make test`.
+twin-compare: venv twin-eval
+	$(PY) python/uwml/commands/twin_compare.py --scenario scenarios/twin.toml --jobs 2
 
 demo: dev
 	uwml demo --out out/demo
