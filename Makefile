@@ -86,7 +86,8 @@ twin-eval:
 	$(CARGO) build --release -p uwml_sim --example twin_eval
 
 # The twin's unit tests, its allocation test, the Python side and a one-seed comparison on the
-# prior without the ablation (~1 min). Part of `make test`.
+# prior without the ablation (~7 s once built; ~2 min from a cold uwml_sim test build). Part of
+# `make test`.
 twin-check: venv twin-eval
 	$(CARGO) test -p uwml_sim --lib twin
 	$(CARGO) test -p uwml_sim --test twin_alloc
