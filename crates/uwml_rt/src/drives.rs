@@ -17,7 +17,28 @@ use uwml_core::drivetrain::DriveTrain;
 
 use crate::config::{ConfigError, RtConfig};
 
-/// The master configuration from `cfg.drives`.
+/// The leg's joints in the controller's order (joint 1–3), as `[[drives.drive]] joint = "..."`
+/// names them (docs/conventions.md).
+pub const JOINTS: [&str; 3] = ["hip_yaw", "hip_pitch", "knee_pitch"];
+
+/// The mapping the master uses, one line per joint: `node N -> joint J NAME` (`uwml rt --check`
+/// prints it, so a wrong label shows before anything moves).
+pub fn mapping_lines(mc: &MasterConfig) -> Vec<String> {
+    mc.drives()
+        .enumerate()
+        .map(|(j, d)| {
+            format!(
+                "node {} -> joint {} {}",
+                d.node.get(),
+                j + 1,
+                JOINTS.get(j).copied().unwrap_or("?")
+            )
+        })
+        .collect()
+}
+
+/// The master configuration from `cfg.drives`: the drives in joint order (by their `joint`
+/// label, each of [`JOINTS`] exactly once), the SYNC period from `run.period_us`.
 pub fn master_config(cfg: &RtConfig) -> Result<MasterConfig, ConfigError> {
     let raw: CanopenToml =
         Value::Table(cfg.drives.clone())
@@ -38,6 +59,36 @@ pub fn master_config(cfg: &RtConfig) -> Result<MasterConfig, ConfigError> {
             ),
         ));
     }
+    // Joint j of the controller is drive j of the master: put each table where its label says
+    // (the table order is not a mapping; a permuted one would command the wrong joints).
+    let allowed = JOINTS.map(|n| format!("\"{n}\"")).join(", ");
+    let mut by_joint = [None; 3];
+    let mut table_of: [Option<usize>; 3] = [None; 3];
+    for (i, d) in raw.drive.iter().enumerate() {
+        let key = format!("drives.drive[{i}].joint");
+        let Some(label) = d.joint.as_deref() else {
+            return Err(cfg.error(
+                &key,
+                format!("missing: required, one of {allowed} (each exactly once)"),
+            ));
+        };
+        let Some(j) = JOINTS.iter().position(|n| *n == label) else {
+            return Err(cfg.error(
+                &key,
+                format!("{label:?} is not a joint of the leg: allowed {allowed}"),
+            ));
+        };
+        if let Some(k) = table_of[j] {
+            return Err(cfg.error(
+                &key,
+                format!("{label:?} is already the joint of drives.drive[{k}]: each of {allowed} exactly once"),
+            ));
+        }
+        table_of[j] = Some(i);
+        by_joint[j] = mc.drives[i];
+    }
+    // Three tables with three distinct labels out of three: every joint has its drive.
+    mc.drives[..3].copy_from_slice(&by_joint);
     if let Some(Value::Table(m)) = cfg.drives.get("master") {
         if let Some(v) = m.get("sync_period_us").and_then(Value::as_integer) {
             if v != i64::from(cfg.run.period_us) {
@@ -143,10 +194,13 @@ velocity_counts_per_rev = 16384
 velocity_encoder_on = "motor"
 max_torque_permille = 2000
 [[drives.drive]]
+joint = "hip_yaw"
 node = 1
 [[drives.drive]]
+joint = "hip_pitch"
 node = 2
 [[drives.drive]]
+joint = "knee_pitch"
 node = 3
 "#;
 
@@ -191,7 +245,7 @@ node = 3
                 "exceeds",
             ),
             (
-                "[[drives.drive]]\nnode = 3\n",
+                "[[drives.drive]]\njoint = \"knee_pitch\"\nnode = 3\n",
                 "",
                 "drives.drive",
                 "exactly 3",
@@ -209,6 +263,74 @@ node = 3
             assert_eq!(e.key, key, "{e}");
             assert!(e.to_string().contains(needle), "{e}");
             assert!(e.to_string().starts_with("d.toml: "), "{e}");
+        }
+    }
+
+    /// The drive tables in another order: the joint labels, not the table order, say which
+    /// node drives which joint (a permuted mapping would command the wrong joint).
+    #[test]
+    fn drives_map_to_joints_by_label() {
+        let reordered = DRIVES
+            .replace(
+                "[[drives.drive]]\njoint = \"hip_yaw\"\nnode = 1\n",
+                "",
+            )
+            .replace(
+                "[[drives.drive]]\njoint = \"knee_pitch\"\nnode = 3\n",
+                "[[drives.drive]]\njoint = \"knee_pitch\"\nnode = 3\n[[drives.drive]]\njoint = \"hip_yaw\"\nnode = 1\n",
+            );
+        assert_ne!(reordered, DRIVES);
+        let a = master_config(&cfg(DRIVES).unwrap()).unwrap();
+        let b = master_config(&cfg(&reordered).unwrap()).unwrap();
+        assert_eq!(a, b);
+        let nodes: Vec<u8> = b.drives().map(|d| d.node.get()).collect();
+        assert_eq!(nodes, vec![1, 2, 3]);
+        assert_eq!(
+            mapping_lines(&b),
+            vec![
+                "node 1 -> joint 1 hip_yaw",
+                "node 2 -> joint 2 hip_pitch",
+                "node 3 -> joint 3 knee_pitch",
+            ]
+        );
+        // Nodes and labels both permuted: node 3 drives the hip yaw.
+        let swapped = DRIVES
+            .replace("joint = \"hip_yaw\"\nnode = 1", "joint = \"hip_yaw\"\nnode = 9")
+            .replace("joint = \"knee_pitch\"\nnode = 3", "joint = \"knee_pitch\"\nnode = 1")
+            .replace("joint = \"hip_yaw\"\nnode = 9", "joint = \"hip_yaw\"\nnode = 3");
+        let c = master_config(&cfg(&swapped).unwrap()).unwrap();
+        assert_eq!(mapping_lines(&c)[0], "node 3 -> joint 1 hip_yaw");
+        assert_eq!(mapping_lines(&c)[2], "node 1 -> joint 3 knee_pitch");
+    }
+
+    #[test]
+    fn joint_labels_are_each_required_exactly_once() {
+        for (from, to, key, needles) in [
+            (
+                "joint = \"knee_pitch\"",
+                "joint = \"elbow\"",
+                "drives.drive[2].joint",
+                &["\"elbow\"", "\"hip_yaw\", \"hip_pitch\", \"knee_pitch\""][..],
+            ),
+            (
+                "joint = \"knee_pitch\"",
+                "joint = \"hip_yaw\"",
+                "drives.drive[2].joint",
+                &["\"hip_yaw\"", "drive[0]", "exactly once"][..],
+            ),
+            (
+                "joint = \"hip_pitch\"\n",
+                "",
+                "drives.drive[1].joint",
+                &["missing", "\"hip_pitch\""][..],
+            ),
+        ] {
+            assert!(DRIVES.contains(from), "{from}");
+            let e = master_config(&cfg(&DRIVES.replacen(from, to, 1)).unwrap()).unwrap_err();
+            assert_eq!(e.key, key, "{e}");
+            for n in needles {
+                assert!(e.to_string().contains(n), "{n}: {e}");
+            }
         }
     }
 }

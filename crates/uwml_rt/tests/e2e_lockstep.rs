@@ -56,3 +56,46 @@ fn check_reads_back_identity_modes_and_mapping_and_moves_nothing() {
     // No SYNC was produced: the lock-step plant never stepped.
     assert_eq!(k, 0);
 }
+
+/// The `[[drives.drive]]` tables of configs/demo.toml reordered (knee_pitch, hip_yaw,
+/// hip_pitch; labels and nodes unchanged) run exactly like the original, lock-step: the same
+/// true joint trajectory at the plant, cycle for cycle, and the same outcome. Mapping by table
+/// order would drive the hip pitch with the knee's commands (seen: −0.517 rad at the hip pitch,
+/// below q_min = −0.4 rad, without a limit fault).
+#[test]
+fn reordered_drive_tables_run_exactly_like_the_original() {
+    let orig = std::fs::read_to_string(repo().join("configs/demo.toml")).unwrap();
+    let start = orig.find("[[drives.drive]]").unwrap();
+    let (head, tables) = orig.split_at(start);
+    let t: Vec<&str> = tables
+        .split("[[drives.drive]]")
+        .filter(|s| !s.trim().is_empty())
+        .collect();
+    assert_eq!(t.len(), 3);
+    assert!(t[2].contains("knee_pitch") && t[0].contains("hip_yaw"));
+    let reordered = format!(
+        "{head}[[drives.drive]]{}[[drives.drive]]{}[[drives.drive]]{}",
+        t[2], t[0], t[1]
+    );
+    let dir = tmpdir("reordered");
+    let cfg = dir.join("reordered.toml");
+    std::fs::write(&cfg, &reordered).unwrap();
+    let d0 = dir.join("orig");
+    let d1 = dir.join("perm");
+    std::fs::create_dir_all(&d0).unwrap();
+    std::fs::create_dir_all(&d1).unwrap();
+    let demo = repo().join("configs/demo.toml");
+    let rt = ["--duration", "1"];
+    let (c0, r0, t0) = run_pair_cfg("mem://e2e_order0", &d0, &demo, &[], &rt);
+    let (c1, r1, t1) = run_pair_cfg("mem://e2e_order1", &d1, &cfg, &[], &rt);
+    assert_eq!(c0, 0, "{r0}");
+    assert_eq!(c1, 0, "{r1}");
+    assert!(t0.lines().count() > 4000);
+    assert_eq!(t0.lines().count(), t1.lines().count());
+    for (i, (a, b)) in t0.lines().zip(t1.lines()).enumerate() {
+        assert_eq!(a, b, "truth row {i} differs");
+    }
+    for key in ["cycles", "missed_cycles", "max_consecutive_missed"] {
+        assert_eq!(json_num(&r0, key), json_num(&r1, key), "{key}");
+    }
+}
