@@ -38,6 +38,12 @@ use crate::load::{BusLoad, CycleClock, LoadReport};
 pub const DEFAULT_PORT: u16 = 29536;
 /// Bytes a client may have queued unsent before the hub drops it (it stopped reading).
 pub const MAX_CLIENT_BACKLOG: usize = 4 << 20;
+/// Channels the hub keeps at once (open ones, and closed ones whose traffic the stats report):
+/// a client opening ever new names cannot grow the hub without bound.
+pub const MAX_CHANNELS: usize = 1024;
+/// Error replies to one client's malformed messages (then they are only counted): a client
+/// that sends junk without reading cannot make the hub queue replies without bound.
+pub const MAX_ERROR_REPLIES: u32 = 16;
 /// The log is written at least this often while traffic flows (so it can be read live).
 pub const LOG_FLUSH: Duration = Duration::from_millis(50);
 
@@ -128,14 +134,22 @@ fn parse_num<T: std::str::FromStr + PartialOrd + std::fmt::Display + Copy>(
     hi: T,
     unit: &str,
 ) -> Result<T, String> {
-    let v = v.ok_or_else(|| format!("{flag}: missing value ({unit}, allowed {lo}..{hi})"))?;
-    let x: T = v
-        .parse()
-        .map_err(|_| format!("{flag} {v:?}: not a number ({unit}, allowed {lo}..{hi})"))?;
-    if x < lo || x > hi {
-        return Err(format!(
-            "{flag} {v}: out of range ({unit}, allowed {lo}..{hi})"
-        ));
+    let v = v.ok_or_else(|| format!("{flag}: missing value ({unit}, allowed {lo}–{hi})"))?;
+    let out_of_range = || format!("{flag} {v}: {v} is outside {lo}–{hi} {unit}");
+    let x: T = match v.parse() {
+        Ok(x) => x,
+        // A number the type cannot hold (70000 for a port, -1 for a count) is out of range,
+        // not "not a number".
+        Err(_) if v.trim().parse::<f64>().is_ok() => return Err(out_of_range()),
+        Err(_) => {
+            return Err(format!(
+                "{flag} {v:?}: not a number ({unit}, allowed {lo}–{hi})"
+            ))
+        }
+    };
+    // `!(in range)`: NaN compares false both ways and must fail here (it would panic later).
+    if !(x >= lo && x <= hi) {
+        return Err(out_of_range());
     }
     Ok(x)
 }
@@ -176,9 +190,10 @@ impl HubConfig {
                     c.clock = match it.next().map(String::as_str) {
                         Some("sync") => CycleClock::Sync,
                         Some("wall") => CycleClock::WallClock,
-                        other => {
+                        Some(other) => {
                             return Err(format!("--cycle-clock {other:?}: allowed sync or wall"))
                         }
+                        None => return Err("--cycle-clock: missing value (sync or wall)".into()),
                     }
                 }
                 "--join-delay-ms" => {
@@ -232,6 +247,8 @@ struct Client {
     hold_until: Option<Instant>,
     rx_frames: u64,
     tx_frames: u64,
+    /// Error replies sent for malformed messages (at most [`MAX_ERROR_REPLIES`]).
+    error_replies: u32,
     dead: Option<String>,
 }
 
@@ -438,9 +455,12 @@ impl Hub {
         self.wall0_us + (t - self.mono0).as_micros() as u64
     }
 
-    fn channel_index(&mut self, name: &str) -> usize {
+    fn channel_index(&mut self, name: &str) -> Option<usize> {
         if let Some(i) = self.channels.iter().position(|c| c.name == name) {
-            return i;
+            return Some(i);
+        }
+        if self.channels.len() >= MAX_CHANNELS {
+            return None;
         }
         self.channels.push(Channel {
             name: name.to_string(),
@@ -453,7 +473,31 @@ impl Hub {
             frames: 0,
             overload_warnings: 0,
         });
-        self.channels.len() - 1
+        Some(self.channels.len() - 1)
+    }
+
+    /// Free the channels no client has open and that carried no frame (nothing for the stats
+    /// to report); channels with traffic keep their load figures for the final stats.
+    fn free_channels(&mut self) {
+        let mut i = self.channels.len();
+        while i > 0 {
+            i -= 1;
+            if self.channels[i].frames == 0 && !self.clients.iter().any(|c| c.channel == Some(i)) {
+                self.channels.remove(i);
+                for c in &mut self.clients {
+                    if let Some(ch) = c.channel.as_mut() {
+                        if *ch > i {
+                            *ch -= 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Channels the hub holds now (open, or closed with traffic for the stats).
+    pub fn channel_count(&self) -> usize {
+        self.channels.len()
     }
 
     /// Serve until `stop` becomes readable (a signal was delivered to the self-pipe), the
@@ -580,6 +624,7 @@ impl Hub {
             hold_until: None,
             rx_frames: 0,
             tx_frames: 0,
+            error_replies: 0,
             dead: None,
         };
         // `< hi >` alone in its own segment, before anything else can be queued.
@@ -656,7 +701,15 @@ impl Hub {
                         self.reply(i, b"< error channel already open >");
                         continue;
                     }
-                    let ch = self.channel_index(&name);
+                    let Some(ch) = self.channel_index(&name) else {
+                        let mut m = Vec::new();
+                        socketcand::format_error(
+                            &mut m,
+                            &format!("too many channels (the hub keeps at most {MAX_CHANNELS})"),
+                        );
+                        self.reply(i, &m);
+                        continue;
+                    };
                     let c = &mut self.clients[i];
                     c.channel = Some(ch);
                     c.mode = Mode::Bcm;
@@ -700,6 +753,14 @@ impl Hub {
                     self.stats.parse_errors += 1;
                     if !self.cfg.quiet && self.stats.parse_errors <= 10 {
                         eprintln!("uwml vcan: client {}: {e}", self.clients[i].peer);
+                    }
+                    // Say why (a client waiting for `< ok >` to an `open` it got wrong would
+                    // otherwise wait forever), a bounded number of times per client.
+                    if self.clients[i].error_replies < MAX_ERROR_REPLIES {
+                        self.clients[i].error_replies += 1;
+                        let mut m = Vec::new();
+                        socketcand::format_error(&mut m, &e.to_string());
+                        self.reply(i, &m);
                     }
                 }
             }
@@ -815,6 +876,9 @@ impl Hub {
     }
 
     fn reap(&mut self) {
+        if self.clients.iter().all(|c| c.dead.is_none()) {
+            return;
+        }
         let quiet = self.cfg.quiet;
         self.clients.retain(|c| match &c.dead {
             Some(why) => {
@@ -828,6 +892,7 @@ impl Hub {
             }
             None => true,
         });
+        self.free_channels();
     }
 }
 
@@ -878,6 +943,42 @@ fn print_stats(s: &HubStats) {
 /// `uwml vcan` / `uwml-vcan`: run the hub with `args` (without the program name); exit code 0 on
 /// a clean stop, 2 on bad arguments, 1 when it cannot listen.
 pub fn cli_main(args: &[String]) -> i32 {
+    // SIGINT/SIGTERM write to a self-pipe the loop polls. Registered before anything else, so
+    // a signal during parsing or binding is not lost (it waits in the pipe; the loop's first
+    // poll sees it); unregistered on every way out, so the Python process that may host us
+    // gets its handlers' behaviour back.
+    let (stop_rx, stop_tx) = match UnixStream::pair() {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("uwml vcan: self-pipe: {e}");
+            return 1;
+        }
+    };
+    struct Unregister(Vec<signal_hook::SigId>);
+    impl Drop for Unregister {
+        fn drop(&mut self) {
+            for id in self.0.drain(..) {
+                signal_hook::low_level::unregister(id);
+            }
+        }
+    }
+    let mut ids = Unregister(Vec::new());
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        let tx = match stop_tx.try_clone() {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("uwml vcan: self-pipe: {e}");
+                return 1;
+            }
+        };
+        match signal_hook::low_level::pipe::register(sig, tx) {
+            Ok(id) => ids.0.push(id),
+            Err(e) => {
+                eprintln!("uwml vcan: cannot handle signal {sig}: {e}");
+                return 1;
+            }
+        }
+    }
     let cfg = match HubConfig::from_args(args) {
         Ok(Some(c)) => c,
         Ok(None) => {
@@ -897,32 +998,6 @@ pub fn cli_main(args: &[String]) -> i32 {
             return 1;
         }
     };
-    // SIGINT/SIGTERM write to a self-pipe the loop polls; unregistered on the way out, so the
-    // Python process that may host us gets its handlers' behaviour back.
-    let (stop_rx, stop_tx) = match UnixStream::pair() {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("uwml vcan: self-pipe: {e}");
-            return 1;
-        }
-    };
-    let mut ids = Vec::new();
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        let tx = match stop_tx.try_clone() {
-            Ok(t) => t,
-            Err(e) => {
-                eprintln!("uwml vcan: self-pipe: {e}");
-                return 1;
-            }
-        };
-        match signal_hook::low_level::pipe::register(sig, tx) {
-            Ok(id) => ids.push(id),
-            Err(e) => {
-                eprintln!("uwml vcan: cannot handle signal {sig}: {e}");
-                return 1;
-            }
-        }
-    }
     println!(
         "uwml vcan: listening on {} (socketcand protocol; join with socketcand://{}/vcan0 or python-can interface=\"socketcand\")",
         hub.local_addr(),
@@ -938,9 +1013,7 @@ pub fn cli_main(args: &[String]) -> i32 {
     let _ = io::stdout().flush();
     let _ = quiet;
     let result = hub.run(Some(&stop_rx));
-    for id in ids {
-        signal_hook::low_level::unregister(id);
-    }
+    drop(ids);
     match result {
         Ok(s) => {
             print_stats(&s);

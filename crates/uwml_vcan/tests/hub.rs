@@ -667,3 +667,110 @@ fn unix_socket_clients_share_the_bus_with_tcp_clients() {
     let e = HubConfig::from_args(&["--unix".to_string(), "rel.sock".to_string()]).unwrap_err();
     assert!(e.contains("absolute socket path of 2–107 bytes"), "{e}");
 }
+
+/// Values that parse but are not numbers in range (NaN, inf) are errors, not a panic in
+/// `Duration::from_secs_f64`; an integer out of range says its range, not "not a number".
+#[test]
+fn nan_and_out_of_range_arguments_are_named_errors() {
+    let args = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    for v in ["nan", "NaN", "inf", "-inf", "1e400"] {
+        let e = HubConfig::from_args(&args(&["--duration", v])).unwrap_err();
+        assert!(e.contains("--duration") && e.contains(" s"), "{v}: {e}");
+    }
+    assert_eq!(uwml_vcan::hub::cli_main(&args(&["--duration", "nan"])), 2);
+    let e = HubConfig::from_args(&args(&["--port", "70000"])).unwrap_err();
+    assert!(e.contains("70000 is outside 0–65535"), "{e}");
+    assert!(!e.contains("not a number"), "{e}");
+    let e = HubConfig::from_args(&args(&["--port", "-1"])).unwrap_err();
+    assert!(e.contains("outside 0–65535"), "{e}");
+    let e = HubConfig::from_args(&args(&["--port", "http"])).unwrap_err();
+    assert!(e.contains("not a number"), "{e}");
+    // A message, not Rust's debug form of an Option.
+    let e = HubConfig::from_args(&args(&["--cycle-clock", "tai"])).unwrap_err();
+    assert!(e.contains("\"tai\"") && !e.contains("Some("), "{e}");
+}
+
+/// Channels whose last client left and that carried no frame are freed: 3000 clients opening
+/// a name each leave nothing in the hub or its stats; a channel with traffic keeps its figures.
+#[test]
+fn channels_are_freed_when_their_last_client_leaves() {
+    let hub = start(HubConfig {
+        max_clients: 1024,
+        ..HubConfig::default()
+    });
+    for k in 0..3000 {
+        let s = raw_join(hub.addr, &format!("ch{k}"));
+        drop(s);
+    }
+    let mut a = raw_join(hub.addr, "busy");
+    a.write_all(b"< send 123 1 ff >").unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    drop(a);
+    std::thread::sleep(Duration::from_millis(100));
+    let s = hub.stop();
+    let names: Vec<&str> = s.channels.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, vec!["busy"], "{} channels kept", names.len());
+    assert_eq!(s.clients_total, 3001);
+}
+
+/// An `open` with a 200-character name gets an error reply that says what is allowed (before,
+/// no reply at all: the client waited for `< ok >` forever), and the client may try again.
+#[test]
+fn an_overlong_channel_name_gets_an_error_reply() {
+    let hub = start(HubConfig::default());
+    let mut s = TcpStream::connect(hub.addr).unwrap();
+    assert_eq!(read_once(&mut s), b"< hi >");
+    let long = "x".repeat(200);
+    s.write_all(format!("< open {long} >").as_bytes()).unwrap();
+    let r = String::from_utf8(read_once(&mut s)).unwrap();
+    assert!(r.starts_with("< error ") && r.ends_with(" >"), "{r}");
+    assert!(r.contains("1–64"), "{r}");
+    s.write_all(b"< open vcan0 >").unwrap();
+    assert_eq!(read_once(&mut s), b"< ok >");
+    drop(s);
+    hub.stop();
+}
+
+/// SIGINT 0, 5, 20 and 50 ms after `uwml-vcan` starts: it stops every time (exit 0 with its
+/// stats, or, before main ran, the default action). Before, a signal that arrived before the
+/// handler (installed after parsing and binding) was lost and the hub ran on.
+#[test]
+fn sigint_in_the_first_milliseconds_stops_uwml_vcan() {
+    use std::os::unix::process::ExitStatusExt;
+    for delay_ms in [0u64, 5, 20, 50] {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_uwml-vcan"))
+            .args(["--port", "0", "--quiet"])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        let ok = std::process::Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(ok.success());
+        let t0 = Instant::now();
+        let status = loop {
+            if let Some(st) = child.try_wait().unwrap() {
+                break st;
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(10),
+                "{delay_ms} ms: still running"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        let mut out = String::new();
+        child
+            .stdout
+            .take()
+            .unwrap()
+            .read_to_string(&mut out)
+            .unwrap();
+        if status.signal() != Some(2) {
+            assert_eq!(status.code(), Some(0), "{delay_ms} ms");
+            assert!(out.contains("uwml vcan stats:"), "{delay_ms} ms: {out}");
+        }
+    }
+}
