@@ -146,6 +146,15 @@ pub struct DriveBusSim {
     pub syncs: u64,
 }
 
+/// The shortest physics (= SYNC) period the simulator runs [s]: 100 µs.
+pub const MIN_PERIOD_S: f64 = 1e-4;
+/// The longest physics (= SYNC) period the simulator runs [s]: 100 ms.
+pub const MAX_PERIOD_S: f64 = 0.1;
+/// The longest plant time of one run (`--duration`, a scenario's `duration_s`) [s]: 10 days.
+pub const MAX_DURATION_S: f64 = 864_000.0;
+/// The longest hold after a `disconnect` fault [s].
+pub const MAX_HOLD_S: f64 = 3600.0;
+
 impl DriveBusSim {
     /// Build drives and physics; drives stay off until [`DriveBusSim::power_on`].
     pub fn new(opts: &DriveBusOptions) -> Result<DriveBusSim, DriveSimError> {
@@ -169,7 +178,17 @@ impl DriveBusSim {
                 d.commission(0x2F90, 0, i64::from(ms));
             }
         }
-        let period_us = (physics.h * 1e6).round() as u64;
+        // The physics period is the drives' SYNC period: outside what a CANopen SYNC can be
+        // (docs/canopen.md: 250 µs – 100 ms) the loops make no sense, and a period that rounds
+        // to 0 µs never advances the drives' clock (h_s = 1e-300 spun forever).
+        let h = physics.h;
+        if !(h >= MIN_PERIOD_S && h <= MAX_PERIOD_S) {
+            return Err(DriveSimError::Scenario(format!(
+                "scenario {:?}: timing.h_s = {h:e} s (the bench file's period): allowed [{MIN_PERIOD_S:e}, {MAX_PERIOD_S}] s",
+                physics.scenario.name
+            )));
+        }
+        let period_us = (h * 1e6).round() as u64;
         Ok(DriveBusSim {
             physics,
             drives,
@@ -424,6 +443,18 @@ pub fn run(
     hold_s: f64,
     stop: &AtomicBool,
 ) -> Result<RunEnd, DriveSimError> {
+    if let Some(d) = duration_s {
+        if !(d > 0.0 && d <= MAX_DURATION_S) {
+            return Err(DriveSimError::Scenario(format!(
+                "duration {d:e} s (--duration or the scenario's duration_s): allowed (0, {MAX_DURATION_S:e}] s"
+            )));
+        }
+    }
+    if !(hold_s >= 0.0 && hold_s <= MAX_HOLD_S) {
+        return Err(DriveSimError::Scenario(format!(
+            "hold {hold_s:e} s (--hold): allowed [0, {MAX_HOLD_S}] s"
+        )));
+    }
     let mut bus = Some(bus);
     let t0 = Instant::now();
     let clock = |t0: &Instant| t0.elapsed().as_micros() as u64;
@@ -451,7 +482,11 @@ pub fn run(
             if lockstep {
                 // The drives go on on their own (virtual) clock for the hold time.
                 let n = (hold_s / sim.physics.h).round() as u64;
-                for _ in 0..n {
+                for i in 0..n {
+                    // A long hold stays responsive to SIGINT/SIGTERM.
+                    if i % 1024 == 0 && stop.load(Ordering::Relaxed) {
+                        break;
+                    }
                     let t = sim.lockstep_now_us + sim.period_us;
                     sim.lockstep_now_us = t;
                     sim.poll(t, &mut out);

@@ -229,7 +229,7 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
             }
             "--faults" => {
                 let p = val("--faults")?;
-                let text = std::fs::read_to_string(&p).map_err(|e| format!("--faults {p}: {e}"))?;
+                let text = faults::read_fault_file(&p)?;
                 fault_list.extend(faults::parse_toml(&text, &p).map_err(|e| e.to_string())?);
             }
             "--fault" => {
@@ -315,6 +315,14 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
 
 /// `uwml plant ARGS…`: returns the exit code (0 ok, 2 usage or configuration error, 1 run error).
 pub fn cli_main(args: &[String]) -> i32 {
+    // The stop handler first: a SIGINT/SIGTERM while the scenario is read or the physics built
+    // is a stop request the run loop sees at once, not lost.
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&stop)) {
+            eprintln!("uwml plant: cannot handle signal {sig}: {e}");
+        }
+    }
     let a = match parse_args(args) {
         Ok(Some(a)) => a,
         Ok(None) => {
@@ -344,12 +352,6 @@ pub fn cli_main(args: &[String]) -> i32 {
                 eprintln!("uwml plant: {e}");
                 return 2;
             }
-        }
-    }
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&stop)) {
-            eprintln!("uwml plant: cannot handle signal {sig}: {e}");
         }
     }
     let bus = match uwml_can::open(&a.bus) {

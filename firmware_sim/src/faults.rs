@@ -160,6 +160,27 @@ fn build(fields: &[(String, Val)], origin: &str) -> Result<Fault, FaultSpecError
     })
 }
 
+/// The largest fault file `uwml plant` reads [bytes]: a schedule is a few kB; the bound keeps
+/// `--faults /dev/zero` from reading until memory runs out.
+pub const MAX_FAULT_FILE_BYTES: u64 = 1 << 20;
+
+/// Read a fault file of at most [`MAX_FAULT_FILE_BYTES`] as UTF-8 text; the error names the file.
+pub fn read_fault_file(path: &str) -> Result<String, String> {
+    use std::io::Read;
+    let f = std::fs::File::open(path).map_err(|e| format!("--faults {path}: {e}"))?;
+    let mut buf = Vec::new();
+    f.take(MAX_FAULT_FILE_BYTES + 1)
+        .read_to_end(&mut buf)
+        .map_err(|e| format!("--faults {path}: {e}"))?;
+    if buf.len() as u64 > MAX_FAULT_FILE_BYTES {
+        return Err(format!(
+            "--faults {path}: larger than {} MiB, the limit for a fault file",
+            MAX_FAULT_FILE_BYTES >> 20
+        ));
+    }
+    String::from_utf8(buf).map_err(|_| format!("--faults {path}: not UTF-8 text"))
+}
+
 /// Parse a fault file (`[[fault]]` tables).
 pub fn parse_toml(text: &str, origin: &str) -> Result<Vec<Fault>, FaultSpecError> {
     let doc: toml::Table = text

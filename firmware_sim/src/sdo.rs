@@ -7,6 +7,12 @@
 
 use uwml_canopen::sdo::AbortCode;
 
+/// The most a segmented download may carry [bytes]: the drive's longest writable entry (a
+/// visible string) is far shorter. A larger indicated size is aborted at the initiate
+/// (0x06070012), and a transfer without size indication is aborted (0x05040005) once it grows
+/// past it, so a client cannot make the drive buffer without bound.
+pub const MAX_DOWNLOAD_BYTES: usize = 256;
+
 /// The object dictionary as the SDO server sees it. Errors are CiA 301 abort codes.
 pub trait OdAccess {
     /// Read (index, sub-index): its bytes, little-endian.
@@ -122,6 +128,12 @@ impl SdoServer {
                     } else {
                         None
                     };
+                    // Longer than the object (a fixed-size entry) or than any entry: refused now,
+                    // not after buffering it.
+                    let cap = od.sdo_size(index, sub).unwrap_or(MAX_DOWNLOAD_BYTES);
+                    if size.is_some_and(|n| n > cap) {
+                        return Some(abort_frame(index, sub, AbortCode::LengthTooHigh.code()));
+                    }
                     self.state = State::Download {
                         index,
                         sub,
@@ -153,6 +165,9 @@ impl SdoServer {
                 let n = usize::from((cmd >> 1) & 0x07);
                 buf.extend_from_slice(&req[1..8 - n]);
                 let last = cmd & 1 != 0;
+                if buf.len() > MAX_DOWNLOAD_BYTES {
+                    return Some(abort_frame(index, sub, AbortCode::OutOfMemory.code()));
+                }
                 if let Some(s) = size {
                     if buf.len() > s {
                         return Some(abort_frame(index, sub, AbortCode::LengthTooHigh.code()));
@@ -297,6 +312,10 @@ mod tests {
             }
         }
         fn sdo_size(&self, i: u16, s: u8) -> Option<usize> {
+            // As the trait says: `None` for the strings (0x1008, 0x2F01), the size otherwise.
+            if i == 0x1008 || i == 0x2F01 {
+                return None;
+            }
             self.0.get(&(i, s)).map(|v| v.0.len())
         }
         fn sdo_write(&mut self, i: u16, s: u8, d: &[u8]) -> Result<(), u32> {
@@ -356,6 +375,45 @@ mod tests {
             .on_request(0, &[0x70, 0, 0, 0, 0, 0, 0, 0], &mut od)
             .unwrap();
         assert_eq!(r, abort_frame(0x1008, 0, AbortCode::ToggleBit.code()));
+    }
+
+    /// An indicated size beyond the object is aborted at the initiate with 0x06070012 (before:
+    /// accepted, and 2 MB buffered before the abort); without a size, the buffer is bounded.
+    #[test]
+    fn an_oversized_download_is_aborted_at_the_initiate() {
+        let mut s = SdoServer::default();
+        let mut od = mock();
+        let big = (2u32 << 20).to_le_bytes();
+        assert_eq!(
+            s.on_request(
+                0,
+                &[0x21, 0x01, 0x2F, 0, big[0], big[1], big[2], big[3]],
+                &mut od
+            )
+            .unwrap(),
+            abort_frame(0x2F01, 0, AbortCode::LengthTooHigh.code())
+        );
+        // No transfer is open after the abort.
+        assert_eq!(
+            s.on_request(0, b"\x00abcdefg", &mut od).unwrap(),
+            abort_frame(0, 0, AbortCode::InvalidCommand.code())
+        );
+        // Without size indication: aborted as soon as the buffer passes the bound.
+        s.on_request(0, &[0x20, 0x01, 0x2F, 0, 0, 0, 0, 0], &mut od)
+            .unwrap();
+        let mut last = None;
+        for k in 0..100u8 {
+            let r = s
+                .on_request(0, &[(k & 1) << 4, 1, 2, 3, 4, 5, 6, 7], &mut od)
+                .unwrap();
+            if r[0] == 0x80 {
+                last = Some((k, r));
+                break;
+            }
+        }
+        let (k, r) = last.expect("aborted");
+        assert_eq!(r, abort_frame(0x2F01, 0, AbortCode::OutOfMemory.code()));
+        assert_eq!(usize::from(k) * 7, MAX_DOWNLOAD_BYTES / 7 * 7);
     }
 
     #[test]

@@ -53,3 +53,74 @@ proptest! {
         }
     }
 }
+
+/// A bench file with `h_s = 1e-300` (inside the bench reader's (0, 0.1] s) is refused where the
+/// period is used, with the key, the value, the unit and the range (before: the drives' clock
+/// advanced by 0 µs per period and `uwml plant` spun at 99 % CPU, deaf to SIGINT); a duration
+/// or hold outside its range is refused the same way.
+#[test]
+fn absurd_periods_and_durations_are_refused() {
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenarios/paper-experiment.bench.toml");
+    let text = std::fs::read_to_string(&src).unwrap();
+    let dir = std::env::temp_dir().join(format!("uwml_fs_period_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (h, ok) in [("1e-300", false), ("1e-5", false), ("0.001", true)] {
+        let line = text
+            .lines()
+            .find(|l| l.trim_start().starts_with("h_s"))
+            .unwrap();
+        let f = dir.join(format!("h{h}.bench.toml"));
+        std::fs::write(&f, text.replace(line, &format!("h_s = {h}"))).unwrap();
+        let args: Vec<String> = ["--bus", "mem://fs_period", "--lockstep", "--scenario"]
+            .iter()
+            .map(|s| s.to_string())
+            .chain([f.to_str().unwrap().to_string()])
+            .collect();
+        let a = uwml_firmware_sim::cli::parse_args(&args).unwrap().unwrap();
+        let r = uwml_firmware_sim::DriveBusSim::new(&a.plant);
+        if ok {
+            assert!(r.is_ok(), "{h}");
+            continue;
+        }
+        let e = r.err().expect("refused").to_string();
+        assert!(
+            e.contains("timing.h_s") && e.contains(" s") && e.contains("[1e-4, 0.1]"),
+            "{h}: {e}"
+        );
+    }
+    let a = uwml_firmware_sim::cli::parse_args(
+        &["--bus", "mem://fs_dur", "--lockstep"].map(String::from),
+    )
+    .unwrap()
+    .unwrap();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    for (d, hold) in [
+        (Some(f64::NAN), 2.0),
+        (Some(1e300), 2.0),
+        (None, 1e300),
+        (None, f64::NAN),
+    ] {
+        let mut sim = uwml_firmware_sim::DriveBusSim::new(&a.plant).unwrap();
+        let b = uwml_can::open("mem://fs_dur").unwrap();
+        let e = uwml_firmware_sim::bus_sim::run(b, &mut sim, true, d, hold, &stop)
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(e.contains("allowed") && e.contains(" s"), "{e}");
+    }
+}
+
+/// `--faults /dev/zero` is refused after 1 MiB (before: read until out of memory).
+#[test]
+fn the_fault_file_read_is_bounded() {
+    let args: Vec<String> = ["--bus", "mem://fs_zero", "--faults", "/dev/zero"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let e = uwml_firmware_sim::cli::parse_args(&args)
+        .err()
+        .expect("refused");
+    let m = e.to_string();
+    assert!(m.contains("/dev/zero") && m.contains("1 MiB"), "{m}");
+}
