@@ -252,6 +252,12 @@ fn range_f(
     let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && v <= hi;
     if !ok {
         let b = if lo_open { "(" } else { "[" };
+        // Exponent form for huge or tiny values: a message, not 300 digits.
+        let v = if v == 0.0 || !v.is_finite() || (v.abs() >= 1e-4 && v.abs() < 1e7) {
+            format!("{v}")
+        } else {
+            format!("{v:e}")
+        };
         return Err(err(
             key,
             format!("{v} {unit}: allowed {b}{lo}, {hi}] {unit}"),

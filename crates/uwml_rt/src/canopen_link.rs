@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use uwml_can::{BusError, BusErrorKind, CanBus, Frame};
 use uwml_canopen::drive::MasterConfig;
 use uwml_canopen::ds402::{objects as obj, State402};
-use uwml_canopen::master::{Actions, BootOptions, BootPhase, Event, Master};
+use uwml_canopen::master::{Actions, BootError, BootOptions, BootPhase, Event, Master};
 use uwml_core::math::Vec3;
 
 use crate::link::{DriveCheck, DriveLink, Feedback, LinkError};
@@ -49,6 +49,13 @@ pub struct CanopenLink {
     sync_at_start: u64,
     /// Frames of the boot (unbounded: the boot may allocate; the cycle does not).
     boot_log: Vec<(u64, Frame, bool)>,
+    /// Polled by the boot (see [`CanopenLink::set_stop`]).
+    stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// The master's boot failure as it was reported (its event is cleared with the actions),
+    /// with the phase it happened in.
+    boot_failure: Option<(BootPhase, BootError)>,
+    /// The last boot phase seen before a failure (for the message).
+    boot_phase_seen: BootPhase,
     booting: bool,
     last_sync_ns: Option<u64>,
 }
@@ -106,7 +113,16 @@ impl CanopenLink {
             boot_log: Vec::new(),
             booting: true,
             last_sync_ns: None,
+            stop: None,
+            boot_failure: None,
+            boot_phase_seen: BootPhase::Idle,
         })
+    }
+
+    /// The stop flag (SIGINT/SIGTERM) the boot polls: a stop request during the boot ends it
+    /// (the drives are put back by [`DriveLink::shutdown`]) instead of enabling them first.
+    pub fn set_stop(&mut self, flag: std::sync::Arc<std::sync::atomic::AtomicBool>) {
+        self.stop = Some(flag);
     }
 
     /// The master (read-only), e.g. for tests.
@@ -185,6 +201,9 @@ impl CanopenLink {
                 }
                 Event::HeartbeatLost { node } => {
                     self.hb_lost.get_or_insert(node.get());
+                }
+                Event::BootFailed(b) => {
+                    self.boot_failure.get_or_insert((self.boot_phase_seen, b));
                 }
                 _ => {}
             }
@@ -420,15 +439,26 @@ impl DriveLink for CanopenLink {
             match phase {
                 BootPhase::Done => break,
                 BootPhase::Failed => {
-                    let mut why = String::from("boot failed");
-                    for e in self.actions.events.as_slice() {
-                        if let Event::BootFailed(b) = e {
-                            why = format!("boot failed: {b}");
-                        }
-                    }
+                    // The event was taken when the actions were flushed (handle_events).
+                    let why = match self.boot_failure {
+                        Some((ph, b)) => format!("boot failed in phase {ph:?}: {b}"),
+                        None => format!(
+                            "boot failed after phase {:?} (no cause reported)",
+                            self.boot_phase_seen
+                        ),
+                    };
                     return Err(LinkError::Other(why));
                 }
-                _ => {}
+                p => self.boot_phase_seen = p,
+            }
+            if self
+                .stop
+                .as_ref()
+                .is_some_and(|f| crate::rtos::stop_requested(f))
+            {
+                return Err(LinkError::Other(format!(
+                    "boot stopped by a signal in phase {phase:?}"
+                )));
             }
             if Instant::now() >= t_end {
                 return Err(LinkError::Other(format!(

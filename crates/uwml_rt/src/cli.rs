@@ -215,6 +215,16 @@ fn host_conditions(rt: &str) -> String {
 
 /// `uwml rt`.
 pub fn cli_main(args: &[String]) -> i32 {
+    // The stop handler first, before parsing, reading or booting: a SIGINT/SIGTERM from the
+    // first instruction on is a stop request (the boot and every loop poll the flag), never
+    // lost to the default action or to an inherited "ignore".
+    let stop = match crate::rtos::stop_flag() {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("uwml rt: {e}");
+            return 1;
+        }
+    };
     let a = match parse_args(args) {
         Ok(Some(a)) => a,
         Ok(None) => {
@@ -226,7 +236,7 @@ pub fn cli_main(args: &[String]) -> i32 {
             return 2;
         }
     };
-    match run(&a) {
+    match run(&a, &stop) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("uwml rt: {e}");
@@ -256,16 +266,19 @@ pub enum RtError {
     /// The stop signal handler could not be installed.
     #[error(transparent)]
     Rtos(#[from] RtosError),
-    /// The report's directory could not be created.
-    #[error("{}: {source}", dir.display())]
-    ReportDirectory {
-        /// The directory.
-        dir: PathBuf,
-        /// Why.
-        source: std::io::Error,
+    /// An output file (`--report`, `--telemetry`, `--bus-log`) cannot be used; checked before
+    /// anything moves.
+    #[error("{flag} {}: {why}", path.display())]
+    Output {
+        /// The flag.
+        flag: String,
+        /// The file.
+        path: PathBuf,
+        /// Why (exists, no directory, the same file as another output or the configuration).
+        why: String,
     },
     /// The report could not be written.
-    #[error("{}: cannot write the report: {source}", path.display())]
+    #[error("{}: the report could not be written: {source}", path.display())]
     ReportWrite {
         /// The report file.
         path: PathBuf,
@@ -279,10 +292,77 @@ pub enum RtError {
 #[error("{0}")]
 pub struct UsageError(pub String);
 
-fn run(a: &Args) -> Result<i32, RtError> {
+/// Check the output files before anything moves: each must not exist yet (there is no
+/// overwrite flag: a report of an earlier run is evidence), its directory must exist (no silent
+/// creation), and no two outputs nor an output and the configuration may be the same file.
+pub fn check_outputs(a: &Args) -> Result<(), RtError> {
+    let outs: Vec<(&str, &PathBuf)> = [
+        ("--report", a.report.as_ref()),
+        ("--telemetry", a.telemetry.as_ref()),
+        ("--bus-log", a.bus_log.as_ref()),
+    ]
+    .into_iter()
+    .filter_map(|(f, p)| p.map(|p| (f, p)))
+    .collect();
+    let bad = |flag: &str, p: &PathBuf, why: String| RtError::Output {
+        flag: flag.to_string(),
+        path: p.clone(),
+        why,
+    };
+    // Same file: compare the absolute paths with the directory resolved (the file itself does
+    // not exist yet, except the configuration).
+    let canon = |p: &PathBuf| -> Option<PathBuf> {
+        let dir = match p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            Some(d) => d.canonicalize().ok()?,
+            None => std::env::current_dir().ok()?.canonicalize().ok()?,
+        };
+        Some(dir.join(p.file_name()?))
+    };
+    let cfg = a.config.as_ref().and_then(|c| c.canonicalize().ok());
+    for (i, (flag, p)) in outs.iter().enumerate() {
+        if p.file_name().is_none() {
+            return Err(bad(flag, p, "not a file name".into()));
+        }
+        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if !dir.is_dir() {
+                return Err(bad(
+                    flag,
+                    p,
+                    format!(
+                        "the directory {} does not exist (create it first)",
+                        dir.display()
+                    ),
+                ));
+            }
+        }
+        let c = canon(p);
+        if c.is_some() && c == cfg {
+            return Err(bad(flag, p, "is the configuration file (--config)".into()));
+        }
+        if p.symlink_metadata().is_ok() {
+            return Err(bad(
+                flag,
+                p,
+                "exists (remove it or name a new file; an earlier run's output is not overwritten)"
+                    .into(),
+            ));
+        }
+        for (flag2, p2) in &outs[..i] {
+            if c.is_some() && c == canon(p2) {
+                return Err(bad(flag, p, format!("is also {flag2}")));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn run(a: &Args, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result<i32, RtError> {
     let (Some(cfg_path), Some(bus)) = (a.config.as_ref(), a.bus.as_ref()) else {
         return Err(RtError::MissingArgs);
     };
+    if !a.check {
+        check_outputs(a)?;
+    }
     let cfg = RtConfig::load(cfg_path).map_err(BuildError::from)?;
     let RtParts {
         master: mcfg,
@@ -296,8 +376,8 @@ fn run(a: &Args) -> Result<i32, RtError> {
         .duration_s
         .unwrap_or(cfg.trajectory.gait_cycles * gait.path.period);
 
-    let stop = crate::rtos::stop_flag()?;
     let mut link = CanopenLink::open(bus, mcfg, a.lockstep)?;
+    link.set_stop(std::sync::Arc::clone(stop));
 
     if a.check {
         println!(
@@ -305,6 +385,10 @@ fn run(a: &Args) -> Result<i32, RtError> {
             cfg.file.display(),
             mcfg.n_drives()
         );
+        // The joint mapping as read (by label): a node on the wrong joint shows here first.
+        for l in crate::drives::mapping_lines(&mcfg) {
+            println!("mapping: {l}");
+        }
         let checks = link.check()?;
         let mut ok = true;
         for c in &checks {
@@ -365,10 +449,36 @@ fn run(a: &Args) -> Result<i32, RtError> {
 
     // Boot; hold the leg against gravity and buoyancy from the first enabled cycle.
     let hold = |q: &Vec3| nominal.bias(q, &[0.0; 3]);
+    if crate::rtos::stop_requested(stop) {
+        // A stop before the boot: nothing was enabled, nothing moves.
+        return stopped_before_cyclic(a, &cfg, bus, &rt, "before the boot");
+    }
     let q0 = match link.boot(&hold) {
         Ok(q) => q,
         Err(e) => {
             let _ = link.shutdown();
+            if crate::rtos::stop_requested(stop) {
+                return stopped_before_cyclic(a, &cfg, bus, &rt, "during the boot");
+            }
+            // Still a report (the boot's failure in it), then the error (exit 1).
+            let mut report = crate::report::Report {
+                lockstep: a.lockstep,
+                host: host_conditions(&rt),
+                controller: cfg.controller.kind.name().to_string(),
+                bus: bus.clone(),
+                missed_cycle_tolerance: n_tol,
+                outcome: "boot_failed",
+                ..Default::default()
+            };
+            report.boot_failure = Some(e.to_string());
+            if let Some(p) = &a.report {
+                if let Err(source) = write_new(p, &report.to_json()) {
+                    eprintln!(
+                        "uwml rt: {}: the report could not be written: {source}",
+                        p.display()
+                    );
+                }
+            }
             return Err(e.into());
         }
     };
@@ -412,7 +522,7 @@ fn run(a: &Args) -> Result<i32, RtError> {
         controller: cfg.controller.kind.name().to_string(),
         host: host_conditions(&rt),
     };
-    let res = run_loop(&mut link, &mut core, &opts, &recorder, &stop);
+    let res = run_loop(&mut link, &mut core, &opts, &recorder, stop);
     let _ = link.shutdown();
     drop(cpu_latency);
     crate::rtos::leave_realtime();
@@ -423,22 +533,68 @@ fn run(a: &Args) -> Result<i32, RtError> {
         eprintln!("uwml rt: {e}");
     }
     print!("{}", report.summary());
-    if let Some(p) = &a.report {
-        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| RtError::ReportDirectory {
-                dir: dir.to_path_buf(),
-                source,
-            })?;
-        }
-        std::fs::write(p, report.to_json()).map_err(|source| RtError::ReportWrite {
-            path: p.clone(),
-            source,
-        })?;
-    }
-    Ok(match report.outcome {
+    let code = match report.outcome {
         "fault" => 3,
         _ => 0,
-    })
+    };
+    if let Some(p) = &a.report {
+        // The outcome's exit code wins over the report's (a fault stays 3): the leg's state
+        // is what the caller must act on; the message says the report is missing.
+        if let Err(source) = write_new(p, &report.to_json()) {
+            let e = RtError::ReportWrite {
+                path: p.clone(),
+                source,
+            };
+            eprintln!("uwml rt: {e}");
+            return Ok(if code == 0 { 1 } else { code });
+        }
+    }
+    Ok(code)
+}
+
+/// Write a file that must not exist yet (checked before the run; created now, exclusively).
+fn write_new(p: &std::path::Path, text: &str) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(p)?;
+    f.write_all(text.as_bytes())?;
+    f.sync_all()
+}
+
+/// A stop request before the cyclic phase: nothing was enabled (or the boot's enable was cut
+/// short and the drives were put back): outcome `stopped`, exit 0, the report still written.
+fn stopped_before_cyclic(
+    a: &Args,
+    cfg: &RtConfig,
+    bus: &str,
+    rt: &str,
+    when: &str,
+) -> Result<i32, RtError> {
+    eprintln!("uwml rt: stop requested {when}: nothing moved");
+    let report = crate::report::Report {
+        lockstep: a.lockstep,
+        host: host_conditions(rt),
+        controller: cfg.controller.kind.name().to_string(),
+        bus: bus.to_string(),
+        outcome: "stopped",
+        ..Default::default()
+    };
+    print!("{}", report.summary());
+    if let Some(p) = &a.report {
+        if let Err(source) = write_new(p, &report.to_json()) {
+            eprintln!(
+                "uwml rt: {}",
+                RtError::ReportWrite {
+                    path: p.clone(),
+                    source
+                }
+            );
+            return Ok(1);
+        }
+    }
+    Ok(0)
 }
 
 /// The compute deadline after SYNC [µs]: the RPDOs must be on the wire before the next SYNC;

@@ -214,7 +214,11 @@ impl Ctx<'_> {
         if !v.is_finite() || v > hi || v < lo || (open_lo && v == lo) {
             return Err(self.err(
                 &full,
-                format!("{v} {unit} is outside the allowed range {}", range()),
+                format!(
+                    "{} {unit} is outside the allowed range {}",
+                    short(v),
+                    range()
+                ),
             ));
         }
         Ok(v)
@@ -301,8 +305,9 @@ impl Ctx<'_> {
                 return Err(self.err(
                     &key_j,
                     format!(
-                        "joint {}: {x} {unit} is outside the allowed range {range}",
-                        j + 1
+                        "joint {}: {} {unit} is outside the allowed range {range}",
+                        j + 1,
+                        short(x)
                     ),
                 ));
             }
@@ -341,10 +346,10 @@ const TOP_KEYS: &[&str] = &[
 impl RtConfig {
     /// Read and validate `path`.
     pub fn load(path: &Path) -> Result<RtConfig, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+        let text = read_input(path).map_err(|message| ConfigError {
             file: path.to_path_buf(),
             key: String::new(),
-            message: format!("cannot read: {e}"),
+            message,
         })?;
         RtConfig::parse(&text, path)
     }
@@ -616,6 +621,42 @@ impl RtConfig {
     }
 }
 
+/// A number for a message: plain when short, else in exponent form (`1e300`, not 301 digits).
+pub fn short(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (x.abs() >= 1e-4 && x.abs() < 1e7) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// The largest input file `uwml rt` reads [bytes]: a configuration is a few kB; the bound
+/// keeps `--config /dev/zero` (or a wrong path to a large file) from reading until memory runs out.
+pub const MAX_INPUT_BYTES: u64 = 1 << 20;
+
+/// Read a text input file of at most [`MAX_INPUT_BYTES`]; the error says why (without the path,
+/// which the caller's message names).
+pub fn read_input(path: &Path) -> Result<String, String> {
+    use std::io::Read;
+    let f = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
+    let mut buf = Vec::new();
+    f.take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut buf)
+        .map_err(|e| format!("cannot read: {e}"))?;
+    if buf.len() as u64 > MAX_INPUT_BYTES {
+        return Err(format!(
+            "cannot read: larger than {} MiB, the limit for an input file",
+            MAX_INPUT_BYTES >> 20
+        ));
+    }
+    String::from_utf8(buf).map_err(|e| {
+        format!(
+            "cannot read: not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -632,6 +673,17 @@ dq_max_rad_s = [3, 3, 3]
 
     fn parse(s: &str) -> Result<RtConfig, ConfigError> {
         RtConfig::parse(s, Path::new("x.toml"))
+    }
+
+    #[test]
+    fn huge_and_tiny_numbers_print_short_in_messages() {
+        let e = RtConfig::parse("[run]\npost_stop_s = 1e300\n", Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("1e300 s"), "{e}");
+        assert!(e.len() < 200, "{e}");
+        assert_eq!(short(0.5), "0.5");
+        assert_eq!(short(1e-300), "1e-300");
     }
 
     #[test]

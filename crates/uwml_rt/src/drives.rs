@@ -295,9 +295,18 @@ node = 3
         );
         // Nodes and labels both permuted: node 3 drives the hip yaw.
         let swapped = DRIVES
-            .replace("joint = \"hip_yaw\"\nnode = 1", "joint = \"hip_yaw\"\nnode = 9")
-            .replace("joint = \"knee_pitch\"\nnode = 3", "joint = \"knee_pitch\"\nnode = 1")
-            .replace("joint = \"hip_yaw\"\nnode = 9", "joint = \"hip_yaw\"\nnode = 3");
+            .replace(
+                "joint = \"hip_yaw\"\nnode = 1",
+                "joint = \"hip_yaw\"\nnode = 9",
+            )
+            .replace(
+                "joint = \"knee_pitch\"\nnode = 3",
+                "joint = \"knee_pitch\"\nnode = 1",
+            )
+            .replace(
+                "joint = \"hip_yaw\"\nnode = 9",
+                "joint = \"hip_yaw\"\nnode = 3",
+            );
         let c = master_config(&cfg(&swapped).unwrap()).unwrap();
         assert_eq!(mapping_lines(&c)[0], "node 3 -> joint 1 hip_yaw");
         assert_eq!(mapping_lines(&c)[2], "node 1 -> joint 3 knee_pitch");

@@ -70,8 +70,11 @@ pub struct Report {
     pub sync_offset: u64,
     /// Telemetry records that could not be written (0 in a healthy run).
     pub telemetry_dropped: u64,
-    /// How the run ended: "completed", "stopped" (signal), "fault".
+    /// How the run ended: "completed", "stopped" (signal), "fault", "boot_failed".
     pub outcome: &'static str,
+    /// Why the boot failed (node, phase, object index:sub, abort or timeout); in the JSON only
+    /// when the boot failed.
+    pub boot_failure: Option<String>,
 }
 
 fn esc(s: &str) -> String {
@@ -185,6 +188,9 @@ impl Report {
         let _ = writeln!(s, "  \"sync_offset\": {},", self.sync_offset);
         let _ = writeln!(s, "  \"schedule_slips\": {},", self.schedule_slips);
         let _ = writeln!(s, "  \"telemetry_dropped\": {},", self.telemetry_dropped);
+        if let Some(b) = &self.boot_failure {
+            let _ = writeln!(s, "  \"boot_failure\": \"{}\",", esc(b));
+        }
         let _ = writeln!(s, "  \"outcome\": \"{}\"", self.outcome);
         s.push_str("}\n");
         s

@@ -355,6 +355,7 @@ pub fn run_loop(
         sync_offset: off,
         schedule_slips: slips,
         telemetry_dropped: 0,
+        boot_failure: None,
         outcome: match sup.state() {
             SupervisorState::Safe { fault: Some(_) }
             | SupervisorState::Stopping { fault: Some(_) } => "fault",

@@ -251,6 +251,9 @@ pub struct Supervisor {
     fault: Option<FaultRecord>,
     stop_cycle: Option<u64>,
     max_missed_run: u32,
+    /// Consecutive missed cycles up to now, in every state (the fault ends control, not the
+    /// count: a lost bus misses every cycle of the hold after the stop too).
+    missed_streak: u32,
     missed_total: u64,
     silent_run: u32,
     bus_gone: bool,
@@ -268,6 +271,7 @@ impl Supervisor {
             fault: None,
             stop_cycle: None,
             max_missed_run: 0,
+            missed_streak: 0,
             missed_total: 0,
             silent_run: 0,
             bus_gone: false,
@@ -338,6 +342,10 @@ impl Supervisor {
         let missed = !o.feedback_complete || o.late_send;
         if missed {
             self.missed_total += 1;
+            self.missed_streak = self.missed_streak.saturating_add(1);
+            self.max_missed_run = self.max_missed_run.max(self.missed_streak);
+        } else {
+            self.missed_streak = 0;
         }
         self.silent_run = if o.feedback_none {
             self.silent_run + 1
@@ -422,7 +430,6 @@ impl Supervisor {
                 SupervisorState::Holding { missed } => missed + 1,
                 _ => 1,
             };
-            self.max_missed_run = self.max_missed_run.max(run);
             if run > self.params.missed_tolerance {
                 // Every drive silent for the whole run: the drives' side of the bus is gone
                 // (cable, hub); otherwise one drive's feedback is lost.
@@ -545,6 +552,25 @@ mod tests {
         assert!(s.fault().is_none());
         assert_eq!(s.missed_total(), 30);
         assert_eq!(s.max_missed_run(), 3);
+    }
+
+    /// The longest run counts the missed cycles after the fault as well (seen: 2004 missed in a
+    /// row after a lost bus reported as 4, the N + 1 before the fault).
+    #[test]
+    fn the_longest_missed_run_goes_on_after_the_fault() {
+        let mut s = Supervisor::new(params());
+        for k in 0..2004u64 {
+            let o = Observation {
+                feedback_complete: false,
+                ..nominal(k)
+            };
+            s.step(&o);
+        }
+        assert!(s.fault().is_some());
+        assert_eq!(s.missed_total(), 2004);
+        assert_eq!(s.max_missed_run(), 2004);
+        s.step(&nominal(2004));
+        assert_eq!(s.max_missed_run(), 2004);
     }
 
     #[test]
