@@ -182,7 +182,7 @@ impl DriveBusSim {
         // (docs/canopen.md: 250 µs – 100 ms) the loops make no sense, and a period that rounds
         // to 0 µs never advances the drives' clock (h_s = 1e-300 spun forever).
         let h = physics.h;
-        if !(h >= MIN_PERIOD_S && h <= MAX_PERIOD_S) {
+        if !(MIN_PERIOD_S..=MAX_PERIOD_S).contains(&h) {
             return Err(DriveSimError::Scenario(format!(
                 "scenario {:?}: timing.h_s = {h:e} s (the bench file's period): allowed [{MIN_PERIOD_S:e}, {MAX_PERIOD_S}] s",
                 physics.scenario.name
@@ -450,7 +450,7 @@ pub fn run(
             )));
         }
     }
-    if !(hold_s >= 0.0 && hold_s <= MAX_HOLD_S) {
+    if !(0.0..=MAX_HOLD_S).contains(&hold_s) {
         return Err(DriveSimError::Scenario(format!(
             "hold {hold_s:e} s (--hold): allowed [0, {MAX_HOLD_S}] s"
         )));

@@ -103,10 +103,10 @@ fn absurd_periods_and_durations_are_refused() {
     ] {
         let mut sim = uwml_firmware_sim::DriveBusSim::new(&a.plant).unwrap();
         let b = uwml_can::open("mem://fs_dur").unwrap();
-        let e = uwml_firmware_sim::bus_sim::run(b, &mut sim, true, d, hold, &stop)
-            .err()
-            .expect("refused")
-            .to_string();
+        let Err(e) = uwml_firmware_sim::bus_sim::run(b, &mut sim, true, d, hold, &stop) else {
+            panic!("{d:?} s, hold {hold} s: accepted");
+        };
+        let e = e.to_string();
         assert!(e.contains("allowed") && e.contains(" s"), "{e}");
     }
 }
@@ -118,9 +118,8 @@ fn the_fault_file_read_is_bounded() {
         .iter()
         .map(|s| s.to_string())
         .collect();
-    let e = uwml_firmware_sim::cli::parse_args(&args)
-        .err()
-        .expect("refused");
-    let m = e.to_string();
+    let Err(m) = uwml_firmware_sim::cli::parse_args(&args) else {
+        panic!("accepted");
+    };
     assert!(m.contains("/dev/zero") && m.contains("1 MiB"), "{m}");
 }

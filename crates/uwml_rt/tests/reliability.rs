@@ -165,7 +165,7 @@ fn sigint_in_the_first_milliseconds_stops_uwml_rt() {
         });
         std::thread::sleep(Duration::from_millis(200));
         let report = dir.join(format!("r{delay_ms}.json"));
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_uwml-rt"))
+        let mut child = spawn_cmd(env!("CARGO_BIN_EXE_uwml-rt"), 0)
             .args(s(&[
                 "--config",
                 &demo(),
@@ -221,4 +221,76 @@ fn sigint_in_the_first_milliseconds_stops_uwml_rt() {
     use std::io::Write;
     hub_stop.write_all(b"x").unwrap();
     hub.join().unwrap();
+}
+
+/// The program to start: directly when `ignore_int` is 0 (the default action: a signal before
+/// main ends the process, nothing moved), else through `sh` with SIGINT ignored, as a shell
+/// script's `cmd &` starts it: there a signal before the handler is installed is lost, which
+/// is how the stop of the first ~30–60 ms went missing.
+fn spawn_cmd(bin: &str, ignore_int: u64) -> std::process::Command {
+    if ignore_int == 0 {
+        return std::process::Command::new(bin);
+    }
+    let mut c = std::process::Command::new("sh");
+    c.args(["-c", "trap '' INT; exec \"$0\" \"$@\"", bin]);
+    c
+}
+
+/// The deterministic form of the lost early signal: `--config` is a FIFO, so `uwml-rt` blocks
+/// reading its configuration (before the boot) while SIGINT arrives (ignored by the starting
+/// shell, as for `cmd &` in a script); then the configuration is written. The runtime must stop
+/// before the gait (outcome stopped, exit 0), not run the whole job.
+#[test]
+fn sigint_while_the_configuration_is_read_is_not_lost() {
+    let dir = tmpdir("sigfifo");
+    let fifo = dir.join("cfg.toml");
+    let _ = std::fs::remove_file(&fifo);
+    assert!(std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let report = dir.join("r.json");
+    let mut child = spawn_cmd(env!("CARGO_BIN_EXE_uwml-rt"), 1)
+        .args(s(&[
+            "--config",
+            fifo.to_str().unwrap(),
+            "--bus",
+            "mem://rel_sigfifo",
+            "--lockstep",
+            "--report",
+            report.to_str().unwrap(),
+        ]))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
+    std::fs::write(
+        &fifo,
+        std::fs::read(repo().join("configs/demo.toml")).unwrap(),
+    )
+    .unwrap();
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break Some(st);
+        }
+        if t0.elapsed() > Duration::from_secs(20) {
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    if status.is_none() {
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+    let rep = std::fs::read_to_string(&report).unwrap_or_default();
+    assert_eq!(status.and_then(|s| s.code()), Some(0), "{rep}");
+    assert!(rep.contains("\"outcome\": \"stopped\""), "{rep}");
 }

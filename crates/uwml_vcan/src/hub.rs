@@ -570,7 +570,13 @@ impl Hub {
         self.flush_all();
         self.flush_log(true);
         if let Some(l) = self.log.as_mut() {
-            l.sync_data().map_err(|e| format!("--log: {e}"))?;
+            // A FIFO or a terminal cannot be synced (EINVAL); that is not a lost log.
+            match l.sync_data() {
+                Err(e) if e.kind() != io::ErrorKind::InvalidInput => {
+                    return Err(format!("--log: {e}"))
+                }
+                _ => {}
+            }
         }
         let mut s = self.stats.clone();
         s.run_s = self.mono0.elapsed().as_secs_f64();

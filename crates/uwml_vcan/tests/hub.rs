@@ -738,7 +738,7 @@ fn an_overlong_channel_name_gets_an_error_reply() {
 fn sigint_in_the_first_milliseconds_stops_uwml_vcan() {
     use std::os::unix::process::ExitStatusExt;
     for delay_ms in [0u64, 5, 20, 50] {
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_uwml-vcan"))
+        let mut child = spawn_cmd(env!("CARGO_BIN_EXE_uwml-vcan"), 0)
             .args(["--port", "0", "--quiet"])
             .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::null())
@@ -773,4 +773,75 @@ fn sigint_in_the_first_milliseconds_stops_uwml_vcan() {
             assert!(out.contains("uwml vcan stats:"), "{delay_ms} ms: {out}");
         }
     }
+}
+
+/// The program to start: directly when `ignore_int` is 0 (the default action: a signal before
+/// main ends the process, nothing moved), else through `sh` with SIGINT ignored, as a shell
+/// script's `cmd &` starts it: there a signal before the handler is installed is lost, which
+/// is how the stop of the first ~30–60 ms went missing.
+fn spawn_cmd(bin: &str, ignore_int: u64) -> std::process::Command {
+    if ignore_int == 0 {
+        return std::process::Command::new(bin);
+    }
+    let mut c = std::process::Command::new("sh");
+    c.args(["-c", "trap '' INT; exec \"$0\" \"$@\"", bin]);
+    c
+}
+
+/// The deterministic form of the lost early signal: `--log` is a FIFO, so the hub blocks while
+/// it opens its log, before serving; SIGINT arrives then (SIGINT ignored by the starting shell,
+/// as for `cmd &` in a script). The hub must stop once the open returns, not serve on.
+#[test]
+fn sigint_while_the_hub_is_still_starting_is_not_lost() {
+    let dir = std::env::temp_dir().join(format!("uwml_vcan_fifo_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fifo = dir.join("log.fifo");
+    let _ = std::fs::remove_file(&fifo);
+    assert!(std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let mut child = spawn_cmd(env!("CARGO_BIN_EXE_uwml-vcan"), 1)
+        .args(["--port", "0", "--quiet", "--log", fifo.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Let it reach the open of the FIFO (it blocks there until a reader comes).
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
+    let reader = {
+        let f = fifo.clone();
+        std::thread::spawn(move || {
+            let mut r = std::fs::File::open(f).unwrap();
+            let mut v = Vec::new();
+            let _ = r.read_to_end(&mut v);
+        })
+    };
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break Some(st);
+        }
+        if t0.elapsed() > Duration::from_secs(5) {
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    if status.is_none() {
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+    reader.join().unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(
+        status.and_then(|s| s.code()),
+        Some(0),
+        "the early SIGINT was lost: the hub served on"
+    );
 }
