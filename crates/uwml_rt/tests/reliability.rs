@@ -294,3 +294,96 @@ fn sigint_while_the_configuration_is_read_is_not_lost() {
     assert_eq!(status.and_then(|s| s.code()), Some(0), "{rep}");
     assert!(rep.contains("\"outcome\": \"stopped\""), "{rep}");
 }
+
+/// `uwml-rt --check` prints the node -> joint mapping it read (by label): with the drive tables
+/// of configs/demo.toml reordered, still node 1 -> hip_yaw, node 2 -> hip_pitch, node 3 ->
+/// knee_pitch; a wrong label is refused before any frame is sent.
+#[test]
+fn check_prints_the_mapping_by_label() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let cfg = uwml_vcan::hub::HubConfig::from_args(&s(&["--host", "127.0.0.1", "--port", "0"]))
+        .unwrap()
+        .unwrap();
+    let mut h = uwml_vcan::hub::Hub::bind(cfg).unwrap();
+    let port = h.local_addr().port();
+    let (rx, mut hub_stop) = std::os::unix::net::UnixStream::pair().unwrap();
+    let hub = std::thread::spawn(move || {
+        let _ = h.run(Some(&rx));
+    });
+    let uri = format!("socketcand://127.0.0.1:{port}/vcan0");
+    let a = uwml_firmware_sim::cli::parse_args(&s(&["--bus", &uri, "--lockstep"]))
+        .unwrap()
+        .unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let stop2 = Arc::clone(&stop);
+    let uri2 = uri.clone();
+    let plant = std::thread::spawn(move || {
+        let mut sim = uwml_firmware_sim::DriveBusSim::new(&a.plant).unwrap();
+        let b = uwml_can::open(&uri2).unwrap();
+        let _ = uwml_firmware_sim::bus_sim::run(b, &mut sim, true, a.duration, a.hold, &stop2);
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    let orig = std::fs::read_to_string(repo().join("configs/demo.toml")).unwrap();
+    let i = orig.find("[[drives.drive]]").unwrap();
+    let t: Vec<&str> = orig[i..]
+        .split("[[drives.drive]]")
+        .filter(|x| !x.trim().is_empty())
+        .collect();
+    let reordered = format!(
+        "{}[[drives.drive]]{}[[drives.drive]]{}[[drives.drive]]{}",
+        &orig[..i],
+        t[2],
+        t[0],
+        t[1]
+    );
+    let dir = tmpdir("check_map");
+    let f = dir.join("reordered.toml");
+    std::fs::write(&f, &reordered).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_uwml-rt"))
+        .args(s(&[
+            "--config",
+            f.to_str().unwrap(),
+            "--bus",
+            &uri,
+            "--check",
+        ]))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    for l in [
+        "mapping: node 1 -> joint 1 hip_yaw",
+        "mapping: node 2 -> joint 2 hip_pitch",
+        "mapping: node 3 -> joint 3 knee_pitch",
+    ] {
+        assert!(text.contains(l), "{l}: {text}");
+    }
+    let bad = dir.join("elbow.toml");
+    std::fs::write(
+        &bad,
+        orig.replace("joint = \"knee_pitch\"", "joint = \"elbow\""),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_uwml-rt"))
+        .args(s(&[
+            "--config",
+            bad.to_str().unwrap(),
+            "--bus",
+            &uri,
+            "--check",
+        ]))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("drives.drive[2].joint") && err.contains("\"elbow\""),
+        "{err}"
+    );
+    stop.store(true, Ordering::Relaxed);
+    plant.join().unwrap();
+    use std::io::Write;
+    hub_stop.write_all(b"x").unwrap();
+    hub.join().unwrap();
+}
