@@ -667,3 +667,181 @@ fn unix_socket_clients_share_the_bus_with_tcp_clients() {
     let e = HubConfig::from_args(&["--unix".to_string(), "rel.sock".to_string()]).unwrap_err();
     assert!(e.contains("absolute socket path of 2–107 bytes"), "{e}");
 }
+
+/// Values that parse but are not numbers in range (NaN, inf) are errors, not a panic in
+/// `Duration::from_secs_f64`; an integer out of range says its range, not "not a number".
+#[test]
+fn nan_and_out_of_range_arguments_are_named_errors() {
+    let args = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    for v in ["nan", "NaN", "inf", "-inf", "1e400"] {
+        let e = HubConfig::from_args(&args(&["--duration", v])).unwrap_err();
+        assert!(e.contains("--duration") && e.contains(" s"), "{v}: {e}");
+    }
+    assert_eq!(uwml_vcan::hub::cli_main(&args(&["--duration", "nan"])), 2);
+    let e = HubConfig::from_args(&args(&["--port", "70000"])).unwrap_err();
+    assert!(e.contains("70000 is outside 0–65535"), "{e}");
+    assert!(!e.contains("not a number"), "{e}");
+    let e = HubConfig::from_args(&args(&["--port", "-1"])).unwrap_err();
+    assert!(e.contains("outside 0–65535"), "{e}");
+    let e = HubConfig::from_args(&args(&["--port", "http"])).unwrap_err();
+    assert!(e.contains("not a number"), "{e}");
+    // A message, not Rust's debug form of an Option.
+    let e = HubConfig::from_args(&args(&["--cycle-clock", "tai"])).unwrap_err();
+    assert!(e.contains("\"tai\"") && !e.contains("Some("), "{e}");
+}
+
+/// Channels whose last client left and that carried no frame are freed: 3000 clients opening
+/// a name each leave nothing in the hub or its stats; a channel with traffic keeps its figures.
+#[test]
+fn channels_are_freed_when_their_last_client_leaves() {
+    let hub = start(HubConfig {
+        max_clients: 1024,
+        ..HubConfig::default()
+    });
+    for k in 0..3000 {
+        let s = raw_join(hub.addr, &format!("ch{k}"));
+        drop(s);
+    }
+    let mut a = raw_join(hub.addr, "busy");
+    a.write_all(b"< send 123 1 ff >").unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    drop(a);
+    std::thread::sleep(Duration::from_millis(100));
+    let s = hub.stop();
+    let names: Vec<&str> = s.channels.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, vec!["busy"], "{} channels kept", names.len());
+    assert_eq!(s.clients_total, 3001);
+}
+
+/// An `open` with a 200-character name gets an error reply that says what is allowed (before,
+/// no reply at all: the client waited for `< ok >` forever), and the client may try again.
+#[test]
+fn an_overlong_channel_name_gets_an_error_reply() {
+    let hub = start(HubConfig::default());
+    let mut s = TcpStream::connect(hub.addr).unwrap();
+    assert_eq!(read_once(&mut s), b"< hi >");
+    let long = "x".repeat(200);
+    s.write_all(format!("< open {long} >").as_bytes()).unwrap();
+    let r = String::from_utf8(read_once(&mut s)).unwrap();
+    assert!(r.starts_with("< error ") && r.ends_with(" >"), "{r}");
+    assert!(r.contains("1–64"), "{r}");
+    s.write_all(b"< open vcan0 >").unwrap();
+    assert_eq!(read_once(&mut s), b"< ok >");
+    drop(s);
+    hub.stop();
+}
+
+/// SIGINT 0, 5, 20 and 50 ms after `uwml-vcan` starts: it stops every time (exit 0 with its
+/// stats, or, before main ran, the default action). Before, a signal that arrived before the
+/// handler (installed after parsing and binding) was lost and the hub ran on.
+#[test]
+fn sigint_in_the_first_milliseconds_stops_uwml_vcan() {
+    use std::os::unix::process::ExitStatusExt;
+    for delay_ms in [0u64, 5, 20, 50] {
+        let mut child = spawn_cmd(env!("CARGO_BIN_EXE_uwml-vcan"), 0)
+            .args(["--port", "0", "--quiet"])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        let ok = std::process::Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(ok.success());
+        let t0 = Instant::now();
+        let status = loop {
+            if let Some(st) = child.try_wait().unwrap() {
+                break st;
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(10),
+                "{delay_ms} ms: still running"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        let mut out = String::new();
+        child
+            .stdout
+            .take()
+            .unwrap()
+            .read_to_string(&mut out)
+            .unwrap();
+        if status.signal() != Some(2) {
+            assert_eq!(status.code(), Some(0), "{delay_ms} ms");
+            assert!(out.contains("uwml vcan stats:"), "{delay_ms} ms: {out}");
+        }
+    }
+}
+
+/// The program to start: directly when `ignore_int` is 0 (the default action: a signal before
+/// main ends the process, nothing moved), else through `sh` with SIGINT ignored, as a shell
+/// script's `cmd &` starts it: there a signal before the handler is installed is lost, which
+/// is how the stop of the first ~30–60 ms went missing.
+fn spawn_cmd(bin: &str, ignore_int: u64) -> std::process::Command {
+    if ignore_int == 0 {
+        return std::process::Command::new(bin);
+    }
+    let mut c = std::process::Command::new("sh");
+    c.args(["-c", "trap '' INT; exec \"$0\" \"$@\"", bin]);
+    c
+}
+
+/// The deterministic form of the lost early signal: `--log` is a FIFO, so the hub blocks while
+/// it opens its log, before serving; SIGINT arrives then (SIGINT ignored by the starting shell,
+/// as for `cmd &` in a script). The hub must stop once the open returns, not serve on.
+#[test]
+fn sigint_while_the_hub_is_still_starting_is_not_lost() {
+    let dir = std::env::temp_dir().join(format!("uwml_vcan_fifo_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let fifo = dir.join("log.fifo");
+    let _ = std::fs::remove_file(&fifo);
+    assert!(std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let mut child = spawn_cmd(env!("CARGO_BIN_EXE_uwml-vcan"), 1)
+        .args(["--port", "0", "--quiet", "--log", fifo.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Let it reach the open of the FIFO (it blocks there until a reader comes).
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
+    let reader = {
+        let f = fifo.clone();
+        std::thread::spawn(move || {
+            let mut r = std::fs::File::open(f).unwrap();
+            let mut v = Vec::new();
+            let _ = r.read_to_end(&mut v);
+        })
+    };
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break Some(st);
+        }
+        if t0.elapsed() > Duration::from_secs(5) {
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    if status.is_none() {
+        let _ = child.kill();
+        let _ = child.wait();
+    }
+    reader.join().unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(
+        status.and_then(|s| s.code()),
+        Some(0),
+        "the early SIGINT was lost: the hub served on"
+    );
+}
