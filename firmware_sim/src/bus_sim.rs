@@ -183,10 +183,10 @@ impl DriveBusSim {
         // to 0 µs never advances the drives' clock (h_s = 1e-300 spun forever).
         let h = physics.h;
         if !(MIN_PERIOD_S..=MAX_PERIOD_S).contains(&h) {
-            return Err(DriveSimError::Scenario(format!(
-                "scenario {:?}: timing.h_s = {h:e} s (the bench file's period): allowed [{MIN_PERIOD_S:e}, {MAX_PERIOD_S}] s",
-                physics.scenario.name
-            )));
+            return Err(DriveSimError::Period {
+                scenario: physics.scenario.name,
+                h_s: h,
+            });
         }
         let period_us = (h * 1e6).round() as u64;
         Ok(DriveBusSim {
@@ -445,15 +445,11 @@ pub fn run(
 ) -> Result<RunEnd, DriveSimError> {
     if let Some(d) = duration_s {
         if !(d > 0.0 && d <= MAX_DURATION_S) {
-            return Err(DriveSimError::Scenario(format!(
-                "duration {d:e} s (--duration or the scenario's duration_s): allowed (0, {MAX_DURATION_S:e}] s"
-            )));
+            return Err(DriveSimError::Duration(d));
         }
     }
     if !(0.0..=MAX_HOLD_S).contains(&hold_s) {
-        return Err(DriveSimError::Scenario(format!(
-            "hold {hold_s:e} s (--hold): allowed [0, {MAX_HOLD_S}] s"
-        )));
+        return Err(DriveSimError::Hold(hold_s));
     }
     let mut bus = Some(bus);
     let t0 = Instant::now();

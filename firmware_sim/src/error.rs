@@ -48,6 +48,27 @@ pub enum DriveSimError {
     /// The bus refused a send.
     #[error("bus: {0}")]
     Bus(BusError),
+    /// The physics period (the bench file's `timing.h_s`) outside what a SYNC period can be.
+    #[error(
+        "scenario {scenario:?}: timing.h_s = {h_s:e} s (the bench file's period): allowed [{min:e}, {max}] s",
+        min = crate::bus_sim::MIN_PERIOD_S,
+        max = crate::bus_sim::MAX_PERIOD_S
+    )]
+    Period {
+        /// The scenario's name.
+        scenario: &'static str,
+        /// The period given \[s\].
+        h_s: f64,
+    },
+    /// A run duration (`--duration` or the scenario's `duration_s`) outside its range \[s\].
+    #[error(
+        "duration {0:e} s (--duration or the scenario's duration_s): allowed (0, {max:e}] s",
+        max = crate::bus_sim::MAX_DURATION_S
+    )]
+    Duration(f64),
+    /// A hold time (`--hold`) outside its range \[s\].
+    #[error("hold {0:e} s (--hold): allowed [0, {max}] s", max = crate::bus_sim::MAX_HOLD_S)]
+    Hold(f64),
     /// The scenario or its bench file could not be used (the message names the key).
     #[error(transparent)]
     Scenario(#[from] crate::physics::PhysicsError),
