@@ -412,6 +412,8 @@ def simulate(
     seed: int = 0,
 ) -> SimResult: ...
 def scenarios() -> list[str]: ...
+def controller_kinds() -> list[tuple[str, str]]:
+    """(name, label) of every controller, from the core's one table of names."""
 
 # --- Underwater, rig and batch runs (crates/uwml_py/src/batch.rs) ---
 def simulate_batch(

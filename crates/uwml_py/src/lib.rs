@@ -7,6 +7,7 @@ mod batch;
 mod control;
 mod errors;
 mod model;
+mod names;
 mod programs;
 mod sim;
 mod stepargs;
@@ -22,5 +23,6 @@ fn _uwml(m: &Bound<'_, PyModule>) -> PyResult<()> {
     sim::register(m)?;
     batch::register(m)?;
     underwater::register(m)?;
+    names::register(m)?;
     Ok(())
 }

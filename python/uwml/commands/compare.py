@@ -24,10 +24,14 @@ from typing import Any
 
 import numpy as np
 
+from .. import _uwml
 from ..cli import Command, command
 
-CONTROLLERS = ("SMC", "AFSMC", "SMC-ESO", "ASTSMC-ESO")
-RANKED = ("SMC", "AFSMC", "ASTSMC-ESO")  # Table 7's order, worst first
+# Labels from the core's one table of controller names; the order is Table 7's (worst first),
+# with SMC-ESO (not in Table 7) before ASTSMC-ESO.
+_LABEL = dict(_uwml.controller_kinds())
+CONTROLLERS = tuple(_LABEL[n] for n in ("smc", "afsmc", "smc-eso", "astsmc-eso"))
+RANKED = tuple(_LABEL[n] for n in ("smc", "afsmc", "astsmc-eso"))
 METRICS = ("Me", "mu_e", "sigma_e")
 METRIC_NAMES = {"Me": "Me", "mu_e": "μe", "sigma_e": "σe"}
 AXES = ("x", "y", "z")
