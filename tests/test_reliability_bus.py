@@ -21,7 +21,7 @@ def uwml_cmd(*args: str) -> list[str]:
 
 
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
-def test_sigint_while_rt_reads_its_configuration_is_a_stop(tmp_path):
+def test_sigint_while_rt_reads_its_configuration_is_a_stop(tmp_path: Path) -> None:
     fifo = tmp_path / "cfg.toml"
     os.mkfifo(fifo)
     rep = tmp_path / "r.json"
@@ -50,7 +50,7 @@ def test_sigint_while_rt_reads_its_configuration_is_a_stop(tmp_path):
 
 
 @pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
-def test_sigint_while_vcan_opens_its_log_is_a_stop(tmp_path):
+def test_sigint_while_vcan_opens_its_log_is_a_stop(tmp_path: Path) -> None:
     fifo = tmp_path / "log.fifo"
     os.mkfifo(fifo)
     p = subprocess.Popen(
