@@ -17,22 +17,24 @@
 //! overloaded cycles are reported on stderr as they happen and counted in the final stats. A
 //! candump-format log of all traffic (`(sec.usec) CHANNEL 123#DEADBEEF`) is written on request.
 //! SIGINT/SIGTERM stop the loop cleanly (self-pipe), after which the stats are printed.
+//!
+//! This module is the event loop ([`Hub`]); the settings are in `config`, the per-client and
+//! per-channel state in `client`, the run's figures and the log format in `stats`, the program
+//! in `cli` (all public items re-exported here, so their paths are unchanged).
 
 use std::fs::File;
 use std::io::{self, Read, Write};
 use std::net::{IpAddr, SocketAddr, TcpListener, ToSocketAddrs};
 use std::os::fd::AsRawFd;
 use std::os::unix::net::{UnixListener, UnixStream};
-use std::path::PathBuf;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use uwml_can::socketcand::{self, Message, Parser};
 use uwml_can::socketcand_client::Stream;
 use uwml_can::sys::{self, PollFd, POLLHUPERR, POLLIN, POLLOUT};
-use uwml_can::timing::DEFAULT_BITRATE;
 use uwml_can::Frame;
 
-use crate::load::{BusLoad, CycleClock, LoadReport};
+use crate::load::BusLoad;
 
 /// The default TCP port of `uwml vcan` (socketcand's own default is 29536 as well).
 pub const DEFAULT_PORT: u16 = 29536;
@@ -47,300 +49,16 @@ pub const MAX_ERROR_REPLIES: u32 = 16;
 /// The log is written at least this often while traffic flows (so it can be read live).
 pub const LOG_FLUSH: Duration = Duration::from_millis(50);
 
-/// Settings of the hub (validated by [`HubConfig::from_args`]).
-#[derive(Clone, Debug)]
-pub struct HubConfig {
-    /// Address to bind (default 127.0.0.1).
-    pub host: String,
-    /// TCP port; 0 = any free port (the chosen one is printed).
-    pub port: u16,
-    /// Also listen on this Unix-domain socket (clients: `socketcand:///PATH/CHANNEL`), beside
-    /// TCP. Local only by construction; its writes skip the network stack.
-    pub unix: Option<PathBuf>,
-    /// candump-format log of all traffic.
-    pub log: Option<PathBuf>,
-    /// Allow binding to a non-loopback address.
-    pub allow_non_loopback: bool,
-    /// Bit rate for the bus-time accounting [bit/s].
-    pub bitrate: u32,
-    /// Cycle period for `cyclic_worst` [µs].
-    pub cycle_us: u64,
-    /// Window for `window_worst` [µs].
-    pub window_us: u64,
-    /// Cycle boundaries: SYNC frames (default) or the wall clock.
-    pub clock: CycleClock,
-    /// Hold frames for a new raw-mode client this long after its `< ok >`.
-    pub join_delay: Duration,
-    /// Most clients at once.
-    pub max_clients: usize,
-    /// Stop after this long (None: until SIGINT/SIGTERM).
-    pub duration: Option<Duration>,
-    /// Print only the final stats.
-    pub quiet: bool,
-}
+mod cli;
+mod client;
+mod config;
+mod stats;
 
-impl Default for HubConfig {
-    fn default() -> Self {
-        HubConfig {
-            host: "127.0.0.1".into(),
-            port: DEFAULT_PORT,
-            unix: None,
-            log: None,
-            allow_non_loopback: false,
-            bitrate: DEFAULT_BITRATE,
-            cycle_us: 1000,
-            window_us: 100_000,
-            clock: CycleClock::Sync,
-            join_delay: Duration::from_millis(20),
-            max_clients: 64,
-            duration: None,
-            quiet: false,
-        }
-    }
-}
+pub use cli::cli_main;
+pub use config::{HubConfig, USAGE};
+pub use stats::{format_candump, HubStats};
 
-/// `uwml vcan --help`.
-pub const USAGE: &str = "\
-usage: uwml vcan [--host 127.0.0.1] [--port 29536] [--unix PATH] [--log FILE] [--allow-non-loopback]
-                 [--bitrate 1000000] [--cycle-us 1000] [--window-ms 100] [--cycle-clock sync|wall]
-                 [--join-delay-ms 20] [--max-clients 64] [--duration S] [--quiet]
-
-A userspace CAN bus: a socketcand-protocol server relaying every frame to every other client on the
-same channel (no echo), in one order. Join with python-can
-  can.Bus(interface=\"socketcand\", host=\"127.0.0.1\", port=29536, channel=\"vcan0\", tcp_tune=True)
-or the bus URI socketcand://127.0.0.1:29536/vcan0. Stop with Ctrl-C (SIGINT) or SIGTERM; the stats
-(frames, clients, bus load with worst-case stuffing: cyclic_worst, window_worst, mean) are printed.
-
-  --host H              address to bind (default 127.0.0.1; non-loopback needs --allow-non-loopback)
-  --port P              TCP port, 0 = any free port (default 29536)
-  --unix PATH           also listen on the Unix-domain socket PATH (absolute, ≤ 107 bytes); Rust
-                        clients join with socketcand:///PATH/vcan0 (same protocol, no TCP stack)
-  --log FILE            write all traffic in candump log format: (sec.usec) CHANNEL ID#DATA
-  --allow-non-loopback  allow binding to an address other than 127.0.0.0/8 or ::1
-  --bitrate BPS         bit rate for the bus-time accounting, 1..1000000 (default 1000000)
-  --cycle-us US         cycle period for cyclic_worst, 1..1000000 µs (default 1000)
-  --window-ms MS        window for window_worst, 1..60000 ms (default 100)
-  --cycle-clock C       cycle boundaries at SYNC 0x080 frames (sync, default) or wall-clock slots (wall)
-  --join-delay-ms MS    hold frames for a new client this long after its < ok >, 0..1000 (default 20)
-  --max-clients N       most clients at once, 1..1024 (default 64)
-  --duration S          stop after S seconds, 0 < S ≤ 1e6 (default: run until a signal)
-  --quiet               print only the final stats
-";
-
-fn parse_num<T: std::str::FromStr + PartialOrd + std::fmt::Display + Copy>(
-    flag: &str,
-    v: Option<&String>,
-    lo: T,
-    hi: T,
-    unit: &str,
-) -> Result<T, String> {
-    let v = v.ok_or_else(|| format!("{flag}: missing value ({unit}, allowed {lo}–{hi})"))?;
-    let out_of_range = || format!("{flag} {v}: {v} is outside {lo}–{hi} {unit}");
-    let x: T = match v.parse() {
-        Ok(x) => x,
-        // A number the type cannot hold (70000 for a port, -1 for a count) is out of range,
-        // not "not a number".
-        Err(_) if v.trim().parse::<f64>().is_ok() => return Err(out_of_range()),
-        Err(_) => {
-            return Err(format!(
-                "{flag} {v:?}: not a number ({unit}, allowed {lo}–{hi})"
-            ))
-        }
-    };
-    // `!(in range)`: NaN compares false both ways and must fail here (it would panic later).
-    if !(x >= lo && x <= hi) {
-        return Err(out_of_range());
-    }
-    Ok(x)
-}
-
-impl HubConfig {
-    /// Parse command-line arguments (without the program name). `Ok(None)` for `--help`.
-    pub fn from_args(args: &[String]) -> Result<Option<HubConfig>, String> {
-        let mut c = HubConfig::default();
-        let mut it = args.iter();
-        while let Some(a) = it.next() {
-            match a.as_str() {
-                "-h" | "--help" => return Ok(None),
-                "--host" => c.host = it.next().ok_or("--host: missing address")?.clone(),
-                "--port" => c.port = parse_num("--port", it.next(), 0u16, 65535, "TCP port")?,
-                "--unix" => {
-                    let p = it.next().ok_or("--unix: missing socket path")?;
-                    if !p.starts_with('/') || p.len() < 2 || p.len() > 107 {
-                        return Err(format!(
-                            "--unix {p:?}: an absolute socket path of 2–107 bytes"
-                        ));
-                    }
-                    c.unix = Some(PathBuf::from(p));
-                }
-                "--log" => {
-                    c.log = Some(PathBuf::from(it.next().ok_or("--log: missing file name")?))
-                }
-                "--allow-non-loopback" => c.allow_non_loopback = true,
-                "--bitrate" => {
-                    c.bitrate = parse_num("--bitrate", it.next(), 1u32, 1_000_000, "bit/s")?
-                }
-                "--cycle-us" => {
-                    c.cycle_us = parse_num("--cycle-us", it.next(), 1u64, 1_000_000, "µs")?
-                }
-                "--window-ms" => {
-                    c.window_us = parse_num("--window-ms", it.next(), 1u64, 60_000, "ms")? * 1000
-                }
-                "--cycle-clock" => {
-                    c.clock = match it.next().map(String::as_str) {
-                        Some("sync") => CycleClock::Sync,
-                        Some("wall") => CycleClock::WallClock,
-                        Some(other) => {
-                            return Err(format!("--cycle-clock {other:?}: allowed sync or wall"))
-                        }
-                        None => return Err("--cycle-clock: missing value (sync or wall)".into()),
-                    }
-                }
-                "--join-delay-ms" => {
-                    c.join_delay = Duration::from_millis(parse_num(
-                        "--join-delay-ms",
-                        it.next(),
-                        0u64,
-                        1000,
-                        "ms",
-                    )?)
-                }
-                "--max-clients" => {
-                    c.max_clients = parse_num("--max-clients", it.next(), 1usize, 1024, "clients")?
-                }
-                "--duration" => {
-                    let s: f64 = parse_num("--duration", it.next(), 0.0f64, 1e6, "s")?;
-                    if s <= 0.0 {
-                        return Err(
-                            "--duration 0: must be > 0 s (omit it to run until a signal)".into(),
-                        );
-                    }
-                    c.duration = Some(Duration::from_secs_f64(s));
-                }
-                "--quiet" | "-q" => c.quiet = true,
-                other => return Err(format!("unknown argument {other:?} (see --help)")),
-            }
-        }
-        Ok(Some(c))
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Mode {
-    /// Greeted, waiting for `< open >`.
-    New,
-    /// Channel open, broadcast-manager mode: no frames delivered.
-    Bcm,
-    /// Raw mode: every frame of the channel is delivered.
-    Raw,
-}
-
-struct Client {
-    stream: Stream,
-    peer: String,
-    parser: Parser,
-    mode: Mode,
-    channel: Option<usize>,
-    /// Unsent bytes (complete messages only, so a partial write never cuts one for good).
-    out: Vec<u8>,
-    /// No write before this instant (the join delay after `< ok >` to `< rawmode >`).
-    hold_until: Option<Instant>,
-    rx_frames: u64,
-    tx_frames: u64,
-    /// Error replies sent for malformed messages (at most [`MAX_ERROR_REPLIES`]).
-    error_replies: u32,
-    dead: Option<String>,
-}
-
-struct Channel {
-    name: String,
-    load: BusLoad,
-    frames: u64,
-    overload_warnings: u64,
-}
-
-/// Totals of a hub run, printed at the end.
-#[derive(Clone, Debug, Default)]
-pub struct HubStats {
-    /// Clients accepted.
-    pub clients_total: u64,
-    /// Clients refused (over `max_clients`).
-    pub clients_refused: u64,
-    /// Clients dropped because they stopped reading (backlog over [`MAX_CLIENT_BACKLOG`]).
-    pub clients_dropped_slow: u64,
-    /// Frames received from clients.
-    pub frames_in: u64,
-    /// Frame copies delivered (queued) to clients.
-    pub frames_out: u64,
-    /// Messages that did not parse.
-    pub parse_errors: u64,
-    /// Write calls.
-    pub writes: u64,
-    /// Per channel: name and load figures.
-    pub channels: Vec<(String, LoadReport)>,
-    /// Run time [s].
-    pub run_s: f64,
-}
-
-impl HubStats {
-    /// One-line JSON of the stats (the last line the hub prints).
-    pub fn to_json(&self) -> String {
-        let ch: Vec<String> = self
-            .channels
-            .iter()
-            .map(|(n, r)| {
-                format!(
-                    "{{\"name\":\"{}\",\"frames\":{},\"cycles\":{},\"cyclic_worst\":{:.6},\"window_worst\":{:.6},\"mean\":{:.6},\"overloaded_cycles\":{}}}",
-                    n.replace('\\', "\\\\").replace('"', "\\\""),
-                    r.frames,
-                    r.cycles,
-                    r.cyclic_worst,
-                    r.window_worst,
-                    r.mean,
-                    r.overloaded_cycles
-                )
-            })
-            .collect();
-        format!(
-            "{{\"clients_total\":{},\"clients_refused\":{},\"clients_dropped_slow\":{},\"frames_in\":{},\"frames_out\":{},\"parse_errors\":{},\"writes\":{},\"run_s\":{:.3},\"channels\":[{}]}}",
-            self.clients_total,
-            self.clients_refused,
-            self.clients_dropped_slow,
-            self.frames_in,
-            self.frames_out,
-            self.parse_errors,
-            self.writes,
-            self.run_s,
-            ch.join(",")
-        )
-    }
-}
-
-/// Append a candump log line: `(1700000000.123456) vcan0 123#DEADBEEF` (3-digit standard id,
-/// 8-digit extended, `#R` for a remote frame), as `candump -l` writes and python-can's
-/// `CanutilsLogReader` reads.
-pub fn format_candump(out: &mut Vec<u8>, channel: &str, frame: &Frame, wall_us: u64) {
-    let _ = write!(
-        out,
-        "({}.{:06}) {} ",
-        wall_us / 1_000_000,
-        wall_us % 1_000_000,
-        channel
-    );
-    if frame.extended {
-        let _ = write!(out, "{:08X}#", frame.id & 0x1FFF_FFFF);
-    } else {
-        let _ = write!(out, "{:03X}#", frame.id & 0x7FF);
-    }
-    if frame.rtr {
-        out.push(b'R');
-    } else {
-        for b in frame.payload() {
-            let _ = write!(out, "{b:02X}");
-        }
-    }
-    out.push(b'\n');
-}
+use client::{flush_client, Channel, Client, Mode};
 
 /// True when every address `host` resolves to is loopback.
 fn is_loopback(addrs: &[SocketAddr]) -> bool {
@@ -907,128 +625,6 @@ impl Drop for Hub {
         // The socket file of `--unix` goes with the hub that made it.
         if let (Some(_), Some(p)) = (self.unix.take(), &self.cfg.unix) {
             let _ = std::fs::remove_file(p);
-        }
-    }
-}
-
-/// Write as much of the client's queue as the socket takes now (one write call normally).
-fn flush_client(c: &mut Client, writes: &mut u64) {
-    while !c.out.is_empty() && c.dead.is_none() {
-        match c.stream.write(&c.out) {
-            Ok(0) => c.dead = Some("write returned 0".into()),
-            Ok(n) => {
-                *writes += 1;
-                c.out.drain(..n);
-            }
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-            Err(e) if e.kind() == io::ErrorKind::WouldBlock => return,
-            Err(e) => c.dead = Some(e.to_string()),
-        }
-    }
-}
-
-fn print_stats(s: &HubStats) {
-    println!(
-        "uwml vcan: stopped after {:.1} s: {} clients ({} refused, {} dropped as slow), {} frames in, {} delivered, {} parse errors, {} writes",
-        s.run_s, s.clients_total, s.clients_refused, s.clients_dropped_slow, s.frames_in, s.frames_out, s.parse_errors, s.writes
-    );
-    for (name, r) in &s.channels {
-        println!(
-            "uwml vcan: {name}: {} frames, bus load (worst-case stuffing): cyclic_worst {:.1} %, window_worst {:.1} %, mean {:.1} %, {} overloaded cycles of {}",
-            r.frames,
-            r.cyclic_worst * 100.0,
-            r.window_worst * 100.0,
-            r.mean * 100.0,
-            r.overloaded_cycles,
-            r.cycles
-        );
-    }
-    println!("uwml vcan stats: {}", s.to_json());
-}
-
-/// `uwml vcan` / `uwml-vcan`: run the hub with `args` (without the program name); exit code 0 on
-/// a clean stop, 2 on bad arguments, 1 when it cannot listen.
-pub fn cli_main(args: &[String]) -> i32 {
-    // SIGINT/SIGTERM write to a self-pipe the loop polls. Registered before anything else, so
-    // a signal during parsing or binding is not lost (it waits in the pipe; the loop's first
-    // poll sees it); unregistered on every way out, so the Python process that may host us
-    // gets its handlers' behaviour back.
-    let (stop_rx, stop_tx) = match UnixStream::pair() {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("uwml vcan: self-pipe: {e}");
-            return 1;
-        }
-    };
-    struct Unregister(Vec<signal_hook::SigId>);
-    impl Drop for Unregister {
-        fn drop(&mut self) {
-            for id in self.0.drain(..) {
-                signal_hook::low_level::unregister(id);
-            }
-        }
-    }
-    let mut ids = Unregister(Vec::new());
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        let tx = match stop_tx.try_clone() {
-            Ok(t) => t,
-            Err(e) => {
-                eprintln!("uwml vcan: self-pipe: {e}");
-                return 1;
-            }
-        };
-        match signal_hook::low_level::pipe::register(sig, tx) {
-            Ok(id) => ids.0.push(id),
-            Err(e) => {
-                eprintln!("uwml vcan: cannot handle signal {sig}: {e}");
-                return 1;
-            }
-        }
-    }
-    let cfg = match HubConfig::from_args(args) {
-        Ok(Some(c)) => c,
-        Ok(None) => {
-            print!("{USAGE}");
-            return 0;
-        }
-        Err(e) => {
-            eprintln!("uwml vcan: {e}");
-            return 2;
-        }
-    };
-    let quiet = cfg.quiet;
-    let mut hub = match Hub::bind(cfg) {
-        Ok(h) => h,
-        Err(e) => {
-            eprintln!("uwml vcan: {e}");
-            return 1;
-        }
-    };
-    println!(
-        "uwml vcan: listening on {} (socketcand protocol; join with socketcand://{}/vcan0 or python-can interface=\"socketcand\")",
-        hub.local_addr(),
-        hub.local_addr()
-    );
-    if let Some(p) = &hub.cfg.unix {
-        println!(
-            "uwml vcan: also listening on {} (join with socketcand://{}/vcan0)",
-            p.display(),
-            p.display()
-        );
-    }
-    let _ = io::stdout().flush();
-    let _ = quiet;
-    let result = hub.run(Some(&stop_rx));
-    drop(ids);
-    match result {
-        Ok(s) => {
-            print_stats(&s);
-            let _ = io::stdout().flush();
-            0
-        }
-        Err(e) => {
-            eprintln!("uwml vcan: {e}");
-            1
         }
     }
 }
