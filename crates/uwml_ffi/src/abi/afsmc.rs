@@ -159,7 +159,7 @@ pub unsafe extern "C" fn uwml_afsmc_diagnostics(
     unsafe { diagnostics::<Afsmc<Model>>(c.cast(), out) }
 }
 
-/// As [`astsmc_eso_controller`], for AFSMC.
+/// As [`crate::abi::astsmc_eso_controller`], for AFSMC.
 pub fn afsmc_controller(c: &mut UwmlAfsmc) -> Option<&mut Afsmc<Model>> {
     // SAFETY: as in `astsmc_eso_controller`.
     unsafe { slot_mut::<Afsmc<Model>>((c as *mut UwmlAfsmc).cast()) }.map(|s| &mut s.ctrl)

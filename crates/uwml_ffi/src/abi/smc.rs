@@ -150,7 +150,7 @@ pub unsafe extern "C" fn uwml_smc_diagnostics(c: *const UwmlSmc, out: *mut UwmlD
     unsafe { diagnostics::<Smc<Model>>(c.cast(), out) }
 }
 
-/// As [`astsmc_eso_controller`], for SMC.
+/// As [`crate::abi::astsmc_eso_controller`], for SMC.
 pub fn smc_controller(c: &mut UwmlSmc) -> Option<&mut Smc<Model>> {
     // SAFETY: as in `astsmc_eso_controller`.
     unsafe { slot_mut::<Smc<Model>>((c as *mut UwmlSmc).cast()) }.map(|s| &mut s.ctrl)

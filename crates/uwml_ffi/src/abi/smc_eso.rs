@@ -159,7 +159,7 @@ pub unsafe extern "C" fn uwml_smc_eso_diagnostics(
     unsafe { diagnostics::<SmcEso<Model>>(c.cast(), out) }
 }
 
-/// As [`astsmc_eso_controller`], for SMC-ESO.
+/// As [`crate::abi::astsmc_eso_controller`], for SMC-ESO.
 pub fn smc_eso_controller(c: &mut UwmlSmcEso) -> Option<&mut SmcEso<Model>> {
     // SAFETY: as in `astsmc_eso_controller`.
     unsafe { slot_mut::<SmcEso<Model>>((c as *mut UwmlSmcEso).cast()) }.map(|s| &mut s.ctrl)
