@@ -1,5 +1,5 @@
 //! The fixed-size states hold the Rust controllers with headroom, at an alignment C gives a
-//! `uint64_t` array (the compile-time asserts in `abi.rs` are the guarantee; this test reports the
+//! `uint64_t` array (the compile-time asserts in `abi/*.rs` are the guarantee; this test reports the
 //! figures and fails loudly if someone weakens the asserts).
 use core::mem::{align_of, size_of};
 use uwml_ffi::*;
