@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from _run_common import SECTIONS
+from _run_common import ROOT, SECTIONS
 from _run_tables import g, rows
 
 # Instruction counts per call at commit 80f1a54 (BENCHMARKS.md of 2026-12-14 04:29 UTC), before
@@ -100,7 +100,7 @@ def render(r: dict[str, Any]) -> str:
         "## Headline figures",
         "",
         f"Criterion figures are the best (lowest) of {g(r, 'rust', '_meta', 'runs') or '?'} run(s)' medians; all runs' medians are in",
-        "results.json. Verdicts compare with the issue's targets; nothing is asserted in tests.",
+        "results.json. Verdicts compare with the project's targets; nothing is asserted in tests.",
         "",
         "| figure | uwml | baseline | baseline value | ratio | target | verdict |",
         "| --- | --- | --- | --- | --- | --- | --- |",
@@ -119,7 +119,20 @@ def render(r: dict[str, Any]) -> str:
         lines += ["", "## Notes", ""] + [f"- {n}" for n in notes]
     lines += ["", "## Hot spots: where the instructions went, and what is left", ""] + hotspots(r)
     lines += ["", "## How each figure is measured", "", HOW, ""]
+    lines += ffi_section()
     return "\n".join(lines)
+
+
+def ffi_section() -> list[str]:
+    """The C ABI's figures (`make ffi-bench` writes crates/uwml_ffi/BENCH.md), one level down."""
+    path = ROOT / "crates" / "uwml_ffi" / "BENCH.md"
+    if not path.is_file():
+        return []
+    body = path.read_text(encoding="utf-8").splitlines()
+    out = ["## The C ABI (`uwml_ffi`, from `make ffi-bench`)"]
+    for line in body[1:]:
+        out.append("#" + line if line.startswith("## ") else line)
+    return out + [""]
 
 
 HOW = """\
