@@ -27,9 +27,11 @@ from ._uwml import (
     controller_kinds,
     paper_experiment_bench_toml,
     read_bench,
+    scenario_uncertainty,
     scenarios,
     simulate,
     simulate_batch,
+    uncertainty_names,
     underwater_terms,
     validate_gains,
 )
@@ -57,6 +59,8 @@ __all__ = [
     "paper_experiment_bench_toml",
     "read_bench",
     "simulate_batch",
+    "scenario_uncertainty",
+    "uncertainty_names",
     "bench_drive_apply",
     "underwater_terms",
 ]

@@ -20,6 +20,7 @@ pub mod scenario;
 pub mod scenario_file;
 pub mod sim;
 pub mod twin;
+pub mod uncertainty;
 pub mod underwater_plant;
 
 pub use underwater_plant::UnderwaterPlant;
