@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pytest
@@ -77,16 +77,19 @@ def test_replace_copies_and_validates() -> None:
 )
 def test_bad_values_name_field_and_unit(change: dict[str, object], words: list[str]) -> None:
     with pytest.raises(ValueError) as ei:
-        uwml.AstSmcEsoParams.table3().replace(**change)
+        # Wrong values on purpose: the check at run time is what is tested (the stub's types
+        # would reject most of them statically).
+        uwml.AstSmcEsoParams.table3().replace(**change)  # type: ignore[arg-type]
     for w in words:
         assert w in str(ei.value), (w, str(ei.value))
 
 
 def test_unknown_field_is_a_type_error() -> None:
     with pytest.raises(TypeError, match="lamda1"):
-        uwml.SmcParams.table6().replace(lamda1=3.0)
+        uwml.SmcParams.table6().replace(lamda1=3.0)  # type: ignore[call-arg]
     with pytest.raises(TypeError, match="observer_init"):
-        uwml.SmcParams.table6().replace(observer_init="zero")  # SMC has no observer
+        # SMC has no observer (mypy says so too: the stub has no such field).
+        uwml.SmcParams.table6().replace(observer_init="zero")  # type: ignore[call-arg]
     with pytest.raises(ValueError, match="delta"):
         uwml.SmcParams.table6().replace(delta=0.0)
 
@@ -171,7 +174,9 @@ class NumpyAstSmcEso:
 
 @pytest.mark.parametrize("init", ["measured", "zero"])
 @pytest.mark.parametrize("delay", [0, 1])
-def test_rust_step_matches_numpy_reimplementation(init: str, delay: int) -> None:
+def test_rust_step_matches_numpy_reimplementation(
+    init: Literal["measured", "zero"], delay: int
+) -> None:
     p = uwml.AstSmcEsoParams.table3().replace(observer_init=init, delay_periods=delay, delta0=0.2)
     rust, ref = uwml.AstSmcEso(p), NumpyAstSmcEso(p)
     gait = uwml.Gait()

@@ -1,4 +1,5 @@
 # Type stubs of the private extension module, checked by `python -m mypy.stubtest uwml._uwml`.
+from collections.abc import Sequence
 from typing import Any, Literal, final
 
 import numpy as np
@@ -94,6 +95,8 @@ class QuinticMove:
 # --- controllers and simulation (crates/uwml_py/src/control.rs, sim.rs) ---
 
 _ObserverInit = Literal["measured", "zero"]
+# A per-joint parameter: one value for all three joints, or three values.
+_Joint = float | Sequence[float] | npt.NDArray[np.float64]
 
 @final
 class AstSmcEsoParams:
@@ -105,7 +108,29 @@ class AstSmcEsoParams:
     def table6() -> AstSmcEsoParams: ...
     @staticmethod
     def fields() -> list[str]: ...
-    def replace(self, **changes: object) -> AstSmcEsoParams: ...
+    def replace(
+        self,
+        *,
+        h: float = ...,
+        omega0: float = ...,
+        lambda1: _Joint = ...,
+        k10: _Joint = ...,
+        k20: _Joint = ...,
+        alpha0: _Joint = ...,
+        beta0: _Joint = ...,
+        t_lp: _Joint = ...,
+        a: _Joint = ...,
+        l0: _Joint = ...,
+        rho0: _Joint = ...,
+        gamma: _Joint = ...,
+        delta0: _Joint = ...,
+        epsilon: _Joint = ...,
+        observer_init: _ObserverInit = ...,
+        delay_periods: int = ...,
+        tau_max: _Joint | None = ...,
+    ) -> AstSmcEsoParams:
+        """A validated copy with the given fields changed (keyword only; units: h [s], omega0 [rad/s], lambda1 [1/s], k10 [1/s], k20 [1/s²], alpha0 [rad^½/s^3/2], beta0 [rad/s³], t_lp [s], a [1], l0 [1], rho0 [1/s], gamma [1/s²], delta0 [1], epsilon [1]). A joint field takes a scalar (all joints) or 3 values."""
+        ...
     @property
     def h(self) -> float: ...
     @property
@@ -149,7 +174,21 @@ class SmcEsoParams:
     def table6() -> SmcEsoParams: ...
     @staticmethod
     def fields() -> list[str]: ...
-    def replace(self, **changes: object) -> SmcEsoParams: ...
+    def replace(
+        self,
+        *,
+        h: float = ...,
+        omega0: float = ...,
+        lambda1: _Joint = ...,
+        lambda2: _Joint = ...,
+        lambda_r: _Joint = ...,
+        delta: _Joint = ...,
+        observer_init: _ObserverInit = ...,
+        delay_periods: int = ...,
+        tau_max: _Joint | None = ...,
+    ) -> SmcEsoParams:
+        """A validated copy with the given fields changed (keyword only; units: h [s], omega0 [rad/s], lambda1 [1/s], lambda2 [1/s], lambda_r [rad/s²], delta [rad/s]). A joint field takes a scalar (all joints) or 3 values."""
+        ...
     @property
     def h(self) -> float: ...
     @property
@@ -177,7 +216,19 @@ class SmcParams:
     def table6() -> SmcParams: ...
     @staticmethod
     def fields() -> list[str]: ...
-    def replace(self, **changes: object) -> SmcParams: ...
+    def replace(
+        self,
+        *,
+        h: float = ...,
+        lambda1: _Joint = ...,
+        lambda2: _Joint = ...,
+        lambda_r: _Joint = ...,
+        delta: _Joint = ...,
+        delay_periods: int = ...,
+        tau_max: _Joint | None = ...,
+    ) -> SmcParams:
+        """A validated copy with the given fields changed (keyword only; units: h [s], lambda1 [1/s], lambda2 [N·m·s/rad], lambda_r [N·m], delta [rad/s]). A joint field takes a scalar (all joints) or 3 values."""
+        ...
     @property
     def h(self) -> float: ...
     @property
@@ -201,7 +252,20 @@ class AfsmcParams:
     def table6() -> AfsmcParams: ...
     @staticmethod
     def fields() -> list[str]: ...
-    def replace(self, **changes: object) -> AfsmcParams: ...
+    def replace(
+        self,
+        *,
+        h: float = ...,
+        lambda1: _Joint = ...,
+        lambda2: _Joint = ...,
+        gamma: _Joint = ...,
+        widths: _Joint = ...,
+        theta_max: _Joint = ...,
+        delay_periods: int = ...,
+        tau_max: _Joint | None = ...,
+    ) -> AfsmcParams:
+        """A validated copy with the given fields changed (keyword only; units: h [s], lambda1 [1/s], lambda2 [N·m·s/rad], gamma [N·m/rad], widths [rad/s], theta_max [N·m]). A joint field takes a scalar (all joints) or 3 values."""
+        ...
     @property
     def h(self) -> float: ...
     @property

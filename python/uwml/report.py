@@ -93,7 +93,7 @@ def plot_foot(run: dict[str, Any], path: Path, title: str) -> None:
     ax[0].set_xlabel("x [m]")
     ax[0].set_ylabel("z [m]")
     ax[0].set_title("(a) foot trajectory")
-    ax[0].legend()
+    ax[0].legend(loc="best", fontsize=8)
     # The error panel shows the metrics window (the approach transient would hide the rest).
     t_from = run.get("metrics_window", (t[0], t[-1]))[0]
     keep = t >= min(t_from, t[-1])
@@ -104,7 +104,7 @@ def plot_foot(run: dict[str, Any], path: Path, title: str) -> None:
     ax[1].set_xlabel("t [s]")
     ax[1].set_ylabel("foot error [mm]")
     ax[1].set_title(f"(b) foot trajectory tracking error, t ≥ {t_from:g} s")
-    ax[1].legend()
+    legend_outside(ax[1], fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -127,11 +127,11 @@ def plot_joints(run: dict[str, Any], path: Path, title: str) -> None:
     ax[0].set_title("(a) joint position (dashed: reference)")
     ax[0].set_xlabel("t [s]")
     ax[0].set_ylabel("[rad]")
-    ax[0].legend()
+    legend_outside(ax[0], fontsize=8)
     ax[1].set_title(f"(b) joint position tracking error, t ≥ {t_from:g} s")
     ax[1].set_xlabel("t [s]")
     ax[1].set_ylabel("[rad]")
-    ax[1].legend()
+    legend_outside(ax[1], fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -159,14 +159,14 @@ def plot_uncertainty_torque(run: dict[str, Any], path: Path, title: str) -> None
             a.set_ylim(lo - pad, hi + pad)
         a.set_title(f"(a{i + 1}) uncertainty, joint {i + 1} [rad/s²]")
         a.set_xlabel("t [s]")
-        a.legend(fontsize=8)
+        legend_outside(a, fontsize=8)
     a = ax.flat[3]
     for i in range(3):
         a.plot(t[s], tau[s, i], lw=0.7, label=f"τ{i + 1}")
     a.set_title("(b) joint control torque [N·m]")
     a.set_xlabel("t [s]")
     a.set_yscale("symlog", linthresh=100.0)
-    a.legend(fontsize=8)
+    legend_outside(a, fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -184,7 +184,7 @@ def plot_l(run: dict[str, Any], path: Path, title: str) -> None:
     ax.set_xlabel("t [s]")
     ax.set_ylabel("L [1]")
     ax.set_title(title)
-    ax.legend()
+    legend_outside(ax, fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -214,27 +214,71 @@ def plot_metric_bars(
         a.set_xticklabels(AXES)
         a.set_yscale("log")
         a.set_title({"Me": "Me [mm]", "mu_e": "μe [mm]", "sigma_e": "σe [mm]"}[key])
-    ax[0].legend(fontsize=8)
+    legend_outside(ax[-1], fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
+def hist_bulk(
+    ax: Any, values: np.ndarray, label: str | None = None, quantile: float = 0.995, **kw: Any
+) -> None:
+    """A histogram that shows the bulk of a long-tailed sample: bins up to the ``quantile``,
+    everything above folded into one overflow bar at the right edge (its count and the maximum
+    in the legend), and a log count axis so rare bins stay visible."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        ax.text(0.5, 0.5, "no samples", ha="center", va="center", transform=ax.transAxes)
+        return
+    lo = float(v.min())
+    hi = float(np.quantile(v, quantile))
+    if hi <= lo:
+        hi = lo + max(abs(lo) * 1e-3, 1e-9)
+    over = v > hi
+    bins = np.linspace(lo, hi, 81)
+    width = bins[1] - bins[0]
+    shown = np.where(over, hi + 0.5 * width, v)
+    text = label or ""
+    if over.any():
+        text += (
+            f"{'; ' if text else ''}{int(over.sum())} above {fmt(hi)} (max {fmt(float(v.max()))})"
+        )
+    ax.hist(shown, bins=np.append(bins, hi + width), log=True, label=text or None, **kw)
+    if over.any():
+        ax.axvline(hi, color="k", lw=0.6, ls=":")
+
+
+def legend_outside(ax: Any, **kw: Any) -> None:
+    """A legend to the right of the axes, where it cannot hide data."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
+
+
 def plot_foot_errors(runs: dict[str, dict[str, Any]], path: Path, title: str, t0: float) -> None:
-    """Foot error norm per controller over time (Fig. 12b analogue), from ``t0``."""
+    """Foot error per axis over time (Fig. 12b analogue), from ``t0``: one panel per controller.
+
+    One panel each, with its own scale, because the controllers' errors differ by orders of
+    magnitude (SMC-ESO's switching chatter of about ±2 mm would flatten the others' traces to a
+    line); each panel's title gives its largest error, so the scales can be compared.
+    """
     plt = _plt()
-    fig, ax = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
-    for name, run in runs.items():
+    names = list(runs)
+    fig, ax = plt.subplots(len(names), 1, figsize=(11, 2.3 * len(names) + 1.0), sharex=True)
+    axes = np.atleast_1d(ax)
+    for a, name in zip(axes, names, strict=True):
+        run = runs[name]
         t = run["t"]
         keep = t >= t0
         err = (run["foot_ref"] - run["foot"])[keep] * 1e3
-        for i in range(3):
-            ax[i].plot(*envelope(t[keep], err[:, i]), lw=0.6, label=name)
-    for i, a in enumerate(AXES):
-        ax[i].set_ylabel(f"e_{a} [mm]")
-    ax[0].legend(fontsize=8, ncol=4)
-    ax[2].set_xlabel("t [s]")
+        for i, axis in enumerate(AXES):
+            a.plot(*envelope(t[keep], err[:, i]), lw=0.6, label=f"e_{axis}")
+        peak = float(np.max(np.abs(err))) if err.size else float("nan")
+        a.set_title(f"{name}: max |e| {fmt(peak)} mm", fontsize=10, loc="left")
+        a.set_ylabel("[mm]")
+        a.grid(True, alpha=0.3)
+    legend_outside(axes[0], fontsize=8)
+    axes[-1].set_xlabel("t [s]")
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -258,7 +302,7 @@ def plot_ablation(
     ax.set_yscale("log")
     ax.set_ylabel("mean over axes of μe [mm]")
     ax.set_title(title)
-    ax.legend(fontsize=8)
+    legend_outside(ax, fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -2,7 +2,8 @@
 
 from . import (  # noqa: F401
     compare,
-    demo,  # noqa: F401
-    info,  # noqa: F401
+    config,
+    demo,
+    info,
     reproduce,
 )

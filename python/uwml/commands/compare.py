@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..cli import Command, command
+from ..cli import Command, command, is_quiet, log
 
 CONTROLLERS = ("SMC", "AFSMC", "SMC-ESO", "ASTSMC-ESO")
 RANKED = ("SMC", "AFSMC", "ASTSMC-ESO")  # Table 7's order, worst first
@@ -57,9 +57,28 @@ EFFECT_WORDS = {
 }
 
 
+BENCH_FILE = "scenarios/paper-experiment.bench.toml"
+
+
 def _bench_path() -> Path | None:
-    p = Path(__file__).resolve().parents[3] / "scenarios" / "paper-experiment.bench.toml"
-    return p if p.exists() else None
+    """The bench file of a source checkout this package runs from (``make dev``), if any: only
+    to report whether it still equals the compiled-in text. Installed from a wheel there is none,
+    and nothing depends on it."""
+    p = Path(__file__).resolve().parents[3] / BENCH_FILE
+    return p if p.is_file() else None
+
+
+def derived_bench() -> dict[str, Any]:
+    """The figures derived from the compiled-in bench file (the one the runs use), whatever the
+    working directory: the reader takes a path, so the text goes through a temporary file."""
+    import tempfile
+
+    from .. import paper_experiment_bench_toml, read_bench
+
+    with tempfile.TemporaryDirectory(prefix="uwml-bench-") as d:
+        f = Path(d) / "paper-experiment.bench.toml"
+        f.write_text(paper_experiment_bench_toml(), encoding="utf-8")
+        return dict(read_bench(str(f)))
 
 
 def _git_commit_of(path: Path) -> str | None:
@@ -146,7 +165,7 @@ def run_compare(
     """Run the comparison and the ablation; write compare.md, compare.json and the plots."""
     import hashlib
 
-    from .. import bench_effects, paper_experiment_bench_toml, read_bench, simulate_batch
+    from .. import bench_effects, paper_experiment_bench_toml, simulate_batch
     from .. import report as rp
 
     out.mkdir(parents=True, exist_ok=True)
@@ -155,7 +174,7 @@ def run_compare(
     sha = hashlib.sha256(text.encode()).hexdigest()
     path = _bench_path()
     on_disk = rp.sha256_file(path) if path else None
-    derived = read_bench(str(path)) if path else None
+    derived = derived_bench()
     effects = list(bench_effects())
     base = {"scenario": "paper-experiment", "gains": "table6", "duration": duration}
     runs: list[dict[str, Any]] = []
@@ -214,7 +233,7 @@ def run_compare(
     window = traces[CONTROLLERS[0]]["metrics_window"]
     # Torque diagnostics of the first seed over the metrics window: how often the drive limit
     # clips the command, and the mean step-to-step torque change (a chattering measure).
-    limit = derived["joint_torque_limit_nm"] if derived else float("inf")
+    limit = derived["joint_torque_limit_nm"]
     torque_diag: dict[str, dict[str, list[float]]] = {}
     for c, tr in traces.items():
         keep = tr["t"] >= window[0]
@@ -248,24 +267,8 @@ def run_compare(
                 }
             )
 
-    # Plots.
-    rp.plot_metric_bars(
-        main,
-        out / "compare_metrics.png",
-        "paper-experiment (emulated), mean over seeds; black ticks: Table 7",
-        reference=TABLE7,
-    )
-    rp.plot_foot_errors(
-        traces,
-        out / "compare_foot_error.png",
-        f"paper-experiment foot error, seed {seeds[0]}",
-        window[0],
-    )
-    rp.plot_ablation(
-        ablation,
-        out / "compare_ablation.png",
-        "ablation: each bench effect alone (mean over seeds where random)",
-    )
+    # Plots (matplotlib is the [plot] extra: without it, everything but the PNGs).
+    figures = _plots(out, main, traces, ablation, seeds, window)
     wall = time.perf_counter() - start
 
     doc = {
@@ -275,7 +278,7 @@ def run_compare(
         "duration_s": duration if duration is not None else 40.0,
         "metrics_window_s": list(window),
         "bench_file": {
-            "path": "scenarios/paper-experiment.bench.toml",
+            "path": BENCH_FILE,
             "sha256_compiled_in": sha,
             "sha256_on_disk": on_disk,
             "last_commit": _git_commit_of(path) if path else None,
@@ -292,12 +295,55 @@ def run_compare(
         "torque_diagnostics": torque_diag,
         "ablation_note": "effects without a random stage run on the first seed only (their "
         "result does not depend on the seed); velocity_noise on every seed",
+        "figures": [f.name for f in figures],
         "timing": {"wall_s": wall, "simulation_wall_s": sim_wall, "runs": len(runs)},
     }
     md = _markdown(doc, main, spread, ablation, effects)  # adds the pairwise summary to doc
     (out / "compare.json").write_text(json.dumps(doc, indent=2))
     (out / "compare.md").write_text(md)
     return doc
+
+
+def _plots(
+    out: Path,
+    main: dict[str, dict[str, list[float]]],
+    traces: dict[str, dict[str, Any]],
+    ablation: dict[str, dict[str, dict[str, list[float]]]],
+    seeds: Sequence[int],
+    window: Sequence[float],
+) -> list[Path]:
+    from .. import report as rp
+
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        log.warning('compare: matplotlib is not installed, no figures (pip install "uwml[plot]")')
+        return []
+    files = [
+        out / n for n in ("compare_metrics.png", "compare_foot_error.png", "compare_ablation.png")
+    ]
+    for i, f in enumerate(files):
+        log.info("compare: figure %d of %d: %s", i + 1, len(files), f.name)
+        if i == 0:
+            _plot_metrics(rp, main, f)
+        elif i == 1:
+            rp.plot_foot_errors(
+                traces, f, f"paper-experiment foot error, seed {seeds[0]}", window[0]
+            )
+        else:
+            rp.plot_ablation(
+                ablation, f, "ablation: each bench effect alone (mean over seeds where random)"
+            )
+    return files
+
+
+def _plot_metrics(rp: Any, main: dict[str, dict[str, list[float]]], f: Path) -> None:
+    rp.plot_metric_bars(
+        main,
+        f,
+        "paper-experiment (emulated), mean over seeds; black ticks: Table 7",
+        reference=TABLE7,
+    )
 
 
 def _markdown(
@@ -481,12 +527,12 @@ def _markdown(
 )
 def configure(parser: argparse.ArgumentParser) -> Command:
     parser.add_argument("--out", required=True, type=Path, help="output directory")
-    parser.add_argument("--seeds", default="1,2,3", help="comma-separated seeds (default 1,2,3)")
+    parser.add_argument("--seeds", default="1,2,3", help="comma-separated seeds")
     parser.add_argument(
         "--duration",
         type=float,
         default=None,
-        help="override the scenario's 40 s (quick looks only)",
+        help="simulated duration [s] instead of the scenario's 40 s (quick looks only)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -497,18 +543,25 @@ def configure(parser: argparse.ArgumentParser) -> Command:
             parser.error(f"--seeds {args.seeds!r}: expected comma-separated integers")
         if not seeds or any(s < 0 for s in seeds):
             parser.error("--seeds: at least one non-negative integer")
-        doc = run_compare(args.out, seeds, args.duration, progress=not args.no_progress)
+        if args.duration is not None and not (0 < args.duration <= 3600):  # also false for nan
+            parser.error(f"--duration {args.duration}: allowed (0, 3600] s")
+        quiet = is_quiet(args)
+        doc = run_compare(args.out, seeds, args.duration, progress=not (args.no_progress or quiet))
+        from .. import report as rp
+
+        lines = []
         for c, v in doc["controllers"].items():
             m = v["mean"]
-            print(
-                f"{c:>11}: Me {np.round(m['Me'], 4)} mu_e {np.round(m['mu_e'], 4)} "
-                f"sigma_e {np.round(m['sigma_e'], 4)} mm"
+            lines.append(
+                f"{c:>11}: Me {rp.vec(m['Me'])}  μe {rp.vec(m['mu_e'])}  "
+                f"σe {rp.vec(m['sigma_e'])} mm"
             )
-        print(
+        lines.append(
             f"Table 7 ranking holds on {doc['ranking_holds_count']} of 9 numbers; bench sha256 "
             f"{doc['bench_file']['sha256_compiled_in'][:16]}…; wrote {args.out / 'compare.md'} "
             f"in {doc['timing']['wall_s']:.1f} s"
         )
+        log.info("compare:\n%s", "\n".join(lines))
         return 0
 
     return run

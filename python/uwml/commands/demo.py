@@ -22,9 +22,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..cli import Command, command
-
-REPO = Path(__file__).resolve().parents[3]
+from ..cli import Command, command, is_quiet, log
+from ..report import fmt, vec
 
 
 def _free_port() -> int:
@@ -56,7 +55,7 @@ def _stop(p: subprocess.Popen[bytes] | None, name: str) -> None:
     try:
         p.wait(timeout=5)
     except subprocess.TimeoutExpired:
-        print(f"uwml demo: {name} ignored SIGTERM; killing it", file=sys.stderr)
+        log.warning("demo: %s ignored SIGTERM; killing it", name)
         p.kill()
         p.wait(timeout=5)
 
@@ -193,6 +192,8 @@ def plots(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
     import matplotlib.pyplot as plt
     import numpy as np
 
+    from .. import report as rp
+
     p = merged["_plot"]
     t = np.array(p["t"])
     e = np.array(p["e_mm"])
@@ -213,7 +214,7 @@ def plots(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
         ax[1].plot(t, e[:, j], lw=0.8, label=f"|e_{a}|")
     ax[1].set_xlabel("time since start of the cyclic phase [s]")
     ax[1].set_ylabel("true foot error [mm]")
-    ax[1].legend()
+    rp.legend_outside(ax[1], fontsize=8)
     fig.tight_layout()
     f = out_dir / "tracking.png"
     fig.savefig(f, dpi=110)
@@ -221,23 +222,36 @@ def plots(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
     files.append(f)
 
     tel = _read_csv(telemetry)
-    s2t = np.array([float(x) for x in tel["sync_to_tpdo_us"]])
-    per = np.array([float(x) for x in tel["period_error_us"]])
-    comp = np.array([float(x) for x in tel["compute_us"]])
-    tt = np.array([float(x) for x in tel["t"]])
-    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
-    ax[0, 0].plot(tt, s2t, ".", ms=1)
-    ax[0, 0].set_ylabel("SYNC → last TPDO1 [µs]")
-    ax[0, 1].hist(s2t[np.isfinite(s2t)], bins=200, log=True)
-    ax[0, 1].set_xlabel("SYNC → last TPDO1 [µs]")
-    ax[1, 0].plot(tt, per, ".", ms=1)
-    ax[1, 0].set_ylabel("|SYNC interval − 1000 µs| [µs]")
-    ax[1, 0].set_xlabel("t [s]")
-    ax[1, 1].hist(per[np.isfinite(per)], bins=200, log=True, label="period error")
-    ax[1, 1].hist(comp[np.isfinite(comp)], bins=200, log=True, alpha=0.6, label="compute")
-    ax[1, 1].set_xlabel("µs")
-    ax[1, 1].legend()
-    fig.suptitle("Loop timing (real time on this host)")
+
+    def col(name: str) -> np.ndarray:
+        return np.array([float(x) for x in tel[name]]) if name in tel else np.array([])
+
+    tt = col("t")
+    lockstep = bool(merged.get("lockstep"))
+    panels = [
+        ("SYNC → last TPDO1 [µs]", col("sync_to_tpdo_us")),
+        ("runtime's own work per cycle [µs]", col("compute_us")),
+    ]
+    per = col("period_error_us")
+    # In lock-step there is no wall-clock period, so no period error: no empty panel for it.
+    if not lockstep and np.isfinite(per).any():
+        panels.append(("|SYNC interval − 1000 µs| [µs]", per))
+    fig, ax = plt.subplots(len(panels), 2, figsize=(11, 2.6 * len(panels) + 0.8), squeeze=False)
+    for r, (name, v) in enumerate(panels):
+        ax[r, 0].plot(tt[: len(v)], v, ".", ms=1)
+        ax[r, 0].set_ylabel(name, fontsize=9)
+        rp.hist_bulk(ax[r, 1], v)
+        ax[r, 1].set_xlabel(name, fontsize=9)
+        ax[r, 1].set_ylabel("cycles")
+        if ax[r, 1].get_legend_handles_labels()[0]:
+            ax[r, 1].legend(fontsize=8, loc="upper right")
+    ax[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(
+        "Loop timing in lock-step (no wall-clock pacing: not real-time figures)"
+        if lockstep
+        else f"Loop timing in real time on this host ({merged.get('host', '?')})",
+        fontsize=11,
+    )
     fig.tight_layout()
     f = out_dir / "timing.png"
     fig.savefig(f, dpi=110)
@@ -247,7 +261,12 @@ def plots(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
 
 
 def run_demo(
-    out_dir: Path, config: Path, duration: float, timeout: float, lockstep: bool = False
+    out_dir: Path,
+    config: Path,
+    duration: float,
+    timeout: float,
+    lockstep: bool = False,
+    quiet: bool = False,
 ) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     port = _free_port()
@@ -262,7 +281,7 @@ def run_demo(
     code = 1
     hub = plant = rt = None
     sched: list[str] = []
-    logs = {n: open(out_dir / f"{n}.log", "w") for n in ("hub", "plant")}
+    logs = {n: open(out_dir / f"{n}.log", "w") for n in ("hub", "plant", "rt")}
     try:
         hub = subprocess.Popen(
             _uwml("vcan", "--host", "127.0.0.1", "--port", str(port)),
@@ -271,7 +290,7 @@ def run_demo(
         )
         sched = [_realtime(hub, "hub", 70, cpu=1)]
         if not _wait_port(port, 10):
-            print("uwml demo: the hub did not come up", file=sys.stderr)
+            log.error("demo: the hub did not come up (log: %s)", out_dir / "hub.log")
             return 1
         ls = ["--lockstep"] if lockstep else []
         plant = subprocess.Popen(
@@ -281,8 +300,10 @@ def run_demo(
         )
         sched.append(_realtime(plant, "plant", 70, cpu=0))
         time.sleep(0.5)
-        print(
-            f"uwml demo: hub on 127.0.0.1:{port}, plant (paper-experiment) and runtime (Table 6 ASTSMC-ESO) starting"
+        log.info(
+            "demo: hub on 127.0.0.1:%d, plant (paper-experiment) and runtime (%s) starting",
+            port,
+            config,
         )
         rt = subprocess.Popen(
             _uwml(
@@ -300,21 +321,23 @@ def run_demo(
                 "--bus-log",
                 str(bus_log),
                 *ls,
-            )
+            ),
+            # Quiet: the runtime's progress lines go to rt.log; its errors still to stderr.
+            stdout=logs["rt"] if quiet else None,
         )
         try:
             code = rt.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
-            print(f"uwml demo: the runtime did not finish within {timeout} s", file=sys.stderr)
+            log.error("demo: the runtime did not finish within %g s", timeout)
             return 1
     finally:
         _stop(rt, "runtime")
         _stop(plant, "plant")
         _stop(hub, "hub")
-        for log in logs.values():
-            log.close()
+        for fh in logs.values():
+            fh.close()
     if not rt_report.exists():
-        print(f"uwml demo: the runtime wrote no report (exit {code})", file=sys.stderr)
+        log.error("demo: the runtime wrote no report (exit %d)", code)
         return 1
     report = json.loads(rt_report.read_text())
     try:
@@ -322,41 +345,148 @@ def run_demo(
     except RuntimeError as e:
         # No gait under control (a fault during the approach): keep the runtime's figures.
         (out_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
-        print(
-            f"uwml demo: {e}; the runtime's report is in {out_dir / 'report.json'}; faults: {report['faults']}",
-            file=sys.stderr,
+        log.error(
+            "demo: %s; the runtime's report is in %s; faults: %s",
+            e,
+            out_dir / "report.json",
+            report["faults"],
         )
         return 1
-    files = plots(out_dir, merged, telemetry)
+    files = plot_files(out_dir, merged, telemetry)
     merged.pop("_plot")
     merged["demo_processes"] = sched
+    merged = with_provenance(merged, config)
     (out_dir / "report.json").write_text(json.dumps(merged, indent=2) + "\n")
-    fe = merged["foot_error_mm"]
-    bl = merged["bus_load_pct"]
-    print("uwml demo summary")
-    print(
-        f"  gait cycles {merged['cycles']} (compared with the truth: {merged['gait_cycles_compared']}), "
-        f"missed {merged['missed_cycles']} of {merged['total_cycles']}, N = {merged['missed_cycle_tolerance']}, faults {len(merged['faults'])}"
-    )
-    print("  true foot error max  [mm] " + " ".join(f"{x:.4f}" for x in fe["max"]))
-    print("  true foot error mean [mm] " + " ".join(f"{x:.4f}" for x in fe["mean"]))
-    for k in ("sync_to_tpdo_us", "period_error_us"):
-        p = merged[k]
-        print(
-            f"  {k:<16} p50 {p['p50']:.0f}  p99 {p['p99']:.0f}  p99.9 {p['p999']:.0f}  max {p['max']:.0f}"
-        )
-    print(
-        f"  bus load cyclic_worst {bl['cyclic_worst']:.1f} %, window_worst {bl['window_worst']:.1f} %, mean {bl['mean']:.1f} %"
-    )
-    print(f"  host: {merged['host']}")
-    print(f"  simulated side: {'; '.join(sched)}")
-    print(f"  files: {out_dir / 'report.json'}, {bus_log}, " + ", ".join(str(f) for f in files))
+    summary(merged, sched, [out_dir / "report.json", bus_log, *files])
     if code != 0:
-        print(
-            f"uwml demo: the runtime ended with exit code {code} (3 = a fault; see faults above)",
-            file=sys.stderr,
-        )
+        log.error("demo: the runtime ended with exit code %d (3 = a fault; see faults above)", code)
     return 0 if code == 0 else int(code)
+
+
+#: Version of report.json's layout; raised when a field changes meaning or goes away.
+REPORT_SCHEMA_VERSION = 2
+_PERCENTILE_KEYS = ("sync_to_tpdo_us", "period_error_us", "compute_us")
+
+
+def git_describe() -> str | None:
+    """``git describe --always --dirty --tags`` of the source checkout this package runs from
+    (``make dev``); None when installed from a wheel or without git."""
+    src = Path(__file__).resolve().parents[3]
+    if not (src / ".git").exists():
+        return None
+    try:
+        r = subprocess.run(
+            ["git", "describe", "--always", "--dirty", "--tags"],
+            cwd=src,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return r.stdout.strip() or None
+
+
+def with_provenance(report: dict[str, Any], config: Path) -> dict[str, Any]:
+    """report.json's header (what produced it, from what, where, when) and its statistics as
+    floats, with null for what was not measured.
+
+    In lock-step nothing waits for the wall clock, so there is no period error: null (with the
+    reason) rather than a row of zeros.
+    """
+    import datetime
+    import hashlib
+    import platform
+
+    from .. import __version__
+
+    out: dict[str, Any] = {
+        "schema_version": REPORT_SCHEMA_VERSION,
+        "uwml_version": __version__,
+        "git_describe": git_describe(),
+        "timestamp_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "config": str(config),
+        "config_sha256": hashlib.sha256(config.read_bytes()).hexdigest(),
+        "hostname": platform.node() or None,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+    }
+    out.update(report)
+    lockstep = bool(report.get("lockstep"))
+    for k in _PERCENTILE_KEYS:
+        p = report.get(k)
+        if not isinstance(p, dict):
+            continue
+        if not p.get("count") or (lockstep and k == "period_error_us"):
+            out[k] = None
+            out[k + "_note"] = (
+                "not measured in lock-step (no wall-clock period)" if lockstep else "no samples"
+            )
+            continue
+        out[k] = {
+            key: (float(v) if key != "count" and isinstance(v, int | float) else v)
+            for key, v in p.items()
+        }
+    if lockstep and isinstance(report.get("bus_load_pct"), dict):
+        out["bus_load_note"] = (
+            "lock-step: bits per SYNC cycle over the nominal 1000 µs period, not a wall-clock load"
+        )
+    return out
+
+
+def plot_files(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
+    """The PNG figures, or none (with a warning) when matplotlib is not installed."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        log.warning('demo: matplotlib is not installed, no figures (pip install "uwml[plot]")')
+        return []
+    log.info("demo: drawing tracking.png and timing.png")
+    return plots(out_dir, merged, telemetry)
+
+
+def _pct(p: dict[str, Any] | None) -> str:
+    if not p:
+        return "not measured"
+    keys = (("p50", "p50"), ("p99", "p99"), ("p999", "p99.9"), ("max", "max"))
+    return "  ".join(f"{name} {fmt(p[k])}" for k, name in keys if p.get(k) is not None) or (
+        "not measured"
+    )
+
+
+def summary(merged: dict[str, Any], sched: list[str], files: list[Path]) -> None:
+    """The demo's summary through the ``uwml`` logger (``-q`` silences it)."""
+    fe = merged["foot_error_mm"]
+    lines = [
+        "demo summary",
+        f"  gait cycles {merged['cycles']} (compared with the truth: "
+        f"{merged['gait_cycles_compared']}), missed {merged['missed_cycles']} of "
+        f"{merged['total_cycles']}, N = {merged['missed_cycle_tolerance']}, "
+        f"faults {len(merged['faults'])}",
+        f"  true foot error max  [mm] {vec(fe['max'])}",
+        f"  true foot error mean [mm] {vec(fe['mean'])}",
+    ]
+    for k in ("sync_to_tpdo_us", "period_error_us"):
+        note = merged.get(k + "_note")
+        lines.append(f"  {k:<16} [µs] {note if note else _pct(merged.get(k))}")
+    bl = merged.get("bus_load_pct")
+    if isinstance(bl, dict):
+        parts = [f"{k} {fmt(v)} %" for k, v in bl.items() if isinstance(v, int | float)]
+        lines.append("  bus load " + (", ".join(parts) if parts else str(bl)))
+    lines += [
+        f"  host: {merged['host']}",
+        f"  simulated side: {'; '.join(sched)}",
+        "  files: " + ", ".join(str(f) for f in files),
+    ]
+    log.info("\n".join(lines))
+
+
+def default_config() -> Path:
+    """The configuration ``uwml demo`` runs without ``--config``: the one shipped with the
+    package (a copy of the repository's configs/demo.toml; ``uwml config example`` prints it)."""
+    from ..data import demo_config_path
+
+    return demo_config_path()
 
 
 @command(
@@ -364,17 +494,19 @@ def run_demo(
     "run hub, simulated drives and the 1 kHz runtime end to end in real time; report, bus log, plots",
 )
 def configure(parser: argparse.ArgumentParser) -> Command:
+    parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory")
     parser.add_argument(
-        "--out", type=Path, default=Path("out/demo"), help="output directory (default out/demo)"
+        "--config",
+        type=Path,
+        default=None,
+        help="runtime configuration (default: the shipped demo configuration, which "
+        "`uwml config example` prints)",
     )
     parser.add_argument(
-        "--config", type=Path, default=REPO / "configs" / "demo.toml", help="runtime configuration"
+        "--duration", type=float, default=8.0, help="gait duration [s], (0, 3600]; 8 s = one gait"
     )
     parser.add_argument(
-        "--duration", type=float, default=8.0, help="gait duration [s] (default one gait, 8 s)"
-    )
-    parser.add_argument(
-        "--timeout", type=float, default=120.0, help="give up after this many seconds"
+        "--timeout", type=float, default=120.0, help="give up after this many seconds [s]"
     )
     parser.add_argument(
         "--lockstep",
@@ -384,9 +516,15 @@ def configure(parser: argparse.ArgumentParser) -> Command:
     )
 
     def run(args: argparse.Namespace) -> int:
-        if not (0 < args.duration <= 3600):
-            print("uwml demo: --duration allowed (0, 3600] s", file=sys.stderr)
-            return 2
-        return run_demo(args.out, args.config, args.duration, args.timeout, args.lockstep)
+        if not (0 < args.duration <= 3600):  # also false for nan
+            parser.error(f"--duration {args.duration}: allowed (0, 3600] s")
+        if not (args.timeout > 0):
+            parser.error(f"--timeout {args.timeout}: must be > 0 s")
+        config = args.config if args.config is not None else default_config()
+        if not config.is_file():
+            parser.error(f"--config {config}: no such file")
+        return run_demo(
+            args.out, config, args.duration, args.timeout, args.lockstep, quiet=is_quiet(args)
+        )
 
     return run

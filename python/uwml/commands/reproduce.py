@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..cli import Command, command
+from ..cli import Command, command, is_quiet, log
 
 SCENARIOS = ("paper-sim", "paper-sim-uw")
 CONDITIONS = {
@@ -57,6 +57,14 @@ def run_reproduce(
         "compensates τfn = 0.9 τf, τsn = 0.9 τs, τwn = drag + buoyancy).",
         "",
     ]
+    try:
+        import matplotlib  # noqa: F401
+
+        have_plt = True
+    except ImportError:
+        log.warning('reproduce: matplotlib is not installed, no figures (pip install "uwml[plot]")')
+        have_plt = False
+    n_figs, drawn = 4 * len(runs), 0
     summary: dict[str, Any] = {
         "scenarios": {},
         "limits": {"joint_rad": JOINT_LIMIT_RAD, "foot_mm": FOOT_LIMIT_MM},
@@ -73,10 +81,13 @@ def run_reproduce(
             "fig10_L": rp.plot_l,
         }
         files = []
-        for stem, fn in figs.items():
-            f = out / f"{name}_{stem}.png"
-            fn(run, f, f"{name}: ASTSMC-ESO, Table 3")
-            files.append(f.name)
+        if have_plt:
+            for stem, fn in figs.items():
+                f = out / f"{name}_{stem}.png"
+                drawn += 1
+                log.info("reproduce: figure %d of %d: %s", drawn, n_figs, f.name)
+                fn(run, f, f"{name}: ASTSMC-ESO, Table 3")
+                files.append(f.name)
         jmax = np.asarray(run["joint_err_max"])
         me = np.asarray(run["metrics"]["Me"])
         ok = bool(np.all(jmax <= JOINT_LIMIT_RAD) and np.all(me <= FOOT_LIMIT_MM))
@@ -170,19 +181,25 @@ def configure(parser: argparse.ArgumentParser) -> Command:
         "--duration",
         type=float,
         default=None,
-        help="override the scenarios' 100 s (for quick looks; the acceptance "
-        "figures need the full run)",
+        help="simulated duration [s] instead of the scenarios' 100 s (for quick looks; the "
+        "acceptance figures need the full run)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     def run(args: argparse.Namespace) -> int:
-        s = run_reproduce(args.out, args.duration, progress=not args.no_progress)
-        for name, r in s["scenarios"].items():
-            print(
-                f"{name}: joint err max {r['joint_err_max_rad']} rad, foot Me {r['Me_mm']} mm, "
-                f"acceptance {'met' if r['acceptance_met'] else 'NOT met'}"
-            )
-        print(f"wrote {args.out / 'report.md'} in {s['wall_s']:.1f} s")
+        if args.duration is not None and not (0 < args.duration <= 3600):  # also false for nan
+            parser.error(f"--duration {args.duration}: allowed (0, 3600] s")
+        quiet = is_quiet(args)
+        s = run_reproduce(args.out, args.duration, progress=not (args.no_progress or quiet))
+        from .. import report as rp
+
+        lines = [
+            f"{name}: max joint error {rp.vec(r['joint_err_max_rad'])} rad, foot Me "
+            f"{rp.vec(r['Me_mm'])} mm, acceptance {'met' if r['acceptance_met'] else 'NOT met'}"
+            for name, r in s["scenarios"].items()
+        ]
+        lines.append(f"wrote {args.out / 'report.md'} in {s['wall_s']:.1f} s")
+        log.info("reproduce:\n%s", "\n".join(lines))
         return (
             0 if all(r["acceptance_met"] for r in s["scenarios"].values()) or args.duration else 1
         )

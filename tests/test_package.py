@@ -1,0 +1,240 @@
+"""The package stands on its own: shipped files equal their canonical copies, the metadata says
+only what is true, and the command line keeps the ecosystem's conventions.
+
+What a wheel or sdist installed into a clean environment does from outside the repository is
+``make package-check`` (scripts/package_check.sh); these tests check the pieces it relies on
+in the development install.
+"""
+
+from __future__ import annotations
+
+import ast
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import uwml
+from uwml.commands import compare, config
+
+ROOT = Path(__file__).resolve().parent.parent
+PKG = ROOT / "python" / "uwml"
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - the tests run on 3.11+
+    tomllib = pytest.importorskip("tomli")
+
+
+def _uwml(
+    *args: str, cwd: Path | None = None, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "uwml", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=cwd,
+        env=env,
+    )
+
+
+# --- one canonical copy of each shipped file ---
+
+
+def test_shipped_demo_config_is_the_canonical_one() -> None:
+    shipped = (PKG / "data" / "demo.toml").read_bytes()
+    canonical = (ROOT / "configs" / "demo.toml").read_bytes()
+    assert shipped == canonical, (
+        "python/uwml/data/demo.toml differs from configs/demo.toml (the canonical copy): "
+        "cp configs/demo.toml python/uwml/data/demo.toml"
+    )
+
+
+def test_compiled_in_bench_file_is_the_canonical_one() -> None:
+    text = (ROOT / "scenarios" / "paper-experiment.bench.toml").read_text(encoding="utf-8")
+    assert uwml.paper_experiment_bench_toml() == text
+
+
+def test_compare_derives_bench_figures_without_the_repository() -> None:
+    # The figures come from the compiled-in text, so they are the same from a wheel.
+    on_disk = uwml.read_bench(str(ROOT / "scenarios" / "paper-experiment.bench.toml"))
+    assert compare.derived_bench() == dict(on_disk)
+
+
+def test_config_example_is_commented_valid_toml_and_the_demo_config() -> None:
+    text = config.example_text()
+    assert text.endswith((ROOT / "configs" / "demo.toml").read_text(encoding="utf-8"))
+    assert text.startswith("# A starter configuration")
+    parsed = tomllib.loads(text)
+    assert parsed["controller"]["kind"] == "astsmc-eso"
+    r = _uwml("config", "example")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == text
+
+
+def test_demo_default_config_is_found_from_any_directory(tmp_path: Path) -> None:
+    r = _uwml("config", "path", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert Path(r.stdout.strip()).read_bytes() == (ROOT / "configs" / "demo.toml").read_bytes()
+
+
+# --- metadata ---
+
+
+def _pyproject() -> dict[str, object]:
+    return tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+
+
+#: Distribution name -> import name, where they differ.
+IMPORT_NAME = {"python-can": "can", "pyarrow": "pyarrow"}
+
+
+def _third_party_imports() -> set[str]:
+    names: set[str] = set()
+    for f in PKG.rglob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                names.update(a.name.split(".")[0] for a in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names.add(node.module.split(".")[0])
+    return {n for n in names if n not in sys.stdlib_module_names and n != "uwml"}
+
+
+def _dist(req: str) -> str:
+    return re.split(r"[<>=!~\[; ]", req, maxsplit=1)[0]
+
+
+def test_dependencies_are_what_the_package_imports() -> None:
+    project = _pyproject()["project"]
+    assert isinstance(project, dict)
+    required = {IMPORT_NAME.get(_dist(r), _dist(r)) for r in project["dependencies"]}
+    optional = {
+        IMPORT_NAME.get(_dist(r), _dist(r))
+        for extra, reqs in project["optional-dependencies"].items()
+        if extra != "test"
+        for r in reqs
+    }
+    imported = _third_party_imports()
+    # Every requirement is imported at module level somewhere in the package ...
+    assert required <= imported, required - imported
+    # ... and every import is a requirement or an extra's (imported where it is used).
+    assert imported <= required | optional, imported - (required | optional)
+
+
+def test_metadata_is_complete() -> None:
+    project = _pyproject()["project"]
+    assert isinstance(project, dict)
+    assert project["license"] == "MIT OR Apache-2.0"
+    for f in project["license-files"]:
+        assert (ROOT / f).is_file(), f
+    assert "Copyright (c) 2026 the uwml developers" in (ROOT / "LICENSE-MIT").read_text()
+    assert "Apache License" in (ROOT / "LICENSE-APACHE").read_text()
+    assert project["authors"] and project["keywords"] and project["urls"]
+    classifiers = project["classifiers"]
+    for c in ("Typing :: Typed", "Operating System :: POSIX :: Linux"):
+        assert c in classifiers
+    assert any(c.startswith("Programming Language :: Python :: 3.1") for c in classifiers)
+    assert (PKG / "py.typed").is_file()
+
+
+def test_pypi_description_stands_on_its_own() -> None:
+    readme = (ROOT / _pyproject()["project"]["readme"]).read_text(encoding="utf-8")  # type: ignore[index]
+    first_code = readme.split("```", 2)[1]
+    assert "make " not in first_code, "the PyPI page must not start with make commands"
+    # Relative links would be broken on the package index.
+    links = re.findall(r"\]\(([^)]+)\)", readme)
+    assert all(re.match(r"https?://", link) for link in links), links
+
+
+def _python_snippet(md: Path) -> str:
+    m = re.search(
+        r"## Use from Python\n\n```python\n(.*?)```", md.read_text(encoding="utf-8"), re.S
+    )
+    assert m, md
+    return m.group(1)
+
+
+def test_readme_snippets_agree() -> None:
+    # make package-check runs README.md's snippet from a clean install; the PyPI page shows the
+    # same one.
+    assert _python_snippet(ROOT / "README.md") == _python_snippet(ROOT / "python" / "README.md")
+
+
+# --- typing ---
+
+
+def test_mypy_checks_replace_per_field(tmp_path: Path) -> None:
+    snippet = tmp_path / "snippet.py"
+    snippet.write_text(
+        "import uwml\n"
+        "p = uwml.AstSmcEsoParams.table3()\n"
+        "ok = p.replace(omega0=80.0, lambda1=[1.0, 2.0, 3.0], tau_max=None)\n"
+        'bad = p.replace(omega0="fast")\n'
+        "typo = uwml.SmcParams.table6().replace(lamda1=3.0)\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-m", "mypy", "--strict", "--no-incremental", str(snippet)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+        env={**os.environ, "MYPYPATH": str(ROOT / "python")},
+    )
+    out = r.stdout
+    assert r.returncode == 1, out
+    errors = [line for line in out.splitlines() if ": error:" in line]
+    assert len(errors) == 2, out
+    assert "snippet.py:4:" in errors[0] and "omega0" in errors[0], out
+    assert "snippet.py:5:" in errors[1] and "lamda1" in errors[1], out
+
+
+# --- command-line conventions ---
+
+
+def test_info_into_a_closed_pipe_ends_quietly() -> None:
+    p = subprocess.Popen(
+        [sys.executable, "-m", "uwml", "info"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert p.stdout is not None and p.stderr is not None
+    p.stdout.close()  # the reader is gone before the first line (as with `| head -0`)
+    err = p.stderr.read().decode()
+    p.stderr.close()
+    code = p.wait(timeout=120)
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+    assert code == 141
+
+
+@pytest.mark.parametrize(
+    ("cmd", "shown"),
+    [
+        ("compare", "(default: 1,2,3)"),
+        ("demo", "(default: 8.0)"),
+        ("demo", "(default: out/demo)"),
+    ],
+)
+def test_help_shows_defaults(cmd: str, shown: str) -> None:
+    r = _uwml(cmd, "--help", env={**os.environ, "COLUMNS": "200"})
+    assert r.returncode == 0, r.stderr
+    assert shown in r.stdout, r.stdout
+
+
+def test_quiet_means_quiet(tmp_path: Path) -> None:
+    r = _uwml("reproduce", "-q", "--duration", "0.5", "--out", str(tmp_path / "r"))
+    assert r.returncode == 0, r.stderr
+    assert r.stdout == "" and r.stderr == "", (r.stdout, r.stderr)
+    r = _uwml("reproduce", "--duration", "0.5", "--no-progress", "--out", str(tmp_path / "r"))
+    assert "reproduce:" in r.stderr and "wrote" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("value", ["nan", "-1", "0", "1e9"])
+def test_durations_are_range_checked(tmp_path: Path, value: str) -> None:
+    for cmd in ("reproduce", "compare", "demo"):
+        r = _uwml(cmd, "--duration", value, "--out", str(tmp_path / cmd))
+        assert r.returncode == 2, (cmd, value, r.stderr)
+        assert "--duration" in r.stderr and "(0, 3600] s" in r.stderr, r.stderr
