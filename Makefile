@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd demo bench fmt clean
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd api-docs package-check demo bench fmt clean
 
 all: test
 
@@ -67,11 +67,23 @@ stubtest: dev
 py-test: dev
 	$(PY) -m pytest -q $(PYTEST_ARGS) tests
 
-test: venv rust-test lint nostd dev stubtest py-test
+# The API reference, rendered from the extension's type stubs and docstrings (pdoc, offline):
+# out/api/index.html.
+api-docs: dev
+	$(VENV)/bin/pdoc -o out/api uwml uwml._uwml uwml.fit uwml.report uwml.cli uwml.data
+
+# The package stands on its own: wheel and sdist built, each installed into a fresh venv outside
+# the repository, and uwml demo --lockstep, reproduce, compare and the README's snippet run from
+# another directory (scripts/package_check.sh says how).
+package-check: dev
+	MATURIN=$(abspath $(VENV))/bin/maturin ./scripts/package_check.sh
+
+test: venv rust-test lint nostd dev stubtest py-test api-docs package-check
 	@echo "make test: all green"
 
+# The repository's configs/demo.toml (the installed package runs its shipped copy by default).
 demo: dev
-	uwml demo --out out/demo
+	uwml demo --config configs/demo.toml --out out/demo
 
 # Benchmarks beside their baselines in one run (~15 min); writes BENCHMARKS.md. Not part of `make test`.
 bench: dev

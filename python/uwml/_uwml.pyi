@@ -1,4 +1,6 @@
 # Type stubs of the private extension module, checked by `python -m mypy.stubtest uwml._uwml`.
+from __future__ import annotations
+
 from collections.abc import Sequence
 from typing import Any, Literal, final
 

@@ -322,8 +322,9 @@ def run_demo(
                 str(bus_log),
                 *ls,
             ),
-            # Quiet: the runtime's progress lines go to rt.log; its errors still to stderr.
+            # Quiet: the runtime's messages go to rt.log (shown if it fails).
             stdout=logs["rt"] if quiet else None,
+            stderr=subprocess.STDOUT if quiet else None,
         )
         try:
             code = rt.wait(timeout=timeout)
@@ -336,6 +337,11 @@ def run_demo(
         _stop(hub, "hub")
         for fh in logs.values():
             fh.close()
+    if quiet and code != 0:
+        tail = (out_dir / "rt.log").read_text(errors="replace").splitlines()[-20:]
+        log.error(
+            "demo: the runtime's last messages (%s):\n%s", out_dir / "rt.log", "\n".join(tail)
+        )
     if not rt_report.exists():
         log.error("demo: the runtime wrote no report (exit %d)", code)
         return 1
