@@ -222,17 +222,25 @@ def plot_metric_bars(
 
 
 def hist_bulk(
-    ax: Any, values: np.ndarray, label: str | None = None, quantile: float = 0.995, **kw: Any
+    ax: Any, values: np.ndarray, label: str | None = None, quantile: float = 0.999, **kw: Any
 ) -> None:
-    """A histogram that shows the bulk of a long-tailed sample: bins up to the ``quantile``,
-    everything above folded into one overflow bar at the right edge (its count and the maximum
-    in the legend), and a log count axis so rare bins stay visible."""
+    """A histogram that shows the bulk of a long-tailed sample as well as its tail.
+
+    Positive samples spanning more than a factor of 20 get logarithmic bins on a log axis (a
+    bulk near 100 µs and a tail at 5 ms are then both visible); otherwise linear bins up to the
+    ``quantile``, with the rest folded into one overflow bar (its count and the maximum in the
+    legend). Counts are on a log axis either way, so rare bins stay visible.
+    """
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
     if v.size == 0:
         ax.text(0.5, 0.5, "no samples", ha="center", va="center", transform=ax.transAxes)
         return
-    lo = float(v.min())
+    lo, top = float(v.min()), float(v.max())
+    if lo > 0 and top / lo > 20:
+        ax.hist(v, bins=np.geomspace(lo, top, 81), log=True, label=label, **kw)
+        ax.set_xscale("log")
+        return
     hi = float(np.quantile(v, quantile))
     if hi <= lo:
         hi = lo + max(abs(lo) * 1e-3, 1e-9)
@@ -242,12 +250,18 @@ def hist_bulk(
     shown = np.where(over, hi + 0.5 * width, v)
     text = label or ""
     if over.any():
-        text += (
-            f"{'; ' if text else ''}{int(over.sum())} above {fmt(hi)} (max {fmt(float(v.max()))})"
-        )
+        text += f"{'; ' if text else ''}{int(over.sum())} above {fmt(hi)} (max {fmt(top)})"
     ax.hist(shown, bins=np.append(bins, hi + width), log=True, label=text or None, **kw)
     if over.any():
         ax.axvline(hi, color="k", lw=0.6, ls=":")
+
+
+def log_if_wide(ax: Any, values: np.ndarray) -> None:
+    """A log y axis for a positive signal spanning more than a factor of 20 (bulk and spikes)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size and float(v.min()) > 0 and float(v.max()) / float(v.min()) > 20:
+        ax.set_yscale("log")
 
 
 def legend_outside(ax: Any, **kw: Any) -> None:

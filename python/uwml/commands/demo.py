@@ -212,7 +212,7 @@ def plots(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
     ax[0].legend()
     for j, a in enumerate("xyz"):
         ax[1].plot(t, e[:, j], lw=0.8, label=f"|e_{a}|")
-    ax[1].set_xlabel("time since start of the cyclic phase [s]")
+    ax[1].set_xlabel("t [s] on the runtime's clock (the gait follows the approach and the rest)")
     ax[1].set_ylabel("true foot error [mm]")
     rp.legend_outside(ax[1], fontsize=8)
     fig.tight_layout()
@@ -240,6 +240,7 @@ def plots(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
     for r, (name, v) in enumerate(panels):
         ax[r, 0].plot(tt[: len(v)], v, ".", ms=1)
         ax[r, 0].set_ylabel(name, fontsize=9)
+        rp.log_if_wide(ax[r, 0], v)
         rp.hist_bulk(ax[r, 1], v)
         ax[r, 1].set_xlabel(name, fontsize=9)
         ax[r, 1].set_ylabel("cycles")
