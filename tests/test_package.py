@@ -9,6 +9,7 @@ in the development install.
 from __future__ import annotations
 
 import ast
+import hashlib
 import os
 import re
 import subprocess
@@ -238,3 +239,47 @@ def test_durations_are_range_checked(tmp_path: Path, value: str) -> None:
         r = _uwml(cmd, "--duration", value, "--out", str(tmp_path / cmd))
         assert r.returncode == 2, (cmd, value, r.stderr)
         assert "--duration" in r.stderr and "(0, 3600] s" in r.stderr, r.stderr
+
+
+# --- report.json and data files ---
+
+
+def test_report_provenance_and_nulls_in_lockstep(tmp_path: Path) -> None:
+    from uwml.commands import demo
+
+    cfg = ROOT / "configs" / "demo.toml"
+    stats = {"p50": 109, "p99": 2258, "p999": 5131, "max": 9554.5, "mean": 158.9, "count": 13702}
+    report = {
+        "lockstep": True,
+        "sync_to_tpdo_us": stats,
+        "period_error_us": {"p50": 0, "p99": 0, "p999": 0, "max": 0, "mean": 0, "count": 0},
+        "compute_us": stats,
+        "bus_load_pct": {"cyclic_worst": 74.5, "window_worst": 75.2, "mean": 74.8},
+    }
+    r = demo.with_provenance(report, cfg)
+    assert r["schema_version"] == demo.REPORT_SCHEMA_VERSION
+    assert r["uwml_version"] == uwml.__version__
+    assert r["config_sha256"] == hashlib.sha256(cfg.read_bytes()).hexdigest()
+    assert r["timestamp_utc"].endswith("+00:00") and r["platform"]
+    assert "git_describe" in r and "hostname" in r
+    # Nothing measured: null and the reason, not zeros.
+    assert r["period_error_us"] is None and "lock-step" in r["period_error_us_note"]
+    assert "bus_load_note" in r
+    # Percentiles are floats, counts stay integers.
+    assert isinstance(r["sync_to_tpdo_us"]["p50"], float)
+    assert isinstance(r["sync_to_tpdo_us"]["count"], int)
+    real = demo.with_provenance({**report, "lockstep": False, "period_error_us": stats}, cfg)
+    assert real["period_error_us"]["p99"] == 2258.0 and "bus_load_note" not in real
+
+
+def test_parquet_copies_when_pyarrow_is_installed(tmp_path: Path) -> None:
+    pq = pytest.importorskip("pyarrow.parquet")
+    from uwml.commands import demo
+
+    f = tmp_path / "telemetry.csv"
+    f.write_text("cycle,t,sync_to_tpdo_us,period_error_us\n0,0.000,609.4,NaN\n1,0.001,155.1,NaN\n")
+    (out,) = demo.parquet_copies([f, tmp_path / "absent.csv"])
+    t = pq.read_table(out)
+    assert t.column_names == ["cycle", "t", "sync_to_tpdo_us", "period_error_us"]
+    assert t.column("sync_to_tpdo_us").to_pylist() == [609.4, 155.1]
+    assert t.column("period_error_us").null_count == 2

@@ -364,7 +364,8 @@ def run_demo(
     merged["demo_processes"] = sched
     merged = with_provenance(merged, config)
     (out_dir / "report.json").write_text(json.dumps(merged, indent=2) + "\n")
-    summary(merged, sched, [out_dir / "report.json", bus_log, *files])
+    tables = parquet_copies([telemetry, truth])
+    summary(merged, sched, [out_dir / "report.json", bus_log, *tables, *files])
     if code != 0:
         log.error("demo: the runtime ended with exit code %d (3 = a fault; see faults above)", code)
     return 0 if code == 0 else int(code)
@@ -438,6 +439,26 @@ def with_provenance(report: dict[str, Any], config: Path) -> dict[str, Any]:
         out["bus_load_note"] = (
             "lock-step: bits per SYNC cycle over the nominal 1000 µs period, not a wall-clock load"
         )
+    return out
+
+
+def parquet_copies(csvs: list[Path]) -> list[Path]:
+    """Parquet beside each CSV when pyarrow is installed (the [parquet] extra); else nothing.
+
+    The CSVs stay the primary record (the runtime and the plant write them while they run); the
+    Parquet files are typed, compressed copies for analysis (``NaN`` cells become nulls).
+    """
+    try:
+        import pyarrow.csv as pa_csv
+        import pyarrow.parquet as pq
+    except ImportError:
+        log.debug("demo: pyarrow is not installed, no Parquet copies")
+        return []
+    out = []
+    for f in csvs:
+        if f.is_file():
+            pq.write_table(pa_csv.read_csv(f), f.with_suffix(".parquet"))
+            out.append(f.with_suffix(".parquet"))
     return out
 
 
