@@ -10,7 +10,7 @@
 //! `record` (overrides the call's `record` for this run).
 //! Runs are independent and deterministic, so the results do not depend on the thread count.
 use std::io::{IsTerminal, Write};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use numpy::{PyArray1, PyArray2};
@@ -507,15 +507,23 @@ fn true_uncertainty(trace: &Trace, nominal: &Nominal, h: f64) -> Vec<[f64; 3]> {
     out
 }
 
-fn run_one(spec: &RunSpec, record: bool) -> RunOut {
+fn run_one(spec: &RunSpec, record: bool, simulated_us: &AtomicU64) -> RunOut {
     let start = Instant::now();
     let mut trace = Trace::default();
+    // The run's simulated time for the progress bar, stored every 50 ms of it (a few hundred
+    // stores per run, not one per step).
+    let mut counted_us: u64 = 0;
     let summary = run_scenario(
         &spec.scenario,
         &spec.params,
         spec.duration,
         spec.seed,
         |r| {
+            let t_us = (r.t * 1e6) as u64;
+            if t_us >= counted_us + 50_000 {
+                simulated_us.store(t_us, Ordering::Relaxed);
+                counted_us = t_us;
+            }
             if record {
                 trace.t.push(r.t);
                 trace.q.push(r.q);
@@ -607,12 +615,25 @@ fn simulate_batch<'py>(
     }
     let n = specs.len();
     let done = AtomicUsize::new(0);
+    // The work is simulated time: the bar counts it (runs differ in length) and gives an ETA.
+    let total_us: u64 = specs
+        .iter()
+        .map(|s| (s.duration.unwrap_or(s.scenario.duration) * 1e6) as u64)
+        .sum();
+    // Per run: its simulated time so far [µs] (its whole duration once it finished).
+    let simulated_us: Vec<AtomicU64> = specs.iter().map(|_| AtomicU64::new(0)).collect();
     let outs: Vec<RunOut> = py.detach(|| {
         let work = || -> Vec<RunOut> {
             specs
                 .par_iter()
-                .map(|s| {
-                    let o = run_one(s, s.record.unwrap_or(record));
+                .zip(simulated_us.par_iter())
+                .map(|(s, sim)| {
+                    let o = run_one(s, s.record.unwrap_or(record), sim);
+                    // Finished (or failed): all of its time is done.
+                    sim.store(
+                        (s.duration.unwrap_or(s.scenario.duration) * 1e6) as u64,
+                        Ordering::Relaxed,
+                    );
                     done.fetch_add(1, Ordering::Relaxed);
                     o
                 })
@@ -628,15 +649,22 @@ fn simulate_batch<'py>(
                 None => work(),
             });
             if progress && n > 0 {
-                // A redrawn bar on a terminal; one line per finished run otherwise (logs, CI).
+                // A redrawn bar on a terminal; lines otherwise (logs, CI).
                 let tty = std::io::stderr().is_terminal();
                 let start = Instant::now();
-                let mut shown = usize::MAX;
+                // Off a terminal: a line per finished run and per tenth of the work.
+                let mut shown = (usize::MAX, u64::MAX);
                 loop {
                     let d = done.load(Ordering::Relaxed);
-                    if tty || d != shown {
-                        draw_progress(d, n, start.elapsed(), tty);
-                        shown = d;
+                    let sim: u64 = simulated_us
+                        .iter()
+                        .map(|a| a.load(Ordering::Relaxed))
+                        .sum::<u64>()
+                        .min(total_us);
+                    let tenth = (10 * sim).checked_div(total_us).unwrap_or(0);
+                    if tty || (d, tenth) != shown {
+                        draw_progress(d, n, sim, total_us, start.elapsed(), tty);
+                        shown = (d, tenth);
                     }
                     if d >= n || handle.is_finished() {
                         break;
@@ -710,17 +738,33 @@ fn simulate_batch<'py>(
     Ok(out)
 }
 
-fn draw_progress(done: usize, n: usize, elapsed: Duration, tty: bool) {
+/// One line of progress: simulated seconds done of the total (the bar), finished runs, the
+/// wall time so far and the remaining time at the rate so far.
+fn draw_progress(done: usize, n: usize, sim_us: u64, total_us: u64, elapsed: Duration, tty: bool) {
     let width = 30;
-    let filled = width * done / n.max(1);
+    let frac = if total_us == 0 {
+        done as f64 / n.max(1) as f64
+    } else {
+        sim_us as f64 / total_us as f64
+    };
+    let filled = ((width as f64 * frac) as usize).min(width);
     let bar: String = "#".repeat(filled) + &"-".repeat(width - filled);
+    let wall = elapsed.as_secs_f64();
+    let eta = if done >= n {
+        String::new()
+    } else if frac > 0.0 {
+        format!(", ETA {:.0} s", wall * (1.0 - frac) / frac)
+    } else {
+        ", ETA ?".to_string()
+    };
     let mut err = std::io::stderr();
     let _ = write!(
         err,
-        "{}simulate_batch [{bar}] {done}/{n} runs, {:.1} s{}",
+        "{}simulate_batch [{bar}] {:.0}/{:.0} s simulated, {done}/{n} runs, {wall:.1} s{eta}{}",
         if tty { "\r" } else { "" },
-        elapsed.as_secs_f64(),
-        if tty { "" } else { "\n" }
+        sim_us as f64 * 1e-6,
+        total_us as f64 * 1e-6,
+        if tty { "\x1b[K" } else { "\n" }
     );
     let _ = err.flush();
 }
