@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd api-docs package-check demo bench fmt clean
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd ffi ffi-bench api-docs package-check demo bench fmt clean
 
 all: test
 
@@ -61,6 +61,16 @@ lint-py: venv
 nostd:
 	./scripts/check_nostd.sh
 
+# The C ABI (crates/uwml_ffi): header staleness against the pinned cbindgen, C99/C++11 compiles,
+# the C harnesses and the bit-exact replay, the freestanding build's symbols, the ST parse (blark).
+ffi: venv
+	./scripts/check_ffi.sh
+
+# Per-path instruction counts, 10^6 random states and ABI-vs-Rust timing (~1 min); writes
+# crates/uwml_ffi/BENCH.md. Not part of `make test` (check_ffi.sh runs a short version).
+ffi-bench:
+	$(MAKE) -C crates/uwml_ffi bench
+
 stubtest: dev
 	$(PY) -m mypy.stubtest uwml._uwml --allowlist tests/stubtest-allowlist.txt
 
@@ -78,7 +88,7 @@ api-docs: dev
 package-check: dev
 	MATURIN=$(abspath $(VENV))/bin/maturin ./scripts/package_check.sh
 
-test: venv rust-test lint nostd dev stubtest py-test api-docs package-check
+test: venv rust-test lint nostd ffi dev stubtest py-test api-docs package-check
 	@echo "make test: all green"
 
 # The repository's configs/demo.toml (the installed package runs its shipped copy by default).

@@ -1,7 +1,7 @@
 //! Lock-step over `mem://` and over the `uwml vcan` hub equals the pure simulation of the same
 //! scenario (`paper-experiment`, all bench effects: per-mille torque resolution and limit,
 //! position and velocity counts, seeded velocity noise, one period of delay, mass mismatch,
-//! underwater terms, rotor inertia) to ≤ 1e-9 in the norm of SPEC §1 over a full gait (8 s).
+//! underwater terms, rotor inertia) to ≤ 1e-9 in the norm of docs/conventions.md over a full gait (8 s).
 //!
 //! The master here is the smallest one that closes the loop: SDO enable, then per cycle SYNC →
 //! three TPDO1 (position, velocity counts) → the core's ASTSMC-ESO (Table 6) → three RPDO1
@@ -14,14 +14,14 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use uwml_can::{CanBus, Frame};
-use uwml_core::bench::{resolve_scenario, BenchParams};
 use uwml_core::control::{AnyParams, AstSmcEsoParams, Controller};
 use uwml_core::leg::LegParams;
-use uwml_core::scenario::{by_name, BenchModel};
-use uwml_core::sim::{run_scenario, with_run_options, ReferenceSource};
 use uwml_core::traj::Gait;
 use uwml_core::underwater::{Terms, UnderwaterNominal, UnderwaterParams};
-use uwml_firmware_sim::plant::{run, PlantOptions, PlantSim, TruthRow};
+use uwml_firmware_sim::bus_sim::{run, DriveBusOptions, DriveBusSim, TruthRow};
+use uwml_sim::rig::{resolve_scenario, BenchParams};
+use uwml_sim::scenario::{by_name, BenchModel};
+use uwml_sim::sim::{run_scenario, with_run_options, ReferenceSource};
 
 const CYCLES: u64 = 8000; // one gait period T = 8 s at 1 kHz
 
@@ -60,7 +60,7 @@ fn master(bus: &mut dyn CanBus) -> Vec<[f64; 6]> {
     let b: BenchParams = setup.params;
     let params =
         with_run_options(&AnyParams::AstSmcEso(AstSmcEsoParams::table6()), &scenario).unwrap();
-    // The controller's nominal model as uwml_core::bench::run_bench builds it.
+    // The controller's nominal model as uwml_sim::rig::run_bench builds it.
     let nominal_terms = Terms {
         added_mass: b.underwater.added_mass_in_mn,
         ..Terms::ALL
@@ -139,14 +139,14 @@ fn master(bus: &mut dyn CanBus) -> Vec<[f64; 6]> {
 
 fn plant_thread(uri: String, stop: Arc<AtomicBool>) -> std::thread::JoinHandle<Vec<TruthRow>> {
     std::thread::spawn(move || {
-        let opts = PlantOptions {
+        let opts = DriveBusOptions {
             nodes: vec![1, 2, 3],
             scenario: *by_name("paper-experiment").unwrap(),
             seed: 1,
             faults: Vec::new(),
             brake_engage_ms: None,
         };
-        let mut sim = PlantSim::new(&opts).unwrap();
+        let mut sim = DriveBusSim::new(&opts).unwrap();
         sim.keep_rows = true;
         let bus = uwml_can::open(&uri).unwrap();
         run(bus, &mut sim, true, None, 2.0, &stop).unwrap();
@@ -232,7 +232,7 @@ fn lockstep_over_mem_equals_pure_simulation() {
 
 #[test]
 fn lockstep_over_the_hub_equals_pure_simulation() {
-    let mut hub = uwml_can::hub::Hub::bind(uwml_can::hub::HubConfig {
+    let mut hub = uwml_vcan::hub::Hub::bind(uwml_vcan::hub::HubConfig {
         port: 0,
         quiet: true,
         ..Default::default()

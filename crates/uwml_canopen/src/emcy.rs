@@ -4,7 +4,7 @@
 
 use crate::cob::{self, NodeId};
 use crate::frame_of;
-use uwml_can::Frame;
+use uwml_can_core::Frame;
 
 /// Error class, from the high byte(s) of the error code (CiA 301 table 21).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -58,10 +58,13 @@ impl EmcyClass {
     }
 }
 
-/// Well-known monitoring codes of CANOPEN.md.
+/// The error codes the master, the runtime and the simulated drives name (CiA 301 table 21,
+/// docs/canopen.md): one table for the three.
 pub mod codes {
     /// Error reset / no error.
     pub const RESET: u16 = 0x0000;
+    /// Generic communication error (the drive's SYNC watchdog: SYNC lost).
+    pub const COMMUNICATION: u16 = 0x8100;
     /// CAN overrun (objects lost).
     pub const CAN_OVERRUN: u16 = 0x8110;
     /// CAN in error passive mode.
@@ -70,7 +73,9 @@ pub mod codes {
     pub const HEARTBEAT: u16 = 0x8130;
     /// Recovered from bus off.
     pub const BUS_OFF_RECOVERED: u16 = 0x8140;
-    /// RPDO timeout.
+    /// PDO not processed because of a length error.
+    pub const PDO_LENGTH: u16 = 0x8210;
+    /// RPDO timeout (missed setpoints beyond 0x2F75, or the RPDO event timer).
     pub const RPDO_TIMEOUT: u16 = 0x8250;
     /// Elmo-specific error; the Elmo code is in byte 3.
     pub const ELMO: u16 = 0xFF00;
@@ -140,7 +145,7 @@ impl core::fmt::Display for EmcyError {
     }
 }
 
-impl std::error::Error for EmcyError {}
+impl core::error::Error for EmcyError {}
 
 impl Emcy {
     /// Decode 8 data bytes. Never panics.
