@@ -17,6 +17,21 @@ fn committed_file_parses_to_the_documented_values() {
     assert_eq!(b.underwater.split.seal_factor, 0.9);
 }
 
+/// The compiled-in copy is the repository's canonical `scenarios/paper-experiment.bench.toml`
+/// (skipped where the crate is built outside the repository, e.g. from its `cargo package`).
+#[test]
+fn compiled_in_copy_is_the_canonical_file() {
+    let canonical = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios/paper-experiment.bench.toml");
+    if let Ok(text) = std::fs::read_to_string(&canonical) {
+        assert!(
+            text == PAPER_EXPERIMENT_TOML,
+            "crates/uwml_sim/data/paper-experiment.bench.toml differs from the canonical \
+             scenarios/paper-experiment.bench.toml: copy the canonical file over it"
+        );
+    }
+}
+
 /// The error message for a modified copy of the committed file.
 fn error_of(text: String) -> String {
     format!("{}", BenchParams::from_toml_str(&text).unwrap_err())

@@ -31,5 +31,8 @@ pub use run::*;
 pub use stages::*;
 
 /// The committed bench file of `paper-experiment`, compiled in.
-pub const PAPER_EXPERIMENT_TOML: &str =
-    include_str!("../../../../scenarios/paper-experiment.bench.toml");
+///
+/// The canonical file is the repository's `scenarios/paper-experiment.bench.toml`; the crate
+/// compiles in its byte-identical copy `data/paper-experiment.bench.toml` so that it packages
+/// on its own (`cargo package`), and `tests/bench_file.rs` fails when the two differ.
+pub const PAPER_EXPERIMENT_TOML: &str = include_str!("../../data/paper-experiment.bench.toml");
