@@ -157,11 +157,11 @@ def test_merge_truth_maps_sync_rows_to_cycles(tmp_path):
     leg = uwml.LegModel()
     off = 5
     q = np.array([0.29, 0.37, -0.28])
-    tel = ["cycle,t,phase,state,q_ref1,q_ref2,q_ref3"]
+    tel = ["cycle,t_s,phase,state,q_ref1_rad,q_ref2_rad,q_ref3_rad"]
     for k in range(10):
         tel.append(f"{k},{k * 1e-3},2,0,{q[0]},{q[1]},{q[2]}")
     (tmp_path / "t.csv").write_text("\n".join(tel) + "\n")
-    tr = ["k,t_s,q1_rad,q2_rad,q3_rad,foot_x_m,foot_y_m,foot_z_m,clock"]
+    tr = ["cycle,t_s,q1_rad,q2_rad,q3_rad,foot_x_m,foot_y_m,foot_z_m,clock"]
     tr.append("0,0,0,0,0,9,9,9,own")  # a row of the drives' own clock is skipped
     for n in range(off + 10):
         dq = 1e-4 * (n - off) if n >= off else 0.0
@@ -242,7 +242,7 @@ def test_sigint_gives_a_clean_braked_stop(tmp_path):
     q = np.array(
         [
             [float(rows[f"q{i}_rad"][n]) for i in (1, 2, 3)]
-            for n in range(len(rows["k"]) - 1000, len(rows["k"]))
+            for n in range(len(rows["cycle"]) - 1000, len(rows["cycle"]))
         ]
     )
     assert np.abs(q - q[0]).max() < 0.01
@@ -255,12 +255,12 @@ def test_merge_truth_aligns_on_the_reported_positions(tmp_path):
     off = 3
     n = 400
     qs = [np.array([0.29 + 1e-3 * k, 0.37, -0.28]) for k in range(n + 20)]
-    tel = ["cycle,t,phase,state,q1,q2,q3,q_ref1,q_ref2,q_ref3"]
+    tel = ["cycle,t_s,phase,state,q1_rad,q2_rad,q3_rad,q_ref1_rad,q_ref2_rad,q_ref3_rad"]
     for k in range(n):
         q = qs[k + 5]
         tel.append(f"{k},{k * 1e-3},2,0,{q[0]},{q[1]},{q[2]},{q[0]},{q[1]},{q[2]}")
     (tmp_path / "t.csv").write_text("\n".join(tel) + "\n")
-    tr = ["k,t_s,q1_rad,q2_rad,q3_rad,foot_x_m,foot_y_m,foot_z_m,clock"]
+    tr = ["cycle,t_s,q1_rad,q2_rad,q3_rad,foot_x_m,foot_y_m,foot_z_m,clock"]
     # Row r holds qs[r - off + 5 - 1]: one row later than the plain count says.
     for r in range(n + off + 10):
         q = qs[max(r - off + 5 - 1, 0)]

@@ -37,7 +37,7 @@ impl Truth {
         let mut out = BufWriter::new(f);
         writeln!(
             out,
-            "k,t_s,q1_rad,q2_rad,q3_rad,dq1_rad_s,dq2_rad_s,dq3_rad_s,foot_x_m,foot_y_m,foot_z_m,\
+            "cycle,t_s,q1_rad,q2_rad,q3_rad,dq1_rad_s,dq2_rad_s,dq3_rad_s,foot_x_m,foot_y_m,foot_z_m,\
              tau1_nm,tau2_nm,tau3_nm,brake1,brake2,brake3,sw1,sw2,sw3,clock"
         )
         .map_err(DriveSimError::Truth)?;

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
+use uwml_can::exit;
+
 use uwml_sim::scenario::{by_name, Scenario, SCENARIOS};
 use uwml_sim::scenario_file::read_scenario_file;
 
@@ -212,36 +214,37 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
     }))
 }
 
-/// `uwml plant ARGS…`: returns the exit code (0 ok, 2 usage or configuration error, 1 run error).
+/// `uwml plant ARGS…`: returns the exit code of [`uwml_can::exit`] (0 ok, 2 usage or
+/// configuration error, 1 run error).
 pub fn cli_main(args: &[String]) -> i32 {
     let a = match parse_args(args) {
         Ok(Some(a)) => a,
         Ok(None) => {
             println!("{USAGE}");
-            return 0;
+            return exit::OK;
         }
         Err(e) => {
             eprintln!("uwml plant: {e}");
-            return 2;
+            return exit::USAGE;
         }
     };
     let mut sim = match DriveBusSim::new(&a.plant) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("uwml plant: {e}");
-            return 2;
+            return exit::USAGE;
         }
     };
     if let Err(e) = sim.set_sync_timeout_periods(a.sync_timeout_periods) {
         eprintln!("uwml plant: --sync-timeout-periods: {e}");
-        return 2;
+        return exit::USAGE;
     }
     if let Some(p) = &a.truth {
         match Truth::create(p) {
             Ok(t) => sim.set_truth(t),
             Err(e) => {
                 eprintln!("uwml plant: {e}");
-                return 2;
+                return exit::USAGE;
             }
         }
     }
@@ -255,7 +258,7 @@ pub fn cli_main(args: &[String]) -> i32 {
         Ok(b) => b,
         Err(e) => {
             eprintln!("uwml plant: --bus {}: {e}", a.bus);
-            return 1;
+            return exit::RUN_ERROR;
         }
     };
     eprintln!(
@@ -282,11 +285,11 @@ pub fn cli_main(args: &[String]) -> i32 {
                 sim.physics.t(),
                 states.join(", ")
             );
-            0
+            exit::OK
         }
         Err(e) => {
             eprintln!("uwml plant: {e}");
-            1
+            exit::RUN_ERROR
         }
     }
 }

@@ -17,6 +17,7 @@
 #![allow(rustdoc::broken_intra_doc_links)]
 
 pub mod bus;
+pub mod exit;
 pub use uwml_can_core::{frame, mem, timing};
 pub mod socketcan_bus;
 pub mod socketcand;

@@ -6,18 +6,27 @@
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-/// Names of the programs `run_program` knows, in the order `uwml --help` lists them.
+/// Names of the programs `run_program` knows, in the order `uwml --help` lists them: the
+/// deployment programs are Linux-only (feature `programs`, see Cargo.toml).
+#[cfg(all(feature = "programs", target_os = "linux"))]
 const PROGRAMS: &[&str] = &["vcan", "plant", "rt"];
+#[cfg(not(all(feature = "programs", target_os = "linux")))]
+const PROGRAMS: &[&str] = &[];
 
+#[cfg(all(feature = "programs", target_os = "linux"))]
 fn dispatch(name: &str, args: &[String]) -> Option<i32> {
     // Each program crate adds its arm here: `"vcan" => Some(uwml_vcan::hub::cli_main(args)),`
-    let _ = args;
     match name {
         "vcan" => Some(uwml_vcan::hub::cli_main(args)),
         "plant" => Some(uwml_firmware_sim::cli_main(args)),
         "rt" => Some(uwml_rt::cli_main(args)),
         _ => None,
     }
+}
+
+#[cfg(not(all(feature = "programs", target_os = "linux")))]
+fn dispatch(_name: &str, _args: &[String]) -> Option<i32> {
+    None
 }
 
 /// Run the Rust program `name` with `args` (without the program name); returns its exit code.
@@ -35,10 +44,17 @@ fn run_program(py: Python<'_>, name: &str, args: Vec<String>) -> PyResult<i32> {
         }
     }
     code.ok_or_else(|| {
-        PyValueError::new_err(format!(
-            "program: unknown program {name:?}; known: {}",
-            PROGRAMS.join(", ")
-        ))
+        if PROGRAMS.is_empty() {
+            PyValueError::new_err(format!(
+                "program {name:?}: this build of uwml has no deployment programs (they need \
+                 Linux and the extension's `programs` feature); the simulation API works"
+            ))
+        } else {
+            PyValueError::new_err(format!(
+                "program: unknown program {name:?}; known: {}",
+                PROGRAMS.join(", ")
+            ))
+        }
     })
 }
 

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
+use uwml_can::exit;
 use uwml_canopen::drive::MasterConfig;
 use uwml_core::dynamics::NominalDynamics;
 use uwml_core::math::Vec3;
@@ -213,24 +214,25 @@ fn host_conditions(rt: &str) -> String {
     )
 }
 
-/// `uwml rt`.
+/// `uwml rt`: the exit code of [`uwml_can::exit`] (0 completed, 1 run error, 2 usage or
+/// configuration error, 3 fault).
 pub fn cli_main(args: &[String]) -> i32 {
     let a = match parse_args(args) {
         Ok(Some(a)) => a,
         Ok(None) => {
             println!("{USAGE}");
-            return 0;
+            return exit::OK;
         }
         Err(e) => {
             eprintln!("uwml rt: {e}\n{USAGE}");
-            return 2;
+            return exit::USAGE;
         }
     };
     match run(&a) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("uwml rt: {e}");
-            1
+            exit::RUN_ERROR
         }
     }
 }
@@ -419,6 +421,10 @@ fn run(a: &Args) -> Result<i32, RtError> {
     let rec = recorder.finish();
     let mut report = res.report;
     report.telemetry_dropped = rec.dropped;
+    report.provenance = crate::report::Provenance::now(
+        &cfg_path.display().to_string(),
+        &std::fs::read(cfg_path).unwrap_or_default(),
+    );
     if let Some(e) = rec.error {
         eprintln!("uwml rt: {e}");
     }
@@ -436,8 +442,8 @@ fn run(a: &Args) -> Result<i32, RtError> {
         })?;
     }
     Ok(match report.outcome {
-        "fault" => 3,
-        _ => 0,
+        "fault" => exit::FAULT,
+        _ => exit::OK,
     })
 }
 

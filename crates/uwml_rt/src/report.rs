@@ -72,6 +72,43 @@ pub struct Report {
     pub telemetry_dropped: u64,
     /// How the run ended: "completed", "stopped" (signal), "fault".
     pub outcome: &'static str,
+    /// What produced the report, from what and when (the header of docs/api.md's report).
+    pub provenance: Provenance,
+}
+
+/// Version of the report's layout (docs/api.md); raised when a field changes meaning or goes.
+pub const REPORT_SCHEMA_VERSION: u32 = 2;
+
+/// The report's header: what produced it, from which configuration, when.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Provenance {
+    /// The configuration file as given to `--config`.
+    pub config: String,
+    /// FNV-1a (64 bit) of the configuration file's bytes, hex: which configuration ran.
+    pub config_fnv1a64: String,
+    /// When the report was written [s since 1970-01-01 UTC].
+    pub timestamp_unix_s: f64,
+}
+
+impl Provenance {
+    /// The provenance of a run of the configuration `path` with the text `bytes`, now.
+    pub fn now(path: &str, bytes: &[u8]) -> Provenance {
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(f64::NAN, |d| d.as_secs_f64());
+        Provenance {
+            config: path.to_string(),
+            config_fnv1a64: format!("{:016x}", fnv1a64(bytes)),
+            timestamp_unix_s: t,
+        }
+    }
+}
+
+/// FNV-1a, 64 bit: a dependency-free fingerprint of the configuration (not a security hash).
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }
 
 fn esc(s: &str) -> String {
@@ -102,14 +139,23 @@ fn v3(v: &[f64; 3]) -> String {
     format!("[{}, {}, {}]", num(v[0]), num(v[1]), num(v[2]))
 }
 
+/// A float that stays a float in JSON (`109.0`, not `109`), or null.
+fn flt(x: f64) -> String {
+    if x.is_finite() && x.fract() == 0.0 && x.abs() < 1e15 {
+        format!("{x:.1}")
+    } else {
+        num(x)
+    }
+}
+
 fn pct(p: &Percentiles) -> String {
     format!(
         "{{\"p50\": {}, \"p99\": {}, \"p999\": {}, \"max\": {}, \"mean\": {}, \"count\": {}}}",
-        num(p.p50),
-        num(p.p99),
-        num(p.p999),
-        num(p.max),
-        num(p.mean),
+        flt(p.p50),
+        flt(p.p99),
+        flt(p.p999),
+        flt(p.max),
+        flt(p.mean),
         p.count
     )
 }
@@ -119,6 +165,19 @@ impl Report {
     pub fn to_json(&self) -> String {
         let mut s = String::new();
         s.push_str("{\n");
+        let _ = writeln!(s, "  \"schema_version\": {REPORT_SCHEMA_VERSION},");
+        let _ = writeln!(s, "  \"uwml_version\": \"{}\",", env!("CARGO_PKG_VERSION"));
+        let _ = writeln!(s, "  \"config\": \"{}\",", esc(&self.provenance.config));
+        let _ = writeln!(
+            s,
+            "  \"config_fnv1a64\": \"{}\",",
+            esc(&self.provenance.config_fnv1a64)
+        );
+        let _ = writeln!(
+            s,
+            "  \"timestamp_unix_s\": {},",
+            flt(self.provenance.timestamp_unix_s)
+        );
         let _ = writeln!(s, "  \"cycles\": {},", self.cycles);
         let _ = writeln!(s, "  \"total_cycles\": {},", self.total_cycles);
         let _ = writeln!(s, "  \"missed_cycles\": {},", self.missed_cycles);
@@ -146,7 +205,21 @@ impl Report {
             v3(&self.joint_error_rad_max)
         );
         let _ = writeln!(s, "  \"sync_to_tpdo_us\": {},", pct(&self.sync_to_tpdo_us));
-        let _ = writeln!(s, "  \"period_error_us\": {},", pct(&self.period_error_us));
+        // Lock-step waits for no wall clock: there is no period error to report (null, not 0).
+        if self.lockstep || self.period_error_us.count == 0 {
+            let _ = writeln!(s, "  \"period_error_us\": null,");
+            let _ = writeln!(
+                s,
+                "  \"period_error_us_note\": \"{}\",",
+                if self.lockstep {
+                    "not measured in lock-step (no wall-clock period)"
+                } else {
+                    "no samples"
+                }
+            );
+        } else {
+            let _ = writeln!(s, "  \"period_error_us\": {},", pct(&self.period_error_us));
+        }
         let _ = writeln!(s, "  \"compute_us\": {},", pct(&self.compute_us));
         let _ = writeln!(
             s,
@@ -216,7 +289,11 @@ impl Report {
             )
         };
         s.push_str(&p("SYNC→TPDO", &self.sync_to_tpdo_us));
-        s.push_str(&p("period error", &self.period_error_us));
+        if self.lockstep {
+            s.push_str("  period error     not measured in lock-step (no wall-clock period)\n");
+        } else {
+            s.push_str(&p("period error", &self.period_error_us));
+        }
         s.push_str(&p("compute", &self.compute_us));
         let _ = writeln!(
             s,
@@ -275,6 +352,51 @@ impl Report {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn json_carries_provenance_floats_and_null_where_unmeasured() {
+        let stats = Percentiles {
+            p50: 109.0,
+            p99: 2258.0,
+            p999: 5131.0,
+            max: 9554.5,
+            mean: 158.9,
+            count: 13702,
+        };
+        let mut r = Report {
+            lockstep: true,
+            sync_to_tpdo_us: stats,
+            period_error_us: Percentiles {
+                count: 13702,
+                ..stats
+            },
+            provenance: Provenance::now("configs/demo.toml", b"[run]\n"),
+            ..Report::default()
+        };
+        let j = r.to_json();
+        for key in [
+            "\"schema_version\": 2,",
+            concat!("\"uwml_version\": \"", env!("CARGO_PKG_VERSION"), "\""),
+            "\"config\": \"configs/demo.toml\"",
+            "\"config_fnv1a64\": \"",
+            "\"timestamp_unix_s\": ",
+            // Percentiles are floats, counts integers.
+            "\"sync_to_tpdo_us\": {\"p50\": 109.0, \"p99\": 2258.0, \"p999\": 5131.0, \"max\": 9554.5",
+            "\"count\": 13702",
+            // Lock-step has no period error: null with the reason, not zeros.
+            "\"period_error_us\": null,",
+            "\"period_error_us_note\": \"not measured in lock-step",
+        ] {
+            assert!(j.contains(key), "{key} missing in {j}");
+        }
+        assert!(r
+            .summary()
+            .contains("period error     not measured in lock-step"));
+        r.lockstep = false;
+        assert!(r.to_json().contains("\"period_error_us\": {\"p50\": 109.0"));
+        assert_eq!(fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+    }
 
     #[test]
     fn json_has_the_spec_fields() {

@@ -361,6 +361,8 @@ pub fn run_loop(
             _ if sup.stop_cycle().is_some_and(|c| c < opts.run_cycles) => "stopped",
             _ => "completed",
         },
+        // Filled in by the caller, which knows the configuration file.
+        provenance: Default::default(),
     };
     LoopResult { report }
 }

@@ -48,9 +48,12 @@ pub struct Row {
     pub missed: bool,
 }
 
-/// The CSV header matching [`Row`].
-pub const CSV_HEADER: &str = "cycle,t,phase,state,q1,q2,q3,dq1,dq2,dq3,q_ref1,q_ref2,q_ref3,\
-tau1,tau2,tau3,x3_hat1,x3_hat2,x3_hat3,L1,L2,L3,sync_to_tpdo_us,period_error_us,compute_us,missed";
+/// The CSV header matching [`Row`]: every column with its unit, as in the plant's `truth.csv`
+/// (`cycle` is the name of the cycle column in both; `L` is dimensionless).
+pub const CSV_HEADER: &str = "cycle,t_s,phase,state,q1_rad,q2_rad,q3_rad,\
+dq1_rad_s,dq2_rad_s,dq3_rad_s,q_ref1_rad,q_ref2_rad,q_ref3_rad,tau1_nm,tau2_nm,tau3_nm,\
+x3_hat1_rad_s2,x3_hat2_rad_s2,x3_hat3_rad_s2,L1,L2,L3,\
+sync_to_tpdo_us,period_error_us,compute_us,missed";
 
 fn write_row(w: &mut impl Write, r: &Row) -> std::io::Result<()> {
     write!(w, "{},{:.6},{},{}", r.cycle, r.t, r.phase, r.state)?;

@@ -9,6 +9,30 @@
 //! The step paths allocate nothing (the zero-allocation tests pin it); only the file readers use
 //! `std`. Conventions and units are those of docs/conventions.md; the scenarios and metrics are
 //! described in docs/scenarios.md.
+//!
+//! Two seconds of the paper's Section 5 simulation (`paper-sim`) with ASTSMC-ESO and the
+//! Table 3 gains, and the foot error over them (the metrics window of `paper-sim` starts at 2 s;
+//! the first second is the start transient):
+//!
+//! ```
+//! use uwml_core::control::{AnyParams, AstSmcEsoParams};
+//! use uwml_sim::scenario::by_name;
+//! use uwml_sim::sim::run_scenario;
+//!
+//! let scenario = by_name("paper-sim").expect("a built-in scenario");
+//! let params = AnyParams::AstSmcEso(AstSmcEsoParams::table3());
+//! let mut worst_joint_error = 0.0_f64; // [rad], over the last second
+//! let summary = run_scenario(scenario, &params, Some(2.0), 1, |r| {
+//!     if r.t >= 1.0 {
+//!         for j in 0..3 {
+//!             worst_joint_error = worst_joint_error.max((r.reference.q[j] - r.q[j]).abs());
+//!         }
+//!     }
+//! })
+//! .expect("the scenario runs");
+//! assert_eq!(summary.n_steps, 2000); // h = 1 ms
+//! assert!(worst_joint_error < 1e-4, "{worst_joint_error} rad");
+//! ```
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 

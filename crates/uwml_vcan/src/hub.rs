@@ -30,7 +30,7 @@ use uwml_can::socketcand::{self, Message, Parser};
 use uwml_can::socketcand_client::Stream;
 use uwml_can::sys::{self, PollFd, POLLHUPERR, POLLIN, POLLOUT};
 use uwml_can::timing::DEFAULT_BITRATE;
-use uwml_can::Frame;
+use uwml_can::{exit, Frame};
 
 use crate::load::{BusLoad, CycleClock, LoadReport};
 
@@ -871,22 +871,33 @@ fn print_stats(s: &HubStats) {
             r.overloaded_cycles,
             r.cycles
         );
+        if r.cyclic_worst > 1.0 || r.mean > 1.0 {
+            // The hub relays as fast as its clients send; a real 1 Mbit/s bus cannot carry
+            // more than 100 %. Over it, the clients were not paced by a bus (a lock-step run,
+            // whose SYNCs follow each other as fast as the runtime computes): the figures are
+            // then frames per wall-clock time, not a load any bus would see.
+            println!(
+                "uwml vcan: {name}: above 100 %: the clients sent faster than a real bus carries frames \
+                 (lock-step or unpaced clients), so these figures are not a physical bus load; \
+                 the runtime's report gives the load per SYNC cycle"
+            );
+        }
     }
     println!("uwml vcan stats: {}", s.to_json());
 }
 
-/// `uwml vcan` / `uwml-vcan`: run the hub with `args` (without the program name); exit code 0 on
-/// a clean stop, 2 on bad arguments, 1 when it cannot listen.
+/// `uwml vcan` / `uwml-vcan`: run the hub with `args` (without the program name); exit code
+/// ([`uwml_can::exit`]) 0 on a clean stop, 2 on bad arguments, 1 when it cannot listen.
 pub fn cli_main(args: &[String]) -> i32 {
     let cfg = match HubConfig::from_args(args) {
         Ok(Some(c)) => c,
         Ok(None) => {
             print!("{USAGE}");
-            return 0;
+            return exit::OK;
         }
         Err(e) => {
             eprintln!("uwml vcan: {e}");
-            return 2;
+            return exit::USAGE;
         }
     };
     let quiet = cfg.quiet;
@@ -894,7 +905,7 @@ pub fn cli_main(args: &[String]) -> i32 {
         Ok(h) => h,
         Err(e) => {
             eprintln!("uwml vcan: {e}");
-            return 1;
+            return exit::RUN_ERROR;
         }
     };
     // SIGINT/SIGTERM write to a self-pipe the loop polls; unregistered on the way out, so the
@@ -903,7 +914,7 @@ pub fn cli_main(args: &[String]) -> i32 {
         Ok(p) => p,
         Err(e) => {
             eprintln!("uwml vcan: self-pipe: {e}");
-            return 1;
+            return exit::RUN_ERROR;
         }
     };
     let mut ids = Vec::new();
@@ -912,14 +923,14 @@ pub fn cli_main(args: &[String]) -> i32 {
             Ok(t) => t,
             Err(e) => {
                 eprintln!("uwml vcan: self-pipe: {e}");
-                return 1;
+                return exit::RUN_ERROR;
             }
         };
         match signal_hook::low_level::pipe::register(sig, tx) {
             Ok(id) => ids.push(id),
             Err(e) => {
                 eprintln!("uwml vcan: cannot handle signal {sig}: {e}");
-                return 1;
+                return exit::RUN_ERROR;
             }
         }
     }
@@ -945,11 +956,11 @@ pub fn cli_main(args: &[String]) -> i32 {
         Ok(s) => {
             print_stats(&s);
             let _ = io::stdout().flush();
-            0
+            exit::OK
         }
         Err(e) => {
             eprintln!("uwml vcan: {e}");
-            1
+            exit::RUN_ERROR
         }
     }
 }

@@ -125,10 +125,12 @@ def merge_truth(report: dict[str, Any], telemetry: Path, truth: Path) -> dict[st
     cyc = np.array([int(c) for c in tel["cycle"]])
     phase = np.array([int(p) for p in tel["phase"]])
     state = np.array([int(s) for s in tel["state"]])
-    qref = np.array([[float(tel[f"q_ref{j}"][i]) for j in (1, 2, 3)] for i in range(len(cyc))])
+    qref = np.array(
+        [[float(tel[f"q_ref{j}_rad"][i]) for j in (1, 2, 3)] for i in range(len(cyc))]
+    )
     qmeas = (
-        np.array([[float(tel[f"q{j}"][i]) for j in (1, 2, 3)] for i in range(len(cyc))])
-        if "q1" in tel
+        np.array([[float(tel[f"q{j}_rad"][i]) for j in (1, 2, 3)] for i in range(len(cyc))])
+        if "q1_rad" in tel
         else None
     )
     gait = (phase == 2) & (state == 0)
@@ -226,7 +228,7 @@ def plots(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
     def col(name: str) -> np.ndarray:
         return np.array([float(x) for x in tel[name]]) if name in tel else np.array([])
 
-    tt = col("t")
+    tt = col("t_s")
     lockstep = bool(merged.get("lockstep"))
     panels = [
         ("SYNC → last TPDO1 [µs]", col("sync_to_tpdo_us")),
