@@ -50,7 +50,18 @@ def _cargo_bins() -> Path:
             "cargo not found and target/debug/uwml-can-peer not built: cannot run the Rust client"
         )
     subprocess.run(
-        [cargo, "build", "--quiet", "--profile", "test", "-p", "uwml_can", "-p", "uwml_vcan", "--bins"],
+        [
+            cargo,
+            "build",
+            "--quiet",
+            "--profile",
+            "test",
+            "-p",
+            "uwml_can",
+            "-p",
+            "uwml_vcan",
+            "--bins",
+        ],
         cwd=ROOT,
         check=True,
     )

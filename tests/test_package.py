@@ -283,3 +283,25 @@ def test_parquet_copies_when_pyarrow_is_installed(tmp_path: Path) -> None:
     assert t.column_names == ["cycle", "t", "sync_to_tpdo_us", "period_error_us"]
     assert t.column("sync_to_tpdo_us").to_pylist() == [609.4, 155.1]
     assert t.column("period_error_us").null_count == 2
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (
+            ["rt", "--config=x.toml", "--bus=mem://a", "--duration=nan"],
+            ["--duration", "(0, 86400]"],
+        ),
+        (["rt", "--config", "x.toml", "--bus", "mem://a", "--duration=-1"], ["--duration"]),
+        (["vcan", "--port=70000"], ["--port"]),
+    ],
+)
+def test_rust_programs_take_opt_equals_value_and_keep_range_checks(
+    args: list[str], words: list[str]
+) -> None:
+    # `--opt=value` reaches the value's range check (and `nan` parses as a number, so the check
+    # must reject it); a usage error is exit code 2 in every program (docs/api.md).
+    r = _uwml(*args)
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    for w in words:
+        assert w in r.stderr, r.stderr

@@ -96,6 +96,8 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
     let mut hold = 2.0;
     let mut brake = None;
     let mut sync_timeout = crate::drive::DEFAULT_SYNC_TIMEOUT_PERIODS;
+    // `--opt=value` as well as `--opt value`.
+    let args = uwml_can::args::split_equals(args);
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut val = |name: &str| {

@@ -16,6 +16,7 @@
 // would take them for links.
 #![allow(rustdoc::broken_intra_doc_links)]
 
+pub mod args;
 pub mod bus;
 pub mod exit;
 pub use uwml_can_core::{frame, mem, timing};

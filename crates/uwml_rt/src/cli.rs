@@ -86,6 +86,8 @@ fn parse_args_text(args: &[String]) -> Result<Option<Args>, String> {
         lockstep_wait_ms: 300,
         ..Args::default()
     };
+    // `--opt=value` as well as `--opt value`.
+    let args = uwml_can::args::split_equals(args);
     let mut it = args.iter();
     while let Some(arg) = it.next() {
         let mut val = |name: &str| {

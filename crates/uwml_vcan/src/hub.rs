@@ -144,6 +144,8 @@ impl HubConfig {
     /// Parse command-line arguments (without the program name). `Ok(None)` for `--help`.
     pub fn from_args(args: &[String]) -> Result<Option<HubConfig>, String> {
         let mut c = HubConfig::default();
+        // `--opt=value` as well as `--opt value`.
+        let args = uwml_can::args::split_equals(args);
         let mut it = args.iter();
         while let Some(a) = it.next() {
             match a.as_str() {
