@@ -10,9 +10,9 @@
 //! `std`. Conventions and units are those of docs/conventions.md; the scenarios and metrics are
 //! described in docs/scenarios.md.
 //!
-//! Two seconds of the paper's Section 5 simulation (`paper-sim`) with ASTSMC-ESO and the
-//! Table 3 gains, and the foot error over them (the metrics window of `paper-sim` starts at 2 s;
-//! the first second is the start transient):
+//! Three seconds of the paper's Section 5 simulation (`paper-sim`) with ASTSMC-ESO and the
+//! Table 3 gains, and the largest joint error after the start transient (the metrics window of
+//! `paper-sim` starts at 2 s):
 //!
 //! ```
 //! use uwml_core::control::{AnyParams, AstSmcEsoParams};
@@ -21,16 +21,16 @@
 //!
 //! let scenario = by_name("paper-sim").expect("a built-in scenario");
 //! let params = AnyParams::AstSmcEso(AstSmcEsoParams::table3());
-//! let mut worst_joint_error = 0.0_f64; // [rad], over the last second
-//! let summary = run_scenario(scenario, &params, Some(2.0), 1, |r| {
-//!     if r.t >= 1.0 {
+//! let mut worst_joint_error = 0.0_f64; // [rad], over t >= 2 s
+//! let summary = run_scenario(scenario, &params, Some(3.0), 1, |r| {
+//!     if r.t >= 2.0 {
 //!         for j in 0..3 {
 //!             worst_joint_error = worst_joint_error.max((r.reference.q[j] - r.q[j]).abs());
 //!         }
 //!     }
 //! })
 //! .expect("the scenario runs");
-//! assert_eq!(summary.n_steps, 2000); // h = 1 ms
+//! assert_eq!(summary.n_steps, 3000); // h = 1 ms
 //! assert!(worst_joint_error < 1e-4, "{worst_joint_error} rad");
 //! ```
 #![forbid(unsafe_code)]

@@ -353,6 +353,7 @@ def run_demo(
         merged = merge_truth(report, telemetry, truth)
     except RuntimeError as e:
         # No gait under control (a fault during the approach): keep the runtime's figures.
+        report = with_provenance(report, config)
         (out_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
         log.error(
             "demo: %s; the runtime's report is in %s; faults: %s",
