@@ -132,7 +132,10 @@ def test_lockstep_over_the_hub_with_processes(tmp_path):
     ):
         assert key in j
     for key in ("p50", "p99", "p999", "max"):
-        assert key in j["sync_to_tpdo_us"] and key in j["period_error_us"]
+        assert key in j["sync_to_tpdo_us"]
+    # Lock-step waits for no wall clock: no period error (null with the reason, not zeros).
+    assert j["period_error_us"] is None
+    assert "lock-step" in j["period_error_us_note"]
     for key in ("cyclic_worst", "window_worst", "mean"):
         assert key in j["bus_load_pct"]
     assert j["cycles"] == 1000

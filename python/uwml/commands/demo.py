@@ -125,9 +125,7 @@ def merge_truth(report: dict[str, Any], telemetry: Path, truth: Path) -> dict[st
     cyc = np.array([int(c) for c in tel["cycle"]])
     phase = np.array([int(p) for p in tel["phase"]])
     state = np.array([int(s) for s in tel["state"]])
-    qref = np.array(
-        [[float(tel[f"q_ref{j}_rad"][i]) for j in (1, 2, 3)] for i in range(len(cyc))]
-    )
+    qref = np.array([[float(tel[f"q_ref{j}_rad"][i]) for j in (1, 2, 3)] for i in range(len(cyc))])
     qmeas = (
         np.array([[float(tel[f"q{j}_rad"][i]) for j in (1, 2, 3)] for i in range(len(cyc))])
         if "q1_rad" in tel
