@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable ffi ffi-bench api-docs package-check demo bench fmt clean
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench api-docs package-check demo bench fmt clean
 
 all: test
 
@@ -66,6 +66,11 @@ nostd:
 portable:
 	./scripts/check_portable.sh
 
+# The library crates package on their own (cargo package --workspace --exclude uwml_py, without
+# building each .crate: VERIFY=1 ./scripts/check_crates_package.sh does that, in minutes).
+crates-package:
+	./scripts/check_crates_package.sh
+
 # The C ABI (crates/uwml_ffi): header staleness against the pinned cbindgen, C99/C++11 compiles,
 # the C harnesses and the bit-exact replay, the freestanding build's symbols, the ST parse (blark).
 ffi: venv
@@ -93,7 +98,7 @@ api-docs: dev
 package-check: dev
 	MATURIN=$(abspath $(VENV))/bin/maturin ./scripts/package_check.sh
 
-test: venv rust-test lint nostd portable ffi dev stubtest py-test api-docs package-check
+test: venv rust-test lint nostd portable crates-package ffi dev stubtest py-test api-docs package-check
 	@echo "make test: all green"
 
 # The repository's configs/demo.toml (the installed package runs its shipped copy by default).
