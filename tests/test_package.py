@@ -196,9 +196,10 @@ def test_mypy_checks_replace_per_field(tmp_path: Path) -> None:
 # --- command-line conventions ---
 
 
-def test_info_into_a_closed_pipe_ends_quietly() -> None:
+@pytest.mark.parametrize("args", [["info"], ["rt", "--help"], ["vcan", "--help"]])
+def test_output_into_a_closed_pipe_ends_quietly(args: list[str]) -> None:
     p = subprocess.Popen(
-        [sys.executable, "-m", "uwml", "info"],
+        [sys.executable, "-m", "uwml", *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
@@ -207,8 +208,9 @@ def test_info_into_a_closed_pipe_ends_quietly() -> None:
     err = p.stderr.read().decode()
     p.stderr.close()
     code = p.wait(timeout=120)
-    assert "Traceback" not in err and "BrokenPipe" not in err, err
-    assert code == 141
+    assert "Traceback" not in err and "Broken" not in err and "panicked" not in err, err
+    # 141 = 128 + SIGPIPE, from Python's handler or, for the Rust programs' help, the signal.
+    assert code in (141, -13), code
 
 
 @pytest.mark.parametrize(

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
 from collections.abc import Callable
 
@@ -142,6 +143,11 @@ def _main(argv: list[str]) -> int:
         # Rust programs parse their own arguments (and print their own --help).
         from . import _uwml
 
+        if {"-h", "--help"} & set(argv[1:]) and hasattr(signal, "SIGPIPE"):
+            # Rust's print! panics on a closed pipe (Python ignores SIGPIPE); for the help text
+            # the shell's way is right: `uwml rt --help | head` ends quietly (exit 141). Not for
+            # a run: the runtime must reach its braked stop whatever happens to its stdout.
+            signal.signal(signal.SIGPIPE, signal.SIG_DFL)
         return int(_uwml.run_program(argv[0], argv[1:]))
     parser = build_parser()
     args = parser.parse_args(argv)
