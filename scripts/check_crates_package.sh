@@ -18,7 +18,9 @@ while IFS= read -r hit; do
         "$(realpath "$crate")"/*) ;;
         *) echo "check_crates_package: $file compiles in $rel, outside its crate $crate"; fail=1 ;;
     esac
-done < <(grep -rnoE 'include_(str|bytes)!\("[^"]+"\)' crates/*/src firmware_sim/src | sed -E 's/^([^:]+):[0-9]+:/\1:/')
+done < <(grep -rnoE 'include_(str|bytes)!\("[^"]+"\)' crates/*/src firmware_sim/src \
+    | grep -vE '^[^:]*/tests(\.rs|/)' | sed -E 's/^([^:]+):[0-9]+:/\1:/')
+# (Unit-test files, `src/**/tests.rs`, are skipped: the packaged build does not compile them.)
 [[ $fail == 0 ]] || exit 1
 if [[ "${VERIFY:-0}" == 1 ]]; then
     "$CARGO" package --workspace --exclude uwml_py --allow-dirty --quiet
