@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
+use uwml_can::exit;
+
 use uwml_sim::scenario::{by_name, Scenario, SCENARIOS};
 use uwml_sim::scenario_file::read_scenario_file;
 
@@ -94,6 +96,8 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
     let mut hold = 2.0;
     let mut brake = None;
     let mut sync_timeout = crate::drive::DEFAULT_SYNC_TIMEOUT_PERIODS;
+    // `--opt=value` as well as `--opt value`.
+    let args = uwml_can::args::split_equals(args);
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut val = |name: &str| {
@@ -212,7 +216,8 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
     }))
 }
 
-/// `uwml plant ARGS…`: returns the exit code (0 ok, 2 usage or configuration error, 1 run error).
+/// `uwml plant ARGS…`: returns the exit code of [`uwml_can::exit`] (0 ok, 2 usage or
+/// configuration error, 1 run error).
 pub fn cli_main(args: &[String]) -> i32 {
     // The stop handler first: a SIGINT/SIGTERM while the scenario is read or the physics built
     // is a stop request the run loop sees at once, not lost.
@@ -226,30 +231,30 @@ pub fn cli_main(args: &[String]) -> i32 {
         Ok(Some(a)) => a,
         Ok(None) => {
             println!("{USAGE}");
-            return 0;
+            return exit::OK;
         }
         Err(e) => {
             eprintln!("uwml plant: {e}");
-            return 2;
+            return exit::USAGE;
         }
     };
     let mut sim = match DriveBusSim::new(&a.plant) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("uwml plant: {e}");
-            return 2;
+            return exit::USAGE;
         }
     };
     if let Err(e) = sim.set_sync_timeout_periods(a.sync_timeout_periods) {
         eprintln!("uwml plant: --sync-timeout-periods: {e}");
-        return 2;
+        return exit::USAGE;
     }
     if let Some(p) = &a.truth {
         match Truth::create(p) {
             Ok(t) => sim.set_truth(t),
             Err(e) => {
                 eprintln!("uwml plant: {e}");
-                return 2;
+                return exit::USAGE;
             }
         }
     }
@@ -257,7 +262,7 @@ pub fn cli_main(args: &[String]) -> i32 {
         Ok(b) => b,
         Err(e) => {
             eprintln!("uwml plant: --bus {}: {e}", a.bus);
-            return 1;
+            return exit::RUN_ERROR;
         }
     };
     eprintln!(
@@ -284,11 +289,11 @@ pub fn cli_main(args: &[String]) -> i32 {
                 sim.physics.t(),
                 states.join(", ")
             );
-            0
+            exit::OK
         }
         Err(e) => {
             eprintln!("uwml plant: {e}");
-            1
+            exit::RUN_ERROR
         }
     }
 }

@@ -16,7 +16,9 @@
 // would take them for links.
 #![allow(rustdoc::broken_intra_doc_links)]
 
+pub mod args;
 pub mod bus;
+pub mod exit;
 pub use uwml_can_core::{frame, mem, timing};
 pub mod socketcan_bus;
 pub mod socketcand;

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
+use uwml_can::exit;
 use uwml_canopen::drive::MasterConfig;
 use uwml_core::dynamics::NominalDynamics;
 use uwml_core::math::Vec3;
@@ -85,6 +86,8 @@ fn parse_args_text(args: &[String]) -> Result<Option<Args>, String> {
         lockstep_wait_ms: 300,
         ..Args::default()
     };
+    // `--opt=value` as well as `--opt value`.
+    let args = uwml_can::args::split_equals(args);
     let mut it = args.iter();
     while let Some(arg) = it.next() {
         let mut val = |name: &str| {
@@ -213,7 +216,8 @@ fn host_conditions(rt: &str) -> String {
     )
 }
 
-/// `uwml rt`.
+/// `uwml rt`: the exit code of [`uwml_can::exit`] (0 completed, 1 run error, 2 usage or
+/// configuration error, 3 fault).
 pub fn cli_main(args: &[String]) -> i32 {
     // The stop handler first, before parsing, reading or booting: a SIGINT/SIGTERM from the
     // first instruction on is a stop request (the boot and every loop poll the flag), never
@@ -229,18 +233,18 @@ pub fn cli_main(args: &[String]) -> i32 {
         Ok(Some(a)) => a,
         Ok(None) => {
             println!("{USAGE}");
-            return 0;
+            return exit::OK;
         }
         Err(e) => {
             eprintln!("uwml rt: {e}\n{USAGE}");
-            return 2;
+            return exit::USAGE;
         }
     };
     match run(&a, &stop) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("uwml rt: {e}");
-            1
+            exit::RUN_ERROR
         }
     }
 }
@@ -529,13 +533,17 @@ fn run(a: &Args, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result
     let rec = recorder.finish();
     let mut report = res.report;
     report.telemetry_dropped = rec.dropped;
+    report.provenance = crate::report::Provenance::now(
+        &cfg_path.display().to_string(),
+        &std::fs::read(cfg_path).unwrap_or_default(),
+    );
     if let Some(e) = rec.error {
         eprintln!("uwml rt: {e}");
     }
     print!("{}", report.summary());
     let code = match report.outcome {
-        "fault" => 3,
-        _ => 0,
+        "fault" => exit::FAULT,
+        _ => exit::OK,
     };
     if let Some(p) = &a.report {
         // The outcome's exit code wins over the report's (a fault stays 3): the leg's state
@@ -546,7 +554,11 @@ fn run(a: &Args, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result
                 source,
             };
             eprintln!("uwml rt: {e}");
-            return Ok(if code == 0 { 1 } else { code });
+            return Ok(if code == exit::OK {
+                exit::RUN_ERROR
+            } else {
+                code
+            });
         }
     }
     Ok(code)
@@ -591,10 +603,10 @@ fn stopped_before_cyclic(
                     source
                 }
             );
-            return Ok(1);
+            return Ok(exit::RUN_ERROR);
         }
     }
-    Ok(0)
+    Ok(exit::OK)
 }
 
 /// The compute deadline after SYNC [µs]: the RPDOs must be on the wire before the next SYNC;

@@ -3,6 +3,7 @@
 from . import (  # noqa: F401
     calibrate,
     compare,
+    config,
     demo,
     info,
     reproduce,

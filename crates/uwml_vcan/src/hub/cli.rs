@@ -3,11 +3,13 @@
 use std::io::{self, Write};
 use std::os::unix::net::UnixStream;
 
+use uwml_can::exit;
+
 use super::stats::print_stats;
 use super::{Hub, HubConfig, USAGE};
 
-/// `uwml vcan` / `uwml-vcan`: run the hub with `args` (without the program name); exit code 0 on
-/// a clean stop, 2 on bad arguments, 1 when it cannot listen.
+/// `uwml vcan` / `uwml-vcan`: run the hub with `args` (without the program name); exit code
+/// ([`uwml_can::exit`]) 0 on a clean stop, 2 on bad arguments, 1 when it cannot listen.
 pub fn cli_main(args: &[String]) -> i32 {
     // SIGINT/SIGTERM write to a self-pipe the loop polls. Registered before anything else, so
     // a signal during parsing or binding is not lost (it waits in the pipe; the loop's first
@@ -17,7 +19,7 @@ pub fn cli_main(args: &[String]) -> i32 {
         Ok(p) => p,
         Err(e) => {
             eprintln!("uwml vcan: self-pipe: {e}");
-            return 1;
+            return exit::RUN_ERROR;
         }
     };
     struct Unregister(Vec<signal_hook::SigId>);
@@ -34,14 +36,14 @@ pub fn cli_main(args: &[String]) -> i32 {
             Ok(t) => t,
             Err(e) => {
                 eprintln!("uwml vcan: self-pipe: {e}");
-                return 1;
+                return exit::RUN_ERROR;
             }
         };
         match signal_hook::low_level::pipe::register(sig, tx) {
             Ok(id) => ids.0.push(id),
             Err(e) => {
                 eprintln!("uwml vcan: cannot handle signal {sig}: {e}");
-                return 1;
+                return exit::RUN_ERROR;
             }
         }
     }
@@ -49,11 +51,11 @@ pub fn cli_main(args: &[String]) -> i32 {
         Ok(Some(c)) => c,
         Ok(None) => {
             print!("{USAGE}");
-            return 0;
+            return exit::OK;
         }
         Err(e) => {
             eprintln!("uwml vcan: {e}");
-            return 2;
+            return exit::USAGE;
         }
     };
     let quiet = cfg.quiet;
@@ -61,7 +63,7 @@ pub fn cli_main(args: &[String]) -> i32 {
         Ok(h) => h,
         Err(e) => {
             eprintln!("uwml vcan: {e}");
-            return 1;
+            return exit::RUN_ERROR;
         }
     };
     println!(
@@ -84,11 +86,11 @@ pub fn cli_main(args: &[String]) -> i32 {
         Ok(s) => {
             print_stats(&s);
             let _ = io::stdout().flush();
-            0
+            exit::OK
         }
         Err(e) => {
             eprintln!("uwml vcan: {e}");
-            1
+            exit::RUN_ERROR
         }
     }
 }

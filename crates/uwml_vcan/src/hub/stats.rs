@@ -104,6 +104,17 @@ pub(super) fn print_stats(s: &HubStats) {
             r.overloaded_cycles,
             r.cycles
         );
+        if r.cyclic_worst > 1.0 || r.mean > 1.0 {
+            // The hub relays as fast as its clients send; a real 1 Mbit/s bus cannot carry
+            // more than 100 %. Over it, the clients were not paced by a bus (a lock-step run,
+            // whose SYNCs follow each other as fast as the runtime computes): the figures are
+            // then frames per wall-clock time, not a load any bus would see.
+            println!(
+                "uwml vcan: {name}: above 100 %: the clients sent faster than a real bus carries frames \
+                 (lock-step or unpaced clients), so these figures are not a physical bus load; \
+                 the runtime's report gives the load per SYNC cycle"
+            );
+        }
     }
     println!("uwml vcan stats: {}", s.to_json());
 }
