@@ -129,7 +129,10 @@ fn rust_master_ten_thousand_cycles_over_the_hub() {
             m.on_sync(vt, &mut act);
             flush(&mut bus, &mut act, &mut events);
         }
-        let until = Instant::now() + Duration::from_millis(1);
+        // In the cyclic phases wait for the three TPDO1s (up to 100 ms: lock-step enough for a
+        // loaded host, short enough for a SYNC the drives do not answer yet); else just poll.
+        let wait = Duration::from_millis(if cyclic { 100 } else { 1 });
+        let until = Instant::now() + wait;
         while let Ok(Some(f)) = bus.recv_deadline(until) {
             m.poll(vt, &[f], &mut act);
             if cyclic && m.feedback_complete() {

@@ -102,7 +102,9 @@
 #define UWML_E_NOT_INITIALISED 2
 
 /*
- A measurement or reference was NaN or infinite: the torque is zero and no state moved.
+ A measurement or reference was NaN, infinite or outside the controllers' input bounds
+ (docs/control.md, "Input bounds": e.g. a rate beyond 1000 rad/s): the torque is zero and no
+ state moved.
  */
 #define UWML_E_INPUT_NOT_FINITE 3
 

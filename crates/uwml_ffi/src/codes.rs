@@ -38,7 +38,9 @@ pub const UWML_E_NULL: i32 = 1;
 /// The state was not initialised by `*_init` (e.g. a zeroed static) or belongs to another
 /// controller type; nothing was read or written except a zero torque.
 pub const UWML_E_NOT_INITIALISED: i32 = 2;
-/// A measurement or reference was NaN or infinite: the torque is zero and no state moved.
+/// A measurement or reference was NaN, infinite or outside the controllers' input bounds
+/// (docs/control.md, "Input bounds": e.g. a rate beyond 1000 rad/s): the torque is zero and no
+/// state moved.
 pub const UWML_E_INPUT_NOT_FINITE: i32 = 3;
 /// The control law produced a non-finite torque from finite inputs (inputs far outside the
 /// leg's range, e.g. 1e300 rad/s): the torque written is zero; call `*_reset` before resuming.
@@ -139,7 +141,7 @@ pub(crate) fn message(code: i32) -> &'static core::ffi::CStr {
         UWML_OK => c"ok",
         UWML_E_NULL => c"a pointer argument is null",
         UWML_E_NOT_INITIALISED => c"the controller state was not initialised by its init function",
-        UWML_E_INPUT_NOT_FINITE => c"a measurement or reference is NaN or infinite: zero torque, state unchanged",
+        UWML_E_INPUT_NOT_FINITE => c"a measurement or reference is NaN, infinite or outside the input bounds: zero torque, state unchanged",
         UWML_E_OUTPUT_NOT_FINITE => c"the torque was not finite (inputs far out of range): zero torque written; reset the controller",
         UWML_E_OBSERVER_INIT => c"observer_init must be UWML_OBSERVER_INIT_MEASURED (0) or UWML_OBSERVER_INIT_ZERO (1)",
         UWML_E_TERMS => c"underwater term mask has bits outside UWML_TERMS_ALL (31)",

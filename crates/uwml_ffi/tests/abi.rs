@@ -271,10 +271,12 @@ fn non_finite_inputs_give_zero_torque_and_keep_the_state() {
         (1, UWML_E_INPUT_NOT_FINITE, 7)
     );
     assert_eq!(step(&mut c, &Q, &DQ, &QR), step(&mut twin, &Q, &DQ, &QR));
-    // Finite but absurd inputs: the torque is still finite (zero, with its own code).
+    // Finite but absurd inputs (beyond the core's input bounds): refused like a NaN — zero
+    // torque, the input code, and the state unchanged (the next step equals the twin's).
     let (rc, tau) = step(&mut c, &[1e300, -1e300, 1e300], &[1e300; 3], &QR);
     assert!(tau.iter().all(|t| t.is_finite()));
-    assert!(rc == UWML_E_OUTPUT_NOT_FINITE || rc == UWML_OK, "{rc}");
+    assert_eq!((rc, tau), (UWML_E_INPUT_NOT_FINITE, [0.0; 3]));
+    assert_eq!(step(&mut c, &Q, &DQ, &QR), step(&mut twin, &Q, &DQ, &QR));
 }
 
 #[test]
