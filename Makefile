@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd ffi ffi-bench demo bench fmt clean
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check demo bench fmt clean
 
 all: test
 
@@ -61,6 +61,16 @@ lint-py: venv
 nostd:
 	./scripts/check_nostd.sh
 
+# The simulation API carries no Linux-only code or dependency (the real-time parts are behind
+# uwml_py's `programs` feature and cfg(target_os = "linux")): scripts/check_portable.sh.
+portable:
+	./scripts/check_portable.sh
+
+# The library crates package on their own (cargo package --workspace --exclude uwml_py, without
+# building each .crate: VERIFY=1 ./scripts/check_crates_package.sh does that, in minutes).
+crates-package:
+	./scripts/check_crates_package.sh
+
 # The C ABI (crates/uwml_ffi): header staleness against the pinned cbindgen, C99/C++11 compiles,
 # the C harnesses and the bit-exact replay, the freestanding build's symbols, the ST parse (blark).
 ffi: venv
@@ -77,11 +87,50 @@ stubtest: dev
 py-test: dev
 	$(PY) -m pytest -q $(PYTEST_ARGS) tests
 
-test: venv rust-test lint nostd ffi dev stubtest py-test
+test: venv rust-test lint nostd portable crates-package ffi dev twin-check stubtest py-test api-docs package-check
 	@echo "make test: all green"
 
+# The digital twin (docs/twin.md). Its rollouts run in the Rust program twin_eval; the Python
+# commands drive it and run as scripts, without the extension module.
+twin-eval:
+	$(CARGO) build --release -p uwml_sim --example twin_eval
+
+# The twin's unit tests, its allocation test, the Python side and a one-seed comparison on the
+# prior without the ablation (~7 s once built; ~2 min from a cold uwml_sim test build). Part of
+# `make test`.
+twin-check: venv twin-eval
+	$(CARGO) test -p uwml_sim --lib twin
+	$(CARGO) test -p uwml_sim --test twin_alloc
+	$(PY) -m pytest -q $(PYTEST_ARGS) tests/test_twin.py
+	$(PY) python/uwml/commands/twin_compare.py --scenario scenarios/twin.prior.toml --seeds 1 --no-ablation --out out/twin-check
+
+# Fit the twin to Table 7's SMC row; writes scenarios/twin.toml. Needs scipy (installed here, not
+# in requirements-dev.txt). Today it exits with status 3: Table 6's SMC is unstable everywhere on
+# the prior's ranges, so the stability check stops before the fit, writes its evidence to
+# build/twin/calibrate.json and writes no scenarios/twin.toml. Not part of `make test`.
+calibrate: venv twin-eval
+	$(PY) -m pip install -q --disable-pip-version-check "scipy>=1.10"
+	$(PY) python/uwml/commands/calibrate.py --jobs 2
+
+# The three controllers on the calibrated twin beside Table 7, with the ablation. Needs
+# scenarios/twin.toml from `make calibrate` (absent while calibrate exits 3). Not part of `make test`.
+twin-compare: venv twin-eval
+	$(PY) python/uwml/commands/twin_compare.py --scenario scenarios/twin.toml --jobs 2
+
+# The API reference, rendered from the extension's type stubs and docstrings (pdoc, offline):
+# out/api/index.html.
+api-docs: dev
+	$(VENV)/bin/pdoc -o out/api uwml uwml._uwml uwml.fit uwml.report uwml.cli uwml.data
+
+# The package stands on its own: wheel and sdist built, each installed into a fresh venv outside
+# the repository, and uwml demo --lockstep, reproduce, compare and the README's snippet run from
+# another directory (scripts/package_check.sh says how).
+package-check: dev
+	MATURIN=$(abspath $(VENV))/bin/maturin ./scripts/package_check.sh
+
+# The repository's configs/demo.toml (the installed package runs its shipped copy by default).
 demo: dev
-	uwml demo --out out/demo
+	uwml demo --config configs/demo.toml --out out/demo
 
 # Benchmarks beside their baselines in one run (~15 min); writes BENCHMARKS.md. Not part of `make test`.
 bench: dev

@@ -5,6 +5,8 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
+use uwml_can::exit;
+
 use uwml_sim::scenario::{by_name, Scenario, SCENARIOS};
 use uwml_sim::scenario_file::read_scenario_file;
 
@@ -94,6 +96,8 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
     let mut hold = 2.0;
     let mut brake = None;
     let mut sync_timeout = crate::drive::DEFAULT_SYNC_TIMEOUT_PERIODS;
+    // `--opt=value` as well as `--opt value`.
+    let args = uwml_can::args::split_equals(args);
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut val = |name: &str| {
@@ -128,7 +132,7 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
             }
             "--faults" => {
                 let p = val("--faults")?;
-                let text = std::fs::read_to_string(&p).map_err(|e| format!("--faults {p}: {e}"))?;
+                let text = faults::read_fault_file(&p)?;
                 fault_list.extend(faults::parse_toml(&text, &p).map_err(|e| e.to_string())?);
             }
             "--fault" => {
@@ -212,50 +216,53 @@ pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
     }))
 }
 
-/// `uwml plant ARGS…`: returns the exit code (0 ok, 2 usage or configuration error, 1 run error).
+/// `uwml plant ARGS…`: returns the exit code of [`uwml_can::exit`] (0 ok, 2 usage or
+/// configuration error, 1 run error).
 pub fn cli_main(args: &[String]) -> i32 {
-    let a = match parse_args(args) {
-        Ok(Some(a)) => a,
-        Ok(None) => {
-            println!("{USAGE}");
-            return 0;
-        }
-        Err(e) => {
-            eprintln!("uwml plant: {e}");
-            return 2;
-        }
-    };
-    let mut sim = match DriveBusSim::new(&a.plant) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("uwml plant: {e}");
-            return 2;
-        }
-    };
-    if let Err(e) = sim.set_sync_timeout_periods(a.sync_timeout_periods) {
-        eprintln!("uwml plant: --sync-timeout-periods: {e}");
-        return 2;
-    }
-    if let Some(p) = &a.truth {
-        match Truth::create(p) {
-            Ok(t) => sim.set_truth(t),
-            Err(e) => {
-                eprintln!("uwml plant: {e}");
-                return 2;
-            }
-        }
-    }
+    // The stop handler first: a SIGINT/SIGTERM while the scenario is read or the physics built
+    // is a stop request the run loop sees at once, not lost.
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&stop)) {
             eprintln!("uwml plant: cannot handle signal {sig}: {e}");
         }
     }
+    let a = match parse_args(args) {
+        Ok(Some(a)) => a,
+        Ok(None) => {
+            println!("{USAGE}");
+            return exit::OK;
+        }
+        Err(e) => {
+            eprintln!("uwml plant: {e}");
+            return exit::USAGE;
+        }
+    };
+    let mut sim = match DriveBusSim::new(&a.plant) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("uwml plant: {e}");
+            return exit::USAGE;
+        }
+    };
+    if let Err(e) = sim.set_sync_timeout_periods(a.sync_timeout_periods) {
+        eprintln!("uwml plant: --sync-timeout-periods: {e}");
+        return exit::USAGE;
+    }
+    if let Some(p) = &a.truth {
+        match Truth::create(p) {
+            Ok(t) => sim.set_truth(t),
+            Err(e) => {
+                eprintln!("uwml plant: {e}");
+                return exit::USAGE;
+            }
+        }
+    }
     let bus = match uwml_can::open(&a.bus) {
         Ok(b) => b,
         Err(e) => {
             eprintln!("uwml plant: --bus {}: {e}", a.bus);
-            return 1;
+            return exit::RUN_ERROR;
         }
     };
     eprintln!(
@@ -282,11 +289,11 @@ pub fn cli_main(args: &[String]) -> i32 {
                 sim.physics.t(),
                 states.join(", ")
             );
-            0
+            exit::OK
         }
         Err(e) => {
             eprintln!("uwml plant: {e}");
-            1
+            exit::RUN_ERROR
         }
     }
 }

@@ -1,5 +1,8 @@
 # Type stubs of the private extension module, checked by `python -m mypy.stubtest uwml._uwml`.
+from __future__ import annotations
+
 import os
+from collections.abc import Sequence
 from typing import Any, Literal, final
 
 import numpy as np
@@ -95,6 +98,8 @@ class QuinticMove:
 # --- controllers and simulation (crates/uwml_py/src/control.rs, sim.rs) ---
 
 _ObserverInit = Literal["measured", "zero"]
+# A per-joint parameter: one value for all three joints, or three values.
+_Joint = float | Sequence[float] | npt.NDArray[np.float64]
 
 @final
 class AstSmcEsoParams:
@@ -106,7 +111,29 @@ class AstSmcEsoParams:
     def table6() -> AstSmcEsoParams: ...
     @staticmethod
     def fields() -> list[str]: ...
-    def replace(self, **changes: object) -> AstSmcEsoParams: ...
+    def replace(
+        self,
+        *,
+        h: float = ...,
+        omega0: float = ...,
+        lambda1: _Joint = ...,
+        k10: _Joint = ...,
+        k20: _Joint = ...,
+        alpha0: _Joint = ...,
+        beta0: _Joint = ...,
+        t_lp: _Joint = ...,
+        a: _Joint = ...,
+        l0: _Joint = ...,
+        rho0: _Joint = ...,
+        gamma: _Joint = ...,
+        delta0: _Joint = ...,
+        epsilon: _Joint = ...,
+        observer_init: _ObserverInit = ...,
+        delay_periods: int = ...,
+        tau_max: _Joint | None = ...,
+    ) -> AstSmcEsoParams:
+        """A validated copy with the given fields changed (keyword only; units: h [s], omega0 [rad/s], lambda1 [1/s], k10 [1/s], k20 [1/s²], alpha0 [rad^½/s^3/2], beta0 [rad/s³], t_lp [s], a [1], l0 [1], rho0 [1/s], gamma [1/s²], delta0 [1], epsilon [1]). A joint field takes a scalar (all joints) or 3 values."""
+        ...
     @staticmethod
     def gain_fields() -> list[str]: ...
     def to_dict(self) -> dict[str, Any]: ...
@@ -163,7 +190,21 @@ class SmcEsoParams:
     def table6() -> SmcEsoParams: ...
     @staticmethod
     def fields() -> list[str]: ...
-    def replace(self, **changes: object) -> SmcEsoParams: ...
+    def replace(
+        self,
+        *,
+        h: float = ...,
+        omega0: float = ...,
+        lambda1: _Joint = ...,
+        lambda2: _Joint = ...,
+        lambda_r: _Joint = ...,
+        delta: _Joint = ...,
+        observer_init: _ObserverInit = ...,
+        delay_periods: int = ...,
+        tau_max: _Joint | None = ...,
+    ) -> SmcEsoParams:
+        """A validated copy with the given fields changed (keyword only; units: h [s], omega0 [rad/s], lambda1 [1/s], lambda2 [1/s], lambda_r [rad/s²], delta [rad/s]). A joint field takes a scalar (all joints) or 3 values."""
+        ...
     @staticmethod
     def gain_fields() -> list[str]: ...
     def to_dict(self) -> dict[str, Any]: ...
@@ -204,7 +245,19 @@ class SmcParams:
     def table6() -> SmcParams: ...
     @staticmethod
     def fields() -> list[str]: ...
-    def replace(self, **changes: object) -> SmcParams: ...
+    def replace(
+        self,
+        *,
+        h: float = ...,
+        lambda1: _Joint = ...,
+        lambda2: _Joint = ...,
+        lambda_r: _Joint = ...,
+        delta: _Joint = ...,
+        delay_periods: int = ...,
+        tau_max: _Joint | None = ...,
+    ) -> SmcParams:
+        """A validated copy with the given fields changed (keyword only; units: h [s], lambda1 [1/s], lambda2 [N·m·s/rad], lambda_r [N·m], delta [rad/s]). A joint field takes a scalar (all joints) or 3 values."""
+        ...
     @staticmethod
     def gain_fields() -> list[str]: ...
     def to_dict(self) -> dict[str, Any]: ...
@@ -239,7 +292,20 @@ class AfsmcParams:
     def table6() -> AfsmcParams: ...
     @staticmethod
     def fields() -> list[str]: ...
-    def replace(self, **changes: object) -> AfsmcParams: ...
+    def replace(
+        self,
+        *,
+        h: float = ...,
+        lambda1: _Joint = ...,
+        lambda2: _Joint = ...,
+        gamma: _Joint = ...,
+        widths: _Joint = ...,
+        theta_max: _Joint = ...,
+        delay_periods: int = ...,
+        tau_max: _Joint | None = ...,
+    ) -> AfsmcParams:
+        """A validated copy with the given fields changed (keyword only; units: h [s], lambda1 [1/s], lambda2 [N·m·s/rad], gamma [N·m/rad], widths [rad/s], theta_max [N·m]). A joint field takes a scalar (all joints) or 3 values."""
+        ...
     @staticmethod
     def gain_fields() -> list[str]: ...
     def to_dict(self) -> dict[str, Any]: ...
@@ -491,6 +557,8 @@ def simulate(
     record: bool = True,
 ) -> SimResult: ...
 def scenarios() -> list[str]: ...
+def controller_kinds() -> list[tuple[str, str]]:
+    """(name, label) of every controller, from the core's one table of names."""
 
 # --- Underwater, rig and batch runs (crates/uwml_py/src/batch.rs) ---
 def simulate_batch(

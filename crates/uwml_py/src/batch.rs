@@ -763,7 +763,7 @@ fn simulate_batch<'py>(
                     && n > 0
                     && (d != shown || (tty && last_draw.elapsed() >= Duration::from_millis(200)))
                 {
-                    draw_progress(d, n, start.elapsed(), tty);
+                    draw_progress(d, n, 0, 0, start.elapsed(), tty);
                     shown = d;
                     last_draw = Instant::now();
                 }
@@ -818,17 +818,33 @@ fn simulate_batch<'py>(
     Ok(out)
 }
 
-fn draw_progress(done: usize, n: usize, elapsed: Duration, tty: bool) {
+/// One line of progress: the share done (simulated seconds of the total when `total_us` > 0,
+/// else finished runs), the wall time so far and the remaining time at the rate so far.
+fn draw_progress(done: usize, n: usize, sim_us: u64, total_us: u64, elapsed: Duration, tty: bool) {
     let width = 30;
-    let filled = width * done / n.max(1);
+    let frac = if total_us == 0 {
+        done as f64 / n.max(1) as f64
+    } else {
+        sim_us as f64 / total_us as f64
+    };
+    let filled = ((width as f64 * frac) as usize).min(width);
     let bar: String = "#".repeat(filled) + &"-".repeat(width - filled);
+    let wall = elapsed.as_secs_f64();
+    let eta = if done >= n {
+        String::new()
+    } else if frac > 0.0 {
+        format!(", ETA {:.0} s", wall * (1.0 - frac) / frac)
+    } else {
+        ", ETA ?".to_string()
+    };
     let mut err = std::io::stderr();
     let _ = write!(
         err,
-        "{}simulate_batch [{bar}] {done}/{n} runs, {:.1} s{}",
+        "{}simulate_batch [{bar}] {:.0}/{:.0} s simulated, {done}/{n} runs, {wall:.1} s{eta}{}",
         if tty { "\r" } else { "" },
-        elapsed.as_secs_f64(),
-        if tty { "" } else { "\n" }
+        sim_us as f64 * 1e-6,
+        total_us as f64 * 1e-6,
+        if tty { "\x1b[K" } else { "\n" }
     );
     let _ = err.flush();
 }

@@ -355,12 +355,15 @@ pub fn run_loop(
         sync_offset: off,
         schedule_slips: slips,
         telemetry_dropped: 0,
+        boot_failure: None,
         outcome: match sup.state() {
             SupervisorState::Safe { fault: Some(_) }
             | SupervisorState::Stopping { fault: Some(_) } => "fault",
             _ if sup.stop_cycle().is_some_and(|c| c < opts.run_cycles) => "stopped",
             _ => "completed",
         },
+        // Filled in by the caller, which knows the configuration file.
+        provenance: Default::default(),
     };
     LoopResult { report }
 }

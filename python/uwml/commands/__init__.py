@@ -1,9 +1,12 @@
 """Subcommands of ``uwml``; each module registers itself with :func:`uwml.cli.command`."""
 
 from . import (  # noqa: F401
+    calibrate,
     compare,
-    demo,  # noqa: F401
-    info,  # noqa: F401
+    config,
+    demo,
+    info,
     reproduce,
     tune,
+    twin_compare,
 )
