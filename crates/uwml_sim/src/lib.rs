@@ -43,6 +43,7 @@ pub mod rig;
 pub mod scenario;
 pub mod scenario_file;
 pub mod sim;
+mod toml_subset;
 pub mod twin;
 pub mod uncertainty;
 pub mod underwater_plant;

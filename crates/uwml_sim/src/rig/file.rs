@@ -2,6 +2,7 @@
 //! `scenarios/paper-experiment.bench.toml`, strict about unknown, missing and duplicate keys.
 
 use super::*;
+use crate::toml_subset::{boolean, entries, number, Entry, Seen};
 use core::fmt;
 use uwml_core::error::ParamError;
 use uwml_core::underwater::{Environment, NominalSplit};
@@ -69,41 +70,29 @@ impl BenchParams {
             delay_periods: 255,
         };
         let mut seen_added_mass = false;
-        let mut seen: u32 = 0;
-        let mut section = "";
-        for (n, raw) in text.lines().enumerate() {
-            let line_no = n + 1;
-            let line = strip_comment(raw).trim();
-            if line.is_empty() {
-                continue;
-            }
-            if let Some(rest) = line.strip_prefix('[') {
-                section = rest.strip_suffix(']').ok_or(BenchFileError::Syntax {
-                    line: line_no,
-                    message: "a section header must end with ']'",
-                })?;
-                section = section.trim();
-                continue;
-            }
-            let (key, value) = line.split_once('=').ok_or(BenchFileError::Syntax {
+        let mut seen = Seen::default();
+        for entry in entries(text, &[]) {
+            let Entry {
                 line: line_no,
-                message: "expected `key = value`",
+                section,
+                key,
+                value,
+            } = entry.map_err(|e| BenchFileError::Syntax {
+                line: e.line,
+                message: e.message,
             })?;
-            let key = key.trim();
-            let value = value.trim();
             // A key given twice is an error (the second would silently win otherwise).
             if let Some(i) = BENCH_KEYS.iter().position(|k| *k == (section, key)) {
-                if seen & (1 << i) != 0 {
+                if !seen.first(i) {
                     return Err(BenchFileError::Duplicate {
                         line: line_no,
                         section,
                         key,
                     });
                 }
-                seen |= 1 << i;
             }
             let num = || -> Result<f64, BenchFileError<'_>> {
-                value.parse::<f64>().map_err(|_| BenchFileError::Value {
+                number(value).ok_or(BenchFileError::Value {
                     line: line_no,
                     key,
                     expected: "a number",
@@ -146,17 +135,12 @@ impl BenchParams {
                 ("underwater", "oil_factor") => p.underwater.split.oil_factor = num()?,
                 ("underwater", "hydro_factor") => p.underwater.split.hydro_factor = num()?,
                 ("underwater", "added_mass_in_mn") => {
-                    p.underwater.added_mass_in_mn = match value {
-                        "true" => true,
-                        "false" => false,
-                        _ => {
-                            return Err(BenchFileError::Value {
-                                line: line_no,
-                                key,
-                                expected: "true or false",
-                            })
-                        }
-                    };
+                    p.underwater.added_mass_in_mn =
+                        boolean(value).ok_or(BenchFileError::Value {
+                            line: line_no,
+                            key,
+                            expected: "true or false",
+                        })?;
                     seen_added_mass = true;
                 }
                 ("timing", "h_s") => p.h_s = num()?,
@@ -195,14 +179,6 @@ impl BenchParams {
             }
         })?;
         Ok(p)
-    }
-}
-
-/// Drop a `#` comment (the subset has no `#` inside values).
-fn strip_comment(line: &str) -> &str {
-    match line.find('#') {
-        Some(i) => &line[..i],
-        None => line,
     }
 }
 

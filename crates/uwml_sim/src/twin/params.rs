@@ -8,6 +8,8 @@
 
 use core::fmt;
 
+use crate::toml_subset::{array, boolean, entries, number, Entry};
+
 use uwml_core::error::ParamError;
 use uwml_core::math::Vec3;
 
@@ -473,42 +475,23 @@ impl TwinParams {
         let mut p = TwinParams::unset();
         let mut seen_flags = 0usize;
         let mut seen_slow = false;
-        let mut section = "";
-        for (n, raw) in text.lines().enumerate() {
-            let line_no = n + 1;
-            let line = match raw.find('#') {
-                Some(i) => &raw[..i],
-                None => raw,
-            }
-            .trim();
-            if line.is_empty() {
-                continue;
-            }
-            if let Some(rest) = line.strip_prefix('[') {
-                section = rest
-                    .strip_suffix(']')
-                    .ok_or(TwinFileError::Syntax {
-                        line: line_no,
-                        message: "a section header must end with ']'",
-                    })?
-                    .trim();
-                continue;
-            }
-            if section == "calibration" || section == "fit" {
-                continue;
-            }
-            let (key, value) = line.split_once('=').ok_or(TwinFileError::Syntax {
+        // `[calibration]` and `[fit]` belong to `uwml calibrate`; not even their syntax is ours.
+        for entry in entries(text, &["calibration", "fit"]) {
+            let Entry {
                 line: line_no,
-                message: "expected `key = value`",
+                section,
+                key,
+                value,
+            } = entry.map_err(|e| TwinFileError::Syntax {
+                line: e.line,
+                message: e.message,
             })?;
-            let (key, value) = (key.trim(), value.trim());
             let bad = |expected| TwinFileError::Value {
                 line: line_no,
                 section,
                 key,
                 expected,
             };
-            let num = |s: &str| s.trim().parse::<f64>().ok();
             match p.slot(section, key) {
                 None => {
                     return Err(TwinFileError::UnknownKey {
@@ -517,45 +500,17 @@ impl TwinParams {
                         key,
                     })
                 }
-                Some(Slot::Num(v)) => *v = num(value).ok_or(bad("a number"))?,
+                Some(Slot::Num(v)) => *v = number(value).ok_or(bad("a number"))?,
                 Some(Slot::Flag(v)) => {
-                    *v = match value {
-                        "true" => true,
-                        "false" => false,
-                        _ => return Err(bad("true or false")),
-                    };
+                    *v = boolean(value).ok_or(bad("true or false"))?;
                     if section == "effects" {
                         seen_flags += 1;
                     } else {
                         seen_slow = true;
                     }
                 }
-                Some(Slot::Arr(v)) => {
-                    let inner = value
-                        .strip_prefix('[')
-                        .and_then(|s| s.strip_suffix(']'))
-                        .ok_or(bad("[a, b, c]"))?;
-                    let mut it = inner.split(',');
-                    for x in v.iter_mut() {
-                        *x = it.next().and_then(num).ok_or(bad("[a, b, c]"))?;
-                    }
-                    if it.next().is_some() {
-                        return Err(bad("[a, b, c]"));
-                    }
-                }
-                Some(Slot::Pair(v)) => {
-                    let inner = value
-                        .strip_prefix('[')
-                        .and_then(|s| s.strip_suffix(']'))
-                        .ok_or(bad("[a, b]"))?;
-                    let mut it = inner.split(',');
-                    for x in v.iter_mut() {
-                        *x = it.next().and_then(num).ok_or(bad("[a, b]"))?;
-                    }
-                    if it.next().is_some() {
-                        return Err(bad("[a, b]"));
-                    }
-                }
+                Some(Slot::Arr(v)) => array(value, v).ok_or(bad("[a, b, c]"))?,
+                Some(Slot::Pair(v)) => array(value, v).ok_or(bad("[a, b]"))?,
             }
         }
         if seen_flags < TwinEffects::NAMES.len() {
