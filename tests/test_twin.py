@@ -104,3 +104,18 @@ def test_short_rollout_is_deterministic_and_file_errors_name_file_key_unit_range
         and "[s]" in r.stderr
         and "[0, 0.01]" in r.stderr
     )
+
+
+@pytest.mark.skipif(not EXE.exists(), reason="twin_eval not built")
+def test_effect_names_come_from_the_twin_and_each_switch_is_accepted() -> None:
+    names = cal.TwinEval.effects()
+    assert len(names) == len(set(names)) >= 1 and "elastic" in names and "jitter" in names
+    req = " ".join(
+        ["smc", "1", "experiment.duration_s=0.2", "experiment.window_t0_s=0.05"]
+        + ["experiment.window_t1_s=0.2"]
+        + [f"effects.{e}=false" for e in names]
+    )
+    r = subprocess.run(
+        [str(EXE), str(cal.PRIOR)], input=req + "\n", capture_output=True, text=True, check=True
+    )
+    assert "error" not in json.loads(r.stdout), r.stdout

@@ -5,11 +5,14 @@
 //! line: the 27 numbers (`me`, `mu`, `sigma` per axis, mm), `sat` (fraction of the window the
 //! drive clipped), `hf_ratio`, `hf_rms` [rad] per joint, `secs` (wall time of the rollout) — or
 //! `{"error": "..."}`. Errors in FILE name the file, key, unit and range, and exit with status 2.
+//!
+//! `twin_eval --list-effects` prints the effect switches (`effects.NAME`, in the ablation's
+//! order) as one JSON array, so the scripts take the names from the twin itself.
 use std::io::{BufRead, Write};
 use std::time::Instant;
 
 use uwml_core::control::AnyParams;
-use uwml_sim::twin::{run_twin_with, table6_params, TwinController, TwinParams};
+use uwml_sim::twin::{run_twin_with, table6_params, TwinController, TwinEffects, TwinParams};
 
 fn arr(v: &[f64; 3]) -> String {
     format!("[{:e}, {:e}, {:e}]", v[0], v[1], v[2])
@@ -83,9 +86,13 @@ fn one(base: &TwinParams, line: &str) -> Result<String, String> {
 
 fn main() {
     let path = std::env::args().nth(1).unwrap_or_else(|| {
-        eprintln!("usage: twin_eval FILE < requests");
+        eprintln!("usage: twin_eval FILE < requests | twin_eval --list-effects");
         std::process::exit(2)
     });
+    if path == "--list-effects" {
+        println!("{:?}", TwinEffects::NAMES);
+        return;
+    }
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
         eprintln!("{path}: {e}");
         std::process::exit(2)

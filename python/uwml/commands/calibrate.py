@@ -121,13 +121,7 @@ class TwinEval:
     """A pool of ``twin_eval`` processes on one twin file (requests are lines, replies JSON)."""
 
     def __init__(self, twin_file: Path, jobs: int = 1) -> None:
-        exe = os.environ.get("UWML_TWIN_EVAL") or str(
-            ROOT / "target" / "release" / "examples" / "twin_eval"
-        )
-        if not Path(exe).exists():
-            raise SystemExit(
-                f"{exe} not found: build it with `cargo build --release -p uwml_sim --example twin_eval`"
-            )
+        exe = self.exe()
         self.procs = [
             subprocess.Popen(
                 [exe, str(twin_file)],
@@ -139,6 +133,28 @@ class TwinEval:
             for _ in range(max(1, jobs))
         ]
         self.calls = 0
+
+    @staticmethod
+    def exe() -> str:
+        """The ``twin_eval`` program (``UWML_TWIN_EVAL`` or the release build)."""
+        exe = os.environ.get("UWML_TWIN_EVAL") or str(
+            ROOT / "target" / "release" / "examples" / "twin_eval"
+        )
+        if not Path(exe).exists():
+            raise SystemExit(
+                f"{exe} not found: build it with `cargo build --release -p uwml_sim --example twin_eval`"
+            )
+        return exe
+
+    @staticmethod
+    def effects() -> list[str]:
+        """The twin's effect switches (``effects.NAME``), in the ablation's order, from the twin."""
+        out = subprocess.run(
+            [TwinEval.exe(), "--list-effects"], capture_output=True, text=True, check=True
+        ).stdout
+        names = json.loads(out)
+        assert isinstance(names, list) and all(isinstance(n, str) for n in names)
+        return names
 
     def run_many(self, requests: list[str]) -> list[Reply]:
         out: list[Reply | None] = [None] * len(requests)

@@ -36,25 +36,6 @@ command = cal.cli_command()
 
 CONTROLLERS = ("smc", "afsmc", "astsmc_eso")
 LABELS = {"smc": "SMC", "afsmc": "AFSMC", "astsmc_eso": "ASTSMC-ESO"}
-EFFECTS = (
-    "elastic",
-    "lost_motion",
-    "transmission_error",
-    "friction_motor",
-    "friction_output",
-    "seal",
-    "hydro",
-    "mass_mismatch",
-    "current_loop",
-    "ripple",
-    "saturation",
-    "torque_quantisation",
-    "position_quantisation",
-    "sensor_errors",
-    "velocity_estimation",
-    "delay",
-    "jitter",
-)
 NAMES = [f"{k} {a}" for k in ("Me", "mu_e", "sigma_e") for a in cal.AXES]
 
 
@@ -74,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
     calibrated = "[fit]" in path.read_text()
     table7 = cal.load_table7()
     ev = cal.TwinEval(path, jobs=args.jobs)
+    # The effect names come from the twin itself (one list, in the ablation's order).
+    effects = cal.TwinEval.effects()
     variants = fit_variants(path) if calibrated else [{}]
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -155,8 +138,8 @@ def run(args: argparse.Namespace) -> int:
             for c in ("afsmc", "astsmc_eso")
         )
     )
-    ideal = {e: False for e in EFFECTS}
-    ideal_vals = {f"effects.{e}": "false" for e in EFFECTS}
+    ideal = {e: False for e in effects}
+    ideal_vals = {f"effects.{e}": "false" for e in effects}
     ideal_row: dict[str, list[float]] = {}
     for c in CONTROLLERS:
         reply = ev.run_many(
@@ -179,8 +162,8 @@ def run(args: argparse.Namespace) -> int:
         for c in CONTROLLERS:
             base_mu = sum(best[c][3:6]) / 3
             changes: list[tuple[float, str]] = []
-            reqs = [" ".join([c, str(seeds[0]), f"effects.{e}=false"]) for e in EFFECTS]
-            for e, reply in zip(EFFECTS, ev.run_many(reqs), strict=False):
+            reqs = [" ".join([c, str(seeds[0]), f"effects.{e}=false"]) for e in effects]
+            for e, reply in zip(effects, ev.run_many(reqs), strict=False):
                 if "error" in reply:
                     continue
                 mu = reply["mu"]
