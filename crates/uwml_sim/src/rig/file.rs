@@ -2,9 +2,7 @@
 //! `scenarios/paper-experiment.bench.toml`, strict about unknown, missing and duplicate keys.
 
 use super::*;
-use crate::toml_subset::{boolean, entries, number, Entry, Seen};
-use core::fmt;
-use uwml_core::error::ParamError;
+use crate::toml_subset::{boolean, entries, number, FileError, Seen, BENCH};
 use uwml_core::underwater::{Environment, NominalSplit};
 
 /// Every `(section, key)` of a bench file, all required.
@@ -72,41 +70,22 @@ impl BenchParams {
         let mut seen_added_mass = false;
         let mut seen = Seen::default();
         for entry in entries(text, &[]) {
-            let Entry {
-                line: line_no,
-                section,
-                key,
-                value,
-            } = entry.map_err(|e| BenchFileError::Syntax {
-                line: e.line,
-                message: e.message,
-            })?;
+            let e = entry?;
+            let (section, key, value) = (e.section, e.key, e.value);
+            let bad = |expected| e.wrong_value(expected);
             // A key given twice is an error (the second would silently win otherwise).
             if let Some(i) = BENCH_KEYS.iter().position(|k| *k == (section, key)) {
                 if !seen.first(i) {
-                    return Err(BenchFileError::Duplicate {
-                        line: line_no,
-                        section,
-                        key,
-                    });
+                    return Err(e.duplicate());
                 }
             }
-            let num = || -> Result<f64, BenchFileError<'_>> {
-                number(value).ok_or(BenchFileError::Value {
-                    line: line_no,
-                    key,
-                    expected: "a number",
-                })
-            };
+            let num =
+                || -> Result<f64, BenchFileError<'_>> { number(value).ok_or(bad("a number")) };
             // Sensor counts are whole numbers: a fractional count is a typo, not a sensor.
             let count = || -> Result<f64, BenchFileError<'_>> {
                 let x = num()?;
                 if x.is_finite() && x != libm::trunc(x) {
-                    return Err(BenchFileError::Value {
-                        line: line_no,
-                        key,
-                        expected: "a whole number of counts",
-                    });
+                    return Err(bad("a whole number of counts"));
                 }
                 Ok(x)
             };
@@ -135,12 +114,7 @@ impl BenchParams {
                 ("underwater", "oil_factor") => p.underwater.split.oil_factor = num()?,
                 ("underwater", "hydro_factor") => p.underwater.split.hydro_factor = num()?,
                 ("underwater", "added_mass_in_mn") => {
-                    p.underwater.added_mass_in_mn =
-                        boolean(value).ok_or(BenchFileError::Value {
-                            line: line_no,
-                            key,
-                            expected: "true or false",
-                        })?;
+                    p.underwater.added_mass_in_mn = boolean(value).ok_or(bad("true or false"))?;
                     seen_added_mass = true;
                 }
                 ("timing", "h_s") => p.h_s = num()?,
@@ -148,22 +122,10 @@ impl BenchParams {
                     p.delay_periods = match value {
                         "0" => 0,
                         "1" => 1,
-                        _ => {
-                            return Err(BenchFileError::Value {
-                                line: line_no,
-                                key,
-                                expected: "0 or 1",
-                            })
-                        }
+                        _ => return Err(bad("0 or 1")),
                     }
                 }
-                _ => {
-                    return Err(BenchFileError::UnknownKey {
-                        line: line_no,
-                        section,
-                        key,
-                    })
-                }
+                _ => return Err(e.unknown_key()),
             }
         }
         if !seen_added_mass {
@@ -171,85 +133,11 @@ impl BenchParams {
                 field: "underwater.added_mass_in_mn",
             });
         }
-        p.validate().map_err(|e| {
-            if e.value.is_nan() {
-                BenchFileError::Missing { field: e.field }
-            } else {
-                BenchFileError::Param(e)
-            }
-        })?;
+        p.validate().map_err(BenchFileError::from_validation)?;
         Ok(p)
     }
 }
 
-/// Why a bench file was rejected (line numbers are 1-based).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum BenchFileError<'a> {
-    /// A line is not `[section]` or `key = value`.
-    Syntax {
-        /// Line number.
-        line: usize,
-        /// What was expected.
-        message: &'static str,
-    },
-    /// A key this format does not know.
-    UnknownKey {
-        /// Line number.
-        line: usize,
-        /// Section of the key.
-        section: &'a str,
-        /// The key.
-        key: &'a str,
-    },
-    /// A key given twice.
-    Duplicate {
-        /// Line number of the second occurrence.
-        line: usize,
-        /// Section of the key.
-        section: &'a str,
-        /// The key.
-        key: &'a str,
-    },
-    /// A value of the wrong type.
-    Value {
-        /// Line number.
-        line: usize,
-        /// The key.
-        key: &'a str,
-        /// What was expected.
-        expected: &'static str,
-    },
-    /// A required key is absent.
-    Missing {
-        /// The field, `section.key`.
-        field: &'static str,
-    },
-    /// A value outside its range.
-    Param(ParamError),
-}
-
-impl fmt::Display for BenchFileError<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            BenchFileError::Syntax { line, message } => write!(f, "line {line}: {message}"),
-            BenchFileError::UnknownKey { line, section, key } => {
-                write!(f, "line {line}: unknown key `{key}` in section [{section}]")
-            }
-            BenchFileError::Duplicate { line, section, key } => {
-                write!(
-                    f,
-                    "line {line}: key `{key}` in section [{section}] given twice"
-                )
-            }
-            BenchFileError::Value {
-                line,
-                key,
-                expected,
-            } => write!(f, "line {line}: `{key}` must be {expected}"),
-            BenchFileError::Missing { field } => write!(f, "missing key {field}"),
-            BenchFileError::Param(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl core::error::Error for BenchFileError<'_> {}
+/// Why a bench file was rejected (line numbers are 1-based); keys are written
+/// `` `key` in section [section] ``.
+pub type BenchFileError<'a> = FileError<'a, BENCH>;

@@ -6,9 +6,7 @@
 //! rejected value is reported as a [`ParamError`] naming `section.key`, its unit and its allowed
 //! range (the caller adds the file name, see [`TwinFileError`]).
 
-use core::fmt;
-
-use crate::toml_subset::{array, boolean, entries, number, Entry};
+use crate::toml_subset::{array, boolean, entries, number, FileError, TWIN};
 
 use uwml_core::error::ParamError;
 use uwml_core::math::Vec3;
@@ -254,65 +252,9 @@ pub struct TwinParams {
     pub effects: TwinEffects,
 }
 
-/// A rejected twin file (line numbers 1-based). The caller prefixes the file name.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum TwinFileError<'a> {
-    /// A line is not `[section]` or `key = value`.
-    Syntax {
-        /// Line number.
-        line: usize,
-        /// What was expected.
-        message: &'static str,
-    },
-    /// A key this format does not know.
-    UnknownKey {
-        /// Line number.
-        line: usize,
-        /// Section.
-        section: &'a str,
-        /// Key.
-        key: &'a str,
-    },
-    /// A value of the wrong type.
-    Value {
-        /// Line number.
-        line: usize,
-        /// Section.
-        section: &'a str,
-        /// Key.
-        key: &'a str,
-        /// What was expected.
-        expected: &'static str,
-    },
-    /// A required key is absent (`section.key`).
-    Missing {
-        /// The field.
-        field: &'static str,
-    },
-    /// A value out of range: field `section.key`, unit, allowed range.
-    Param(ParamError),
-}
-
-impl fmt::Display for TwinFileError<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            TwinFileError::Syntax { line, message } => write!(f, "line {line}: {message}"),
-            TwinFileError::UnknownKey { line, section, key } => {
-                write!(f, "line {line}: unknown key {section}.{key}")
-            }
-            TwinFileError::Value {
-                line,
-                section,
-                key,
-                expected,
-            } => write!(f, "line {line}: {section}.{key} must be {expected}"),
-            TwinFileError::Missing { field } => write!(f, "missing key {field}"),
-            TwinFileError::Param(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl core::error::Error for TwinFileError<'_> {}
+/// A rejected twin file (line numbers 1-based); keys are written `section.key`. The caller
+/// prefixes the file name.
+pub type TwinFileError<'a> = FileError<'a, TWIN>;
 
 enum Slot<'p> {
     Num(&'p mut f64),
@@ -477,33 +419,15 @@ impl TwinParams {
         let mut seen_slow = false;
         // `[calibration]` and `[fit]` belong to `uwml calibrate`; not even their syntax is ours.
         for entry in entries(text, &["calibration", "fit"]) {
-            let Entry {
-                line: line_no,
-                section,
-                key,
-                value,
-            } = entry.map_err(|e| TwinFileError::Syntax {
-                line: e.line,
-                message: e.message,
-            })?;
-            let bad = |expected| TwinFileError::Value {
-                line: line_no,
-                section,
-                key,
-                expected,
-            };
-            match p.slot(section, key) {
-                None => {
-                    return Err(TwinFileError::UnknownKey {
-                        line: line_no,
-                        section,
-                        key,
-                    })
-                }
+            let e = entry?;
+            let value = e.value;
+            let bad = |expected| e.wrong_value(expected);
+            match p.slot(e.section, e.key) {
+                None => return Err(e.unknown_key()),
                 Some(Slot::Num(v)) => *v = number(value).ok_or(bad("a number"))?,
                 Some(Slot::Flag(v)) => {
                     *v = boolean(value).ok_or(bad("true or false"))?;
-                    if section == "effects" {
+                    if e.section == "effects" {
                         seen_flags += 1;
                     } else {
                         seen_slow = true;
@@ -523,13 +447,7 @@ impl TwinParams {
                 field: "numerics.slow_every_substep",
             });
         }
-        p.validate().map_err(|e| {
-            if e.value.is_nan() {
-                TwinFileError::Missing { field: e.field }
-            } else {
-                TwinFileError::Param(e)
-            }
-        })?;
+        p.validate().map_err(TwinFileError::from_validation)?;
         Ok(p)
     }
 
