@@ -6,7 +6,7 @@
 //! rejected value is reported as a [`ParamError`] naming `section.key`, its unit and its allowed
 //! range (the caller adds the file name, see [`TwinFileError`]).
 
-use core::fmt;
+use crate::toml_subset::{array, boolean, entries, number, FileError, TWIN};
 
 use uwml_core::error::ParamError;
 use uwml_core::math::Vec3;
@@ -252,65 +252,9 @@ pub struct TwinParams {
     pub effects: TwinEffects,
 }
 
-/// A rejected twin file (line numbers 1-based). The caller prefixes the file name.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum TwinFileError<'a> {
-    /// A line is not `[section]` or `key = value`.
-    Syntax {
-        /// Line number.
-        line: usize,
-        /// What was expected.
-        message: &'static str,
-    },
-    /// A key this format does not know.
-    UnknownKey {
-        /// Line number.
-        line: usize,
-        /// Section.
-        section: &'a str,
-        /// Key.
-        key: &'a str,
-    },
-    /// A value of the wrong type.
-    Value {
-        /// Line number.
-        line: usize,
-        /// Section.
-        section: &'a str,
-        /// Key.
-        key: &'a str,
-        /// What was expected.
-        expected: &'static str,
-    },
-    /// A required key is absent (`section.key`).
-    Missing {
-        /// The field.
-        field: &'static str,
-    },
-    /// A value out of range: field `section.key`, unit, allowed range.
-    Param(ParamError),
-}
-
-impl fmt::Display for TwinFileError<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            TwinFileError::Syntax { line, message } => write!(f, "line {line}: {message}"),
-            TwinFileError::UnknownKey { line, section, key } => {
-                write!(f, "line {line}: unknown key {section}.{key}")
-            }
-            TwinFileError::Value {
-                line,
-                section,
-                key,
-                expected,
-            } => write!(f, "line {line}: {section}.{key} must be {expected}"),
-            TwinFileError::Missing { field } => write!(f, "missing key {field}"),
-            TwinFileError::Param(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl core::error::Error for TwinFileError<'_> {}
+/// A rejected twin file (line numbers 1-based); keys are written `section.key`. The caller
+/// prefixes the file name.
+pub type TwinFileError<'a> = FileError<'a, TWIN>;
 
 enum Slot<'p> {
     Num(&'p mut f64),
@@ -473,89 +417,24 @@ impl TwinParams {
         let mut p = TwinParams::unset();
         let mut seen_flags = 0usize;
         let mut seen_slow = false;
-        let mut section = "";
-        for (n, raw) in text.lines().enumerate() {
-            let line_no = n + 1;
-            let line = match raw.find('#') {
-                Some(i) => &raw[..i],
-                None => raw,
-            }
-            .trim();
-            if line.is_empty() {
-                continue;
-            }
-            if let Some(rest) = line.strip_prefix('[') {
-                section = rest
-                    .strip_suffix(']')
-                    .ok_or(TwinFileError::Syntax {
-                        line: line_no,
-                        message: "a section header must end with ']'",
-                    })?
-                    .trim();
-                continue;
-            }
-            if section == "calibration" || section == "fit" {
-                continue;
-            }
-            let (key, value) = line.split_once('=').ok_or(TwinFileError::Syntax {
-                line: line_no,
-                message: "expected `key = value`",
-            })?;
-            let (key, value) = (key.trim(), value.trim());
-            let bad = |expected| TwinFileError::Value {
-                line: line_no,
-                section,
-                key,
-                expected,
-            };
-            let num = |s: &str| s.trim().parse::<f64>().ok();
-            match p.slot(section, key) {
-                None => {
-                    return Err(TwinFileError::UnknownKey {
-                        line: line_no,
-                        section,
-                        key,
-                    })
-                }
-                Some(Slot::Num(v)) => *v = num(value).ok_or(bad("a number"))?,
+        // `[calibration]` and `[fit]` belong to `uwml calibrate`; not even their syntax is ours.
+        for entry in entries(text, &["calibration", "fit"]) {
+            let e = entry?;
+            let value = e.value;
+            let bad = |expected| e.wrong_value(expected);
+            match p.slot(e.section, e.key) {
+                None => return Err(e.unknown_key()),
+                Some(Slot::Num(v)) => *v = number(value).ok_or(bad("a number"))?,
                 Some(Slot::Flag(v)) => {
-                    *v = match value {
-                        "true" => true,
-                        "false" => false,
-                        _ => return Err(bad("true or false")),
-                    };
-                    if section == "effects" {
+                    *v = boolean(value).ok_or(bad("true or false"))?;
+                    if e.section == "effects" {
                         seen_flags += 1;
                     } else {
                         seen_slow = true;
                     }
                 }
-                Some(Slot::Arr(v)) => {
-                    let inner = value
-                        .strip_prefix('[')
-                        .and_then(|s| s.strip_suffix(']'))
-                        .ok_or(bad("[a, b, c]"))?;
-                    let mut it = inner.split(',');
-                    for x in v.iter_mut() {
-                        *x = it.next().and_then(num).ok_or(bad("[a, b, c]"))?;
-                    }
-                    if it.next().is_some() {
-                        return Err(bad("[a, b, c]"));
-                    }
-                }
-                Some(Slot::Pair(v)) => {
-                    let inner = value
-                        .strip_prefix('[')
-                        .and_then(|s| s.strip_suffix(']'))
-                        .ok_or(bad("[a, b]"))?;
-                    let mut it = inner.split(',');
-                    for x in v.iter_mut() {
-                        *x = it.next().and_then(num).ok_or(bad("[a, b]"))?;
-                    }
-                    if it.next().is_some() {
-                        return Err(bad("[a, b]"));
-                    }
-                }
+                Some(Slot::Arr(v)) => array(value, v).ok_or(bad("[a, b, c]"))?,
+                Some(Slot::Pair(v)) => array(value, v).ok_or(bad("[a, b]"))?,
             }
         }
         if seen_flags < TwinEffects::NAMES.len() {
@@ -568,13 +447,7 @@ impl TwinParams {
                 field: "numerics.slow_every_substep",
             });
         }
-        p.validate().map_err(|e| {
-            if e.value.is_nan() {
-                TwinFileError::Missing { field: e.field }
-            } else {
-                TwinFileError::Param(e)
-            }
-        })?;
+        p.validate().map_err(TwinFileError::from_validation)?;
         Ok(p)
     }
 
