@@ -289,9 +289,9 @@ def run_demo(
     duration: float,
     timeout: float,
     lockstep: bool = False,
+    quiet: bool = False,
     gains: Path | None = None,
     scenario: str | None = None,
-    quiet: bool = False,
 ) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     if gains is not None:
@@ -335,13 +335,12 @@ def run_demo(
         )
         sched.append(_realtime(plant, "plant", 70, cpu=0))
         time.sleep(0.5)
-        print(
-            f"uwml demo: hub on 127.0.0.1:{port}, plant ({scenario or 'paper-experiment'}) and runtime "
-            f"({'gains ' + str(gains) if gains else 'Table 6 ASTSMC-ESO'}) starting"
         log.info(
-            "demo: hub on 127.0.0.1:%d, plant (paper-experiment) and runtime (%s) starting",
+            "demo: hub on 127.0.0.1:%d, plant (%s) and runtime (%s%s) starting",
             port,
+            scenario or "paper-experiment",
             config,
+            f", gains {gains}" if gains else "",
         )
         rt = subprocess.Popen(
             _uwml(
@@ -592,20 +591,8 @@ def configure(parser: argparse.ArgumentParser) -> Command:
     )
 
     def run(args: argparse.Namespace) -> int:
-        if not (0 < args.duration <= 3600):
-            print("uwml demo: --duration allowed (0, 3600] s", file=sys.stderr)
-            return 2
         if args.gains is not None and not args.gains.is_file():
-            print(f"uwml demo: --gains {args.gains}: no such file", file=sys.stderr)
-            return 2
-        return run_demo(
-            args.out,
-            args.config,
-            args.duration,
-            args.timeout,
-            args.lockstep,
-            gains=args.gains,
-            scenario=args.scenario,
+            parser.error(f"--gains {args.gains}: no such file")
         if not (0 < args.duration <= 3600):  # also false for nan
             parser.error(f"--duration {args.duration}: allowed (0, 3600] s")
         if not (args.timeout > 0):
@@ -614,7 +601,14 @@ def configure(parser: argparse.ArgumentParser) -> Command:
         if not config.is_file():
             parser.error(f"--config {config}: no such file")
         return run_demo(
-            args.out, config, args.duration, args.timeout, args.lockstep, quiet=is_quiet(args)
+            args.out,
+            config,
+            args.duration,
+            args.timeout,
+            args.lockstep,
+            quiet=is_quiet(args),
+            gains=args.gains,
+            scenario=args.scenario,
         )
 
     return run

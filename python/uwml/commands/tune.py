@@ -998,7 +998,7 @@ def compare_deployed(
     ``out/compare.json`` and ``out/compare.md``."""
     import uwml
 
-    from .demo import REPO, run_demo
+    from .demo import default_config, run_demo
 
     out.mkdir(parents=True, exist_ok=True)
     tuned = uwml.AstSmcEsoParams.from_toml(gains)
@@ -1017,7 +1017,7 @@ def compare_deployed(
         d = out / f"bus-{name}"
         code = run_demo(
             d,
-            REPO / "configs" / "demo.toml",
+            default_config(),
             bus_duration,
             600.0,
             lockstep,
