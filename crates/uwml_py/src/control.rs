@@ -14,7 +14,7 @@ use uwml_core::control::{
     self as core_ctl, AnyParams, Controller, ControllerKind, ObserverInit, ParamError, Reference,
 };
 use uwml_core::leg::{LegParams, RigidLeg};
-use uwml_rt::gains_file;
+use uwml_gains as gains_file;
 
 use crate::errors::{mat3_to_py, scalar, vec3, vec3_generic, vec3_to_py};
 use crate::stepargs::{self, Ndarray, Out3};

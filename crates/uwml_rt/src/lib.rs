@@ -32,7 +32,8 @@ pub mod cli;
 pub mod config;
 pub mod cycle;
 pub mod drives;
-pub mod gains_file;
+/// The gains file (its own crate, so the Python API has it where the runtime is not built).
+pub use uwml_gains as gains_file;
 pub mod link;
 pub mod report;
 #[allow(unsafe_code)]

@@ -1,7 +1,11 @@
+//! # uwml_gains
+//!
 //! The gains file: one TOML format for a controller's gains, read and written here for both
 //! the runtime (`uwml rt`, `[controller] gains = { file = "PATH" }` or an inline
 //! `[controller.gains]` table) and the Python API (`AstSmcEsoParams.to_toml` / `from_toml`, ...),
 //! so both accept the same files with the same messages (docs/tuning.md, "The gains file").
+//! A crate of its own so the Python API has it on every platform, where the Linux runtime
+//! (`uwml_rt`) is not built.
 //!
 //! ```toml
 //! controller = "astsmc-eso"      # the runtime's `kind` names (ControllerKind::name)
@@ -15,6 +19,8 @@
 //! the loop the gains run in, so they come from the scenario (simulation) or the runtime
 //! configuration (`[run] period_us`, `[limits] tau_max_nm`), and a file that carries them is
 //! refused rather than silently overridden.
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
 
 use toml::{Table, Value};
 use uwml_core::control::{AnyParams, ControllerKind};
