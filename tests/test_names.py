@@ -23,7 +23,7 @@ def test_every_name_and_label_is_accepted_by_simulate_batch() -> None:
     for name, label in uwml.controller_kinds():
         for spelling in (name, label):
             (r,) = uwml.simulate_batch(
-                [{"controller": spelling, "scenario": "paper-sim", "duration": 0.01}],
+                [{"controller": spelling, "scenario": "paper-sim", "duration": 2.5}],
                 progress=False,
             )
             assert r is not None

@@ -102,7 +102,10 @@ def _third_party_imports() -> set[str]:
                 names.update(a.name.split(".")[0] for a in node.names)
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
                 names.add(node.module.split(".")[0])
-    return {n for n in names if n not in sys.stdlib_module_names and n != "uwml"}
+    # The package's own modules imported by their plain names (the twin commands also run as
+    # scripts, where `import calibrate` finds the sibling file) are not third-party.
+    own = {f.stem for f in PKG.rglob("*.py")}
+    return {n for n in names if n not in sys.stdlib_module_names and n != "uwml" and n not in own}
 
 
 def _dist(req: str) -> str:
@@ -228,10 +231,10 @@ def test_help_shows_defaults(cmd: str, shown: str) -> None:
 
 
 def test_quiet_means_quiet(tmp_path: Path) -> None:
-    r = _uwml("reproduce", "-q", "--duration", "0.5", "--out", str(tmp_path / "r"))
+    r = _uwml("reproduce", "-q", "--duration", "2.5", "--out", str(tmp_path / "r"))
     assert r.returncode == 0, r.stderr
     assert r.stdout == "" and r.stderr == "", (r.stdout, r.stderr)
-    r = _uwml("reproduce", "--duration", "0.5", "--no-progress", "--out", str(tmp_path / "r"))
+    r = _uwml("reproduce", "--duration", "2.5", "--no-progress", "--out", str(tmp_path / "r"))
     assert "reproduce:" in r.stderr and "wrote" in r.stderr, r.stderr
 
 
