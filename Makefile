@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check demo bench fmt clean
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check tune-full demo bench fmt clean
 
 all: test
 
@@ -131,6 +131,15 @@ package-check: dev
 # The repository's configs/demo.toml (the installed package runs its shipped copy by default).
 demo: dev
 	uwml demo --config configs/demo.toml --out out/demo
+
+# The full tuning study (docs/tuning.md): 200 trials x 16 perturbed runs on the uncertain rig
+# scenario, about 7 min on two free cores; writes out/tune-full (best.toml, certificate, plots,
+# the study database; the same command resumes an interrupted study). Not part of `make test`,
+# which runs a 20 x 4 study in tests/test_tune.py.
+tune-full: dev
+	$(PY) -m pip install -q --disable-pip-version-check "optuna>=3.4"
+	$(PY) -m uwml tune --controller astsmc-eso --scenario scenarios/paper-experiment-uncertain.toml \
+	  --trials 200 --perturbations 16 --duration 16 --objective p95 --seed 0 --out out/tune-full
 
 # Benchmarks beside their baselines in one run (~15 min); writes BENCHMARKS.md. Not part of `make test`.
 bench: dev
