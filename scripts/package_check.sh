@@ -109,7 +109,7 @@ step "[wheel] $PY -m venv + pip install $(basename "$WHEEL") (no extras)"
 "$WORK/venv-wheel/bin/python" -m pip install "${PIP[@]}" "$WHEEL"
 (
     cd "$WORK" && mkdir -p bare && cd bare
-    "$WORK/venv-wheel/bin/uwml" reproduce --duration 1 --no-progress --out repro 2> err.txt
+    "$WORK/venv-wheel/bin/uwml" reproduce --duration 2.5 --no-progress --out repro 2> err.txt
     grep -q 'uwml\[plot\]' err.txt || { cat err.txt; echo "package-check: no hint at uwml[plot]"; exit 1; }
     test -s repro/report.md
 )
