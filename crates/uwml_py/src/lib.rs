@@ -1,6 +1,11 @@
 //! Python bindings: the private module `uwml._uwml`, re-exported by `python/uwml/__init__.py`.
 //! This is the only crate that depends on pyo3/numpy. Each area registers its classes and
 //! functions from its own file.
+//!
+//! Unsafe code is denied except in `stepargs`: the step methods' fast path reads numpy's array
+//! struct and calls a few CPython C-API functions directly (docs/architecture.md, "One
+//! controller step from Python"); every unsafe block there carries its SAFETY comment.
+#![deny(unsafe_code)]
 use pyo3::prelude::*;
 
 mod batch;
@@ -10,6 +15,7 @@ mod model;
 mod names;
 mod programs;
 mod sim;
+#[allow(unsafe_code)]
 mod stepargs;
 mod underwater;
 
