@@ -8,5 +8,6 @@ from . import (  # noqa: F401
     info,
     reproduce,
     tune,
+    tune_compare,
     twin_compare,
 )
