@@ -431,3 +431,19 @@ def test_perturb_on_the_underwater_plant(tmp_path: Path) -> None:
     assert np.array_equal(plain.metrics()["Me"], nominal.metrics()["Me"])
     assert not np.array_equal(pert.metrics()["Me"], nominal.metrics()["Me"])
     assert np.all(np.isfinite(pert.metrics()["Me"]))
+
+
+def test_batch_progress_counts_simulated_seconds(capfd: pytest.CaptureFixture[str]) -> None:
+    # The bar counts simulated time (the work), not finished runs; a run that fails early still
+    # completes its share, so the last line reads total/total.
+    runs = [
+        {"controller": "SMC", "scenario": "paper-sim", "seed": 1, "duration": 3.0},
+        {"controller": _diverging(), "scenario": "paper-sim", "duration": 5.0},
+        {"controller": "SMC", "scenario": "paper-sim", "seed": 2, "duration": 3.0},
+    ]
+    out = uwml.simulate_batch(runs, progress=True, threads=1, on_error="nan")
+    assert out[1].error is not None
+    lines = [ln for ln in capfd.readouterr().err.splitlines() if ln.startswith("simulate_batch")]
+    assert lines, "no progress line on stderr"
+    assert "0/11 s simulated, 0/3 runs" in lines[0]
+    assert "11/11 s simulated, 3/3 runs" in lines[-1]

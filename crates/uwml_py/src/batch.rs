@@ -14,7 +14,7 @@
 //! Each run is checked before any starts (docs/api.md, "Limits") and runs under
 //! `catch_unwind`, so no panic reaches Python; the results are `SimResult`s (crate::sim).
 use std::io::{IsTerminal, Write};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use std::path::Path;
@@ -127,7 +127,9 @@ impl RunSpec {
     /// The bounds of one call, checked before the first step (docs/api.md, "Limits"): the
     /// parameters are valid for the scenario, the run has at most `MAX_STEPS` steps and, when
     /// recorded, at most `MAX_RECORDED_STEPS` rows.
-    fn check(&self, record: bool) -> PyResult<()> {
+    /// Validate the run before anything starts; returns the simulated time it will cover [µs]
+    /// (for the batch's progress bar).
+    fn check(&self, record: bool) -> PyResult<u64> {
         if self.perturb && self.uncertainty.is_empty() {
             return Err(value_error(format!(
                 "perturb=True: scenario {:?} declares no [uncertainty] table (a scenario file \
@@ -150,7 +152,7 @@ impl RunSpec {
                 MAX_RECORDED_STEPS * RECORDED_BYTES_PER_STEP / 1_000_000
             )));
         }
-        Ok(())
+        Ok(sim_us(plan.n_steps, plan.h))
     }
 }
 
@@ -540,7 +542,16 @@ fn true_uncertainty(trace: &Trace, nominal: &Nominal, h: f64) -> Vec<[f64; 3]> {
     out
 }
 
-fn run_one(spec: &RunSpec, record: bool) -> RunOut {
+/// Simulated time of `steps` periods of `h` seconds [µs].
+fn sim_us(steps: u64, h: f64) -> u64 {
+    (steps as f64 * h * 1e6).round() as u64
+}
+
+/// Steps between two updates of a batch's shared progress counter (a relaxed atomic add each
+/// 1000 steps costs nothing against the 1000 closed-loop steps).
+const PROGRESS_EVERY: u64 = 1000;
+
+fn run_one(spec: &RunSpec, record: bool, sim_done: Option<&AtomicU64>) -> RunOut {
     let start = Instant::now();
     let plan = match plan_run(&spec.scenario, &spec.params, spec.duration) {
         Ok(p) => p,
@@ -580,6 +591,8 @@ fn run_one(spec: &RunSpec, record: bool) -> RunOut {
         ));
         return o;
     }
+    let mut steps: u64 = 0;
+    let mut reported: u64 = 0;
     let summary = run_scenario_perturbed(
         &spec.scenario,
         &spec.params,
@@ -587,6 +600,13 @@ fn run_one(spec: &RunSpec, record: bool) -> RunOut {
         spec.seed,
         &pert,
         |r| {
+            steps += 1;
+            if let Some(c) = sim_done {
+                if steps - reported >= PROGRESS_EVERY {
+                    c.fetch_add(sim_us(steps, plan.h) - sim_us(reported, plan.h), Ordering::Relaxed);
+                    reported = steps;
+                }
+            }
             torque.push(window.contains(r.t), &r.out.tau, tau_max);
             if record {
                 trace.t.push(r.t);
@@ -603,6 +623,14 @@ fn run_one(spec: &RunSpec, record: bool) -> RunOut {
         },
     )
     .map_err(|e| e.to_string());
+    if let Some(c) = sim_done {
+        // The rest of the run's planned time, also for a run that ended early on an error, so
+        // the bar reaches 100 % when every run is done.
+        c.fetch_add(
+            sim_us(plan.n_steps, plan.h).saturating_sub(sim_us(reported, plan.h)),
+            Ordering::Relaxed,
+        );
+    }
     let x3_true = match (&summary, record) {
         (Ok(s), true) => {
             let resolved = uwml_sim::rig::resolve_scenario(&spec.scenario).unwrap_or(spec.scenario);
@@ -633,8 +661,13 @@ fn run_tau_max(spec: &RunSpec) -> Option<[f64; 3]> {
 
 /// [`run_one`] with every panic caught: a panic becomes the run's error (so none crosses into
 /// Python as `PanicException`, and one failed run of a batch does not take the others down).
-pub(crate) fn run_guarded(spec: &RunSpec, record: bool) -> RunOut {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_one(spec, record))).unwrap_or_else(
+///
+/// `sim_done`: a counter of simulated time [µs] the run adds to as it goes (a batch's progress).
+pub(crate) fn run_guarded(spec: &RunSpec, record: bool, sim_done: Option<&AtomicU64>) -> RunOut {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        run_one(spec, record, sim_done)
+    }))
+    .unwrap_or_else(
         |payload| {
             let what = payload
                 .downcast_ref::<&str>()
@@ -696,13 +729,16 @@ fn simulate_batch<'py>(
         .map_err(|_| value_error("runs: expected a list of dicts"))?
         .collect::<PyResult<_>>()?;
     let mut specs = Vec::with_capacity(list.len());
+    let mut planned_us: Vec<u64> = Vec::with_capacity(list.len());
     for (i, item) in list.iter().enumerate() {
         let d = item
             .cast::<PyDict>()
             .map_err(|_| value_error(format!("runs[{i}]: expected a dict")))?;
         let spec = parse_run(d).map_err(|e| value_error(format!("runs[{i}]: {}", e.value(py))))?;
-        spec.check(spec.record.unwrap_or(record))
+        let us = spec
+            .check(spec.record.unwrap_or(record))
             .map_err(|e| value_error(format!("runs[{i}]: {}", e.value(py))))?;
+        planned_us.push(us);
         specs.push(spec);
     }
     if threads == Some(0) {
@@ -715,6 +751,9 @@ fn simulate_batch<'py>(
     let threads = threads.unwrap_or(cores).clamp(1, cores);
     let n = specs.len();
     let done = AtomicUsize::new(0);
+    // Simulated time done [µs] of the batch's total: what the progress bar counts.
+    let sim_done = AtomicU64::new(0);
+    let total_us: u64 = planned_us.iter().sum();
     // Set on Ctrl-C (or, with on_error="raise", at the first failure): runs not yet started
     // are skipped.
     let stop = AtomicBool::new(false);
@@ -723,8 +762,10 @@ fn simulate_batch<'py>(
         let work = || -> Vec<RunOut> {
             specs
                 .par_iter()
-                .map(|s| {
+                .enumerate()
+                .map(|(i, s)| {
                     if stop.load(Ordering::Relaxed) {
+                        sim_done.fetch_add(planned_us[i], Ordering::Relaxed);
                         done.fetch_add(1, Ordering::Relaxed);
                         return not_run(if failed.load(Ordering::Relaxed) {
                             "not run: an earlier run failed (on_error=\"raise\")"
@@ -732,7 +773,7 @@ fn simulate_batch<'py>(
                             "not run: interrupted"
                         });
                     }
-                    let o = run_guarded(s, s.record.unwrap_or(record));
+                    let o = run_guarded(s, s.record.unwrap_or(record), Some(&sim_done));
                     if o.summary.is_err() && !keep_going {
                         failed.store(true, Ordering::Relaxed);
                         stop.store(true, Ordering::Relaxed);
@@ -759,11 +800,14 @@ fn simulate_batch<'py>(
             let mut interrupted = None;
             loop {
                 let d = done.load(Ordering::Relaxed);
+                // On a terminal the bar redraws every 200 ms as simulated time advances;
+                // into a file or pipe one line per finished run.
                 if progress
                     && n > 0
                     && (d != shown || (tty && last_draw.elapsed() >= Duration::from_millis(200)))
                 {
-                    draw_progress(d, n, 0, 0, start.elapsed(), tty);
+                    let us = sim_done.load(Ordering::Relaxed).min(total_us);
+                    draw_progress(d, n, us, total_us, start.elapsed(), tty);
                     shown = d;
                     last_draw = Instant::now();
                 }

@@ -386,7 +386,7 @@ fn simulate(
     record: bool,
 ) -> PyResult<SimResult> {
     let spec = RunSpec::for_simulate(controller, scenario, duration, seed, perturb, record)?;
-    let out = py.detach(|| run_guarded(&spec, record));
+    let out = py.detach(|| run_guarded(&spec, record, None));
     if let Err(e) = &out.summary {
         return Err(PyValueError::new_err(format!(
             "simulate({scenario:?}): {e}"
