@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check tune-full demo bench fmt clean
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check tune-full ray-bench demo bench fmt clean
 
 all: test
 
@@ -140,6 +140,13 @@ tune-full: dev
 	$(PY) -m pip install -q --disable-pip-version-check "optuna>=3.4"
 	$(PY) -m uwml tune --controller astsmc-eso --scenario scenarios/paper-experiment-uncertain.toml \
 	  --trials 200 --perturbations 16 --duration 16 --objective p95 --seed 0 --out out/tune-full
+
+# Scale-out of `uwml tune --ray`: one trial's batch (16 perturbed 16-s rollouts) on the local pool
+# (1 and 2 threads) and on local Ray clusters of 1 and 2 one-CPU nodes, medians of 5 batches, the
+# ratios and Ray's overhead (~3 min); writes out/ray-scaling. Not part of `make test`, which runs
+# the two-node cluster's same-best-trial test.
+ray-bench: dev
+	$(PY) bench/ray_scaling.py --out out/ray-scaling
 
 # Benchmarks beside their baselines in one run (~15 min); writes BENCHMARKS.md. Not part of `make test`.
 bench: dev
