@@ -137,6 +137,45 @@ def test_ctrl_c_stops_a_batch_promptly() -> None:
     assert when - sent < 0.5, when - sent
 
 
+@pytest.mark.parametrize("call", ["simulate", "simulate_batch"])
+def test_ctrl_c_stops_one_long_run(call: str) -> None:
+    # One run of 10^4 s (~3 min of work on the bench scenario) stops within its next 1024
+    # steps, not at its end, whether it came through simulate() or as a batch of one.
+    script = textwrap.dedent(
+        f"""
+        import sys, time, uwml
+        ctrl, scen = uwml.AstSmcEso(), "paper-experiment"
+        print("ready", flush=True)
+        try:
+            if {call!r} == "simulate":
+                uwml.simulate(ctrl, scen, duration=1e4, record=False)
+            else:
+                uwml.simulate_batch(
+                    [{{"controller": ctrl, "scenario": scen, "duration": 1e4}}], progress=False
+                )
+        except KeyboardInterrupt:
+            print("interrupted", time.perf_counter(), flush=True)
+            sys.exit(7)
+        print("finished", flush=True)
+        """
+    )
+    p = subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert p.stdout is not None
+    assert p.stdout.readline().strip() == "ready"
+    time.sleep(1.0)
+    sent = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 7, (out, err)
+    assert "PanicException" not in err
+    when = float(out.split()[1])
+    # The signal is seen within 50 ms, the run within 1024 steps (~20 ms at ~5e4 steps/s);
+    # generous for a loaded machine.
+    assert when - sent < 1.0, when - sent
+
+
 # --- bounded work (no abort, no PanicException) -----------------------------------------------
 
 

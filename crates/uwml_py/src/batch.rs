@@ -15,6 +15,7 @@
 //! `catch_unwind`, so no panic reaches Python; the results are `SimResult`s (crate::sim).
 use std::io::{IsTerminal, Write};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 use std::path::Path;
@@ -35,7 +36,9 @@ use uwml_core::underwater::{
 use uwml_sim::rig::{BenchParams, Effects};
 use uwml_sim::scenario::{self, BenchModel, PlantModel, Scenario};
 use uwml_sim::scenario_file::{self, ScenarioFileError};
-use uwml_sim::sim::{plan_run, run_scenario_perturbed, with_run_options, ScenarioSummary};
+use uwml_sim::sim::{
+    plan_run, run_scenario_perturbed, with_run_options, CancelScope, ScenarioSummary,
+};
 use uwml_sim::uncertainty::{Dist, Mode, Perturbation, Uncertainty};
 
 use crate::sim::SimResult;
@@ -603,7 +606,10 @@ fn run_one(spec: &RunSpec, record: bool, sim_done: Option<&AtomicU64>) -> RunOut
             steps += 1;
             if let Some(c) = sim_done {
                 if steps - reported >= PROGRESS_EVERY {
-                    c.fetch_add(sim_us(steps, plan.h) - sim_us(reported, plan.h), Ordering::Relaxed);
+                    c.fetch_add(
+                        sim_us(steps, plan.h) - sim_us(reported, plan.h),
+                        Ordering::Relaxed,
+                    );
                     reported = steps;
                 }
             }
@@ -667,22 +673,63 @@ pub(crate) fn run_guarded(spec: &RunSpec, record: bool, sim_done: Option<&Atomic
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         run_one(spec, record, sim_done)
     }))
-    .unwrap_or_else(
-        |payload| {
-            let what = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown".into());
-            RunOut {
-                summary: Err(format!("internal error (a bug, please report it): {what}")),
-                trace: Trace::default(),
-                x3_true: Vec::new(),
-                torque: TorqueStats::default(),
-                wall_s: 0.0,
+    .unwrap_or_else(|payload| {
+        let what = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown".into());
+        RunOut {
+            summary: Err(format!("internal error (a bug, please report it): {what}")),
+            trace: Trace::default(),
+            x3_true: Vec::new(),
+            torque: TorqueStats::default(),
+            wall_s: 0.0,
+        }
+    })
+}
+
+/// [`run_guarded`] on a worker thread while the calling thread (holding no GIL) watches for
+/// Ctrl-C: a signal stops the run within `CANCEL_EVERY` steps and is returned as the error
+/// (`KeyboardInterrupt`), so one long `simulate()` is as interruptible as a batch. The caller
+/// must have released the GIL (`py.detach`).
+pub(crate) fn run_watched(spec: &RunSpec, record: bool) -> Result<RunOut, PyErr> {
+    let cancel = Arc::new(AtomicBool::new(false));
+    let (tx, rx) = mpsc::channel::<RunOut>();
+    std::thread::scope(|scope| {
+        let flag = cancel.clone();
+        scope.spawn(move || {
+            let _scope = CancelScope::enter(flag);
+            // The receiver lives until the scope ends: a send cannot fail before that.
+            let _ = tx.send(run_guarded(spec, record, None));
+        });
+        let mut interrupted = None;
+        loop {
+            // Returns as soon as the run ends; otherwise looks at the signals every 50 ms.
+            match rx.recv_timeout(Duration::from_millis(50)) {
+                Ok(out) => {
+                    return match interrupted {
+                        Some(e) => Err(e),
+                        None => Ok(out),
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if interrupted.is_none() {
+                        if let Err(e) = Python::attach(|py| py.check_signals()) {
+                            cancel.store(true, Ordering::Relaxed);
+                            interrupted = Some(e);
+                        }
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err(pyo3::exceptions::PyRuntimeError::new_err(
+                        "internal error (a bug, please report it): the run's thread ended \
+                         without a result",
+                    ))
+                }
             }
-        },
-    )
+        }
+    })
 }
 
 /// A run not started because the batch was interrupted or stopped at a failure.
@@ -758,6 +805,8 @@ fn simulate_batch<'py>(
     // are skipped.
     let stop = AtomicBool::new(false);
     let failed = AtomicBool::new(false);
+    // Set on Ctrl-C only: the runs under way stop within CANCEL_EVERY steps (CancelScope).
+    let cancel = Arc::new(AtomicBool::new(false));
     let (outs, interrupted): (Vec<RunOut>, Option<PyErr>) = py.detach(|| {
         let work = || -> Vec<RunOut> {
             specs
@@ -773,6 +822,7 @@ fn simulate_batch<'py>(
                             "not run: interrupted"
                         });
                     }
+                    let _scope = CancelScope::enter(cancel.clone());
                     let o = run_guarded(s, s.record.unwrap_or(record), Some(&sim_done));
                     if o.summary.is_err() && !keep_going {
                         failed.store(true, Ordering::Relaxed);
@@ -817,6 +867,7 @@ fn simulate_batch<'py>(
                 if interrupted.is_none() {
                     if let Err(e) = Python::attach(|py| py.check_signals()) {
                         stop.store(true, Ordering::Relaxed);
+                        cancel.store(true, Ordering::Relaxed);
                         interrupted = Some(e);
                     }
                 }

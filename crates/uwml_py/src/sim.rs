@@ -10,7 +10,7 @@ use uwml_sim::metrics::WindowMetrics;
 use uwml_sim::scenario;
 use uwml_sim::sim::ScenarioSummary;
 
-use crate::batch::{run_guarded, RunOut, RunSpec};
+use crate::batch::{run_watched, RunOut, RunSpec};
 use crate::errors::{rows_to_py, vec3_to_py};
 
 /// The per-step arrays of a recorded run, as numpy arrays.
@@ -373,7 +373,8 @@ impl SimResult {
 /// Run `controller` (its gains; the scenario fixes observer_init, delay_periods, tau_max, the
 /// plant, the initial state and the duration) through `scenario`. The loop runs in Rust with
 /// the GIL released. `perturb`: draw the model from the scenario's `[uncertainty]` table by
-/// `seed`. `record=False` keeps the metrics only (the arrays are None).
+/// `seed`. `record=False` keeps the metrics only (the arrays are None). Ctrl-C stops the run
+/// (`KeyboardInterrupt`).
 #[pyfunction]
 #[pyo3(signature = (controller, scenario="paper-sim", duration=None, seed=0, *, perturb=false, record=true))]
 fn simulate(
@@ -386,7 +387,8 @@ fn simulate(
     record: bool,
 ) -> PyResult<SimResult> {
     let spec = RunSpec::for_simulate(controller, scenario, duration, seed, perturb, record)?;
-    let out = py.detach(|| run_guarded(&spec, record, None));
+    // Ctrl-C stops even a long run (within about 1000 steps) and raises KeyboardInterrupt.
+    let out = py.detach(|| run_watched(&spec, record))?;
     if let Err(e) = &out.summary {
         return Err(PyValueError::new_err(format!(
             "simulate({scenario:?}): {e}"

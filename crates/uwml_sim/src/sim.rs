@@ -38,6 +38,9 @@ use crate::uncertainty::{
     OIL_VISCOSITY, PRESSURE, SEAL_FRICTION, TEMPERATURE,
 };
 use core::fmt;
+use std::cell::RefCell;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use uwml_core::control::{AnyParams, ControlOutput, Controller, ParamError, Reference};
 use uwml_core::leg::{IkError, LegParams, RigidLeg};
 use uwml_core::math::{is_finite3, sub, Vec3};
@@ -180,6 +183,11 @@ pub enum SimError {
         /// `duration / h`.
         steps: f64,
     },
+    /// A stop was requested (the [`CancelScope`]'s flag was set, e.g. on Ctrl-C) at `t` \[s\].
+    Interrupted {
+        /// Time \[s\] of the last step run.
+        t: f64,
+    },
     /// The metrics window has no sample in the simulated time (e.g. a run shorter than the
     /// window's start).
     EmptyWindow {
@@ -216,6 +224,11 @@ impl fmt::Display for SimError {
                 Short(*h),
                 Short(*steps),
                 MAX_STEPS / 1000
+            ),
+            SimError::Interrupted { t } => write!(
+                f,
+                "interrupted at t = {} s (a stop was requested, e.g. Ctrl-C)",
+                Short(*t)
             ),
             SimError::EmptyWindow { window, last_t } => write!(
                 f,
@@ -384,8 +397,52 @@ pub struct LoopConfig {
     pub substeps: usize,
 }
 
+thread_local! {
+    /// The flag of the innermost [`CancelScope`] on this thread, if any.
+    static CANCEL: RefCell<Option<Arc<AtomicBool>>> = const { RefCell::new(None) };
+}
+
+/// Steps between two looks at the cancellation flag: at 10^5 steps/s a stop request is seen
+/// within about 10 ms, and one relaxed load per 1024 steps costs nothing.
+pub const CANCEL_EVERY: u64 = 1024;
+
+/// A stop request for the runs on this thread: while the guard lives, [`run_closed_loop`] (and
+/// so every scenario run) on this thread ends with [`SimError::Interrupted`] within
+/// [`CANCEL_EVERY`] steps of `flag` being set. A thread-local scope rather than an argument, so
+/// the runners' signatures stay as they are; scopes nest (dropping one restores the outer).
+/// Setting the flag is the caller's business (e.g. the Python bindings on Ctrl-C).
+#[must_use = "the scope ends when the guard is dropped"]
+pub struct CancelScope {
+    outer: Option<Arc<AtomicBool>>,
+}
+
+impl CancelScope {
+    /// Enter a scope whose runs stop once `flag` is set.
+    pub fn enter(flag: Arc<AtomicBool>) -> CancelScope {
+        let outer = CANCEL.with(|c| c.replace(Some(flag)));
+        CancelScope { outer }
+    }
+}
+
+impl Drop for CancelScope {
+    fn drop(&mut self) {
+        let outer = self.outer.take();
+        CANCEL.with(|c| *c.borrow_mut() = outer);
+    }
+}
+
+/// Whether the innermost [`CancelScope`] of this thread asks to stop.
+fn cancel_requested() -> bool {
+    CANCEL.with(|c| {
+        c.borrow()
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed))
+    })
+}
+
 /// Run the loop of the module doc for `cfg.n_steps` steps, calling `on_step` once per step.
-/// Allocation-free; stops with an error if the reference fails or the plant diverges.
+/// Allocation-free; stops with an error if the reference fails or the plant diverges, or with
+/// [`SimError::Interrupted`] when the thread's [`CancelScope`] asks to stop.
 #[allow(clippy::too_many_arguments)]
 pub fn run_closed_loop<C, P, S, A, R, K, F>(
     ctrl: &mut C,
@@ -424,6 +481,9 @@ where
         let t = k as f64 * cfg.h;
         if !(is_finite3(&x.q) && is_finite3(&x.dq)) {
             return Err(SimError::Diverged { t });
+        }
+        if k % CANCEL_EVERY == 0 && k > 0 && cancel_requested() {
+            return Err(SimError::Interrupted { t: t - cfg.h });
         }
         let (r, foot_ref) = reference
             .sample(t)

@@ -40,3 +40,39 @@ fn empty_and_cut_short_windows_are_known_before_the_run() {
     let s = run_scenario(&PAPER_SIM, &p, Some(3.0), 0, |_| {}).unwrap();
     assert!(s.metrics_truncated && s.metrics.overall.foot_mm.n > 0);
 }
+
+#[test]
+fn a_cancel_scope_stops_a_run_within_cancel_every_steps() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    use uwml_sim::sim::{CancelScope, CANCEL_EVERY};
+    let p = AnyParams::AstSmcEso(AstSmcEsoParams::table3());
+    let flag = Arc::new(AtomicBool::new(false));
+    // Set from inside the run at step 5000: the run stops at the next look at the flag.
+    {
+        let _scope = CancelScope::enter(flag.clone());
+        let mut n = 0u64;
+        let e = run_scenario(&PAPER_SIM, &p, Some(20.0), 0, |_| {
+            n += 1;
+            if n == 5000 {
+                flag.store(true, Ordering::Relaxed);
+            }
+        })
+        .unwrap_err();
+        assert!(matches!(e, SimError::Interrupted { .. }), "{e}");
+        assert!(n >= 5000 && n <= 5000 + CANCEL_EVERY, "{n} steps");
+        assert!(e.to_string().contains("interrupted at t = "), "{e}");
+    }
+    // Outside the scope the same flag does not apply: the run completes, as do runs on a thread
+    // whose scope flag is clear; an inner scope ends by restoring the outer one.
+    let s = run_scenario(&PAPER_SIM, &p, Some(3.0), 0, |_| {}).unwrap();
+    assert_eq!(s.n_steps, 3000);
+    let clear = Arc::new(AtomicBool::new(false));
+    let _outer = CancelScope::enter(flag.clone());
+    {
+        let _inner = CancelScope::enter(clear);
+        assert!(run_scenario(&PAPER_SIM, &p, Some(3.0), 0, |_| {}).is_ok());
+    }
+    let e = run_scenario(&PAPER_SIM, &p, Some(3.0), 0, |_| {}).unwrap_err();
+    assert!(matches!(e, SimError::Interrupted { .. }));
+}
