@@ -60,7 +60,7 @@ fn a_cancel_scope_stops_a_run_within_cancel_every_steps() {
         })
         .unwrap_err();
         assert!(matches!(e, SimError::Interrupted { .. }), "{e}");
-        assert!(n >= 5000 && n <= 5000 + CANCEL_EVERY, "{n} steps");
+        assert!((5000..=5000 + CANCEL_EVERY).contains(&n), "{n} steps");
         assert!(e.to_string().contains("interrupted at t = "), "{e}");
     }
     // Outside the scope the same flag does not apply: the run completes, as do runs on a thread
