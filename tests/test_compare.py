@@ -42,3 +42,17 @@ def test_compare_writes_files_and_is_reproducible(tmp_path):
     a.pop("timing")
     b.pop("timing")
     assert a == b
+
+
+def test_table7_in_compare_is_the_csv_of_docs_data() -> None:
+    # compare.py carries Table 7 in the package (the wheel has no docs/); docs/data/table7.csv is
+    # the canonical copy the twin's calibration reads. They must not drift apart.
+    from uwml.commands import calibrate as cal
+    from uwml.commands import compare as cmp
+
+    csv_rows = cal.load_table7()
+    names = {"SMC": "smc", "AFSMC": "afsmc", "ASTSMC-ESO": "astsmc_eso"}
+    assert set(cmp.TABLE7) == set(names)
+    for c, row in cmp.TABLE7.items():
+        want = csv_rows[names[c]]
+        assert row == {"Me": want["me"], "mu_e": want["mu"], "sigma_e": want["sigma"]}, c
