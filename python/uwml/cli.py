@@ -25,6 +25,10 @@ _COMMANDS: dict[str, tuple[str, Configure]] = {}
 
 log = logging.getLogger("uwml")
 
+#: Exit code of a command stopped by Ctrl-C (SIGINT) before its work began, or of a Python
+#: subcommand interrupted: 128 + 2, as the shell reports a process ended by SIGINT.
+EXIT_INTERRUPTED = 130
+
 #: Exit code of a command whose standard output was closed early (``uwml info | head``): the
 #: shell's code for a process ended by SIGPIPE (128 + 13).
 EXIT_BROKEN_PIPE = 141
@@ -164,6 +168,11 @@ def main(argv: list[str] | None = None) -> int:
         code = _main(list(sys.argv[1:] if argv is None else argv))
         sys.stdout.flush()
         return code
+    except KeyboardInterrupt:
+        # Ctrl-C in a Python subcommand (or before a Rust program took over its signals): a
+        # line instead of a traceback. A running `uwml rt` handles SIGINT itself (braked stop).
+        print("uwml: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (`uwml info | head`): stop quietly, as the shell's tools do.
         # Later flushes at exit would raise again: point stdout at /dev/null first.

@@ -29,10 +29,25 @@ fn dispatch(_name: &str, _args: &[String]) -> Option<i32> {
     None
 }
 
+/// Exit code of a program stopped by a signal before it started: 128 + SIGINT, as a shell
+/// reports a process ended by Ctrl-C (nothing ran, so no report and no braked stop are due).
+const EXIT_INTERRUPTED_BEFORE_START: i32 = 130;
+
 /// Run the Rust program `name` with `args` (without the program name); returns its exit code.
 /// The GIL is released while it runs; SIGINT/SIGTERM are handled by the program itself.
 #[pyfunction]
 fn run_program(py: Python<'_>, name: &str, args: Vec<String>) -> PyResult<i32> {
+    // A SIGINT/SIGTERM that came while Python started up or parsed `uwml`'s arguments sits in
+    // Python's pending signals (its handler only sets a flag): the program's own handler is not
+    // installed yet and would never see it, so the leg would run the whole job. Honour it here,
+    // before anything starts: exit as the shell reports a SIGINT (130).
+    if let Err(e) = py.check_signals() {
+        if e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(py) && !PROGRAMS.is_empty() {
+            eprintln!("uwml {name}: interrupted before it started; nothing ran");
+            return Ok(EXIT_INTERRUPTED_BEFORE_START);
+        }
+        return Err(e);
+    }
     let name_owned = name.to_string();
     let code = py.detach(move || dispatch(&name_owned, &args));
     // The program handles SIGINT itself (clean stop, stats printed), but the signal also reached
