@@ -12,16 +12,19 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import json
 import os
 import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
+from .. import hostprobe
 from ..cli import Command, command, is_quiet, log
 from ..report import fmt, vec
 
@@ -42,6 +45,97 @@ def _wait_port(port: int, timeout: float) -> bool:
         except OSError:
             time.sleep(0.05)
     return False
+
+
+def _wait_unix(path: Path, timeout: float) -> bool:
+    """Whether the hub answers on its Unix-domain socket `path` within `timeout` [s]."""
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        try:
+            with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+                s.settimeout(0.2)
+                s.connect(str(path))
+                s.recv(16)  # the hub's "< hi >"
+                return True
+        except OSError:
+            time.sleep(0.05)
+    return False
+
+
+#: SYNC periods without SYNC after which the demo's simulated drives stop themselves: the
+#: plant's ``--sync-timeout-periods`` default, which the demo runs with (docs/canopen.md,
+#: "Timing semantics and faults"). The probe's verdict is derived from it.
+DRIVE_SYNC_TIMEOUT_PERIODS = 3
+
+#: Exit code of ``uwml demo --require-rt`` when the probe says the host cannot hold the cycle
+#: (nothing was started). 0, 1 and 3 keep their meaning: completed, error, fault.
+EXIT_NOT_REALTIME = 4
+
+
+def run_section(config: Path) -> dict[str, float]:
+    """The numbers of the ``[run]`` table of the runtime configuration `config` (what the probe
+    copies: period, priority, CPU, PM QoS, wake-up spin), read line by line (``key = number``,
+    the layout of configs/demo.toml; the package needs no TOML reader on Python 3.10). What is
+    not found keeps the probe's defaults, which are the shipped configuration's; ``uwml rt``
+    reads the file itself and names any error in it."""
+    import re
+
+    out: dict[str, float] = {}
+    try:
+        text = config.read_text(errors="replace")
+    except OSError:
+        return out
+    section = ""
+    for line in text.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line.startswith("["):
+            section = line.strip("[] ")
+        elif section == "run":
+            m = re.fullmatch(r"([A-Za-z_]+)\s*=\s*(-?[0-9][0-9_.eE+-]*)", line)
+            if m:
+                try:
+                    out[m.group(1)] = float(m.group(2).replace("_", ""))
+                except ValueError:
+                    pass
+    return out
+
+
+def probe_host(config: Path, seconds: float) -> hostprobe.Verdict:
+    """Probe the host's wake-up latency for `seconds` [s] as ``uwml rt`` with `config` will wait
+    (its ``[run]`` period, SCHED_FIFO priority, CPU, PM QoS and hybrid wake-up), in a child
+    process (python -m uwml.hostprobe) so this process keeps normal scheduling."""
+    run = run_section(config)
+
+    def num(key: str, default: int) -> int:
+        v = run.get(key, float(default))
+        return int(v) if v == v and abs(v) < 1e9 else default  # not NaN, not absurd
+
+    period_us = num("period_us", 1000)
+    cmd = [
+        sys.executable,
+        "-m",
+        "uwml.hostprobe",
+        "--json",
+        "--seconds",
+        str(seconds),
+        "--period-us",
+        str(period_us),
+        "--priority",
+        str(num("realtime_priority", 80)),
+        "--cpu",
+        str(num("cpu", 1)),
+        "--cpu-latency-us",
+        str(num("cpu_latency_us", 0)),
+        "--wake-spin-us",
+        str(num("wake_spin_us", 100)),
+        "--sync-timeout-periods",
+        str(DRIVE_SYNC_TIMEOUT_PERIODS),
+    ]
+    try:
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=seconds + 30)
+        return hostprobe.Verdict(**json.loads(r.stdout))
+    except (OSError, subprocess.SubprocessError, ValueError, TypeError) as e:
+        return hostprobe.verdict([], period_us, DRIVE_SYNC_TIMEOUT_PERIODS, f"probe failed: {e}")
 
 
 def _uwml(*args: str) -> list[str]:
@@ -220,6 +314,20 @@ def plots(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
     fig.savefig(f, dpi=110)
     plt.close(fig)
     files.append(f)
+    files.append(timing_png(out_dir, merged, telemetry))
+    return files
+
+
+def timing_png(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> Path:
+    """``DIR/timing.png``: SYNC → TPDO, the runtime's work and the period error per cycle, from
+    the telemetry alone (so it is drawn for a run that faulted before the gait too)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from .. import report as rp
 
     tel = _read_csv(telemetry)
 
@@ -257,8 +365,7 @@ def plots(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[Path]:
     f = out_dir / "timing.png"
     fig.savefig(f, dpi=110)
     plt.close(fig)
-    files.append(f)
-    return files
+    return f
 
 
 def with_gains(config: Path, gains: Path, out_dir: Path) -> Path:
@@ -292,34 +399,80 @@ def run_demo(
     quiet: bool = False,
     gains: Path | None = None,
     scenario: str | None = None,
+    transport: str = "unix",
+    probe_seconds: float | None = 1.5,
+    require_rt: bool = False,
+    plant_faults: list[str] | None = None,
 ) -> int:
+    """The demo (see the module): 0 completed, 1 an error of the demo, 3 a fault of the run
+    (the designed braked stop; the report and the plots of what ran are written all the same),
+    4 not started because `require_rt` and the probe said the host cannot hold the cycle.
+
+    `transport`: the hub's Unix-domain socket (``unix``, the default) or TCP loopback (``tcp``).
+    `probe_seconds`: the host probe before a real-time run (None = skip; never in lock-step).
+    `plant_faults`: ``uwml plant --fault`` specifications (a test hook).
+    """
+    if transport not in ("unix", "tcp"):
+        raise ValueError(f"transport: {transport!r}: allowed 'unix' or 'tcp'")
     out_dir.mkdir(parents=True, exist_ok=True)
     if gains is not None:
         config = with_gains(config, gains, out_dir)
-    port = _free_port()
-    bus = f"socketcand://127.0.0.1:{port}/vcan0"
     truth = out_dir / "truth.csv"
     rt_report = out_dir / "rt_report.json"
     telemetry = out_dir / "telemetry.csv"
     bus_log = out_dir / "bus.log"
+    probe_file = out_dir / "host_probe.json"
     # Never report a previous run's files as this one's.
-    for f in (truth, rt_report, telemetry, bus_log, out_dir / "report.json"):
+    for f in (truth, rt_report, telemetry, bus_log, out_dir / "report.json", probe_file):
         f.unlink(missing_ok=True)
+    if probe_seconds is not None and not lockstep:
+        # Before anything starts: the verdict first, so a host that cannot hold the cycle is
+        # named up front rather than by a braked stop halfway through the gait.
+        v = probe_host(config, probe_seconds)
+        probe_file.write_text(json.dumps(dataclasses.asdict(v), indent=2) + "\n")
+        say = log.warning if v.level != hostprobe.CAN_HOLD else log.info
+        say("demo: %s\n  probe: %s", v.text, v.setup)
+        if require_rt and v.level in (hostprobe.CANNOT_HOLD, hostprobe.NOT_MEASURED):
+            log.error(
+                "demo: --require-rt: not started (probe verdict %s); `uwml demo --lockstep` "
+                "runs independent of the host",
+                v.level,
+            )
+            return EXIT_NOT_REALTIME
+    # The hub's Unix-domain socket by default: a frame crosses it without the TCP stack, whose
+    # loopback path runs in softirq context (ksoftirqd at normal priority under load), so a
+    # busy host delays the frames between the FIFO processes (docs/deployment.md, section 6).
+    tmp = Path(tempfile.mkdtemp(prefix="uwml-demo-")) if transport == "unix" else None
+    sock = tmp / "vcan.sock" if tmp is not None else None
+    port = 0 if sock is not None else _free_port()
+    bus = (
+        f"socketcand://{sock}/vcan0" if sock is not None else f"socketcand://127.0.0.1:{port}/vcan0"
+    )
+    where = f"Unix-domain socket {sock}" if sock is not None else f"TCP 127.0.0.1:{port}"
     code = 1
     hub = plant = rt = None
     sched: list[str] = []
     logs = {n: open(out_dir / f"{n}.log", "w") for n in ("hub", "plant", "rt")}
     try:
         hub = subprocess.Popen(
-            _uwml("vcan", "--host", "127.0.0.1", "--port", str(port)),
+            _uwml(
+                "vcan",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                *(["--unix", str(sock)] if sock is not None else []),
+            ),
             stdout=logs["hub"],
             stderr=subprocess.STDOUT,
         )
         sched = [_realtime(hub, "hub", 70, cpu=1)]
-        if not _wait_port(port, 10):
+        up = _wait_unix(sock, 10) if sock is not None else _wait_port(port, 10)
+        if not up:
             log.error("demo: the hub did not come up (log: %s)", out_dir / "hub.log")
             return 1
         ls = ["--lockstep"] if lockstep else []
+        faults = [a for spec in plant_faults or [] for a in ("--fault", spec)]
         plant = subprocess.Popen(
             _uwml(
                 "plant",
@@ -329,6 +482,7 @@ def run_demo(
                 str(truth),
                 *ls,
                 *(["--scenario", scenario] if scenario else []),
+                *faults,
             ),
             stdout=logs["plant"],
             stderr=subprocess.STDOUT,
@@ -336,8 +490,8 @@ def run_demo(
         sched.append(_realtime(plant, "plant", 70, cpu=0))
         time.sleep(0.5)
         log.info(
-            "demo: hub on 127.0.0.1:%d, plant (%s) and runtime (%s%s) starting",
-            port,
+            "demo: hub on %s, plant (%s) and runtime (%s%s) starting",
+            where,
             scenario or "paper-experiment",
             config,
             f", gains {gains}" if gains else "",
@@ -374,6 +528,10 @@ def run_demo(
         _stop(hub, "hub")
         for fh in logs.values():
             fh.close()
+        if tmp is not None:
+            import shutil
+
+            shutil.rmtree(tmp, ignore_errors=True)
     if quiet and code != 0:
         tail = (out_dir / "rt.log").read_text(errors="replace").splitlines()[-20:]
         log.error(
@@ -381,21 +539,30 @@ def run_demo(
         )
     if not rt_report.exists():
         log.error("demo: the runtime wrote no report (exit %d)", code)
-        return 1
+        return 3 if code == 3 else 1
     report = json.loads(rt_report.read_text())
     try:
         merged = merge_truth(report, telemetry, truth)
     except RuntimeError as e:
-        # No gait under control (a fault during the approach): keep the runtime's figures.
+        # No gait under control (a fault during the boot or the approach): the runtime's report,
+        # its timing plot and the tables of what ran, and the runtime's exit code — a fault is a
+        # fault (3), wherever it came.
+        report["demo_processes"] = sched
         report = with_provenance(report, config)
         (out_dir / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+        files = timing_files(out_dir, report, telemetry)
+        tables = parquet_copies([telemetry, truth])
+        kinds = ", ".join(str(f.get("kind")) for f in report.get("faults", [])) or "none"
         log.error(
-            "demo: %s; the runtime's report is in %s; faults: %s",
+            "demo: %s (no gait cycle under control); faults: %s; files: %s",
             e,
-            out_dir / "report.json",
-            report["faults"],
+            kinds,
+            ", ".join(str(f) for f in [out_dir / "report.json", bus_log, *tables, *files]),
         )
-        return 1
+        if code == 0:
+            return 1  # a run that reports success without a gait is the demo's error
+        log.error("demo: the runtime ended with exit code %d (3 = a fault; see faults above)", code)
+        return int(code)
     files = plot_files(out_dir, merged, telemetry)
     merged.pop("_plot")
     merged["demo_processes"] = sched
@@ -510,6 +677,20 @@ def plot_files(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> list[P
     return plots(out_dir, merged, telemetry)
 
 
+def timing_files(out_dir: Path, report: dict[str, Any], telemetry: Path) -> list[Path]:
+    """The timing figure of a run without a gait to compare (a fault before it), or none: no
+    matplotlib, or no telemetry row to draw."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        log.warning('demo: matplotlib is not installed, no figures (pip install "uwml[plot]")')
+        return []
+    if not telemetry.is_file() or not _read_csv(telemetry).get("cycle"):
+        return []
+    log.info("demo: drawing timing.png (no gait: no tracking.png)")
+    return [timing_png(out_dir, report, telemetry)]
+
+
 def _pct(p: dict[str, Any] | None) -> str:
     if not p:
         return "not measured"
@@ -589,6 +770,35 @@ def configure(parser: argparse.ArgumentParser) -> Command:
     parser.add_argument(
         "--scenario", help="the plant's scenario (uwml plant --scenario; default paper-experiment)"
     )
+    parser.add_argument(
+        "--transport",
+        choices=("unix", "tcp"),
+        default="unix",
+        help="how the processes reach the local hub: its Unix-domain socket (default; no TCP "
+        "stack, whose loopback softirq work is not real-time on a stock kernel) or TCP loopback",
+    )
+    parser.add_argument(
+        "--probe-seconds",
+        type=float,
+        default=1.5,
+        help="probe the host's wake-up latency this long before a real-time run [s], (0, 60]",
+    )
+    parser.add_argument(
+        "--skip-probe", action="store_true", help="no host probe before the real-time run"
+    )
+    parser.add_argument(
+        "--require-rt",
+        action="store_true",
+        help="do not start when the probe says the host cannot hold the cycle (exit 4); "
+        "without it the demo runs anyway and a host stall ends in the braked stop (exit 3)",
+    )
+    parser.add_argument(
+        "--plant-fault",
+        action="append",
+        default=[],
+        metavar="SPEC",
+        help="test hook: a fault for the simulated drives (uwml plant --fault SPEC; repeatable)",
+    )
 
     def run(args: argparse.Namespace) -> int:
         if args.gains is not None and not args.gains.is_file():
@@ -597,6 +807,10 @@ def configure(parser: argparse.ArgumentParser) -> Command:
             parser.error(f"--duration {args.duration}: allowed (0, 3600] s")
         if not (args.timeout > 0):
             parser.error(f"--timeout {args.timeout}: must be > 0 s")
+        if not (0 < args.probe_seconds <= 60):
+            parser.error(f"--probe-seconds {args.probe_seconds}: allowed (0, 60] s")
+        if args.require_rt and (args.skip_probe or args.lockstep):
+            parser.error("--require-rt needs the probe: not with --skip-probe or --lockstep")
         config = args.config if args.config is not None else default_config()
         if not config.is_file():
             parser.error(f"--config {config}: no such file")
@@ -609,6 +823,10 @@ def configure(parser: argparse.ArgumentParser) -> Command:
             quiet=is_quiet(args),
             gains=args.gains,
             scenario=args.scenario,
+            transport=args.transport,
+            probe_seconds=None if args.skip_probe else args.probe_seconds,
+            require_rt=args.require_rt,
+            plant_faults=args.plant_fault,
         )
 
     return run
