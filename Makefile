@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check tune-full demo bench fmt clean
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check tune-full demo demo-study bench fmt clean
 
 all: test
 
@@ -131,6 +131,14 @@ package-check: dev
 # The repository's configs/demo.toml (the installed package runs its shipped copy by default).
 demo: dev
 	uwml demo --config configs/demo.toml --out out/demo
+
+# The demo's success rate (docs/deployment.md, section 6): RUNS real-time runs per variant
+# (before = TCP, no probe; after = the defaults) on the host as it is and RUNS under one busy loop
+# per CPU, alternating the variants; ~17 s per run (RUNS=10: ~12 min). Writes out/demo-study
+# (study.md, study.json, one directory per run). Not part of `make test`.
+RUNS ?= 10
+demo-study: dev
+	$(PY) bench/demo_success.py --runs $(RUNS) --config configs/demo.toml --out out/demo-study
 
 # The full tuning study (docs/tuning.md): 200 trials x 16 perturbed runs on the uncertain rig
 # scenario, about 7 min on two free cores; writes out/tune-full (best.toml, certificate, plots,

@@ -218,12 +218,14 @@ def main(argv: list[str] | None = None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
     started = time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime())
-    for variant in variants:
-        for load in loads:
-            procs = start_load() if load == "loaded" else []
-            try:
-                time.sleep(1.0 if procs else 0.0)  # the load running before the first run
-                for i in range(1, a.runs + 1):
+    # The variants alternate run by run under the same load, so a background that drifts (other
+    # work on the host) weighs on both alike.
+    for load in loads:
+        procs = start_load() if load == "loaded" else []
+        try:
+            time.sleep(1.0 if procs else 0.0)  # the load running before the first run
+            for i in range(1, a.runs + 1):
+                for variant in variants:
                     row = one_run(
                         variant, load, i, a.out, a.config, a.duration, a.lockstep, a.timeout
                     )
@@ -235,8 +237,9 @@ def main(argv: list[str] | None = None) -> int:
                         f"load {row['loadavg_1min']}",
                         flush=True,
                     )
-            finally:
-                stop_load(procs)
+        finally:
+            stop_load(procs)
+    rows.sort(key=lambda r: (variants.index(r["variant"]), loads.index(r["load"]), r["run"]))
     table = summarise(rows)
     note = (
         f"`uwml demo` success study, {started}, {os.cpu_count()} CPUs, "

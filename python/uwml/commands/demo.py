@@ -796,8 +796,8 @@ def configure(parser: argparse.ArgumentParser) -> Command:
         "--plant-fault",
         action="append",
         default=[],
-        metavar="SPEC",
-        help="test hook: a fault for the simulated drives (uwml plant --fault SPEC; repeatable)",
+        metavar="FAULT",
+        help="test hook: a fault for the simulated drives (uwml plant --fault kind=K,node=N,cycle=C; repeatable)",
     )
 
     def run(args: argparse.Namespace) -> int:
