@@ -425,6 +425,7 @@ def run_demo(
     # Never report a previous run's files as this one's.
     for f in (truth, rt_report, telemetry, bus_log, out_dir / "report.json", probe_file):
         f.unlink(missing_ok=True)
+    v: hostprobe.Verdict | None = None
     if probe_seconds is not None and not lockstep:
         # Before anything starts: the verdict first, so a host that cannot hold the cycle is
         # named up front rather than by a braked stop halfway through the gait.
@@ -562,6 +563,7 @@ def run_demo(
         if code == 0:
             return 1  # a run that reports success without a gait is the demo's error
         log.error("demo: the runtime ended with exit code %d (3 = a fault; see faults above)", code)
+        _after_fault(code, v)
         return int(code)
     files = plot_files(out_dir, merged, telemetry)
     merged.pop("_plot")
@@ -572,7 +574,20 @@ def run_demo(
     summary(merged, sched, [out_dir / "report.json", bus_log, *tables, *files])
     if code != 0:
         log.error("demo: the runtime ended with exit code %d (3 = a fault; see faults above)", code)
+        _after_fault(code, v)
     return 0 if code == 0 else int(code)
+
+
+def _after_fault(code: int, v: hostprobe.Verdict | None) -> None:
+    """After a fault of a real-time run that the probe saw coming: say so once more, with the
+    way to a result independent of the host."""
+    if code == 3 and v is not None and v.level in (hostprobe.CANNOT_HOLD, hostprobe.MARGINAL):
+        log.error(
+            "demo: the probe said %s before the run (max wake-up %.2f ms); "
+            "`uwml demo --lockstep` gives a result independent of the host",
+            v.level,
+            v.max_us / 1000.0,
+        )
 
 
 #: Version of report.json's layout; raised when a field changes meaning or goes away.
