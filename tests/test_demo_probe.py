@@ -219,3 +219,11 @@ def test_the_study_classifies_exit_codes() -> None:
         "other",
         "other",
     ]
+
+
+def test_a_probe_that_cannot_run_is_not_measured_and_says_why(tmp_path: Path) -> None:
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(CONFIG.read_text().replace("period_us = 1000", "period_us = 10"))
+    v = demo.probe_host(cfg, 0.1)
+    assert v.level == hostprobe.NOT_MEASURED
+    assert "probe failed (exit 2)" in v.setup and "period_us" in v.setup, v.setup

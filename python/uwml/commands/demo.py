@@ -133,9 +133,15 @@ def probe_host(config: Path, seconds: float) -> hostprobe.Verdict:
     ]
     try:
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=seconds + 30)
-        return hostprobe.Verdict(**json.loads(r.stdout))
-    except (OSError, subprocess.SubprocessError, ValueError, TypeError) as e:
+    except (OSError, subprocess.SubprocessError) as e:
         return hostprobe.verdict([], period_us, DRIVE_SYNC_TIMEOUT_PERIODS, f"probe failed: {e}")
+    try:
+        return hostprobe.Verdict(**json.loads(r.stdout))
+    except (ValueError, TypeError):
+        why = (r.stderr.strip().splitlines() or ["no output"])[-1]
+        return hostprobe.verdict(
+            [], period_us, DRIVE_SYNC_TIMEOUT_PERIODS, f"probe failed (exit {r.returncode}): {why}"
+        )
 
 
 def _uwml(*args: str) -> list[str]:
