@@ -227,3 +227,21 @@ def test_a_probe_that_cannot_run_is_not_measured_and_says_why(tmp_path: Path) ->
     v = demo.probe_host(cfg, 0.1)
     assert v.level == hostprobe.NOT_MEASURED
     assert "probe failed (exit 2)" in v.setup and "period_us" in v.setup, v.setup
+
+
+def test_require_rt_starts_nothing_on_a_bad_verdict(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    bad = hostprobe.verdict([20.0] * 1499 + [9700.0], 1000.0, 3, "synthetic")
+    monkeypatch.setattr(demo, "probe_host", lambda config, seconds: bad)
+
+    def no_start(*a: object, **k: object) -> None:
+        raise AssertionError("a process was started")
+
+    monkeypatch.setattr(subprocess, "Popen", no_start)
+    out = tmp_path / "d"
+    code = demo.run_demo(out, CONFIG, 8.0, 60.0, require_rt=True)
+    assert code == demo.EXIT_NOT_REALTIME == 4
+    saved = json.loads((out / "host_probe.json").read_text())
+    assert saved["level"] == hostprobe.CANNOT_HOLD and saved["max_us"] == 9700.0
+    assert not (out / "report.json").exists()
