@@ -20,6 +20,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import textwrap
 import time
 from pathlib import Path
 from typing import Any
@@ -361,12 +362,14 @@ def timing_png(out_dir: Path, merged: dict[str, Any], telemetry: Path) -> Path:
         if ax[r, 1].get_legend_handles_labels()[0]:
             ax[r, 1].legend(fontsize=8, loc="upper right")
     ax[-1, 0].set_xlabel("t [s]")
-    fig.suptitle(
-        "Loop timing in lock-step (no wall-clock pacing: not real-time figures)"
-        if lockstep
-        else f"Loop timing in real time on this host ({merged.get('host', '?')})",
-        fontsize=11,
-    )
+    if lockstep:
+        title = "Loop timing in lock-step (no wall-clock pacing: not real-time figures)"
+    else:
+        # The host line is long (scheduling, PM QoS, wake-up, kernel, load): wrapped under the
+        # title, so it stays inside the figure.
+        host = textwrap.fill(str(merged.get("host", "?")), width=150)
+        title = f"Loop timing in real time on this host\n{host}"
+    fig.suptitle(title, fontsize=9 if not lockstep else 11)
     fig.tight_layout()
     f = out_dir / "timing.png"
     fig.savefig(f, dpi=110)
