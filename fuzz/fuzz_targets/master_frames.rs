@@ -1,0 +1,3 @@
+#![no_main]
+// libFuzzer entry for the `master_frames` target (crates/uwml_fuzz: the contract it asserts).
+libfuzzer_sys::fuzz_target!(|data: &[u8]| uwml_fuzz::master_frames(data));
