@@ -394,10 +394,13 @@ fn controller_gains(
                 _ => return Err(c.err("controller.gains.file", "must be a string (a path)")),
             };
             let path = c.file.parent().unwrap_or(Path::new("")).join(rel);
-            let text = std::fs::read_to_string(&path).map_err(|e| {
+            // Bounded like the configuration itself: `file = "/dev/zero"` must not read until
+            // memory runs out.
+            let text = read_input(&path).map_err(|e| {
+                let why = e.strip_prefix("cannot read: ").unwrap_or(&e);
                 c.err(
                     "controller.gains.file",
-                    format!("cannot read {}: {e}", path.display()),
+                    format!("cannot read {}: {why}", path.display()),
                 )
             })?;
             gains_file::read_text(&text, Some(kind), table6)
@@ -935,6 +938,13 @@ dq_max_rad_s = [3, 3, 3]
         assert!(e.to_string().contains("gains.tau_max: not a gain"), "{e}");
         let e = RtConfig::parse(&with("gains = { file = \"nope.toml\" }"), &cfg_path).unwrap_err();
         assert!(e.to_string().contains("cannot read"), "{e}");
+        // A gains file is bounded like the configuration (before: read whole, so `/dev/zero`
+        // read until memory ran out): a valid file padded past the limit is refused by size.
+        let pad = format!("# {}\n", "x".repeat(MAX_INPUT_BYTES as usize));
+        std::fs::write(dir.join("g.toml"), format!("{pad}{text}")).unwrap();
+        let e = RtConfig::parse(&cfg, &cfg_path).unwrap_err();
+        assert_eq!(e.key, "controller.gains.file", "{e}");
+        assert!(e.to_string().contains("larger than 1 MiB"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
 
         // An inline table: the same rules.
