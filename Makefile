@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check tune-full demo bench fmt clean
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check tune-full demo bench fmt clean fuzz fuzz-smoke fuzz-tools
 
 all: test
 
@@ -87,7 +87,7 @@ stubtest: dev
 py-test: dev
 	$(PY) -m pytest -q $(PYTEST_ARGS) tests
 
-test: venv rust-test lint nostd portable crates-package ffi dev twin-check stubtest py-test api-docs package-check
+test: venv rust-test lint nostd portable crates-package ffi dev twin-check stubtest py-test api-docs package-check fuzz-smoke
 	@echo "make test: all green"
 
 # The digital twin (docs/twin.md). Its rollouts run in the Rust program twin_eval; the Python
@@ -145,6 +145,23 @@ tune-full: dev
 bench: dev
 	$(PY) -m pip install -q --disable-pip-version-check -r bench/requirements.txt
 	$(PY) bench/run_all.py
+
+# Coverage-guided fuzzing (docs/fuzzing.md). cargo-fuzz is installed once into .tools (about
+# 2 min of compile; cached there). `make fuzz`: FUZZ_RUNS (default 10^6) executions per target,
+# one target at a time, the corpora minimised into fuzz/corpus, a table at the end; not part of
+# `make test`. `make fuzz-smoke` (in `make test`): 1 s of libFuzzer per target on a scratch copy
+# of the corpus, skipped with the reason when cargo-fuzz is absent; the corpora themselves are
+# replayed on stable by `cargo test -p uwml_fuzz` in rust-test either way.
+CARGO_FUZZ_VERSION := 0.13.2
+fuzz-tools: .tools/bin/cargo-fuzz
+.tools/bin/cargo-fuzz:
+	$(CARGO) install cargo-fuzz --locked --version $(CARGO_FUZZ_VERSION) --root .tools
+
+fuzz: fuzz-tools
+	./scripts/fuzz.sh
+
+fuzz-smoke:
+	./scripts/fuzz.sh --smoke
 
 fmt:
 	$(CARGO) fmt --all

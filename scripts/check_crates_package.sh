@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The library crates package on their own (`cargo package --workspace --exclude uwml_py`):
+# The library crates package on their own (`cargo package --workspace --exclude uwml_py`; the
+# fuzz harness uwml_fuzz is publish = false and excluded too):
 # metadata complete, versions on the path dependencies, every file a crate compiles in inside
 # the crate. Fast by default: `cargo package --no-verify` (metadata and file lists) plus a check
 # that no include_str!/include_bytes! reaches outside its crate, which is what breaks the
@@ -23,8 +24,8 @@ done < <(grep -rnoE 'include_(str|bytes)!\("[^"]+"\)' crates/*/src firmware_sim/
 # (Unit-test files, `src/**/tests.rs`, are skipped: the packaged build does not compile them.)
 [[ $fail == 0 ]] || exit 1
 if [[ "${VERIFY:-0}" == 1 ]]; then
-    "$CARGO" package --workspace --exclude uwml_py --allow-dirty --quiet
+    "$CARGO" package --workspace --exclude uwml_py --exclude uwml_fuzz --allow-dirty --quiet
 else
-    "$CARGO" package --workspace --exclude uwml_py --allow-dirty --no-verify --quiet
+    "$CARGO" package --workspace --exclude uwml_py --exclude uwml_fuzz --allow-dirty --no-verify --quiet
 fi
 echo "check_crates_package: the library crates package (files inside the crates, metadata complete)"

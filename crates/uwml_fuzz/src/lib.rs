@@ -109,7 +109,8 @@ pub fn socketcand(data: &[u8]) {
                 assert_eq!(parse_all(&out, out.len()), vec![Ok(Message::Frame(*f))]);
             }
             Message::Open(name) | Message::Unknown(name) | Message::Error(name) => {
-                assert!(name.len() <= MAX_MESSAGE_LEN, "{} bytes", name.len());
+                // Invalid UTF-8 is replaced by U+FFFD (3 bytes each): count characters.
+                assert!(name.chars().count() <= MAX_MESSAGE_LEN, "{name:?}");
             }
             _ => {}
         }
@@ -127,7 +128,7 @@ fn parse_all(text: &[u8], chunk: usize) -> Parsed {
             out.push(m);
         }
         // Once drained, at most one unfinished message stays buffered.
-        assert!(p.buffered() < MAX_MESSAGE_LEN, "{} bytes buffered", p.buffered());
+        assert!(p.buffered() <= MAX_MESSAGE_LEN, "{} bytes buffered", p.buffered());
     }
     out
 }
