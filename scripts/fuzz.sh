@@ -3,7 +3,7 @@
 # target at a time (-jobs=1: the machine is shared), on the stable toolchain with RUSTC_BOOTSTRAP=1.
 #
 #   scripts/fuzz.sh             FUZZ_RUNS executions per target (default 10^6), then the corpus
-#                               is minimised (-merge=1) into fuzz/corpus/TARGET; prints a table
+#                               is minimised (-set_cover_merge=1, edges) into fuzz/corpus/TARGET; prints a table
 #   scripts/fuzz.sh --smoke     a few seconds per target (FUZZ_SMOKE_S, default 1), corpus untouched;
 #                               skipped with the reason when cargo-fuzz is not installed
 #   FUZZ_TARGETS="socketcand eds" restricts the targets; FUZZ_TABLE=FILE also writes the table.
@@ -34,8 +34,12 @@ TARGETS=${FUZZ_TARGETS:-$(sed -nE 's/^    \("([a-z_0-9]+)", [a-z_0-9]+\),$/\1/p'
 FLAGS=(-O -a -s none)
 max_len() {
     case $1 in
-        eds) echo 32768 ;;
-        rt_config|canopen_config|gains|scenario_file|bench_file|twin_file|fault_file) echo 8192 ;;
+        # Up to ~50 frames: every handler path is a few frames deep, and a drive or master
+        # step per frame makes longer inputs slow without adding coverage.
+        drive_frames|master_frames|sdo_client) echo 160 ;;
+        # One EDS section is a few hundred bytes; the whole file (25 kB) is a seed, replayed
+        # by cargo test, but mutating it whole runs at a few hundred inputs per second.
+        rt_config|canopen_config|gains|scenario_file|bench_file|twin_file|fault_file|eds) echo 8192 ;;
         *) echo 4096 ;;
     esac
 }
@@ -62,11 +66,14 @@ for t in $TARGETS; do
     else
         echo "fuzz: $t, $RUNS runs"
         start=$(date +%s.%N)
-        if ! "$BIN/$t" "${args[@]}" -runs="$RUNS" "$corpus" "fuzz/seeds/$t" 2>&1 | tee "$log" \
-            | grep --line-buffered -E 'pulse|DONE|INITED' >&2; then
-            :
-        fi
-        if grep -qE 'ERROR: libFuzzer|panicked|deadly signal|timeout' "$log"; then
+        set +e
+        "$BIN/$t" "${args[@]}" -runs="$RUNS" "$corpus" "fuzz/seeds/$t" 2>&1 | tee "$log" \
+            | grep --line-buffered -E 'pulse|DONE|INITED' >&2
+        rc=${PIPESTATUS[0]}
+        set -e
+        # libFuzzer's own verdicts (not the word "timeout", which its dictionary of the
+        # configuration keys contains).
+        if [[ $rc != 0 ]] || grep -qE '^SUMMARY: libFuzzer|ALARM: working on the last Unit' "$log"; then
             cat "$log" >&2; echo "fuzz: $t FAILED (input in fuzz/artifacts/$t/)" >&2; exit 1
         fi
     fi
@@ -78,9 +85,10 @@ for t in $TARGETS; do
     cov=$(sed -nE 's/.* cov: ([0-9]+) .*/\1/p' <<<"$line")
     ft=$(sed -nE 's/.* ft: ([0-9]+) .*/\1/p' <<<"$line")
     if [[ $MODE == long ]]; then
-        # Keep only the inputs that add coverage (a few hundred files per target at most).
+        # Keep the smallest set of inputs that covers the same edges (-use_counters=0: hit
+        # counts would keep thousands of TOML inputs; edges keep a few hundred at most).
         merged=$(mktemp -d)
-        "$BIN/$t" -merge=1 -timeout=1 -rss_limit_mb=512 -max_len="$(max_len "$t")" \
+        "$BIN/$t" -set_cover_merge=1 -use_counters=0 -timeout=1 -rss_limit_mb=512 -max_len="$(max_len "$t")" \
             "$merged" "$corpus" "fuzz/seeds/$t" >/dev/null 2>&1
         rm -rf "$corpus"; mkdir -p "$corpus"; cp "$merged"/* "$corpus"/; rm -rf "$merged"
     fi

@@ -128,7 +128,11 @@ fn parse_all(text: &[u8], chunk: usize) -> Parsed {
             out.push(m);
         }
         // Once drained, at most one unfinished message stays buffered.
-        assert!(p.buffered() <= MAX_MESSAGE_LEN, "{} bytes buffered", p.buffered());
+        assert!(
+            p.buffered() <= MAX_MESSAGE_LEN,
+            "{} bytes buffered",
+            p.buffered()
+        );
     }
     out
 }
@@ -154,7 +158,8 @@ pub fn sdo_codec(data: &[u8]) {
 }
 
 /// EMCY, NMT command and heartbeat frames (the master's and the drive's receive paths): a frame
-/// that decodes re-encodes to the same bytes under the same identifier.
+/// that decodes re-encodes to the same bytes under the same identifier (a heartbeat's toggle bit
+/// aside).
 pub fn emcy_nmt(data: &[u8]) {
     for f in frames(data) {
         if let Ok((node, e)) = Emcy::decode_frame(&f) {
@@ -167,8 +172,9 @@ pub fn emcy_nmt(data: &[u8]) {
             assert_eq!((g.id, g.payload()), (f.id, f.payload()), "{r:?}");
         }
         if let Some(h) = Heartbeat::decode(&f) {
+            // Bit 7 is node guarding's toggle, which a heartbeat ignores (CiA 301).
             let g = uwml_canopen::nmt::heartbeat_frame(h.node, h.state);
-            assert_eq!((g.id, g.payload()), (f.id, f.payload()), "{h:?}");
+            assert_eq!((g.id, g.data[0]), (f.id, f.data[0] & 0x7F), "{h:?}");
         }
     }
 }
@@ -209,7 +215,11 @@ pub fn pdo(data: &[u8]) {
                 let s = sign_extend(v, e.bits);
                 if e.bits < 64 {
                     let half = 1i128 << (e.bits - 1);
-                    assert!((-half..half).contains(&i128::from(s)), "{s} in {} bits", e.bits);
+                    assert!(
+                        (-half..half).contains(&i128::from(s)),
+                        "{s} in {} bits",
+                        e.bits
+                    );
                 }
             }
             let (bytes, len) = m.pack(&values[..k]).expect("unpacked values pack");
@@ -236,10 +246,19 @@ fn valid_statusword(sw: u16) -> bool {
 /// joint torque stays finite.
 pub fn drive_frames(data: &[u8]) {
     use uwml_firmware_sim::{Drive, DriveParams};
-    let mut d = Drive::new(1, DriveParams::default()).expect("the default drive is valid");
-    d.power_on(0);
+    // One powered-on drive, cloned per input: building the object dictionary (parsing the
+    // compiled-in EDS) would otherwise take most of each execution.
+    static POWERED: std::sync::OnceLock<Drive> = std::sync::OnceLock::new();
+    let mut d = POWERED
+        .get_or_init(|| {
+            let mut d = Drive::new(1, DriveParams::default()).expect("the default drive is valid");
+            d.power_on(0);
+            let mut out = Vec::new();
+            d.drain_frames(&mut out);
+            d
+        })
+        .clone();
     let mut out = Vec::new();
-    d.drain_frames(&mut out);
     for (i, f) in frames(data).iter().enumerate() {
         let t = i as u64 * 250;
         d.set_feedback(0.3 * (i as f64 * 0.01).sin(), 0.1);
@@ -248,7 +267,10 @@ pub fn drive_frames(data: &[u8]) {
         out.clear();
         d.drain_frames(&mut out);
         let sdo: Vec<&Frame> = out.iter().filter(|g| g.id == 0x581).collect();
-        assert!(sdo.len() <= 1 + usize::from(f.id != 0x601), "{f:?} -> {out:?}");
+        assert!(
+            sdo.len() <= 1 + usize::from(f.id != 0x601),
+            "{f:?} -> {out:?}"
+        );
         for g in sdo {
             assert_eq!(g.len, 8);
             assert!(SdoResponse::decode(g.payload()).is_ok(), "{g:?}");
@@ -256,7 +278,11 @@ pub fn drive_frames(data: &[u8]) {
         for g in &out {
             g.validate().expect("the drive sends valid frames");
         }
-        assert!(valid_statusword(d.statusword()), "statusword 0x{:04X}", d.statusword());
+        assert!(
+            valid_statusword(d.statusword()),
+            "statusword 0x{:04X}",
+            d.statusword()
+        );
         assert!(d.joint_torque_nm().is_finite());
         assert!(d.torque_permille().is_finite());
     }
