@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Coverage-guided fuzzing of every target in crates/uwml_fuzz with cargo-fuzz (libFuzzer), one
-# target at a time (-jobs=1: the machine is shared), on the stable toolchain with RUSTC_BOOTSTRAP=1.
+# target at a time in one process (no -jobs: the machine is shared), on the stable toolchain with RUSTC_BOOTSTRAP=1.
 #
 #   scripts/fuzz.sh             FUZZ_RUNS executions per target (default 10^6), then the corpus
 #                               is minimised (-set_cover_merge=1, edges) into fuzz/corpus/TARGET; prints a table
