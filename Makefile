@@ -164,9 +164,10 @@ bench: dev
 # Coverage-guided fuzzing (docs/fuzzing.md). cargo-fuzz is installed once into .tools (about
 # 2 min of compile; cached there). `make fuzz`: FUZZ_RUNS (default 10^6) executions per target,
 # one target at a time, the corpora minimised into fuzz/corpus, a table at the end; not part of
-# `make test`. `make fuzz-smoke` (in `make test`): 1 s of libFuzzer per target on a scratch copy
-# of the corpus, skipped with the reason when cargo-fuzz is absent; the corpora themselves are
-# replayed on stable by `cargo test -p uwml_fuzz` in rust-test either way.
+# `make test`. `make fuzz-smoke` (in `make test`, so CI installs cargo-fuzz into .tools first:
+# ~2 min, then ~4 min to build the 15 targets): 1 s of libFuzzer per target on a scratch copy of
+# the corpus; scripts/fuzz.sh --smoke run by hand skips with the reason when cargo-fuzz is absent.
+# The corpora themselves are replayed on stable by `cargo test -p uwml_fuzz` in rust-test.
 CARGO_FUZZ_VERSION := 0.13.2
 fuzz-tools: .tools/bin/cargo-fuzz
 .tools/bin/cargo-fuzz:
@@ -175,7 +176,7 @@ fuzz-tools: .tools/bin/cargo-fuzz
 fuzz: fuzz-tools
 	./scripts/fuzz.sh
 
-fuzz-smoke:
+fuzz-smoke: fuzz-tools
 	./scripts/fuzz.sh --smoke
 
 fmt:

@@ -22,6 +22,8 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+use std::io::Read as _;
+use std::path::Path;
 use toml::{Table, Value};
 use uwml_core::control::{AnyParams, ControllerKind};
 
@@ -445,6 +447,39 @@ pub fn to_text(p: &AnyParams, header: &str) -> String {
         out.push_str(&format!("{} = {v}  # [{}]\n", f.name, f.unit));
     }
     out
+}
+
+/// The largest input file uwml reads \[bytes\]: configurations, gains, scenario, bench and twin
+/// files are a few kB; the bound keeps `--config /dev/zero` (or a wrong path to a large file)
+/// from reading until memory runs out. Every reader of such a file goes through [`read_input`].
+pub const MAX_INPUT_BYTES: u64 = 1 << 20;
+
+/// Read a UTF-8 text input file of at most [`MAX_INPUT_BYTES`]. A larger file or one that is not
+/// UTF-8 is an [`std::io::ErrorKind::InvalidData`] error whose message says why (the caller's
+/// message names the path). Lives here, in the one std crate that the runtime, the simulation
+/// and the Python API all link, so the bound is one definition.
+pub fn read_input(path: &Path) -> std::io::Result<String> {
+    let f = std::fs::File::open(path)?;
+    let mut buf = Vec::new();
+    f.take(MAX_INPUT_BYTES + 1).read_to_end(&mut buf)?;
+    if buf.len() as u64 > MAX_INPUT_BYTES {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "larger than {} MiB, the limit for an input file",
+                MAX_INPUT_BYTES >> 20
+            ),
+        ));
+    }
+    String::from_utf8(buf).map_err(|e| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })
 }
 
 #[cfg(test)]

@@ -230,7 +230,7 @@ macro_rules! params_class {
             #[pyo3(signature = (path, base=None))]
             fn from_toml(path: std::path::PathBuf, base: Option<PyRef<'_, Self>>) -> PyResult<Self> {
                 let base = base.map(|b| b.inner).unwrap_or_else(<$core>::$default);
-                let text = std::fs::read_to_string(&path).map_err(|e| {
+                let text = uwml_gains::read_input(&path).map_err(|e| {
                     pyo3::exceptions::PyOSError::new_err(format!("{}: cannot read: {e}", path.display()))
                 })?;
                 match gains_file::read_text(&text, Some(ControllerKind::$variant), |_| AnyParams::$variant(base)) {

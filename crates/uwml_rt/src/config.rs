@@ -698,31 +698,12 @@ pub fn short(x: f64) -> String {
     }
 }
 
-/// The largest input file `uwml rt` reads [bytes]: a configuration is a few kB; the bound
-/// keeps `--config /dev/zero` (or a wrong path to a large file) from reading until memory runs out.
-pub const MAX_INPUT_BYTES: u64 = 1 << 20;
+pub use uwml_gains::MAX_INPUT_BYTES;
 
-/// Read a text input file of at most [`MAX_INPUT_BYTES`]; the error says why (without the path,
-/// which the caller's message names).
+/// Read a text input file of at most [`MAX_INPUT_BYTES`] (`uwml_gains::read_input`); the error
+/// says why (without the path, which the caller's message names).
 pub fn read_input(path: &Path) -> Result<String, String> {
-    use std::io::Read;
-    let f = std::fs::File::open(path).map_err(|e| format!("cannot read: {e}"))?;
-    let mut buf = Vec::new();
-    f.take(MAX_INPUT_BYTES + 1)
-        .read_to_end(&mut buf)
-        .map_err(|e| format!("cannot read: {e}"))?;
-    if buf.len() as u64 > MAX_INPUT_BYTES {
-        return Err(format!(
-            "cannot read: larger than {} MiB, the limit for an input file",
-            MAX_INPUT_BYTES >> 20
-        ));
-    }
-    String::from_utf8(buf).map_err(|e| {
-        format!(
-            "cannot read: not UTF-8 text (invalid byte at offset {})",
-            e.utf8_error().valid_up_to()
-        )
-    })
+    uwml_gains::read_input(path).map_err(|e| format!("cannot read: {e}"))
 }
 
 #[cfg(test)]

@@ -113,7 +113,9 @@ pub enum ScenarioFileError {
 impl fmt::Display for ScenarioFileError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            ScenarioFileError::Read { file, error } => write!(f, "scenario file {file:?}: {error}"),
+            ScenarioFileError::Read { file, error } => {
+                write!(f, "scenario file {file:?}: cannot read: {error}")
+            }
             ScenarioFileError::Toml { file, message } => {
                 write!(f, "scenario file {file:?}: not valid TOML: {message}")
             }
@@ -172,7 +174,7 @@ pub fn read_bench_file(path: &Path) -> Result<BenchParams, ScenarioFileError> {
         bench_file: path.to_path_buf(),
         message,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| bench_err(e.to_string()))?;
+    let text = uwml_gains::read_input(path).map_err(|e| bench_err(format!("cannot read: {e}")))?;
     BenchParams::from_toml_str(&text).map_err(|e| bench_err(e.to_string()))
 }
 
@@ -221,7 +223,7 @@ pub fn with_bench(
 
 /// Read a scenario file (or a bare bench file, see the module docs).
 pub fn read_scenario_file(path: &Path) -> Result<ScenarioSpec, ScenarioFileError> {
-    let text = std::fs::read_to_string(path).map_err(|error| ScenarioFileError::Read {
+    let text = uwml_gains::read_input(path).map_err(|error| ScenarioFileError::Read {
         file: path.to_path_buf(),
         error,
     })?;

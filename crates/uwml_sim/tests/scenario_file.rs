@@ -201,3 +201,28 @@ fn with_bench_keeps_the_base_and_refuses_benchless_scenarios() {
     );
     assert!(read_bench_file(Path::new("/nowhere/x.bench.toml")).is_err());
 }
+
+#[test]
+fn input_files_are_read_with_a_size_bound() {
+    // /dev/zero (or a wrong path to a huge file) must not be read until memory runs out: the
+    // scenario and bench readers stop after 1 MiB with an error that says so.
+    let dev_zero = Path::new("/dev/zero");
+    if dev_zero.exists() {
+        let e = read_scenario_file(dev_zero).unwrap_err();
+        assert!(e.to_string().contains("larger than 1 MiB"), "{e}");
+        let e = read_bench_file(dev_zero).unwrap_err();
+        assert!(e.to_string().contains("larger than 1 MiB"), "{e}");
+    }
+    let dir = std::env::temp_dir().join(format!("uwml_big_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let big = dir.join("big.toml");
+    let mut text = String::from("[scenario]\nbase = \"paper-sim\"\n");
+    text.push_str(&"# padding\n".repeat(110_000)); // > 1 MiB of valid TOML
+    std::fs::write(&big, &text).unwrap();
+    let e = read_scenario_file(&big).unwrap_err();
+    assert!(e.to_string().contains("larger than 1 MiB"), "{e}");
+    std::fs::write(&big, b"[scenario]\nbase = \"\xff\"\n").unwrap();
+    let e = read_scenario_file(&big).unwrap_err();
+    assert!(e.to_string().contains("not UTF-8"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
