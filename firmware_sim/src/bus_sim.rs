@@ -355,7 +355,7 @@ impl DriveBusSim {
         };
         if let Some(t) = &mut self.truth {
             if let Err(e) = t.row(&row) {
-                eprintln!("uwml plant: --truth: write failed: {e}; no further rows");
+                tracing::error!("--truth: write failed: {e}; no further rows");
                 self.truth = None;
             }
         }
@@ -372,8 +372,8 @@ impl DriveBusSim {
             let (f, started, ended) = self.faults[i];
             if !started && k >= f.cycle {
                 self.faults[i].1 = true;
-                eprintln!(
-                    "uwml plant: cycle {k}: injecting {} on node {:?}",
+                tracing::info!(
+                    "cycle {k}: injecting {} on node {:?}",
                     f.kind_name(),
                     f.node
                 );
@@ -470,10 +470,7 @@ pub fn run(
         }
         if sim.disconnected {
             if bus.take().is_some() {
-                eprintln!(
-                    "uwml plant: cycle {}: disconnected from the bus",
-                    sim.physics.k
-                );
+                tracing::info!("cycle {}: disconnected from the bus", sim.physics.k);
             }
             if lockstep {
                 // The drives go on on their own (virtual) clock for the hold time.
@@ -516,7 +513,7 @@ pub fn run(
             }
             Ok(None) => {}
             Err(e) if e.is_fatal() => break RunEnd::BusGone(e.to_string()),
-            Err(e) => eprintln!("uwml plant: bus: {e}"),
+            Err(e) => tracing::warn!("bus: {e}"),
         }
         if !lockstep {
             sim.poll(clock(&t0), &mut out);
@@ -526,7 +523,7 @@ pub fn run(
                 if e.is_fatal() {
                     break RunEnd::BusGone(e.to_string());
                 }
-                eprintln!("uwml plant: bus: {e}");
+                tracing::warn!("bus: {e}");
             }
         }
         out.clear();

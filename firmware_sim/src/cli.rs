@@ -1,10 +1,12 @@
 //! `uwml plant --bus URI [--nodes 1,2,3] [--scenario NAME|FILE] [--faults FILE] [--truth FILE]
-//! [--lockstep]` and its extra options.
+//! [--lockstep]` and its extra options ([`PlantArgs`], `uwml plant --help`).
 
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
+use clap::error::ErrorKind;
+use uwml_can::cli::{self, Verbosity};
 use uwml_can::exit;
 
 use uwml_sim::scenario::{by_name, Scenario, SCENARIOS};
@@ -13,32 +15,134 @@ use uwml_sim::scenario_file::read_scenario_file;
 use crate::bus_sim::{run, DriveBusOptions, DriveBusSim, Truth};
 use crate::faults::{self, Fault};
 
-const USAGE: &str =
-    "usage: uwml plant --bus URI [--nodes 1,2,3] [--scenario NAME|FILE] [--faults FILE]
-                  [--fault kind=K,node=N,cycle=C[,duration=D][,code=X][,delay_us=U]]...
-                  [--truth FILE] [--lockstep] [--seed N] [--duration S] [--hold S]
-                  [--brake-engage-ms MS] [--sync-timeout-periods N]
-
+/// What `uwml plant --help` says before the options.
+const ABOUT: &str = "\
 Simulated Elmo Gold Twitter drives (CiA 301/402, CST) on the bus, one per joint, with the leg
-physics of the scenario behind them (default paper-experiment).
+physics of the scenario behind them. Diagnostics (the start line, injected faults, how it ended)
+go to stderr (docs/api.md, \"Command-line conventions\").";
 
-  --bus URI            socketcand://HOST:PORT/CHANNEL, socketcan://IFACE or mem://NAME
-  --nodes LIST         node ids in joint order (default 1,2,3)
-  --scenario NAME|FILE a scenario name, a scenario file ([scenario] base = …, effects, bench_file,
-                       seed; docs/scenarios.md) or a bench file (all bench effects on)
-  --faults FILE        fault file ([[fault]] tables, see docs/firmware_sim.md)
-  --fault SPEC         one fault on the command line (repeatable)
-  --truth FILE         CSV of the true joint and foot trajectory, one row per cycle
-  --lockstep           physics and drive clock advance one period per SYNC only
-  --seed N             seed of the bench's sensor noise (default 1)
-  --duration S         stop after S seconds of plant time
-  --hold S             lock-step: after a disconnect fault, run the drives' own clock S more
-                       seconds of plant time (default 2)
-  --brake-engage-ms MS brake engage delay 0x2F90 (default 20)
-  --sync-timeout-periods N
-                       SYNC periods without SYNC before the drives' communication error
-                       reaction, 1–10000 (default 3; wider only for timing measurements on a
-                       host that stalls, configs/bench-timing.toml)";
+/// The command line of `uwml plant` (clap; `--opt=value` or `--opt value`). Each value is
+/// checked as it is parsed; [`parse_args`] gives the [`Args`] the program runs with.
+#[derive(clap::Parser, Clone, Debug)]
+#[command(name = "uwml plant", version, about = ABOUT, args_override_self = true,
+          allow_negative_numbers = true)]
+pub struct PlantArgs {
+    /// socketcand://HOST:PORT/CHANNEL, socketcan://IFACE or mem://NAME (required)
+    #[arg(long, value_name = "URI")]
+    pub bus: Option<String>,
+    /// Node ids in joint order, each 1–127
+    #[arg(long, value_name = "LIST", default_value = "1,2,3", value_parser = nodes_arg)]
+    pub nodes: NodeList,
+    /// A scenario name, a scenario file ([scenario] base = …, effects, bench_file, seed;
+    /// docs/scenarios.md) or a bench file (all bench effects on)
+    #[arg(long, value_name = "NAME|FILE", default_value = "paper-experiment",
+          value_parser = scenario_arg)]
+    pub scenario: ScenarioArg,
+    /// Fault file ([[fault]] tables, see docs/firmware_sim.md); repeatable
+    #[arg(long = "faults", value_name = "FILE", action = clap::ArgAction::Append,
+          value_parser = fault_file_arg)]
+    pub fault_files: Vec<FaultList>,
+    /// One fault: kind=K,node=N,cycle=C[,duration=D][,code=X][,delay_us=U]; repeatable
+    #[arg(long = "fault", value_name = "SPEC", action = clap::ArgAction::Append,
+          value_parser = fault_arg)]
+    pub fault_specs: Vec<Fault>,
+    /// CSV of the true joint and foot trajectory, one row per cycle
+    #[arg(long, value_name = "FILE")]
+    pub truth: Option<PathBuf>,
+    /// Physics and drive clock advance one period per SYNC only
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Seed of the bench's sensor noise, 0–2^64−1 [default: 1, or the scenario file's seed]
+    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = seed_arg)]
+    pub seed: Option<u64>,
+    /// Stop after S seconds of plant time [s], > 0 and ≤ 1e6 (default: until stopped)
+    #[arg(long, value_name = "S", allow_hyphen_values = true, value_parser = duration_arg)]
+    pub duration: Option<f64>,
+    /// Lock-step: after a disconnect fault, run the drives' own clock S more seconds of plant
+    /// time [s], 0–3600
+    #[arg(long, value_name = "S", default_value_t = 2.0, allow_hyphen_values = true, value_parser = hold_arg)]
+    pub hold: f64,
+    /// Brake engage delay 0x2F90 [ms], 0–65535 (default: the drive's own, 20)
+    #[arg(long, value_name = "MS", allow_hyphen_values = true, value_parser = brake_arg)]
+    pub brake_engage_ms: Option<u16>,
+    /// SYNC periods without SYNC before the drives' communication error reaction [SYNC
+    /// periods], 1–10000; wider only for timing measurements on a host that stalls
+    /// (configs/bench-timing.toml)
+    #[arg(long, value_name = "N", default_value_t = crate::drive::DEFAULT_SYNC_TIMEOUT_PERIODS,
+          allow_hyphen_values = true, value_parser = sync_timeout_arg)]
+    pub sync_timeout_periods: u32,
+    /// `-v`/`-q`.
+    #[command(flatten)]
+    pub verbosity: Verbosity,
+}
+
+/// `--nodes`: node ids in joint order.
+#[derive(Clone, Debug)]
+pub struct NodeList(pub Vec<u8>);
+
+/// `--scenario`: the scenario and the seed its file names, if any.
+#[derive(Clone, Copy, Debug)]
+pub struct ScenarioArg(pub Scenario, pub Option<u64>);
+
+/// `--faults FILE`: the faults of one file, in its order.
+#[derive(Clone, Debug)]
+pub struct FaultList(pub Vec<Fault>);
+
+fn nodes_arg(v: &str) -> Result<NodeList, String> {
+    v.split(',')
+        .map(|n| {
+            n.trim()
+                .parse::<u8>()
+                .ok()
+                .filter(|n| (1..=127).contains(n))
+        })
+        .collect::<Option<Vec<u8>>>()
+        .map(NodeList)
+        .ok_or_else(|| format!("--nodes {v:?}: a comma-separated list of node ids 1–127"))
+}
+
+fn fault_file_arg(p: &str) -> Result<FaultList, String> {
+    let text = faults::read_fault_file(p)?;
+    faults::parse_toml(&text, p)
+        .map(FaultList)
+        .map_err(|e| e.to_string())
+}
+
+fn fault_arg(v: &str) -> Result<Fault, String> {
+    faults::parse_arg(v).map_err(|e| e.to_string())
+}
+
+fn seed_arg(v: &str) -> Result<u64, String> {
+    v.parse()
+        .map_err(|_| format!("--seed {v:?}: an integer 0–2^64−1"))
+}
+
+fn duration_arg(v: &str) -> Result<f64, String> {
+    v.parse()
+        .ok()
+        .filter(|d: &f64| d.is_finite() && *d > 0.0 && *d <= 1e6)
+        .ok_or_else(|| format!("--duration {v:?}: seconds of plant time, > 0 and ≤ 1e6"))
+}
+
+fn hold_arg(v: &str) -> Result<f64, String> {
+    v.parse()
+        .ok()
+        .filter(|d: &f64| d.is_finite() && *d >= 0.0 && *d <= 3600.0)
+        .ok_or_else(|| format!("--hold {v:?}: seconds, 0–3600"))
+}
+
+fn brake_arg(v: &str) -> Result<u16, String> {
+    v.parse::<u16>()
+        .map_err(|_| format!("--brake-engage-ms {v:?}: milliseconds, 0–65535"))
+}
+
+fn sync_timeout_arg(v: &str) -> Result<u32, String> {
+    let max = crate::drive::MAX_SYNC_TIMEOUT_PERIODS;
+    v.parse::<u32>()
+        .ok()
+        .filter(|n| (1..=max).contains(n))
+        .ok_or_else(|| format!("--sync-timeout-periods {v:?}: SYNC periods, 1–{max}"))
+}
 
 /// Parsed command line.
 #[derive(Clone, Debug)]
@@ -66,9 +170,9 @@ fn scenario_file(path: &std::path::Path) -> Result<(Scenario, Option<u64>), Stri
     Ok((spec.scenario, spec.seed))
 }
 
-fn scenario_arg(s: &str) -> Result<(Scenario, Option<u64>), String> {
+fn scenario_arg(s: &str) -> Result<ScenarioArg, String> {
     if let Some(sc) = by_name(s) {
-        return Ok((*sc, None));
+        return Ok(ScenarioArg(*sc, None));
     }
     let path = std::path::Path::new(s);
     if !path.exists() {
@@ -78,142 +182,69 @@ fn scenario_arg(s: &str) -> Result<(Scenario, Option<u64>), String> {
             names.join(", ")
         ));
     }
-    scenario_file(path)
+    scenario_file(path).map(|(sc, seed)| ScenarioArg(sc, seed))
 }
 
-/// Parse the arguments (without the program name).
+/// Parse the arguments (without the program name). `Ok(None)` for `--help` (and `--version`);
+/// the error is the message clap prints (it names the option, unit and range).
 pub fn parse_args(args: &[String]) -> Result<Option<Args>, String> {
-    let mut bus = None;
-    let mut nodes = vec![1u8, 2, 3];
-    let mut scenario =
-        *by_name("paper-experiment").ok_or("the paper-experiment scenario is missing")?;
-    let mut fault_list: Vec<Fault> = Vec::new();
-    let mut truth = None;
-    let mut lockstep = false;
-    let mut seed = 1u64;
-    let mut seed_given = false;
-    let mut duration = None;
-    let mut hold = 2.0;
-    let mut brake = None;
-    let mut sync_timeout = crate::drive::DEFAULT_SYNC_TIMEOUT_PERIODS;
-    // `--opt=value` as well as `--opt value`.
-    let args = uwml_can::args::split_equals(args);
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        let mut val = |name: &str| {
-            it.next()
-                .cloned()
-                .ok_or_else(|| format!("{name}: value missing\n{USAGE}"))
-        };
-        match a.as_str() {
-            "-h" | "--help" => return Ok(None),
-            "--bus" => bus = Some(val("--bus")?),
-            "--nodes" => {
-                let v = val("--nodes")?;
-                nodes = v
-                    .split(',')
-                    .map(|n| {
-                        n.trim()
-                            .parse::<u8>()
-                            .ok()
-                            .filter(|n| (1..=127).contains(n))
-                    })
-                    .collect::<Option<Vec<u8>>>()
-                    .ok_or_else(|| {
-                        format!("--nodes {v:?}: a comma-separated list of node ids 1–127")
-                    })?;
-            }
-            "--scenario" => {
-                let (sc, file_seed) = scenario_arg(&val("--scenario")?)?;
-                scenario = sc;
-                if let (Some(fs), false) = (file_seed, seed_given) {
-                    seed = fs;
-                }
-            }
-            "--faults" => {
-                let p = val("--faults")?;
-                let text = faults::read_fault_file(&p)?;
-                fault_list.extend(faults::parse_toml(&text, &p).map_err(|e| e.to_string())?);
-            }
-            "--fault" => {
-                fault_list.push(faults::parse_arg(&val("--fault")?).map_err(|e| e.to_string())?)
-            }
-            "--truth" => truth = Some(PathBuf::from(val("--truth")?)),
-            "--lockstep" => lockstep = true,
-            "--seed" => {
-                let v = val("--seed")?;
-                seed = v
-                    .parse()
-                    .map_err(|_| format!("--seed {v:?}: an integer 0–2^64−1"))?;
-                seed_given = true;
-            }
-            "--duration" => {
-                let v = val("--duration")?;
-                let d: f64 = v
-                    .parse()
-                    .ok()
-                    .filter(|d: &f64| d.is_finite() && *d > 0.0 && *d <= 1e6)
-                    .ok_or_else(|| {
-                        format!("--duration {v:?}: seconds of plant time, > 0 and ≤ 1e6")
-                    })?;
-                duration = Some(d);
-            }
-            "--hold" => {
-                let v = val("--hold")?;
-                hold = v
-                    .parse()
-                    .ok()
-                    .filter(|d: &f64| d.is_finite() && *d >= 0.0 && *d <= 3600.0)
-                    .ok_or_else(|| format!("--hold {v:?}: seconds, 0–3600"))?;
-            }
-            "--brake-engage-ms" => {
-                let v = val("--brake-engage-ms")?;
-                brake = Some(
-                    v.parse::<u16>()
-                        .map_err(|_| format!("--brake-engage-ms {v:?}: milliseconds, 0–65535"))?,
-                );
-            }
-            "--sync-timeout-periods" => {
-                let v = val("--sync-timeout-periods")?;
-                let max = crate::drive::MAX_SYNC_TIMEOUT_PERIODS;
-                sync_timeout = v
-                    .parse::<u32>()
-                    .ok()
-                    .filter(|n| (1..=max).contains(n))
-                    .ok_or_else(|| {
-                        format!("--sync-timeout-periods {v:?}: SYNC periods, 1–{max}")
-                    })?;
-            }
-            other => return Err(format!("unknown argument {other:?}\n{USAGE}")),
-        }
+    match parse_cli(args) {
+        Ok((a, _)) => Ok(Some(a)),
+        Err(e) if !e.use_stderr() => Ok(None),
+        Err(e) => Err(e.to_string()),
     }
-    let bus = bus.ok_or_else(|| format!("--bus URI is required\n{USAGE}"))?;
+}
+
+fn parse_cli(args: &[String]) -> Result<(Args, Verbosity), clap::Error> {
+    let (p, m) = cli::parse_matches::<PlantArgs>(args)?;
+    let usage = |msg: String| cli::usage_error::<PlantArgs>(ErrorKind::ValueValidation, msg);
+    let bus = p.bus.ok_or_else(|| {
+        cli::usage_error::<PlantArgs>(ErrorKind::MissingRequiredArgument, "--bus URI is required")
+    })?;
+    let nodes = p.nodes.0;
+    let ScenarioArg(scenario, file_seed) = p.scenario;
+    // An explicit --seed wins over the scenario file's.
+    let seed = p.seed.or(file_seed).unwrap_or(1);
+    // The faults in command-line order, `--faults` files and `--fault` specs interleaved as
+    // given (faults of one cycle are applied in this order).
+    let mut ordered: Vec<(usize, Vec<Fault>)> = Vec::new();
+    if let Some(ix) = m.indices_of("fault_files") {
+        ordered.extend(ix.zip(p.fault_files).map(|(i, f)| (i, f.0)));
+    }
+    if let Some(ix) = m.indices_of("fault_specs") {
+        ordered.extend(ix.zip(p.fault_specs).map(|(i, f)| (i, vec![f])));
+    }
+    ordered.sort_by_key(|(i, _)| *i);
+    let fault_list: Vec<Fault> = ordered.into_iter().flat_map(|(_, f)| f).collect();
     for f in &fault_list {
         if let Some(n) = f.node {
             if !nodes.contains(&n) {
-                return Err(format!(
+                return Err(usage(format!(
                     "fault {} at cycle {}: node {n} is not in --nodes {nodes:?}",
                     f.kind_name(),
                     f.cycle
-                ));
+                )));
             }
         }
     }
-    Ok(Some(Args {
-        bus,
-        plant: DriveBusOptions {
-            nodes,
-            scenario,
-            seed,
-            faults: fault_list,
-            brake_engage_ms: brake,
+    Ok((
+        Args {
+            bus,
+            plant: DriveBusOptions {
+                nodes,
+                scenario,
+                seed,
+                faults: fault_list,
+                brake_engage_ms: p.brake_engage_ms,
+            },
+            truth: p.truth,
+            lockstep: p.lockstep,
+            duration: p.duration,
+            hold: p.hold,
+            sync_timeout_periods: p.sync_timeout_periods,
         },
-        truth,
-        lockstep,
-        duration,
-        hold,
-        sync_timeout_periods: sync_timeout,
-    }))
+        p.verbosity,
+    ))
 }
 
 /// `uwml plant ARGS…`: returns the exit code of [`uwml_can::exit`] (0 ok, 2 usage or
@@ -224,36 +255,33 @@ pub fn cli_main(args: &[String]) -> i32 {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&stop)) {
+            // Before the subscriber (the level comes with the arguments): on stderr as it is.
             eprintln!("uwml plant: cannot handle signal {sig}: {e}");
         }
     }
-    let a = match parse_args(args) {
-        Ok(Some(a)) => a,
-        Ok(None) => {
-            println!("{USAGE}");
-            return exit::OK;
+    let a = match parse_cli(args) {
+        Ok((a, v)) => {
+            cli::init_logging(v);
+            a
         }
-        Err(e) => {
-            eprintln!("uwml plant: {e}");
-            return exit::USAGE;
-        }
+        Err(e) => return cli::exit_code(&e),
     };
     let mut sim = match DriveBusSim::new(&a.plant) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("uwml plant: {e}");
+            tracing::error!("{e}");
             return exit::USAGE;
         }
     };
     if let Err(e) = sim.set_sync_timeout_periods(a.sync_timeout_periods) {
-        eprintln!("uwml plant: --sync-timeout-periods: {e}");
+        tracing::error!("--sync-timeout-periods: {e}");
         return exit::USAGE;
     }
     if let Some(p) = &a.truth {
         match Truth::create(p) {
             Ok(t) => sim.set_truth(t),
             Err(e) => {
-                eprintln!("uwml plant: {e}");
+                tracing::error!("{e}");
                 return exit::USAGE;
             }
         }
@@ -261,12 +289,12 @@ pub fn cli_main(args: &[String]) -> i32 {
     let bus = match uwml_can::open(&a.bus) {
         Ok(b) => b,
         Err(e) => {
-            eprintln!("uwml plant: --bus {}: {e}", a.bus);
+            tracing::error!("--bus {}: {e}", a.bus);
             return exit::RUN_ERROR;
         }
     };
-    eprintln!(
-        "uwml plant: scenario {}, nodes {:?}, {} mode, bus {}, SYNC timeout {} periods",
+    tracing::info!(
+        "scenario {}, nodes {:?}, {} mode, bus {}, SYNC timeout {} periods",
         a.plant.scenario.name,
         a.plant.nodes,
         if a.lockstep { "lock-step" } else { "real-time" },
@@ -281,8 +309,8 @@ pub fn cli_main(args: &[String]) -> i32 {
         .collect();
     match end {
         Ok(end) => {
-            eprintln!(
-                "uwml plant: {:?} after {} cycles ({} SYNCs, plant time {:.3} s); {}",
+            tracing::info!(
+                "{:?} after {} cycles ({} SYNCs, plant time {:.3} s); {}",
                 end,
                 sim.physics.k,
                 sim.syncs,
@@ -292,7 +320,7 @@ pub fn cli_main(args: &[String]) -> i32 {
             exit::OK
         }
         Err(e) => {
-            eprintln!("uwml plant: {e}");
+            tracing::error!("{e}");
             exit::RUN_ERROR
         }
     }
@@ -371,7 +399,10 @@ mod tests {
             ("--bus mem://x --nodes 1,200", "1–127"),
             ("--bus mem://x --scenario nope", "paper-sim"),
             ("--bus mem://x --duration -1", "--duration"),
-            ("--bus mem://x --frobnicate", "unknown argument"),
+            (
+                "--bus mem://x --frobnicate",
+                "unexpected argument '--frobnicate'",
+            ),
             (
                 "--bus mem://x --sync-timeout-periods 0",
                 "--sync-timeout-periods \"0\": SYNC periods, 1–10000",
@@ -394,5 +425,58 @@ mod tests {
         }
         assert_eq!(cli_main(&args("--bus mem://z --nodes 1,1")), 2);
         assert_eq!(cli_main(&args("--bus tcp://nowhere")), 1);
+    }
+
+    #[test]
+    fn equals_form_nan_repeats_and_defaults_in_help() {
+        use clap::CommandFactory;
+        let a = parse_args(&args(
+            "--bus=mem://x --hold=0.5 --duration=3 --sync-timeout-periods=7 --seed=9 \
+             --fault=kind=bus_off,node=2,cycle=9 --fault kind=drop_tpdo,node=1,cycle=3",
+        ))
+        .unwrap()
+        .unwrap();
+        assert_eq!(
+            (a.hold, a.duration, a.sync_timeout_periods),
+            (0.5, Some(3.0), 7)
+        );
+        assert_eq!(a.plant.seed, 9);
+        // Repeatable, in command-line order.
+        assert_eq!(a.plant.faults.len(), 2);
+        assert_eq!((a.plant.faults[0].cycle, a.plant.faults[1].cycle), (9, 3));
+        for (line, want) in [
+            (
+                "--bus mem://x --duration nan",
+                "--duration \"nan\": seconds of plant time",
+            ),
+            ("--bus mem://x --duration=inf", "> 0 and ≤ 1e6"),
+            ("--bus mem://x --hold -1", "--hold \"-1\": seconds, 0–3600"),
+            (
+                "--bus mem://x --hold=nan",
+                "--hold \"nan\": seconds, 0–3600",
+            ),
+            (
+                "--bus mem://x --brake-engage-ms=-3",
+                "milliseconds, 0–65535",
+            ),
+            ("--bus mem://x --seed=-3", "--seed \"-3\": an integer"),
+        ] {
+            let e = parse_args(&args(line)).unwrap_err();
+            assert!(e.contains(want), "{line}: {e}");
+        }
+        let help = PlantArgs::command().render_help().to_string();
+        for want in [
+            "[default: 2]",
+            "[default: 3]",
+            "[default: 1,2,3]",
+            "[default: paper-experiment]",
+            "[ms]",
+            "[s]",
+            "repeatable",
+        ] {
+            assert!(help.contains(want), "{want}: {help}");
+        }
+        assert_eq!(cli_main(&args("--duration=nan --bus mem://q")), 2);
+        assert_eq!(cli_main(&args("--version")), 0);
     }
 }

@@ -16,8 +16,9 @@
 // would take them for links.
 #![allow(rustdoc::broken_intra_doc_links)]
 
-pub mod args;
 pub mod bus;
+#[cfg(feature = "cli")]
+pub mod cli;
 pub mod exit;
 pub use uwml_can_core::{frame, mem, timing};
 pub mod socketcan_bus;
@@ -25,6 +26,9 @@ pub mod socketcand;
 pub mod socketcand_client;
 #[allow(unsafe_code)]
 pub mod sys;
+#[cfg(feature = "testkit")]
+#[doc(hidden)]
+pub mod testkit;
 
 pub use bus::{open, BusError, BusErrorKind, BusStats, BusUri, CanBus};
 pub use frame::{Frame, FrameError};

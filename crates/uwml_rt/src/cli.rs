@@ -3,6 +3,8 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
+use clap::error::ErrorKind;
+use uwml_can::cli::{self, number, Verbosity};
 use uwml_can::exit;
 use uwml_canopen::drive::MasterConfig;
 use uwml_core::dynamics::NominalDynamics;
@@ -22,30 +24,102 @@ use crate::supervisor::{FaultKind, Supervisor, SupervisorParams};
 use crate::telemetry::Recorder;
 use crate::telemetry::TelemetryError;
 
-const USAGE: &str =
-    "usage: uwml rt --config FILE --bus URI [--lockstep] [--duration S] [--report FILE]
-              [--check] [--telemetry FILE] [--bus-log FILE]
-              [--inject-nan CYCLE[:JOINT]] [--stop-master-heartbeat CYCLE]
-              [--expect-fault KIND@CYCLE] [--lockstep-wait-ms MS]
-
+/// What `uwml rt --help` says before the options.
+const ABOUT: &str = "\
 Runs the configured controller at the SYNC rate against the CiA 402 drives on the bus:
 boot (NMT, SDO configuration, PDO remap, enable in CST), a quintic approach from the measured
 pose to the gait start, the gait, then a braked stop. SIGINT/SIGTERM stop the leg the same way.
+The summary (and the --check read-back) go to stdout, diagnostics to stderr (docs/api.md,
+\"Command-line conventions\").";
 
-  --config FILE        runtime TOML (see configs/demo.toml and docs/deployment.md)
-  --bus URI            socketcan://IFACE | socketcand://HOST:PORT/CHANNEL | mem://NAME
-  --lockstep           no wall-clock pacing: each cycle waits for the TPDOs of its SYNC
-  --duration S         gait duration [s] (default: trajectory.gait_cycles × 8 s)
-  --report FILE        write the JSON report (docs/api.md)
-  --check              validate the configuration and read back every drive; moves nothing
-  --telemetry FILE     per-cycle CSV (t, q, dq, q_ref, tau, x3_hat, L, state, timing)
-  --bus-log FILE       candump-format log of every frame sent and received
-  --inject-nan C[:J]   test hook: joint J (1-3, default 1) of the converted position is NaN at
-                       cycle C of the cyclic phase
-  --stop-master-heartbeat C  test hook: stop producing the master heartbeat at cycle C
-  --expect-fault K@C   a fault injected outside the runtime (plant side) at SYNC cycle C of the
-                       cyclic phase, so the report can give its latency; K a report kind
-  --lockstep-wait-ms MS  lock-step: wall-clock wait for missing TPDOs (default 300)";
+/// The command line of `uwml rt` (clap; `--opt=value` or `--opt value`). Each value is checked
+/// as it is parsed; [`parse_args`] gives the [`Args`] the program runs with.
+#[derive(clap::Parser, Clone, Debug)]
+#[command(name = "uwml rt", version, about = ABOUT, args_override_self = true,
+          allow_negative_numbers = true)]
+pub struct RtArgs {
+    /// Runtime TOML (see configs/demo.toml and docs/deployment.md) (required)
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// socketcan://IFACE | socketcand://HOST:PORT/CHANNEL | mem://NAME (required)
+    #[arg(long, value_name = "URI")]
+    pub bus: Option<String>,
+    /// No wall-clock pacing: each cycle waits for the TPDOs of its SYNC
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Gait duration [s], in (0, 86400] (default: trajectory.gait_cycles × 8 s)
+    #[arg(long, value_name = "S",
+          allow_hyphen_values = true, value_parser = number("--duration", 0.0f64, 86_400.0, true, "s"))]
+    pub duration: Option<f64>,
+    /// Write the JSON report (docs/api.md); the file must not exist yet
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
+    /// Validate the configuration and read back every drive; moves nothing
+    #[arg(long)]
+    pub check: bool,
+    /// Per-cycle CSV (t, q, dq, q_ref, tau, x3_hat, L, state, timing)
+    #[arg(long, value_name = "FILE")]
+    pub telemetry: Option<PathBuf>,
+    /// candump-format log of every frame sent and received
+    #[arg(long, value_name = "FILE")]
+    pub bus_log: Option<PathBuf>,
+    /// Test hook: joint J (1–3, default 1) of the converted position is NaN at cycle C ≥ 0 of
+    /// the cyclic phase
+    #[arg(long, value_name = "C[:J]", allow_hyphen_values = true, value_parser = nan_hook_arg)]
+    pub inject_nan: Option<NanHook>,
+    /// Test hook: stop producing the master heartbeat at cycle C ≥ 0
+    #[arg(long, value_name = "C", allow_hyphen_values = true, value_parser = heartbeat_arg)]
+    pub stop_master_heartbeat: Option<u64>,
+    /// A fault injected outside the runtime (plant side) at SYNC cycle C of the cyclic phase,
+    /// so the report can give its latency; K a report kind; repeatable
+    #[arg(long, value_name = "K@C", action = clap::ArgAction::Append,
+          value_parser = expect_fault_arg)]
+    pub expect_fault: Vec<(FaultKind, u64)>,
+    /// Lock-step: wall-clock wait for missing TPDOs [ms], 1–60000
+    #[arg(long, value_name = "MS", default_value_t = 300,
+          allow_hyphen_values = true, value_parser = number("--lockstep-wait-ms", 1u64, 60_000, false, "ms"))]
+    pub lockstep_wait_ms: u64,
+    /// `-v`/`-q`.
+    #[command(flatten)]
+    pub verbosity: Verbosity,
+}
+
+fn nan_hook_arg(v: &str) -> Result<NanHook, String> {
+    let (c, j) = v.split_once(':').unwrap_or((v, "1"));
+    let cycle: u64 = c
+        .parse()
+        .map_err(|_| format!("--inject-nan {v:?}: cycle must be an integer ≥ 0"))?;
+    let joint: usize = j
+        .parse()
+        .ok()
+        .filter(|j| (1..=3).contains(j))
+        .ok_or_else(|| format!("--inject-nan {v:?}: joint allowed 1–3"))?;
+    Ok(NanHook {
+        cycle,
+        joint: joint - 1,
+    })
+}
+
+fn heartbeat_arg(v: &str) -> Result<u64, String> {
+    v.parse()
+        .map_err(|_| format!("--stop-master-heartbeat {v:?}: cycle must be an integer ≥ 0"))
+}
+
+fn expect_fault_arg(v: &str) -> Result<(FaultKind, u64), String> {
+    let (k, c) = v
+        .split_once('@')
+        .ok_or_else(|| format!("--expect-fault {v:?}: expected KIND@CYCLE"))?;
+    let kind = FaultKind::parse(k).ok_or_else(|| {
+        format!(
+            "--expect-fault {v:?}: kind allowed {}",
+            FaultKind::ALL.map(|k| k.as_str()).join(", ")
+        )
+    })?;
+    let cycle: u64 = c
+        .parse()
+        .map_err(|_| format!("--expect-fault {v:?}: cycle must be an integer ≥ 0"))?;
+    Ok((kind, cycle))
+}
 
 /// Parsed arguments.
 #[derive(Clone, Debug, Default)]
@@ -76,100 +150,42 @@ pub struct Args {
     pub lockstep_wait_ms: u64,
 }
 
-/// Parse the command line (without the program name).
+/// Parse the command line (without the program name). `Ok(None)` for `--help` (and
+/// `--version`); the error is the message clap prints (it names the option, unit and range).
 pub fn parse_args(args: &[String]) -> Result<Option<Args>, UsageError> {
-    parse_args_text(args).map_err(UsageError)
+    match parse_cli(args) {
+        Ok((a, _)) => Ok(Some(a)),
+        Err(e) if !e.use_stderr() => Ok(None),
+        Err(e) => Err(UsageError(e.to_string())),
+    }
 }
 
-fn parse_args_text(args: &[String]) -> Result<Option<Args>, String> {
-    let mut a = Args {
-        lockstep_wait_ms: 300,
-        ..Args::default()
-    };
-    // `--opt=value` as well as `--opt value`.
-    let args = uwml_can::args::split_equals(args);
-    let mut it = args.iter();
-    while let Some(arg) = it.next() {
-        let mut val = |name: &str| {
-            it.next()
-                .cloned()
-                .ok_or_else(|| format!("{name} needs a value"))
-        };
-        match arg.as_str() {
-            "-h" | "--help" => return Ok(None),
-            "--config" => a.config = Some(PathBuf::from(val("--config")?)),
-            "--bus" => a.bus = Some(val("--bus")?),
-            "--lockstep" => a.lockstep = true,
-            "--check" => a.check = true,
-            "--duration" => {
-                let v = val("--duration")?;
-                let d: f64 = v.parse().map_err(|_| {
-                    format!("--duration {v:?}: expected seconds (a number in (0, 86400])")
-                })?;
-                if !(d > 0.0 && d <= 86_400.0) {
-                    return Err(format!("--duration {v}: allowed (0, 86400] s"));
-                }
-                a.duration_s = Some(d);
-            }
-            "--report" => a.report = Some(PathBuf::from(val("--report")?)),
-            "--telemetry" => a.telemetry = Some(PathBuf::from(val("--telemetry")?)),
-            "--bus-log" => a.bus_log = Some(PathBuf::from(val("--bus-log")?)),
-            "--inject-nan" => {
-                let v = val("--inject-nan")?;
-                let (c, j) = v.split_once(':').unwrap_or((v.as_str(), "1"));
-                let cycle: u64 = c
-                    .parse()
-                    .map_err(|_| format!("--inject-nan {v:?}: cycle must be an integer ≥ 0"))?;
-                let joint: usize = j
-                    .parse()
-                    .ok()
-                    .filter(|j| (1..=3).contains(j))
-                    .ok_or_else(|| format!("--inject-nan {v:?}: joint allowed 1–3"))?;
-                a.nan_hook = Some(NanHook {
-                    cycle,
-                    joint: joint - 1,
-                });
-            }
-            "--stop-master-heartbeat" => {
-                let v = val("--stop-master-heartbeat")?;
-                a.stop_master_heartbeat = Some(v.parse().map_err(|_| {
-                    format!("--stop-master-heartbeat {v:?}: cycle must be an integer ≥ 0")
-                })?);
-            }
-            "--expect-fault" => {
-                let v = val("--expect-fault")?;
-                let (k, c) = v
-                    .split_once('@')
-                    .ok_or_else(|| format!("--expect-fault {v:?}: expected KIND@CYCLE"))?;
-                let kind = FaultKind::parse(k).ok_or_else(|| {
-                    format!(
-                        "--expect-fault {v:?}: kind allowed {}",
-                        FaultKind::ALL.map(|k| k.as_str()).join(", ")
-                    )
-                })?;
-                let cycle: u64 = c
-                    .parse()
-                    .map_err(|_| format!("--expect-fault {v:?}: cycle must be an integer ≥ 0"))?;
-                a.expected_faults.push((kind, cycle));
-            }
-            "--lockstep-wait-ms" => {
-                let v = val("--lockstep-wait-ms")?;
-                a.lockstep_wait_ms = v
-                    .parse()
-                    .ok()
-                    .filter(|x| (1..=60_000).contains(x))
-                    .ok_or_else(|| format!("--lockstep-wait-ms {v:?}: allowed 1–60000 ms"))?;
-            }
-            other => return Err(format!("unknown argument {other:?}")),
-        }
+fn parse_cli(args: &[String]) -> Result<(Args, Verbosity), clap::Error> {
+    let p = cli::parse::<RtArgs>(args)?;
+    let missing = |m: &str| cli::usage_error::<RtArgs>(ErrorKind::MissingRequiredArgument, m);
+    if p.config.is_none() {
+        return Err(missing("--config FILE is required"));
     }
-    if a.config.is_none() {
-        return Err("--config FILE is required".into());
+    if p.bus.is_none() {
+        return Err(missing("--bus URI is required"));
     }
-    if a.bus.is_none() {
-        return Err("--bus URI is required".into());
-    }
-    Ok(Some(a))
+    Ok((
+        Args {
+            config: p.config,
+            bus: p.bus,
+            lockstep: p.lockstep,
+            duration_s: p.duration,
+            report: p.report,
+            check: p.check,
+            telemetry: p.telemetry,
+            bus_log: p.bus_log,
+            nan_hook: p.inject_nan,
+            stop_master_heartbeat: p.stop_master_heartbeat,
+            expected_faults: p.expect_fault,
+            lockstep_wait_ms: p.lockstep_wait_ms,
+        },
+        p.verbosity,
+    ))
 }
 
 pub use crate::build::{build_controller, nominal_model};
@@ -225,25 +241,22 @@ pub fn cli_main(args: &[String]) -> i32 {
     let stop = match crate::rtos::stop_flag() {
         Ok(f) => f,
         Err(e) => {
+            // Before the subscriber (the level comes with the arguments): on stderr as it is.
             eprintln!("uwml rt: {e}");
-            return 1;
+            return exit::RUN_ERROR;
         }
     };
-    let a = match parse_args(args) {
-        Ok(Some(a)) => a,
-        Ok(None) => {
-            println!("{USAGE}");
-            return exit::OK;
+    let a = match parse_cli(args) {
+        Ok((a, v)) => {
+            cli::init_logging(v);
+            a
         }
-        Err(e) => {
-            eprintln!("uwml rt: {e}\n{USAGE}");
-            return exit::USAGE;
-        }
+        Err(e) => return cli::exit_code(&e),
     };
     match run(&a, &stop) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("uwml rt: {e}");
+            tracing::error!("{e}");
             exit::RUN_ERROR
         }
     }
@@ -422,7 +435,7 @@ fn run(a: &Args, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result
             match crate::rtos::pin_to_cpu(cpu) {
                 Ok(()) => d.push_str(&format!(", pinned to CPU {cpu}")),
                 Err(e) => {
-                    eprintln!("uwml rt: {e}");
+                    tracing::warn!("{e}");
                     d.push_str(&format!(", not pinned ({e})"));
                 }
             }
@@ -434,7 +447,7 @@ fn run(a: &Args, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result
                     cpu_latency = Some(g);
                 }
                 Err(e) => {
-                    eprintln!("uwml rt: {e}");
+                    tracing::warn!("{e}");
                     d.push_str(&format!(", no CPU latency request ({e})"));
                 }
             }
@@ -446,7 +459,7 @@ fn run(a: &Args, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result
             ));
         }
         if s.fifo_priority.is_none() || !s.memory_locked {
-            eprintln!("uwml rt: not fully real-time: {d}");
+            tracing::warn!("not fully real-time: {d}");
         }
         d
     };
@@ -477,18 +490,17 @@ fn run(a: &Args, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result
             report.boot_failure = Some(e.to_string());
             if let Some(p) = &a.report {
                 if let Err(source) = write_new(p, &report.to_json()) {
-                    eprintln!(
-                        "uwml rt: {}: the report could not be written: {source}",
-                        p.display()
-                    );
+                    tracing::error!("{}: the report could not be written: {source}", p.display());
                 }
             }
             return Err(e.into());
         }
     };
-    eprintln!(
-        "uwml rt: boot done; measured pose q = [{:.4}, {:.4}, {:.4}] rad",
-        q0[0], q0[1], q0[2]
+    tracing::info!(
+        "boot done; measured pose q = [{:.4}, {:.4}, {:.4}] rad",
+        q0[0],
+        q0[1],
+        q0[2]
     );
     let schedule = Schedule::new(
         gait,
@@ -538,7 +550,7 @@ fn run(a: &Args, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result
         &std::fs::read(cfg_path).unwrap_or_default(),
     );
     if let Some(e) = rec.error {
-        eprintln!("uwml rt: {e}");
+        tracing::error!("{e}");
     }
     print!("{}", report.summary());
     let code = match report.outcome {
@@ -553,7 +565,7 @@ fn run(a: &Args, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result
                 path: p.clone(),
                 source,
             };
-            eprintln!("uwml rt: {e}");
+            tracing::error!("{e}");
             return Ok(if code == exit::OK {
                 exit::RUN_ERROR
             } else {
@@ -584,7 +596,7 @@ fn stopped_before_cyclic(
     rt: &str,
     when: &str,
 ) -> Result<i32, RtError> {
-    eprintln!("uwml rt: stop requested {when}: nothing moved");
+    tracing::info!("stop requested {when}: nothing moved");
     let report = crate::report::Report {
         lockstep: a.lockstep,
         host: host_conditions(rt),
@@ -596,8 +608,8 @@ fn stopped_before_cyclic(
     print!("{}", report.summary());
     if let Some(p) = &a.report {
         if let Err(source) = write_new(p, &report.to_json()) {
-            eprintln!(
-                "uwml rt: {}",
+            tracing::error!(
+                "{}",
                 RtError::ReportWrite {
                     path: p.clone(),
                     source
@@ -682,5 +694,58 @@ mod tests {
         assert_eq!(bus_iface("socketcand://127.0.0.1:29536/vcan0"), "vcan0");
         assert_eq!(bus_iface("socketcan://can0"), "can0");
         assert_eq!(bus_iface("mem://leg"), "leg");
+    }
+
+    #[test]
+    fn equals_form_nan_and_defaults_in_help() {
+        use clap::CommandFactory;
+        let a = parse_args(&s(&[
+            "--config=c.toml",
+            "--bus=mem://x",
+            "--duration=2.5",
+            "--lockstep-wait-ms=40",
+            "--expect-fault=drive_fault@1",
+            "--expect-fault",
+            "limit@2",
+        ]))
+        .unwrap()
+        .unwrap();
+        assert_eq!(a.duration_s, Some(2.5));
+        assert_eq!(a.lockstep_wait_ms, 40);
+        assert_eq!(
+            a.expected_faults,
+            vec![(FaultKind::DriveFault, 1), (FaultKind::Limit, 2)]
+        );
+        let base = ["--config", "c", "--bus", "b"];
+        for (extra, want) in [
+            (
+                "--duration=nan",
+                "--duration nan: nan is outside (0, 86400] s",
+            ),
+            ("--duration=-1", "--duration -1: -1 is outside (0, 86400] s"),
+            ("--duration=inf", "(0, 86400] s"),
+            (
+                "--lockstep-wait-ms=1e9",
+                "--lockstep-wait-ms 1e9: 1e9 is outside 1–60000 ms",
+            ),
+            ("--lockstep-wait-ms=0", "1–60000 ms"),
+            ("--stop-master-heartbeat=-1", "cycle must be an integer ≥ 0"),
+        ] {
+            let mut v: Vec<&str> = base.to_vec();
+            v.push(extra);
+            let e = parse_args(&s(&v)).unwrap_err().0;
+            assert!(e.contains(want), "{extra}: {e}");
+        }
+        let e = parse_args(&s(&["--config", "c"])).unwrap_err().0;
+        assert!(e.contains("--bus URI is required"), "{e}");
+        let help = RtArgs::command().render_help().to_string();
+        for want in ["[default: 300]", "[ms]", "[s]", "--verbose", "--quiet"] {
+            assert!(help.contains(want), "{want}: {help}");
+        }
+        assert_eq!(
+            cli_main(&s(&["--config=c", "--bus=b", "--duration=nan"])),
+            2
+        );
+        assert_eq!(cli_main(&s(&["--version"])), 0);
     }
 }

@@ -223,18 +223,11 @@ fn sigint_in_the_first_milliseconds_stops_uwml_rt() {
     hub.join().unwrap();
 }
 
-/// The program to start: directly when `ignore_int` is 0 (the default action: a signal before
-/// main ends the process, nothing moved), else through `sh` with SIGINT ignored, as a shell
-/// script's `cmd &` starts it: there a signal before the handler is installed is lost, which
-/// is how the stop of the first ~30–60 ms went missing.
-fn spawn_cmd(bin: &str, ignore_int: u64) -> std::process::Command {
-    if ignore_int == 0 {
-        return std::process::Command::new(bin);
-    }
-    let mut c = std::process::Command::new("sh");
-    c.args(["-c", "trap '' INT; exec \"$0\" \"$@\"", bin]);
-    c
-}
+// The program to start: directly when `ignore_int` is 0 (the default action: a signal before
+// main ends the process, nothing moved), else through `sh` with SIGINT ignored, as a shell
+// script's `cmd &` starts it: there a signal before the handler is installed is lost, which
+// is how the stop of the first ~30–60 ms went missing.
+use uwml_can::testkit::spawn_cmd;
 
 /// The deterministic form of the lost early signal: `--config` is a FIFO, so `uwml-rt` blocks
 /// reading its configuration (before the boot) while SIGINT arrives (ignored by the starting

@@ -775,18 +775,11 @@ fn sigint_in_the_first_milliseconds_stops_uwml_vcan() {
     }
 }
 
-/// The program to start: directly when `ignore_int` is 0 (the default action: a signal before
-/// main ends the process, nothing moved), else through `sh` with SIGINT ignored, as a shell
-/// script's `cmd &` starts it: there a signal before the handler is installed is lost, which
-/// is how the stop of the first ~30–60 ms went missing.
-fn spawn_cmd(bin: &str, ignore_int: u64) -> std::process::Command {
-    if ignore_int == 0 {
-        return std::process::Command::new(bin);
-    }
-    let mut c = std::process::Command::new("sh");
-    c.args(["-c", "trap '' INT; exec \"$0\" \"$@\"", bin]);
-    c
-}
+// The program to start: directly when `ignore_int` is 0 (the default action: a signal before
+// main ends the process, nothing moved), else through `sh` with SIGINT ignored, as a shell
+// script's `cmd &` starts it: there a signal before the handler is installed is lost, which
+// is how the stop of the first ~30–60 ms went missing.
+use uwml_can::testkit::spawn_cmd;
 
 /// The deterministic form of the lost early signal: `--log` is a FIFO, so the hub blocks while
 /// it opens its log, before serving; SIGINT arrives then (SIGINT ignored by the starting shell,

@@ -10,23 +10,73 @@
 //!   reply id, same sequence number), N times; prints the round trip median/p99/max in µs and
 //!   the raw samples to `--samples FILE` if given (one µs value a line).
 //!
-//! Prints one summary line and exits 0 when every frame arrived in order, 1 otherwise, 2 on
-//! bad arguments.
+//! Prints one summary line (stdout) and exits 0 when every frame arrived in order, 1 otherwise,
+//! 2 on bad arguments (`uwml-can-peer --help`; the conventions of `uwml_can::cli`).
 
 use std::time::{Duration, Instant};
 
+use uwml_can::cli::{self, number, Verbosity};
 use uwml_can::{open, CanBus, Frame};
 
+/// What the peer does.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum Mode {
+    /// Receive N frames, check their order, send each back with the reply id
+    Echo,
+    /// Send N frames in batches
+    Send,
+    /// Receive N frames and check their order
+    Recv,
+    /// Send frame k, wait for its echo, N times; print the round-trip times
+    Ping,
+}
+
+/// `uwml-can-peer MODE --bus URI --count N [options]`.
+#[derive(clap::Parser, Debug)]
+#[command(
+    name = "uwml-can-peer",
+    version,
+    args_override_self = true,
+    about = "A small CAN client for tests and benchmarks of the bus (any URI). Frames carry \
+                   a sequence number (u32 little-endian in bytes 0–3) so order and loss are \
+                   checked; prints one summary line (stdout) and exits 0 when every frame arrived \
+                   in order, 1 otherwise, 2 on bad arguments."
+)]
 struct Args {
-    mode: String,
+    /// What to do
+    #[arg(value_enum)]
+    mode: Mode,
+    /// socketcan://IFACE, socketcand://HOST:PORT/CHANNEL or mem://NAME
+    #[arg(long, value_name = "URI")]
     bus: String,
+    /// Frames to send, receive or ping [frames]
+    #[arg(long, value_name = "N", default_value_t = 0,
+          allow_hyphen_values = true, value_parser = number("--count", 0u64, u64::MAX, false, "frames"))]
     count: u64,
+    /// CAN id of the frames sent (decimal or 0x hex), a standard id 0–0x7FF
+    #[arg(long, value_name = "ID", default_value = "0x201", value_parser = parse_id)]
     id: u32,
+    /// CAN id of the echoes, a standard id 0–0x7FF
+    #[arg(long, value_name = "ID", default_value = "0x181", value_parser = parse_id)]
     reply_id: u32,
+    /// Frames per write (send) [frames], 1–1000
+    #[arg(long, value_name = "B", default_value_t = 1,
+          allow_hyphen_values = true, value_parser = number("--batch", 1usize, 1000, false, "frames"))]
     batch: usize,
+    /// Pause between batches (send) [µs]
+    #[arg(long, value_name = "US", default_value_t = 0,
+          allow_hyphen_values = true, value_parser = number("--interval-us", 0u64, 60_000_000, false, "µs"))]
     interval_us: u64,
-    timeout: Duration,
+    /// Give up after this long [s], 1–86400
+    #[arg(long = "timeout-s", value_name = "S", default_value_t = 20,
+          allow_hyphen_values = true, value_parser = number("--timeout-s", 1u64, 86_400, false, "s"))]
+    timeout_s: u64,
+    /// ping: write the raw round-trip samples here, one µs value a line
+    #[arg(long, value_name = "FILE")]
     samples: Option<String>,
+    /// `-v`/`-q`.
+    #[command(flatten)]
+    verbosity: Verbosity,
 }
 
 fn parse_id(s: &str) -> Result<u32, String> {
@@ -38,85 +88,30 @@ fn parse_id(s: &str) -> Result<u32, String> {
         .ok_or_else(|| format!("id {s:?}: a standard id 0..0x7FF"))
 }
 
-fn parse(args: &[String]) -> Result<Args, String> {
-    let mut a = Args {
-        mode: args
-            .first()
-            .cloned()
-            .ok_or("mode missing: echo, send or recv")?,
-        bus: String::new(),
-        count: 0,
-        id: 0x201,
-        reply_id: 0x181,
-        batch: 1,
-        interval_us: 0,
-        timeout: Duration::from_secs(20),
-        samples: None,
-    };
-    let mut it = args.iter().skip(1);
-    while let Some(k) = it.next() {
-        let v = it.next().ok_or_else(|| format!("{k}: missing value"))?;
-        match k.as_str() {
-            "--bus" => a.bus = v.clone(),
-            "--count" => {
-                a.count = v
-                    .parse()
-                    .map_err(|_| format!("--count {v:?}: a whole number"))?
-            }
-            "--id" => a.id = parse_id(v)?,
-            "--reply-id" => a.reply_id = parse_id(v)?,
-            "--batch" => {
-                a.batch = v
-                    .parse()
-                    .ok()
-                    .filter(|b| (1..=1000).contains(b))
-                    .ok_or("--batch: 1..1000 frames")?
-            }
-            "--interval-us" => a.interval_us = v.parse().map_err(|_| "--interval-us: whole µs")?,
-            "--timeout-s" => {
-                a.timeout =
-                    Duration::from_secs(v.parse().map_err(|_| "--timeout-s: whole seconds")?)
-            }
-            "--samples" => a.samples = Some(v.clone()),
-            _ => return Err(format!("unknown argument {k:?}")),
-        }
-    }
-    if a.bus.is_empty() {
-        return Err("--bus URI missing".into());
-    }
-    Ok(a)
-}
-
 fn seq_of(f: &Frame) -> Option<u32> {
     (f.len >= 4).then(|| u32::from_le_bytes([f.data[0], f.data[1], f.data[2], f.data[3]]))
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let a = match parse(&args) {
+    let a = match cli::parse::<Args>(&args) {
         Ok(a) => a,
-        Err(e) => {
-            eprintln!("uwml-can-peer: {e}");
-            std::process::exit(2);
-        }
+        Err(e) => std::process::exit(cli::exit_code(&e)),
     };
+    cli::init_logging(a.verbosity);
     let mut bus = match open(&a.bus) {
         Ok(b) => b,
         Err(e) => {
-            eprintln!("uwml-can-peer: {e}");
+            tracing::error!("{e}");
             std::process::exit(1);
         }
     };
     // Tell the test harness we are on the bus (it starts sending only after this line).
     println!("peer: ready on {}", a.bus);
-    let code = match a.mode.as_str() {
-        "echo" | "recv" => receive(&mut *bus, &a, a.mode == "echo"),
-        "send" => send(&mut *bus, &a),
-        "ping" => ping(&mut *bus, &a),
-        m => {
-            eprintln!("uwml-can-peer: mode {m:?}: allowed echo, send, recv, ping");
-            2
-        }
+    let code = match a.mode {
+        Mode::Echo | Mode::Recv => receive(&mut *bus, &a, a.mode == Mode::Echo),
+        Mode::Send => send(&mut *bus, &a),
+        Mode::Ping => ping(&mut *bus, &a),
     };
     std::process::exit(code);
 }
@@ -126,7 +121,7 @@ fn receive(bus: &mut (dyn CanBus + Send), a: &Args, echo: bool) -> i32 {
     let mut errors = 0u64;
     let mut got = 0u64;
     let mut replies: Vec<Frame> = Vec::with_capacity(256);
-    let deadline = Instant::now() + a.timeout;
+    let deadline = Instant::now() + Duration::from_secs(a.timeout_s);
     while got < a.count {
         let first = match bus.recv_deadline(deadline) {
             Ok(Some(f)) => f,
@@ -153,8 +148,8 @@ fn receive(bus: &mut (dyn CanBus + Send), a: &Args, echo: bool) -> i32 {
             if seq_of(&f) != Some(expected) {
                 errors += 1;
                 if errors <= 5 {
-                    eprintln!(
-                        "peer: frame {got}: sequence {:?}, expected {expected}",
+                    tracing::warn!(
+                        "frame {got}: sequence {:?}, expected {expected}",
                         seq_of(&f)
                     );
                 }
@@ -222,7 +217,7 @@ fn ping(bus: &mut (dyn CanBus + Send), a: &Args) -> i32 {
     // first echo would measure that, not the bus.
     std::thread::sleep(Duration::from_millis(50));
     let mut rtt_us: Vec<f64> = Vec::with_capacity(a.count as usize);
-    let deadline = Instant::now() + a.timeout;
+    let deadline = Instant::now() + Duration::from_secs(a.timeout_s);
     for k in 0..a.count as u32 {
         let b = k.to_le_bytes();
         let f = Frame::new(a.id, &[b[0], b[1], b[2], b[3], 0, 0, 0, 0]).expect("valid id");

@@ -3,13 +3,15 @@
 use std::io::{self, Write};
 use std::os::unix::net::UnixStream;
 
-use uwml_can::exit;
+use uwml_can::{cli, exit};
 
 use super::stats::print_stats;
-use super::{Hub, HubConfig, USAGE};
+use super::{Hub, VcanArgs};
 
 /// `uwml vcan` / `uwml-vcan`: run the hub with `args` (without the program name); exit code
-/// ([`uwml_can::exit`]) 0 on a clean stop, 2 on bad arguments, 1 when it cannot listen.
+/// ([`uwml_can::exit`]) 0 on a clean stop (or `--help`), 2 on bad arguments, 1 when it cannot
+/// listen. The listening address and the final stats go to stdout (scripts read them), the
+/// diagnostics to stderr through `tracing` (`-v`, `-q`, `RUST_LOG`).
 pub fn cli_main(args: &[String]) -> i32 {
     // SIGINT/SIGTERM write to a self-pipe the loop polls. Registered before anything else, so
     // a signal during parsing or binding is not lost (it waits in the pipe; the loop's first
@@ -18,7 +20,7 @@ pub fn cli_main(args: &[String]) -> i32 {
     let (stop_rx, stop_tx) = match UnixStream::pair() {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("uwml vcan: self-pipe: {e}");
+            tracing::error!("self-pipe: {e}");
             return exit::RUN_ERROR;
         }
     };
@@ -35,34 +37,29 @@ pub fn cli_main(args: &[String]) -> i32 {
         let tx = match stop_tx.try_clone() {
             Ok(t) => t,
             Err(e) => {
-                eprintln!("uwml vcan: self-pipe: {e}");
+                tracing::error!("self-pipe: {e}");
                 return exit::RUN_ERROR;
             }
         };
         match signal_hook::low_level::pipe::register(sig, tx) {
             Ok(id) => ids.0.push(id),
             Err(e) => {
-                eprintln!("uwml vcan: cannot handle signal {sig}: {e}");
+                tracing::error!("cannot handle signal {sig}: {e}");
                 return exit::RUN_ERROR;
             }
         }
     }
-    let cfg = match HubConfig::from_args(args) {
-        Ok(Some(c)) => c,
-        Ok(None) => {
-            print!("{USAGE}");
-            return exit::OK;
+    let cfg = match cli::parse::<VcanArgs>(args) {
+        Ok(a) => {
+            cli::init_logging(a.verbosity);
+            a.into_config()
         }
-        Err(e) => {
-            eprintln!("uwml vcan: {e}");
-            return exit::USAGE;
-        }
+        Err(e) => return cli::exit_code(&e),
     };
-    let quiet = cfg.quiet;
     let mut hub = match Hub::bind(cfg) {
         Ok(h) => h,
         Err(e) => {
-            eprintln!("uwml vcan: {e}");
+            tracing::error!("{e}");
             return exit::RUN_ERROR;
         }
     };
@@ -79,7 +76,6 @@ pub fn cli_main(args: &[String]) -> i32 {
         );
     }
     let _ = io::stdout().flush();
-    let _ = quiet;
     let result = hub.run(Some(&stop_rx));
     drop(ids);
     match result {
@@ -89,7 +85,7 @@ pub fn cli_main(args: &[String]) -> i32 {
             exit::OK
         }
         Err(e) => {
-            eprintln!("uwml vcan: {e}");
+            tracing::error!("{e}");
             exit::RUN_ERROR
         }
     }

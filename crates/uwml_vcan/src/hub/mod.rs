@@ -55,7 +55,7 @@ mod config;
 mod stats;
 
 pub use cli::cli_main;
-pub use config::{HubConfig, USAGE};
+pub use config::{HubConfig, VcanArgs};
 pub use stats::{format_candump, HubStats};
 
 use client::{flush_client, Channel, Client, Mode};
@@ -318,7 +318,7 @@ impl Hub {
                 Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
                 Err(e) => {
                     if !self.cfg.quiet {
-                        eprintln!("uwml vcan: accept (unix): {e}");
+                        tracing::warn!("accept (unix): {e}");
                     }
                     return;
                 }
@@ -355,7 +355,7 @@ impl Hub {
         c.out.extend_from_slice(socketcand::HI);
         flush_client(&mut c, &mut self.stats.writes);
         if !self.cfg.quiet {
-            println!("uwml vcan: client {} connected", c.peer);
+            tracing::info!("client {} connected", c.peer);
         }
         self.clients.push(c);
     }
@@ -374,7 +374,7 @@ impl Hub {
                 Err(e) => {
                     // ECONNABORTED and friends: the peer gave up before we accepted.
                     if !self.cfg.quiet {
-                        eprintln!("uwml vcan: accept: {e}");
+                        tracing::warn!("accept: {e}");
                     }
                     return;
                 }
@@ -438,7 +438,7 @@ impl Hub {
                     c.channel = Some(ch);
                     c.mode = Mode::Bcm;
                     if !self.cfg.quiet {
-                        println!("uwml vcan: client {} opened {name}", c.peer);
+                        tracing::info!("client {} opened {name}", c.peer);
                     }
                     self.reply_alone(i, socketcand::OK, None);
                 }
@@ -476,7 +476,7 @@ impl Hub {
                 Err(e) => {
                     self.stats.parse_errors += 1;
                     if !self.cfg.quiet && self.stats.parse_errors <= 10 {
-                        eprintln!("uwml vcan: client {}: {e}", self.clients[i].peer);
+                        tracing::warn!("client {}: {e}", self.clients[i].peer);
                     }
                     // Say why (a client waiting for `< ok >` to an `open` it got wrong would
                     // otherwise wait forever), a bounded number of times per client.
@@ -535,8 +535,8 @@ impl Hub {
                     chan.overload_warnings += 1;
                     let n = chan.overload_warnings;
                     if !self.cfg.quiet && (n <= 10 || n.is_power_of_two()) {
-                        eprintln!(
-                            "uwml vcan: overload on {}: a cycle carried {:.1} µs of frames (worst-case stuffing) in a {} µs cycle ({} overloaded so far)",
+                        tracing::warn!(
+                            "overload on {}: a cycle carried {:.1} µs of frames (worst-case stuffing) in a {} µs cycle ({} overloaded so far)",
                             chan.name,
                             busy_ns as f64 / 1000.0,
                             chan.load.cycle_us(),
@@ -591,7 +591,7 @@ impl Hub {
         if let Some(l) = self.log.as_mut() {
             {
                 if let Err(e) = l.write_all(&self.log_buf) {
-                    eprintln!("uwml vcan: --log: {e}; logging stopped");
+                    tracing::error!("--log: {e}; logging stopped");
                     self.log = None;
                 }
                 self.log_buf.clear();
@@ -607,9 +607,11 @@ impl Hub {
         self.clients.retain(|c| match &c.dead {
             Some(why) => {
                 if !quiet {
-                    println!(
-                        "uwml vcan: client {} left ({why}); it sent {} frames, was sent {}",
-                        c.peer, c.rx_frames, c.tx_frames
+                    tracing::info!(
+                        "client {} left ({why}); it sent {} frames, was sent {}",
+                        c.peer,
+                        c.rx_frames,
+                        c.tx_frames
                     );
                 }
                 false
