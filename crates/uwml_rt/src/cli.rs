@@ -388,6 +388,13 @@ fn run(a: &Args, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result
         nominal,
         gait,
     } = cfg.build()?;
+    tracing::debug!(
+        "configuration {}: controller {}, {} drives, period {} µs, missed-cycle tolerance {n_tol}",
+        cfg.file.display(),
+        cfg.controller.kind.name(),
+        mcfg.n_drives(),
+        cfg.run.period_us
+    );
     let h = f64::from(cfg.run.period_us) * 1e-6;
     let gait_s = a
         .duration_s
@@ -522,6 +529,10 @@ fn run(a: &Args, stop: &std::sync::Arc<std::sync::atomic::AtomicBool>) -> Result
         .run
         .deadline_us
         .unwrap_or_else(|| default_deadline_us(cfg.run.period_us, link.rpdo_wire_us()));
+    tracing::debug!(
+        "compute deadline {deadline_us} µs after SYNC, {run_cycles} cycles, lock-step wait {} ms",
+        a.lockstep_wait_ms
+    );
     let opts = LoopOptions {
         lockstep: a.lockstep,
         period_us: cfg.run.period_us,
