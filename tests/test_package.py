@@ -291,6 +291,41 @@ def test_parquet_copies_when_pyarrow_is_installed(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
+    ("prog", "shown"),
+    [
+        ("vcan", ["[default: 20]", "[ms]", "--quiet", "--verbose"]),
+        ("plant", ["[default: paper-experiment]", "[default: 2]", "[s]", "[ms]", "--quiet"]),
+        ("rt", ["[default: 300]", "[ms]", "[s]", "--quiet", "--verbose"]),
+    ],
+)
+def test_rust_programs_help_shows_defaults_and_units(prog: str, shown: list[str]) -> None:
+    r = _uwml(prog, "--help")
+    assert r.returncode == 0, r.stderr
+    text = " ".join(r.stdout.split())  # clap wraps at 100 columns
+    for w in shown:
+        assert w in text, (w, r.stdout)
+    r = _uwml(prog, "--version")
+    assert r.returncode == 0 and uwml.__version__ in r.stdout, (r.stdout, r.stderr)
+
+
+def test_rust_programs_run_twice_in_one_process_and_quiet_is_quiet(capfd) -> None:
+    # The extension installs the logger once per process; a second program run (here with
+    # another level) must neither panic nor lose its level. With -q a clean run writes nothing
+    # on stderr; the product (the hub's address and stats) stays on stdout.
+    from uwml import _uwml
+
+    if "vcan" not in _uwml.programs():
+        pytest.skip("this build has no deployment programs")
+    assert _uwml.run_program("vcan", ["--port=0", "--duration=0.2", "-q"]) == 0
+    out, err = capfd.readouterr()
+    assert "uwml vcan stats:" in out and err == "", (out, err)
+    assert _uwml.run_program("vcan", ["--port=0", "--duration=0.2", "-v"]) == 0
+    out, err = capfd.readouterr()
+    assert "uwml vcan stats:" in out, out
+    assert "warning" not in err and "error" not in err, err
+
+
+@pytest.mark.parametrize(
     ("args", "words"),
     [
         (
@@ -299,6 +334,15 @@ def test_parquet_copies_when_pyarrow_is_installed(tmp_path: Path) -> None:
         ),
         (["rt", "--config", "x.toml", "--bus", "mem://a", "--duration=-1"], ["--duration"]),
         (["vcan", "--port=70000"], ["--port"]),
+        (["vcan", "--duration", "nan"], ["--duration", "(0, 1000000] s"]),
+        (["plant", "--bus=mem://a", "--hold=nan"], ["--hold", "seconds, 0–3600"]),
+        (["plant", "--bus", "mem://a", "--hold", "-1"], ["--hold", "seconds, 0–3600"]),
+        (["plant", "--bus=mem://a", "--sync-timeout-periods=0"], ["SYNC periods, 1–10000"]),
+        (
+            ["rt", "--config=x.toml", "--bus=mem://a", "--lockstep-wait-ms=1e9"],
+            ["--lockstep-wait-ms", "1–60000 ms"],
+        ),
+        (["rt", "--config", "x.toml", "--bus", "mem://a", "--frobnicate"], ["--frobnicate"]),
     ],
 )
 def test_rust_programs_take_opt_equals_value_and_keep_range_checks(
