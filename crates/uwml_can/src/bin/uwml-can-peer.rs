@@ -12,6 +12,9 @@
 //!
 //! Prints one summary line (stdout) and exits 0 when every frame arrived in order, 1 otherwise,
 //! 2 on bad arguments (`uwml-can-peer --help`; the conventions of `uwml_can::cli`).
+// Units are written in brackets after a description ("[µs]"), as clap shows them in --help;
+// rustdoc would take them for links.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 use std::time::{Duration, Instant};
 
