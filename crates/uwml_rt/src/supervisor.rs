@@ -444,7 +444,12 @@ impl Supervisor {
             return SafetyAction::HoldLast;
         }
         if !o.finite {
-            return self.raise(FaultKind::NonFinite, None, 0, k);
+            // The report names the joint (1–3) whose converted q or q̇ is not finite, as it does
+            // for a limit (0 only if the flag was set without a non-finite q or q̇).
+            let joint = (0..3)
+                .find(|&j| !(o.q[j].is_finite() && o.dq[j].is_finite()))
+                .map_or(0, |j| j as u32 + 1);
+            return self.raise(FaultKind::NonFinite, None, joint, k);
         }
         for j in 0..3 {
             let (q, dq) = (o.q[j], o.dq[j]);
@@ -598,6 +603,27 @@ mod tests {
         assert_eq!(s.step(&o), SafetyAction::QuickStop);
         assert_eq!(s.fault().unwrap().kind, FaultKind::NonFinite);
         assert_eq!(s.fault().unwrap().detected_cycle, 1);
+    }
+
+    #[test]
+    fn non_finite_names_the_joint() {
+        // The fault soak found detail 0 here while the report documents the joint (1–3).
+        for j in 0..3 {
+            let mut s = Supervisor::new(params());
+            s.step(&nominal(0));
+            let mut o = Observation {
+                finite: false,
+                ..nominal(1)
+            };
+            if j == 2 {
+                o.dq[j] = f64::INFINITY;
+            } else {
+                o.q[j] = f64::NAN;
+            }
+            assert_eq!(s.step(&o), SafetyAction::QuickStop);
+            assert_eq!(s.fault().unwrap().kind, FaultKind::NonFinite);
+            assert_eq!(s.fault().unwrap().detail, j as u32 + 1);
+        }
     }
 
     #[test]

@@ -17,6 +17,7 @@ struct Outcome {
     detected: f64,
     max_dev_rad: f64,
     brakes_locked_at_end: bool,
+    detail: f64,
 }
 
 fn field(rep: &str, key: &str) -> Option<String> {
@@ -69,6 +70,7 @@ fn run_fault(name: &str, plant: &[&str], rt: &[&str]) -> Outcome {
     let bound = json_num(&rep, "bound_cycles").unwrap();
     let detected = json_num(&rep, "detected_cycle").unwrap();
     let safe_cycle = json_num(&rep, "safe_cycle");
+    let detail = json_num(&rep, "detail").unwrap();
     let from = safe_cycle.unwrap_or(detected) as u64;
     let (max_dev_rad, brakes_locked_at_end) = hold(&truth, from);
     eprintln!(
@@ -82,6 +84,7 @@ fn run_fault(name: &str, plant: &[&str], rt: &[&str]) -> Outcome {
         detected,
         max_dev_rad,
         brakes_locked_at_end,
+        detail,
     }
 }
 
@@ -156,6 +159,8 @@ fn non_finite_measurement() {
     check(&o, "non_finite");
     // Detected in the very cycle of the injection.
     assert_eq!(o.detected, C as f64);
+    // The report names the joint of the injection (docs/deployment.md, "Reading the report").
+    assert_eq!(o.detail, 2.0);
 }
 
 #[test]
