@@ -175,6 +175,28 @@ impl BusLoad {
         }
     }
 
+    /// Drop the sliding window's frames that are older than the window at `t_us` [µs] (those
+    /// the next frame would drop: the figures do not change) and give their memory back. The hub
+    /// calls it for channels no client has open: a closed channel keeps its figures for the
+    /// final stats, but not the ~16 B per frame of its last window (≈ 90 kB after a lock-step
+    /// run, which floods the window), so a long-lived hub serving run after run stays flat.
+    pub fn expire(&mut self, t_us: u64) {
+        while let Some(&(t0, b0)) = self.window.front() {
+            if t0 + self.window_us <= t_us {
+                self.window.pop_front();
+                self.window_busy_ns -= b0;
+            } else {
+                break;
+            }
+        }
+        self.window.shrink_to_fit();
+    }
+
+    /// Frames held in the sliding window now, and the window buffer's capacity [frames].
+    pub fn window_held(&self) -> (usize, usize) {
+        (self.window.len(), self.window.capacity())
+    }
+
     /// The cycle period [µs].
     pub fn cycle_us(&self) -> u64 {
         self.cycle_us
@@ -222,6 +244,31 @@ mod tests {
         }
         assert_eq!(acc.report().overloaded_cycles, 2);
         assert!(acc.report().cyclic_worst > 1.0);
+    }
+
+    #[test]
+    fn expire_frees_the_window_and_keeps_the_figures() {
+        // A lock-step-like flood: 10^4 frames within one window.
+        let mut acc = BusLoad::leg_default();
+        let f = Frame::new(0x181, &[0; 8]).unwrap();
+        for i in 0..10_000u64 {
+            acc.on_frame(i * 5, &f);
+        }
+        let before = acc.report();
+        assert_eq!(acc.window_held().0, 10_000);
+        // Inside the window nothing may go (a client may rejoin the channel at once).
+        acc.expire(50_000);
+        assert_eq!(acc.window_held().0, 10_000);
+        assert_eq!(acc.report(), before);
+        // One window after the last frame: empty, the buffer given back, the figures kept.
+        acc.expire(49_995 + 100_000);
+        let (len, cap) = acc.window_held();
+        assert_eq!(len, 0);
+        assert!(cap < 64, "window buffer still holds {cap} frames of memory");
+        assert_eq!(acc.report(), before);
+        // Accounting goes on as if nothing had happened.
+        acc.on_frame(200_000, &f);
+        assert_eq!(acc.report().frames, 10_001);
     }
 
     #[test]

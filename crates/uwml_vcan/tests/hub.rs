@@ -713,6 +713,39 @@ fn channels_are_freed_when_their_last_client_leaves() {
     assert_eq!(s.clients_total, 3001);
 }
 
+/// A closed channel keeps its figures but not its last bus-load window: before, every closed
+/// channel kept ~16 B per frame of its last 100 ms (≈ 90 kB after a lock-step run), so a
+/// long-lived hub grew by that much per run (found by the fault soak, docs/soak.md).
+#[test]
+fn a_closed_channel_gives_its_window_memory_back() {
+    let hub = start(HubConfig::default());
+    let burst: Vec<u8> = b"< send 123 1 ff >".repeat(3000);
+    for k in 0..3 {
+        let mut a = raw_join(hub.addr, &format!("run{k}"));
+        // Past the join delay, then a lock-step-like flood inside one window.
+        std::thread::sleep(Duration::from_millis(50));
+        a.write_all(&burst).unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+        drop(a);
+        // More than one window later, the next client's departure releases it.
+        std::thread::sleep(Duration::from_millis(150));
+    }
+    drop(raw_join(hub.addr, "last"));
+    std::thread::sleep(Duration::from_millis(100));
+    let s = hub.stop();
+    let frames: Vec<(&str, u64)> = s
+        .channels
+        .iter()
+        .map(|(n, r)| (n.as_str(), r.frames))
+        .collect();
+    assert_eq!(frames, vec![("run0", 3000), ("run1", 3000), ("run2", 3000)]);
+    assert!(
+        s.window_frames_held < 256,
+        "closed channels still hold {} frames of window memory",
+        s.window_frames_held
+    );
+}
+
 /// An `open` with a 200-character name gets an error reply that says what is allowed (before,
 /// no reply at all: the client waited for `< ok >` forever), and the client may try again.
 #[test]

@@ -197,10 +197,17 @@ impl Hub {
     /// Free the channels no client has open and that carried no frame (nothing for the stats
     /// to report); channels with traffic keep their load figures for the final stats.
     fn free_channels(&mut self) {
+        let t_us = (Instant::now() - self.mono0).as_micros() as u64;
         let mut i = self.channels.len();
         while i > 0 {
             i -= 1;
-            if self.channels[i].frames == 0 && !self.clients.iter().any(|c| c.channel == Some(i)) {
+            let unused = !self.clients.iter().any(|c| c.channel == Some(i));
+            if unused {
+                // A closed channel keeps its figures, not its last window's frames (found by
+                // the fault soak: ~90 kB per closed lock-step channel, docs/soak.md).
+                self.channels[i].load.expire(t_us);
+            }
+            if self.channels[i].frames == 0 && unused {
                 self.channels.remove(i);
                 for c in &mut self.clients {
                     if let Some(ch) = c.channel.as_mut() {
@@ -216,6 +223,12 @@ impl Hub {
     /// Channels the hub holds now (open, or closed with traffic for the stats).
     pub fn channel_count(&self) -> usize {
         self.channels.len()
+    }
+
+    /// Frames held in the bus-load windows of all channels (memory the hub keeps per frame of
+    /// the last window; a closed channel's is released once its window has passed).
+    pub fn window_frames_held(&self) -> usize {
+        self.channels.iter().map(|c| c.load.window_held().1).sum()
     }
 
     /// Serve until `stop` becomes readable (a signal was delivered to the self-pipe), the
@@ -303,6 +316,7 @@ impl Hub {
             .iter()
             .map(|c| (c.name.clone(), c.load.report()))
             .collect();
+        s.window_frames_held = self.window_frames_held();
         Ok(s)
     }
 

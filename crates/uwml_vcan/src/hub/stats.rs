@@ -27,6 +27,9 @@ pub struct HubStats {
     pub channels: Vec<(String, LoadReport)>,
     /// Run time [s].
     pub run_s: f64,
+    /// Frames of memory held by the channels' bus-load windows at the end (capacity): a closed
+    /// channel's window is released once it has passed, so this stays bounded run after run.
+    pub window_frames_held: usize,
 }
 
 impl HubStats {
