@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check tune-full demo bench fmt clean
+.PHONY: all venv dev test soak rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check tune-full demo bench fmt clean
 
 all: test
 
@@ -140,6 +140,16 @@ tune-full: dev
 	$(PY) -m pip install -q --disable-pip-version-check "optuna>=3.4"
 	$(PY) -m uwml tune --controller astsmc-eso --scenario scenarios/paper-experiment-uncertain.toml \
 	  --trials 200 --perturbations 16 --duration 16 --objective p95 --seed 0 --out out/tune-full
+
+# The fault soak (docs/soak.md): a seeded random schedule of lock-step runs of hub + plant +
+# runtime, every fault kind >= 20 times, >= 10^6 control cycles in all (~15-30 min on this
+# 2-core machine); writes out/soak and docs/data/soak.json + soak.md. Not part of `make test`,
+# which runs tests/test_soak.py (each kind once, < 90 s).
+SOAK_CYCLES ?= 1000000
+SOAK_SEED ?= 1
+soak: venv
+	$(PY) bench/soak.py --cycles $(SOAK_CYCLES) --seed $(SOAK_SEED) --out out/soak \
+	  --json docs/data/soak.json --md docs/data/soak.md
 
 # Benchmarks beside their baselines in one run (~15 min); writes BENCHMARKS.md. Not part of `make test`.
 bench: dev
