@@ -312,9 +312,9 @@ def run_one(s: Spec, hub: Stack | None, out: Path, wait_ms: int) -> tuple[Result
     own_hub = hub is None
     if hub is None:
         hub = Stack(d, "run")
-    # A channel per run; names repeat after 512 runs, since the hub keeps the figures of at
-    # most 1024 channels with traffic (uwml_vcan::hub::MAX_CHANNELS) and refuses new names then.
-    uri = hub.uri(f"soak{s.index % 512}")
+    # A channel per run: past 1024 runs the hub folds the oldest closed channels' figures
+    # (uwml_vcan::hub::MAX_CHANNELS) to make room, which a long soak exercises too.
+    uri = hub.uri(f"soak{s.index}")
     plant = [str(REL / "uwml-plant"), "--bus", uri, "--lockstep", "--truth", str(d / "truth.csv")]
     plant += ["--scenario", "paper-experiment"]
     cfg = CONFIG

@@ -746,6 +746,38 @@ fn a_closed_channel_gives_its_window_memory_back() {
     );
 }
 
+/// At MAX_CHANNELS kept channels a new name takes the place of the oldest closed one (its
+/// figures folded into one stats entry) instead of being refused: before, a long-lived hub
+/// refused every new channel once 1024 names had carried traffic.
+#[test]
+fn a_new_channel_replaces_the_oldest_closed_one_at_the_limit() {
+    let hub = start(HubConfig {
+        max_clients: 1024,
+        ..HubConfig::default()
+    });
+    let n = uwml_vcan::hub::MAX_CHANNELS + 30;
+    for k in 0..n {
+        let mut s = raw_join(hub.addr, &format!("ch{k}"));
+        s.write_all(b"< send 123 1 ff >").unwrap();
+        // The frame is accounted before the client's departure is seen (one poll round).
+        std::thread::sleep(Duration::from_millis(1));
+        drop(s);
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    let s = hub.stop();
+    assert_eq!(s.channels.len(), uwml_vcan::hub::MAX_CHANNELS + 1);
+    let (name, folded) = s.channels.last().unwrap();
+    assert_eq!(name, uwml_vcan::hub::FOLDED_CHANNELS);
+    let total: u64 = s.channels.iter().map(|(_, r)| r.frames).sum();
+    assert_eq!(total, n as u64, "every frame counted once");
+    assert!(folded.frames >= 30, "{folded:?}");
+    let last = format!("ch{}", n - 1);
+    assert!(
+        s.channels.iter().any(|(c, _)| *c == last),
+        "the newest channel is kept"
+    );
+}
+
 /// An `open` with a 200-character name gets an error reply that says what is allowed (before,
 /// no reply at all: the client waited for `< ok >` forever), and the client may try again.
 #[test]

@@ -34,15 +34,20 @@ use uwml_can::socketcand_client::Stream;
 use uwml_can::sys::{self, PollFd, POLLHUPERR, POLLIN, POLLOUT};
 use uwml_can::Frame;
 
-use crate::load::BusLoad;
+use crate::load::{BusLoad, LoadReport};
 
 /// The default TCP port of `uwml vcan` (socketcand's own default is 29536 as well).
 pub const DEFAULT_PORT: u16 = 29536;
 /// Bytes a client may have queued unsent before the hub drops it (it stopped reading).
 pub const MAX_CLIENT_BACKLOG: usize = 4 << 20;
 /// Channels the hub keeps at once (open ones, and closed ones whose traffic the stats report):
-/// a client opening ever new names cannot grow the hub without bound.
+/// a client opening ever new names cannot grow the hub without bound. At the limit a new name
+/// takes the place of the oldest closed channel, whose figures are folded into one entry of the
+/// stats ([`FOLDED_CHANNELS`]); only when every kept channel is open is a new name refused.
 pub const MAX_CHANNELS: usize = 1024;
+/// Name of the stats entry that sums the closed channels folded away at [`MAX_CHANNELS`]: frames,
+/// cycles and overloaded cycles summed; `cyclic_worst`, `window_worst` and `mean` the worst of them.
+pub const FOLDED_CHANNELS: &str = "(closed channels folded)";
 /// Error replies to one client's malformed messages (then they are only counted): a client
 /// that sends junk without reading cannot make the hub queue replies without bound.
 pub const MAX_ERROR_REPLIES: u32 = 16;
@@ -77,6 +82,8 @@ pub struct Hub {
     unix: Option<UnixListener>,
     clients: Vec<Client>,
     channels: Vec<Channel>,
+    /// The figures of closed channels folded away at [`MAX_CHANNELS`], if any.
+    folded: Option<LoadReport>,
     stats: HubStats,
     log: Option<File>,
     /// Log lines not yet written; written at most every [`LOG_FLUSH`] (or when large).
@@ -151,6 +158,7 @@ impl Hub {
             unix,
             clients: Vec::new(),
             channels: Vec::new(),
+            folded: None,
             stats: HubStats::default(),
             log,
             log_buf: Vec::with_capacity(1 << 16),
@@ -178,7 +186,23 @@ impl Hub {
             return Some(i);
         }
         if self.channels.len() >= MAX_CHANNELS {
-            return None;
+            // A long-lived hub serving run after run on new names (the fault soak) must not end
+            // up refusing every new channel: the oldest closed one makes room.
+            let i = (0..self.channels.len())
+                .find(|&i| !self.clients.iter().any(|c| c.channel == Some(i)))?;
+            let r = self.channels[i].load.report();
+            self.folded = Some(match self.folded {
+                None => r,
+                Some(f) => LoadReport {
+                    frames: f.frames + r.frames,
+                    cycles: f.cycles + r.cycles,
+                    cyclic_worst: f.cyclic_worst.max(r.cyclic_worst),
+                    window_worst: f.window_worst.max(r.window_worst),
+                    mean: f.mean.max(r.mean),
+                    overloaded_cycles: f.overloaded_cycles + r.overloaded_cycles,
+                },
+            });
+            self.remove_channel(i);
         }
         self.channels.push(Channel {
             name: name.to_string(),
@@ -208,13 +232,18 @@ impl Hub {
                 self.channels[i].load.expire(t_us);
             }
             if self.channels[i].frames == 0 && unused {
-                self.channels.remove(i);
-                for c in &mut self.clients {
-                    if let Some(ch) = c.channel.as_mut() {
-                        if *ch > i {
-                            *ch -= 1;
-                        }
-                    }
+                self.remove_channel(i);
+            }
+        }
+    }
+
+    /// Remove channel `i` (no client has it open) and renumber the clients' channels above it.
+    fn remove_channel(&mut self, i: usize) {
+        self.channels.remove(i);
+        for c in &mut self.clients {
+            if let Some(ch) = c.channel.as_mut() {
+                if *ch > i {
+                    *ch -= 1;
                 }
             }
         }
@@ -316,6 +345,9 @@ impl Hub {
             .iter()
             .map(|c| (c.name.clone(), c.load.report()))
             .collect();
+        if let Some(f) = self.folded {
+            s.channels.push((FOLDED_CHANNELS.to_string(), f));
+        }
         s.window_frames_held = self.window_frames_held();
         Ok(s)
     }
