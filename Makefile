@@ -10,7 +10,7 @@ CARGO ?= cargo
 # Every Python test gets a hard time limit, so a hung subprocess fails the run instead of stalling CI.
 PYTEST_ARGS ?= --timeout=600
 
-.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check tune-full ray-bench demo bench fmt clean demo-study fuzz fuzz-smoke fuzz-tools
+.PHONY: all venv dev test rust-test lint lint-rust lint-py py-test stubtest nostd portable crates-package ffi ffi-bench twin-eval twin-check calibrate twin-compare api-docs package-check tune-full ray-bench demo bench fmt clean demo-study fuzz fuzz-smoke fuzz-tools soak
 
 all: test
 
@@ -155,6 +155,16 @@ tune-full: dev
 # the two-node cluster's same-best-trial test.
 ray-bench: dev
 	$(PY) bench/ray_scaling.py --out out/ray-scaling
+
+# The fault soak (docs/soak.md): a seeded random schedule of lock-step runs of hub + plant +
+# runtime, every fault kind >= 20 times, >= 10^6 control cycles in all (~15-30 min on this
+# 2-core machine); writes out/soak and docs/data/soak.json + soak.md. Not part of `make test`,
+# which runs tests/test_soak.py (each kind once, < 90 s).
+SOAK_CYCLES ?= 1000000
+SOAK_SEED ?= 1
+soak: venv
+	$(PY) bench/soak.py --cycles $(SOAK_CYCLES) --seed $(SOAK_SEED) --out out/soak \
+	  --json docs/data/soak.json --md docs/data/soak.md
 
 # Benchmarks beside their baselines in one run (~15 min); writes BENCHMARKS.md. Not part of `make test`.
 bench: dev

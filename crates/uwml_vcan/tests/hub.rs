@@ -713,6 +713,71 @@ fn channels_are_freed_when_their_last_client_leaves() {
     assert_eq!(s.clients_total, 3001);
 }
 
+/// A closed channel keeps its figures but not its last bus-load window: before, every closed
+/// channel kept ~16 B per frame of its last 100 ms (≈ 90 kB after a lock-step run), so a
+/// long-lived hub grew by that much per run (found by the fault soak, docs/soak.md).
+#[test]
+fn a_closed_channel_gives_its_window_memory_back() {
+    let hub = start(HubConfig::default());
+    let burst: Vec<u8> = b"< send 123 1 ff >".repeat(3000);
+    for k in 0..3 {
+        let mut a = raw_join(hub.addr, &format!("run{k}"));
+        // Past the join delay, then a lock-step-like flood inside one window.
+        std::thread::sleep(Duration::from_millis(50));
+        a.write_all(&burst).unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+        drop(a);
+        // More than one window later, the next client's departure releases it.
+        std::thread::sleep(Duration::from_millis(150));
+    }
+    drop(raw_join(hub.addr, "last"));
+    std::thread::sleep(Duration::from_millis(100));
+    let s = hub.stop();
+    let frames: Vec<(&str, u64)> = s
+        .channels
+        .iter()
+        .map(|(n, r)| (n.as_str(), r.frames))
+        .collect();
+    assert_eq!(frames, vec![("run0", 3000), ("run1", 3000), ("run2", 3000)]);
+    assert!(
+        s.window_frames_held < 256,
+        "closed channels still hold {} frames of window memory",
+        s.window_frames_held
+    );
+}
+
+/// At MAX_CHANNELS kept channels a new name takes the place of the oldest closed one (its
+/// figures folded into one stats entry) instead of being refused: before, a long-lived hub
+/// refused every new channel once 1024 names had carried traffic.
+#[test]
+fn a_new_channel_replaces_the_oldest_closed_one_at_the_limit() {
+    let hub = start(HubConfig {
+        max_clients: 1024,
+        ..HubConfig::default()
+    });
+    let n = uwml_vcan::hub::MAX_CHANNELS + 30;
+    for k in 0..n {
+        let mut s = raw_join(hub.addr, &format!("ch{k}"));
+        s.write_all(b"< send 123 1 ff >").unwrap();
+        // The frame is accounted before the client's departure is seen (one poll round).
+        std::thread::sleep(Duration::from_millis(1));
+        drop(s);
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    let s = hub.stop();
+    assert_eq!(s.channels.len(), uwml_vcan::hub::MAX_CHANNELS + 1);
+    let (name, folded) = s.channels.last().unwrap();
+    assert_eq!(name, uwml_vcan::hub::FOLDED_CHANNELS);
+    let total: u64 = s.channels.iter().map(|(_, r)| r.frames).sum();
+    assert_eq!(total, n as u64, "every frame counted once");
+    assert!(folded.frames >= 30, "{folded:?}");
+    let last = format!("ch{}", n - 1);
+    assert!(
+        s.channels.iter().any(|(c, _)| *c == last),
+        "the newest channel is kept"
+    );
+}
+
 /// An `open` with a 200-character name gets an error reply that says what is allowed (before,
 /// no reply at all: the client waited for `< ok >` forever), and the client may try again.
 #[test]
