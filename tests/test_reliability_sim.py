@@ -107,73 +107,62 @@ def test_params_key_and_threads_capped() -> None:
         assert np.array_equal(x.metrics()["Me"], y.metrics()["Me"])
 
 
-def test_ctrl_c_stops_a_batch_promptly() -> None:
-    script = textwrap.dedent(
-        """
-        import sys, time, uwml
-        runs = [{"controller": "SMC", "scenario": "paper-sim", "duration": 20.0}] * 400
-        print("ready", flush=True)
-        try:
-            uwml.simulate_batch(runs, progress=False, threads=1)
-        except KeyboardInterrupt:
-            print("interrupted", time.perf_counter(), flush=True)
-            sys.exit(7)
-        print("finished", flush=True)
-        """
+def _seconds_to_stop(call: str, wait_s: float) -> float:
+    """Run ``call`` (Python statements using ``uwml``) in a fresh interpreter, send it SIGINT
+    after ``wait_s`` seconds and return how long it took to reach ``except KeyboardInterrupt``
+    (the child prints perf_counter there; CLOCK_MONOTONIC is shared between processes)."""
+    script = (
+        "import sys, time, uwml\n"
+        'print("ready", flush=True)\n'
+        "try:\n"
+        + textwrap.indent(textwrap.dedent(call).strip(), "    ")
+        + "\nexcept KeyboardInterrupt:\n"
+        '    print("interrupted", time.perf_counter(), flush=True)\n'
+        "    sys.exit(7)\n"
+        'print("finished", flush=True)\n'
     )
     p = subprocess.Popen(
         [sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )
     assert p.stdout is not None
     assert p.stdout.readline().strip() == "ready"
-    time.sleep(0.5)
-    sent = time.perf_counter()
-    p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=30)
-    assert p.returncode == 7, (out, err)
-    assert "PanicException" not in err
-    when = float(out.split()[1])
-    # One paper-sim run of 20 s is ~0.05 s; the batch stops between runs.
-    assert when - sent < 0.5, when - sent
-
-
-@pytest.mark.parametrize("call", ["simulate", "simulate_batch"])
-def test_ctrl_c_stops_one_long_run(call: str) -> None:
-    # One run of 10^4 s (~3 min of work on the bench scenario) stops within its next 1024
-    # steps, not at its end, whether it came through simulate() or as a batch of one.
-    script = textwrap.dedent(
-        f"""
-        import sys, time, uwml
-        ctrl, scen = uwml.AstSmcEso(), "paper-experiment"
-        print("ready", flush=True)
-        try:
-            if {call!r} == "simulate":
-                uwml.simulate(ctrl, scen, duration=1e4, record=False)
-            else:
-                uwml.simulate_batch(
-                    [{{"controller": ctrl, "scenario": scen, "duration": 1e4}}], progress=False
-                )
-        except KeyboardInterrupt:
-            print("interrupted", time.perf_counter(), flush=True)
-            sys.exit(7)
-        print("finished", flush=True)
-        """
-    )
-    p = subprocess.Popen(
-        [sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
-    assert p.stdout is not None
-    assert p.stdout.readline().strip() == "ready"
-    time.sleep(1.0)
+    time.sleep(wait_s)
     sent = time.perf_counter()
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 7, (out, err)
     assert "PanicException" not in err
-    when = float(out.split()[1])
-    # The signal is seen within 50 ms, the run within 1024 steps (~20 ms at ~5e4 steps/s);
+    return float(out.split()[1]) - sent
+
+
+def test_ctrl_c_stops_a_batch_promptly() -> None:
+    took = _seconds_to_stop(
+        """
+        runs = [{"controller": "SMC", "scenario": "paper-sim", "duration": 20.0}] * 400
+        uwml.simulate_batch(runs, progress=False, threads=1)
+        """,
+        0.5,
+    )
+    # One paper-sim run of 20 s is ~0.05 s; the batch stops between runs at the latest.
+    assert took < 0.5, took
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        'uwml.simulate(uwml.AstSmcEso(), "paper-experiment", duration=1e4, record=False)',
+        'uwml.simulate_batch([{"controller": uwml.AstSmcEso(), "scenario": "paper-experiment", '
+        '"duration": 1e4}], progress=False)',
+    ],
+    ids=["simulate", "simulate_batch"],
+)
+def test_ctrl_c_stops_one_long_run(call: str) -> None:
+    # One run of 10^4 s (~3 min of work on the bench scenario) stops within its next 1024
+    # steps, not at its end, whether it came through simulate() or as a batch of one. The
+    # signal is seen within 50 ms, the run within 1024 steps (~20 ms at ~5e4 steps/s);
     # generous for a loaded machine.
-    assert when - sent < 1.0, when - sent
+    took = _seconds_to_stop(call, 1.0)
+    assert took < 1.0, took
 
 
 # --- bounded work (no abort, no PanicException) -----------------------------------------------
