@@ -18,6 +18,7 @@ mod sim;
 #[allow(unsafe_code)]
 mod stepargs;
 mod underwater;
+mod watch;
 
 /// The private extension module `uwml._uwml`.
 #[pymodule]

@@ -10,8 +10,9 @@ use uwml_sim::metrics::WindowMetrics;
 use uwml_sim::scenario;
 use uwml_sim::sim::ScenarioSummary;
 
-use crate::batch::{run_watched, RunOut, RunSpec};
+use crate::batch::{RunOut, RunSpec};
 use crate::errors::{rows_to_py, vec3_to_py};
+use crate::watch::run_watched;
 
 /// The per-step arrays of a recorded run, as numpy arrays.
 struct Arrays {
