@@ -130,14 +130,7 @@ impl BusLoad {
         // Sliding window over frame start times: drop frames older than the window.
         self.window.push_back((t_us, busy));
         self.window_busy_ns += busy;
-        while let Some(&(t0, b0)) = self.window.front() {
-            if t0 + self.window_us <= t_us {
-                self.window.pop_front();
-                self.window_busy_ns -= b0;
-            } else {
-                break;
-            }
-        }
+        self.drop_older_than_window(t_us);
         self.window_worst_ns = self.window_worst_ns.max(self.window_busy_ns);
 
         self.first_us.get_or_insert(t_us);
@@ -181,6 +174,13 @@ impl BusLoad {
     /// final stats, but not the ~16 B per frame of its last window (≈ 90 kB after a lock-step
     /// run, which floods the window), so a long-lived hub serving run after run stays flat.
     pub fn expire(&mut self, t_us: u64) {
+        self.drop_older_than_window(t_us);
+        self.window.shrink_to_fit();
+    }
+
+    /// Drop the frames that started a whole window or more before `t_us` (the sliding window of
+    /// `push`; `expire` also gives the buffer's memory back, which `push` must not do per frame).
+    fn drop_older_than_window(&mut self, t_us: u64) {
         while let Some(&(t0, b0)) = self.window.front() {
             if t0 + self.window_us <= t_us {
                 self.window.pop_front();
@@ -189,7 +189,6 @@ impl BusLoad {
                 break;
             }
         }
-        self.window.shrink_to_fit();
     }
 
     /// Frames held in the sliding window now, and the window buffer's capacity [frames].
